@@ -1,0 +1,151 @@
+"""The controller interface: an observation in, a change of equilibrium angles out.
+
+Controllers never touch the simulator. A testbed (``worlds/``) builds an :class:`Observation`
+at every control tick (100 Hz in the paper), calls :meth:`Controller.step`, and adds the
+returned ``dq_eq`` to the equilibrium angles q_eq that the joint impedance controller
+(Eq. 1) tracks until the next tick.
+
+Arm model quantities come from any object satisfying :class:`ArmModel`, such as
+:class:`worlds.arm.PlanarArm`; controllers depend on that protocol only.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+__all__ = ["ArmModel", "Contacts", "Observation", "Command", "Controller"]
+
+
+class ArmModel(Protocol):
+    """What a controller may ask of the arm (see :class:`worlds.arm.PlanarArm`)."""
+
+    q_min: np.ndarray  # lower joint limits, (m,) [rad]
+    q_max: np.ndarray  # upper joint limits, (m,) [rad]
+
+    @property
+    def m(self) -> int: ...
+
+    def fk(self, q: np.ndarray) -> np.ndarray: ...
+
+    def jacobian_ee(self, q: np.ndarray) -> np.ndarray: ...
+
+    def point_jacobians(
+        self, q: np.ndarray, links: np.ndarray, points: np.ndarray
+    ) -> np.ndarray: ...
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray: ...
+
+    def coriolis(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray: ...
+
+
+@dataclass(frozen=True)
+class Contacts:
+    """The taxels reporting contact at one control tick (n of them, possibly 0).
+
+    Attributes:
+        link: index of the link carrying each taxel, shape (n,), int.
+        point: taxel position on the arm surface in world coordinates, shape (n, 2) [m].
+        normal: unit normal n̂ of the arm surface at the taxel, pointing out of the arm into
+            the object, shape (n, 2). The force on the arm is ``-force * normal``.
+        force: measured normal force magnitude f ≥ 0, shape (n,) [N].
+    """
+
+    link: np.ndarray
+    point: np.ndarray
+    normal: np.ndarray
+    force: np.ndarray
+
+    @staticmethod
+    def empty() -> Contacts:
+        return Contacts(
+            link=np.zeros(0, dtype=int),
+            point=np.zeros((0, 2)),
+            normal=np.zeros((0, 2)),
+            force=np.zeros(0),
+        )
+
+    def __len__(self) -> int:
+        return int(self.force.size)
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What the controller sees at a control tick.
+
+    Attributes:
+        t: time since the trial started [s].
+        q: joint angles, shape (m,) [rad].
+        qdot: joint rates, shape (m,) [rad/s].
+        q_eq: current equilibrium angles of the impedance controller, shape (m,) [rad].
+        x_ee: end-effector position, shape (2,) [m].
+        goal: goal position, shape (2,) [m].
+        contacts: taxels above the noise threshold.
+    """
+
+    t: float
+    q: np.ndarray
+    qdot: np.ndarray
+    q_eq: np.ndarray
+    x_ee: np.ndarray
+    goal: np.ndarray
+    contacts: Contacts = field(default_factory=Contacts.empty)
+
+
+@dataclass(frozen=True)
+class Command:
+    """A controller's answer to one observation.
+
+    Attributes:
+        dq_eq: change of equilibrium angles Δq_eq[0] to apply now, shape (m,) [rad]. When
+            ``solved`` is False it is all zeros: the testbed holds q_eq.
+        build_time: time spent preparing the problem data [s].
+        solve_time: time spent in the solver [s].
+        solved: False when the solver failed and the controller fell back to holding q_eq.
+        status: solver status text, for the trial record.
+    """
+
+    dq_eq: np.ndarray
+    build_time: float = 0.0
+    solve_time: float = 0.0
+    solved: bool = True
+    status: str = "solved"
+
+
+class Controller(ABC):
+    """Base class of every controller.
+
+    Subclasses are built from their parameters, the arm model, the task's force threshold
+    f_thr [N] and the control period dt [s]; :meth:`reset` is called at the start of every
+    trial, :meth:`step` at every control tick.
+    """
+
+    #: Name used in configuration and in the results dataset.
+    name: str = "controller"
+
+    def __init__(self, arm: ArmModel, f_threshold: float, dt: float) -> None:
+        self.arm = arm
+        self.f_threshold = float(f_threshold)
+        self.dt = float(dt)
+
+    def reset(self) -> None:  # noqa: B027 - most controllers hold no state between trials
+        """Forget anything remembered from a previous trial."""
+
+    @abstractmethod
+    def step(self, obs: Observation) -> Command:
+        """Return the change of equilibrium angles for this tick."""
+
+    @staticmethod
+    def waypoint(x_ee: np.ndarray, goal: np.ndarray, size: float) -> np.ndarray:
+        """Δx_des: a step of at most ``size`` [m] from x_ee toward the goal, shape (2,).
+
+        The whole remaining vector when it is shorter than ``size`` (paper §3.4).
+        """
+        err = np.asarray(goal, dtype=float) - np.asarray(x_ee, dtype=float)
+        dist = float(np.hypot(err[0], err[1]))
+        if dist <= size or dist == 0.0:
+            return err
+        return err * (size / dist)

@@ -1,0 +1,221 @@
+"""Kinematics and rigid-body dynamics of a serial planar arm (pure numpy, no simulator).
+
+The arm moves in the horizontal plane, so gravity does no work and ``G(q) = 0`` in Eq. 2.
+Every joint is revolute about +z. Joint ``0`` sits at the world origin; at ``q = 0`` the
+arm lies along ``-y`` and positive angles turn counter-clockwise seen from +z.
+
+Notation (paper, list of symbols and Eqs. 2-3):
+
+- ``m``: number of joints; ``q``, ``qdot`` ∈ ℝ^m joint angles [rad] and rates [rad/s].
+- ``M(q)`` ∈ ℝ^{m×m}: joint-space mass matrix (Eq. 2).
+- ``C(q, q̇)`` ∈ ℝ^{m×m}: Coriolis/centrifugal matrix in Christoffel form, so that
+  ``Ṁ - 2C`` is skew-symmetric (Eq. 2).
+- ``J_ee(q)`` ∈ ℝ^{2×m}: end-effector Jacobian; ``J_c(q)`` ∈ ℝ^{2×m}: Jacobian of a point
+  fixed on link ``j`` (columns beyond ``j`` are zero, Eq. 3).
+
+This module is deliberately free of PyBullet so that controllers can use the same model
+(through :class:`controllers.base.ArmModel`) and tests can compare it with PyBullet's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from clutterbench.errors import ConfigError
+
+__all__ = ["PlanarArm", "paper_arm"]
+
+
+def _perp(v: np.ndarray) -> np.ndarray:
+    """Rotate planar vectors by +90°: ẑ × v. ``v`` has shape (..., 2)."""
+    return np.stack([-v[..., 1], v[..., 0]], axis=-1)
+
+
+@dataclass(frozen=True)
+class PlanarArm:
+    """A serial planar arm of ``m`` revolute joints.
+
+    Attributes:
+        link_lengths: joint-to-joint length of each link, shape (m,) [m].
+        masses: link masses, shape (m,) [kg].
+        com: distance of each link's centre of mass from its joint along the link, (m,) [m].
+        inertia_zz: rotational inertia about z through each link's centre of mass, (m,) [kg·m²].
+        q_min: lower joint limits, shape (m,) [rad].
+        q_max: upper joint limits, shape (m,) [rad].
+        radius: radius of the capsule around every link [m].
+        base_angle: world angle of the arm at q = 0 [rad]; -π/2 means along -y.
+    """
+
+    link_lengths: np.ndarray
+    masses: np.ndarray
+    com: np.ndarray
+    inertia_zz: np.ndarray
+    q_min: np.ndarray
+    q_max: np.ndarray
+    radius: float = 0.015
+    base_angle: float = -np.pi / 2
+    _lower: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        arrays = {}
+        for name in ("link_lengths", "masses", "com", "inertia_zz", "q_min", "q_max"):
+            arrays[name] = np.asarray(getattr(self, name), dtype=float).reshape(-1)
+            object.__setattr__(self, name, arrays[name])
+        m = arrays["link_lengths"].size
+        if m == 0:
+            raise ConfigError("arm.link_lengths", [], "an arm needs at least one link")
+        for name, value in arrays.items():
+            if value.size != m:
+                raise ConfigError(
+                    f"arm.{name}", value.tolist(), f"needs {m} entries, one per link"
+                )
+        for name in ("link_lengths", "masses", "inertia_zz"):
+            if np.any(arrays[name] <= 0):
+                raise ConfigError(f"arm.{name}", arrays[name].tolist(), "must be positive")
+        if np.any(arrays["com"] < 0) or np.any(arrays["com"] > arrays["link_lengths"]):
+            raise ConfigError(
+                "arm.com", arrays["com"].tolist(), "each centre of mass must lie on its link"
+            )
+        if np.any(arrays["q_min"] >= arrays["q_max"]):
+            raise ConfigError(
+                "arm.q_min", arrays["q_min"].tolist(), "must be below arm.q_max joint by joint"
+            )
+        if not self.radius > 0:
+            raise ConfigError("arm.radius", self.radius, "must be positive")
+        # _lower[i, j] = 1 when joint j moves link i (j ≤ i): link angles are cumulative sums.
+        object.__setattr__(self, "_lower", np.tril(np.ones((m, m))))
+
+    @property
+    def m(self) -> int:
+        """Number of joints."""
+        return int(self.link_lengths.size)
+
+    @property
+    def reach(self) -> float:
+        """Largest distance of the end effector from joint 0 [m]."""
+        return float(self.link_lengths.sum())
+
+    # ------------------------------------------------------------------ kinematics
+    def link_angles(self, q: np.ndarray) -> np.ndarray:
+        """World angle of each link, shape (m,) [rad]."""
+        return self.base_angle + np.cumsum(q)
+
+    def joint_positions(self, q: np.ndarray) -> np.ndarray:
+        """Positions of joints 0..m-1 and of the end effector, shape (m+1, 2) [m]."""
+        th = self.link_angles(q)
+        steps = self.link_lengths[:, None] * np.stack([np.cos(th), np.sin(th)], axis=1)
+        out = np.zeros((self.m + 1, 2))
+        np.cumsum(steps, axis=0, out=out[1:])
+        return out
+
+    def fk(self, q: np.ndarray) -> np.ndarray:
+        """End-effector position x_ee, shape (2,) [m]."""
+        return self.joint_positions(q)[-1]
+
+    def com_positions(self, q: np.ndarray) -> np.ndarray:
+        """Centre of mass of each link, shape (m, 2) [m]."""
+        p = self.joint_positions(q)
+        th = self.link_angles(q)
+        return p[:-1] + self.com[:, None] * np.stack([np.cos(th), np.sin(th)], axis=1)
+
+    def point_jacobian(self, q: np.ndarray, link: int, point: np.ndarray) -> np.ndarray:
+        """Jacobian J_c of a world point rigidly attached to ``link``, shape (2, m).
+
+        .. math:: J_c[:, i] = \\hat z \\times (x - p_i) \\;(i \\le link), \\; 0 \\text{ otherwise}
+
+        Args:
+            q: joint angles, shape (m,) [rad].
+            link: index of the link the point is attached to, 0..m-1.
+            point: world position of the point, shape (2,) [m].
+        """
+        p = self.joint_positions(q)
+        J = np.zeros((2, self.m))
+        J[:, : link + 1] = _perp(np.asarray(point, dtype=float)[None, :] - p[: link + 1]).T
+        return J
+
+    def point_jacobians(
+        self, q: np.ndarray, links: np.ndarray, points: np.ndarray
+    ) -> np.ndarray:
+        """Stacked contact Jacobians of n points, shape (n, 2, m); vectorised
+        :meth:`point_jacobian`. ``links`` has shape (n,), ``points`` (n, 2)."""
+        p = self.joint_positions(q)[:-1]  # (m, 2)
+        d = np.asarray(points, dtype=float)[:, None, :] - p[None, :, :]  # (n, m, 2)
+        J = _perp(d).transpose(0, 2, 1)  # (n, 2, m)
+        mask = np.arange(self.m)[None, :] <= np.asarray(links)[:, None]  # (n, m)
+        return J * mask[:, None, :]
+
+    def jacobian_ee(self, q: np.ndarray) -> np.ndarray:
+        """End-effector Jacobian J_ee, shape (2, m)."""
+        return self.point_jacobian(q, self.m - 1, self.fk(q))
+
+    # ------------------------------------------------------------------ dynamics
+    def _com_jacobians(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Centre-of-mass Jacobians (m, 2, m), joint positions (m+1, 2), CoMs (m, 2)."""
+        p = self.joint_positions(q)
+        th = self.link_angles(q)
+        c = p[:-1] + self.com[:, None] * np.stack([np.cos(th), np.sin(th)], axis=1)
+        d = c[:, None, :] - p[None, :-1, :]  # (link, joint, 2): c_i - p_j
+        Jv = _perp(d).transpose(0, 2, 1) * self._lower[:, None, :]
+        return Jv, p, c
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """M(q) = Σ_i m_i J_vi^T J_vi + I_i J_ωi^T J_ωi, shape (m, m) [kg·m²] (Eq. 2)."""
+        Jv, _, _ = self._com_jacobians(q)
+        M = np.einsum("i,iaj,iak->jk", self.masses, Jv, Jv)
+        Jw = self._lower  # row i: which joints turn link i
+        return M + Jw.T @ (self.inertia_zz[:, None] * Jw)
+
+    def mass_matrix_derivatives(self, q: np.ndarray) -> np.ndarray:
+        """∂M/∂q_k for every k, shape (m, m, m) indexed [k, i, j].
+
+        Uses ∂(c_l - p_j)/∂q_k = ẑ × (c_l - p_max(j,k)) for j, k ≤ l, so that
+        ∂J_vl[:, j]/∂q_k = -(c_l - p_max(j,k)).
+        """
+        m = self.m
+        Jv, p, c = self._com_jacobians(q)
+        jk = np.maximum.outer(np.arange(m), np.arange(m))  # (j, k) -> max(j, k)
+        # dJ[l, k, :, j] = -(c_l - p_max(j,k)) for j, k ≤ l.
+        d = c[:, None, None, :] - p[jk][None, :, :, :]  # (l, j, k, 2)
+        mask = (self._lower[:, :, None] * self._lower[:, None, :])[..., None]  # (l, j, k, 1)
+        dJ = -(d * mask).transpose(0, 2, 3, 1)  # (l, k, 2, j)
+        # ∂M_ij/∂q_k = Σ_l m_l (dJ_l[k]^T J_l + J_l^T dJ_l[k])_ij; the rotational part is constant.
+        A = np.einsum("l,lkai,laj->kij", self.masses, dJ, Jv)
+        return A + A.transpose(0, 2, 1)
+
+    def coriolis(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+        """C(q, q̇) from the Christoffel symbols of M, shape (m, m) [kg·m²/s] (Eq. 2).
+
+        .. math:: C_{ij} = \\sum_k \\tfrac12 (\\partial_k M_{ij} + \\partial_j M_{ik}
+                  - \\partial_i M_{jk}) \\dot q_k
+        """
+        dM = self.mass_matrix_derivatives(q)  # [k, i, j]
+        qdot = np.asarray(qdot, dtype=float)
+        term1 = np.einsum("kij,k->ij", dM, qdot)
+        term2 = np.einsum("jik,k->ij", dM, qdot)
+        term3 = np.einsum("ijk,k->ij", dM, qdot)
+        return 0.5 * (term1 + term2 - term3)
+
+    def kinetic_energy(self, q: np.ndarray, qdot: np.ndarray) -> float:
+        """½ q̇ᵀ M(q) q̇ [J]."""
+        qdot = np.asarray(qdot, dtype=float)
+        return float(0.5 * qdot @ self.mass_matrix(q) @ qdot)
+
+    def within_limits(self, q: np.ndarray) -> bool:
+        """True when every joint angle lies inside [q_min, q_max]."""
+        return bool(np.all(q >= self.q_min) and np.all(q <= self.q_max))
+
+
+def paper_arm() -> PlanarArm:
+    """The 3-link arm of the paper's ODE testbed (SPEC §1; Jain et al. 2013)."""
+    lengths = np.array([0.196, 0.334, 0.288])
+    return PlanarArm(
+        link_lengths=lengths,
+        masses=np.array([2.835, 2.3, 1.32]),
+        com=np.array([0.098, 0.167, 0.144]),
+        inertia_zz=np.array([0.011214, 0.024175, 0.010525]),
+        q_min=np.deg2rad([-150.0, -63.0, 0.0]),
+        q_max=np.deg2rad([150.0, 162.0, 159.0]),
+        radius=0.015,
+    )

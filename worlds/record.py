@@ -1,0 +1,76 @@
+"""What one trial produces: :class:`TrialRecord` (and, optionally, a per-step :class:`StepLog`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["Outcome", "TrialRecord", "StepLog"]
+
+
+class Outcome:
+    """Why a trial ended (paper §6: 2 cm success, 100 N failure, 100 s timeout)."""
+
+    SUCCESS = "success"
+    FORCE_LIMIT = "force_limit"
+    TIMEOUT = "timeout"
+    ERROR = "error"  # the trial raised; set by the campaign runner, never by the testbed
+    ALL = (SUCCESS, FORCE_LIMIT, TIMEOUT, ERROR)
+
+
+@dataclass
+class StepLog:
+    """Per control tick log, k ticks. Arrays: t (k,), q, qdot, q_eq (k, m), x_ee (k, 2),
+    dq_eq (k, m); contacts is a list of k :class:`controllers.base.Contacts`."""
+
+    t: np.ndarray
+    q: np.ndarray
+    qdot: np.ndarray
+    q_eq: np.ndarray
+    x_ee: np.ndarray
+    dq_eq: np.ndarray
+    contacts: list = field(default_factory=list)
+
+
+@dataclass
+class TrialRecord:
+    """The outcome of one reaching trial.
+
+    Attributes:
+        outcome: one of :class:`Outcome`.
+        duration: simulated time when the trial ended [s].
+        time_to_complete: ``duration`` for a success, NaN otherwise [s].
+        path_length: length of the end-effector path [m].
+        final_distance: distance from end effector to goal at the end [m].
+        force_samples: every taxel force above the noise threshold, sampled at the control
+            rate (100 Hz), in time order, shape (n_samples,) float32 [N].
+        max_force: largest taxel force seen (0 if none) [N].
+        n_steps: number of controller steps taken.
+        solver_failures: controller steps where the solver failed and q_eq was held.
+        step_times: wall time of every controller step (build + solve), shape (n_steps,) [s].
+        build_times, solve_times: its two parts, shape (n_steps,) [s].
+        wall_time: wall-clock time of the whole trial, set-up included [s].
+        physics_steps: number of physics steps simulated.
+        log: optional per-step log.
+    """
+
+    outcome: str
+    duration: float
+    time_to_complete: float
+    path_length: float
+    final_distance: float
+    force_samples: np.ndarray
+    max_force: float
+    n_steps: int
+    solver_failures: int
+    step_times: np.ndarray
+    build_times: np.ndarray
+    solve_times: np.ndarray
+    wall_time: float
+    physics_steps: int
+    log: StepLog | None = None
+
+    @property
+    def success(self) -> bool:
+        return self.outcome == Outcome.SUCCESS
