@@ -104,11 +104,10 @@ class PlanarArm:
 
     def joint_positions(self, q: np.ndarray) -> np.ndarray:
         """Positions of joints 0..m-1 and of the end effector, shape (m+1, 2) [m]."""
-        th = self.link_angles(q)
-        steps = self.link_lengths[:, None] * np.stack([np.cos(th), np.sin(th)], axis=1)
-        out = np.zeros((self.m + 1, 2))
-        np.cumsum(steps, axis=0, out=out[1:])
-        return out
+        # Complex numbers make the chain one cumulative sum (and are the fastest route).
+        z = np.zeros(self.m + 1, dtype=complex)
+        np.cumsum(self.link_lengths * np.exp(1j * self.link_angles(q)), out=z[1:])
+        return np.column_stack([z.real, z.imag])
 
     def fk(self, q: np.ndarray) -> np.ndarray:
         """End-effector position x_ee, shape (2,) [m]."""

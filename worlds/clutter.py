@@ -1,0 +1,103 @@
+"""Random clutter and goals (SPEC §1, paper §6 and Jain et al. 2013).
+
+Obstacles are vertical cylinders of radius ``r`` whose centres are uniform in a rectangle,
+at least ``spacing_radii·r`` apart, clear of the goal and of the arm in its start pose.
+Goals are uniform in an annular sector around +x from joint 0. Placement is rejection
+sampling with a fixed budget of draws, so it never loops forever.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from clutterbench.errors import PlacementError
+from worlds.arm import PlanarArm
+from worlds.params import WorldParams
+
+__all__ = ["Layout", "make_layout", "sample_goal", "sample_obstacles", "segment_distances"]
+
+
+@dataclass(frozen=True)
+class Layout:
+    """One environment: obstacle centres (n, 2) [m], their radius [m], the goal (2,) [m]."""
+
+    centers: np.ndarray
+    radius: float
+    goal: np.ndarray
+    movable: bool = False
+
+
+def segment_distances(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance of every point to every segment, shape (n_points, n_segments) [m].
+
+    ``points`` (n, 2); segment k runs from ``a[k]`` to ``b[k]``, both (s, 2).
+    """
+    ab = b - a  # (s, 2)
+    ap = points[:, None, :] - a[None, :, :]  # (n, s, 2)
+    t = np.clip(np.einsum("nsk,sk->ns", ap, ab) / np.einsum("sk,sk->s", ab, ab), 0.0, 1.0)
+    closest = a[None] + t[..., None] * ab[None]
+    return np.linalg.norm(points[:, None, :] - closest, axis=-1)
+
+
+def sample_goal(rng: np.random.Generator, params: WorldParams) -> np.ndarray:
+    """A goal uniform in r ∈ goal_r and θ ∈ goal_theta_deg (around +x), shape (2,) [m]."""
+    r = rng.uniform(*params.goal_r)
+    th = np.deg2rad(rng.uniform(*params.goal_theta_deg))
+    return np.array([r * np.cos(th), r * np.sin(th)])
+
+
+def sample_obstacles(
+    rng: np.random.Generator,
+    params: WorldParams,
+    arm: PlanarArm,
+    goal: np.ndarray,
+    q0: np.ndarray,
+) -> np.ndarray:
+    """Obstacle centres obeying every placement rule, shape (n_objects, 2) [m].
+
+    Draws candidates in batches (vectorised checks against the goal and the start pose),
+    then accepts them one by one against those already placed.
+
+    Raises:
+        PlacementError: when ``max_placement_draws`` candidates did not yield ``n_objects``.
+    """
+    n, r = params.n_objects, params.obstacle_radius
+    clear = r + arm.radius  # obstacle surface must not touch the arm or cover the goal
+    spacing = params.spacing_radii * r
+    p = arm.joint_positions(q0)
+    seg_a, seg_b = p[:-1], p[1:]
+    placed = np.zeros((n, 2))
+    count = draws = 0
+    batch = max(64, 4 * n)
+    while count < n:
+        if draws >= params.max_placement_draws:
+            raise PlacementError(
+                "world.n_objects", n, draws,
+                f"placed only {count} obstacles; lower world.n_objects or "
+                "world.spacing_radii, or widen world.region_x/region_y",
+            )
+        cand = np.column_stack(
+            [rng.uniform(*params.region_x, size=batch), rng.uniform(*params.region_y, size=batch)]
+        )
+        draws += batch
+        ok = np.linalg.norm(cand - goal, axis=1) >= clear
+        ok &= segment_distances(cand, seg_a, seg_b).min(axis=1) >= clear
+        for c in cand[ok]:
+            if count and np.min(np.sum((placed[:count] - c) ** 2, axis=1)) < spacing**2:
+                continue
+            placed[count] = c
+            count += 1
+            if count == n:
+                break
+    return placed
+
+
+def make_layout(params: WorldParams, arm: PlanarArm, seed: int) -> Layout:
+    """The environment of one trial: its goal, then its obstacles, from one seed."""
+    rng = np.random.default_rng(seed)
+    goal = sample_goal(rng, params)
+    centers = sample_obstacles(rng, params, arm, goal, params.arm.q0)
+    return Layout(centers=centers, radius=params.obstacle_radius, goal=goal,
+                  movable=params.movable)

@@ -1,0 +1,167 @@
+"""Parameters of the testbed, as plain dataclasses.
+
+These are the structured-config schemas of the ``world`` and ``task`` config groups too
+(``campaign`` registers them with Hydra), so they use only types OmegaConf understands:
+``int``, ``float``, ``bool``, ``str`` and ``list[float]``. Every ``validate`` raises
+:class:`clutterbench.errors.ConfigError` naming the offending key.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from clutterbench.errors import ConfigError
+from worlds.arm import PlanarArm
+
+__all__ = ["ArmParams", "WorldParams", "TaskParams"]
+
+
+def _pair(key: str, value: list[float]) -> tuple[float, float]:
+    if len(value) != 2 or not value[0] < value[1]:
+        raise ConfigError(key, list(value), "needs two increasing numbers [low, high]")
+    return float(value[0]), float(value[1])
+
+
+def _positive(key: str, value: float) -> None:
+    if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+        raise ConfigError(key, value, "must be a positive number")
+
+
+@dataclass
+class ArmParams:
+    """The arm: a serial planar chain (SPEC §1). Angles in degrees here, radians in code."""
+
+    link_lengths: list[float] = field(default_factory=lambda: [0.196, 0.334, 0.288])  # [m]
+    masses: list[float] = field(default_factory=lambda: [2.835, 2.3, 1.32])  # [kg]
+    com: list[float] = field(default_factory=lambda: [0.098, 0.167, 0.144])  # [m] from joint
+    inertia_zz: list[float] = field(default_factory=lambda: [0.011214, 0.024175, 0.010525])
+    q_min_deg: list[float] = field(default_factory=lambda: [-150.0, -63.0, 0.0])
+    q_max_deg: list[float] = field(default_factory=lambda: [150.0, 162.0, 159.0])
+    radius: float = 0.015  # capsule radius of every link [m]
+    q0_deg: list[float] = field(default_factory=lambda: [-50.0, 70.0, 145.0])  # start [deg]
+    Kp: list[float] = field(default_factory=lambda: [30.0, 20.0, 15.0])  # Eq. 1 [N·m/rad]
+    Kd: list[float] = field(default_factory=lambda: [15.0, 10.0, 8.0])  # Eq. 1 [N·m·s/rad]
+
+    def build(self) -> PlanarArm:
+        """The arm model; raises ConfigError for inconsistent values."""
+        m = len(self.link_lengths)
+        for name in ("q0_deg", "Kp", "Kd"):
+            v = getattr(self, name)
+            if len(v) != m:
+                raise ConfigError(f"world.arm.{name}", list(v), f"needs {m} entries")
+            if name != "q0_deg" and any(not x > 0 for x in v):
+                raise ConfigError(f"world.arm.{name}", list(v), "gains must be positive")
+        try:
+            arm = PlanarArm(
+                link_lengths=np.array(self.link_lengths),
+                masses=np.array(self.masses),
+                com=np.array(self.com),
+                inertia_zz=np.array(self.inertia_zz),
+                q_min=np.deg2rad(self.q_min_deg),
+                q_max=np.deg2rad(self.q_max_deg),
+                radius=self.radius,
+            )
+        except ConfigError as e:  # prefix the key with where it lives in the config tree
+            raise ConfigError(f"world.{e.key}", e.value, e.reason) from None
+        if not arm.within_limits(self.q0):
+            raise ConfigError("world.arm.q0_deg", list(self.q0_deg), "outside the joint limits")
+        return arm
+
+    @property
+    def q0(self) -> np.ndarray:
+        return np.deg2rad(np.asarray(self.q0_deg, dtype=float))
+
+
+@dataclass
+class WorldParams:
+    """Clutter, goals, contact and simulation rates (SPEC §1)."""
+
+    n_objects: int = 20  # number of obstacles (paper: 20 low, 80 high clutter)
+    obstacle_radius: float = 0.01  # [m]
+    region_x: list[float] = field(default_factory=lambda: [0.2, 0.8])  # obstacle centres [m]
+    region_y: list[float] = field(default_factory=lambda: [-0.6, 0.6])  # [m]
+    spacing_radii: float = 2.0  # minimum centre-to-centre distance, in obstacle radii
+    movable: bool = False  # planar sliding obstacles instead of fixed ones
+    movable_mass: float = 1.0  # [kg]
+    movable_friction: float = 2.0  # sliding friction force of a movable obstacle [N]
+    goal_r: list[float] = field(default_factory=lambda: [0.5, 0.7])  # from joint 0 [m]
+    goal_theta_deg: list[float] = field(default_factory=lambda: [-30.0, 30.0])  # about +x
+    contact_stiffness: float = 48000.0  # effective arm-object stiffness [N/m]
+    contact_damping: float = 20.0  # [N·s/m] (SPEC §7 prototype value; ODE's was ~1)
+    friction: float = 0.4  # arm-object friction coefficient
+    taxel_spacing: float = 0.01  # [m] (100 taxels per metre)
+    noise_threshold: float = 0.5  # taxel reports contact above this force [N]
+    physics_dt: float = 0.001  # impedance control and physics step [s] (1 kHz)
+    control_dt: float = 0.01  # controller period [s] (100 Hz)
+    max_placement_draws: int = 200000  # give up placing clutter after this many draws
+    arm: ArmParams = field(default_factory=ArmParams)
+
+    def validate(self) -> PlanarArm:
+        """Check every value; returns the arm model built from ``arm``."""
+        if not isinstance(self.n_objects, int) or self.n_objects < 0:
+            raise ConfigError("world.n_objects", self.n_objects, "must be a whole number ≥ 0")
+        for key in (
+            "obstacle_radius", "contact_stiffness", "taxel_spacing", "physics_dt",
+            "control_dt", "movable_mass", "spacing_radii",
+        ):
+            _positive(f"world.{key}", getattr(self, key))
+        for key in ("contact_damping", "friction", "noise_threshold", "movable_friction"):
+            v = getattr(self, key)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
+                raise ConfigError(f"world.{key}", v, "must be a number ≥ 0")
+        x0, x1 = _pair("world.region_x", self.region_x)
+        y0, y1 = _pair("world.region_y", self.region_y)
+        r0, r1 = _pair("world.goal_r", self.goal_r)
+        _pair("world.goal_theta_deg", self.goal_theta_deg)
+        ratio = self.control_dt / self.physics_dt
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise ConfigError(
+                "world.control_dt", self.control_dt,
+                f"must be a whole multiple of world.physics_dt={self.physics_dt}",
+            )
+        arm = self.arm.build()
+        if r0 <= 0:
+            raise ConfigError("world.goal_r", list(self.goal_r), "radii must be positive")
+        if r1 > arm.reach - 1e-6:
+            raise ConfigError(
+                "world.goal_r", list(self.goal_r),
+                f"goals up to {r1} m are outside the arm's reach of {arm.reach:.3f} m",
+            )
+        # Densest packing of discs of diameter s in the region (hexagonal, ~0.9069) bounds
+        # how many obstacle centres can be s apart; past that, placement cannot succeed.
+        s = self.spacing_radii * self.obstacle_radius
+        capacity = 0.9069 * (x1 - x0 + s) * (y1 - y0 + s) / (math.pi * (s / 2) ** 2)
+        if self.n_objects > capacity:
+            raise ConfigError(
+                "world.n_objects", self.n_objects,
+                f"at most about {int(capacity)} obstacles of spacing {s} m fit in "
+                f"x∈{self.region_x}, y∈{self.region_y}",
+            )
+        return arm
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per control tick."""
+        return int(round(self.control_dt / self.physics_dt))
+
+
+@dataclass
+class TaskParams:
+    """What the controller must do, and when a trial ends (paper §6)."""
+
+    f_threshold: float = 5.0  # allowed contact force, given to the controller [N]
+    success_radius: float = 0.02  # success when the end effector is this close [m]
+    max_force: float = 100.0  # failure when any taxel measures more [N]
+    timeout: float = 100.0  # failure after this much simulated time [s]
+
+    def validate(self) -> None:
+        for key in ("f_threshold", "success_radius", "max_force", "timeout"):
+            _positive(f"task.{key}", getattr(self, key))
+        if self.max_force <= self.f_threshold:
+            raise ConfigError(
+                "task.max_force", self.max_force,
+                f"must exceed task.f_threshold={self.f_threshold}",
+            )

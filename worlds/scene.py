@@ -1,0 +1,246 @@
+"""The PyBullet scene: the arm, the clutter, compliant contact and joint impedance control.
+
+One ``p.DIRECT`` client per process, connected lazily by :func:`client` inside whichever
+process runs trials (the only global state of the project). Each trial resets that
+client's world and builds it again from the parameters, which takes about a millisecond.
+
+Joint impedance control (Eq. 1), τ = K_p (q_eq − q) − K_d q̇, is applied as a joint torque
+before every physics step. (Bullet's own ``PD_CONTROL`` computes the same torque, but setting
+its targets costs about 130 µs a call, more than ten physics steps.)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet as p
+
+from worlds.arm import PlanarArm
+from worlds.clutter import Layout
+from worlds.params import WorldParams
+
+__all__ = ["client", "Scene"]
+
+_CLIENT: int | None = None
+_OBSTACLE_HEIGHT = 0.2  # [m]; the arm moves in z = 0, so any height well above 2 r works
+
+
+def client() -> int:
+    """This process's PyBullet client (connected on first use)."""
+    global _CLIENT
+    if _CLIENT is None or not p.isConnected(_CLIENT):
+        _CLIENT = p.connect(p.DIRECT)
+    return _CLIENT
+
+
+@dataclass
+class Scene:
+    """A built world in the process's client.
+
+    Attributes:
+        cid: PyBullet client id.
+        arm_id: body id of the arm; its link j is joint j's child.
+        obstacle_ids: body id of the static compound (fixed clutter) or one per movable
+            obstacle.
+        joints: joint indices of the arm, (m,).
+    """
+
+    cid: int
+    arm_id: int
+    obstacle_ids: list[int]
+    joints: list[int]
+    Kp: list[float]
+    Kd: list[float]
+
+    @staticmethod
+    def build(params: WorldParams, arm: PlanarArm, layout: Layout, cid: int | None = None) -> Scene:
+        """Reset the client's world and build arm and clutter in it."""
+        cid = client() if cid is None else cid
+        p.resetSimulation(physicsClientId=cid)
+        p.setGravity(0, 0, 0, physicsClientId=cid)  # horizontal plane: gravity does no work
+        p.setTimeStep(params.physics_dt, physicsClientId=cid)
+        p.setPhysicsEngineParameter(deterministicOverlappingPairs=1, physicsClientId=cid)
+        arm_id = _build_arm(cid, arm, params)
+        if layout.movable:
+            obstacle_ids = [
+                _build_movable(cid, c, layout.radius, params) for c in layout.centers
+            ]
+        else:
+            obstacle_ids = [_build_fixed(cid, layout.centers, layout.radius)]
+        return Scene(
+            cid=cid,
+            arm_id=arm_id,
+            obstacle_ids=[i for i in obstacle_ids if i >= 0],
+            joints=list(range(arm.m)),
+            Kp=list(map(float, params.arm.Kp)),
+            Kd=list(map(float, params.arm.Kd)),
+        )
+
+    def reset_arm(self, q: np.ndarray) -> None:
+        """Put the arm at rest at ``q`` [rad]."""
+        for j, qj in zip(self.joints, q, strict=True):
+            p.resetJointState(self.arm_id, j, float(qj), 0.0, physicsClientId=self.cid)
+
+    def step(self, q_eq: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Advance ``n`` physics steps under joint impedance control holding q_eq (Eq. 1).
+
+        The torque τ = K_p (q_eq − q) − K_d q̇ is recomputed from the joint state before
+        every physics step (1 kHz with the default step), as the paper's testbed did.
+
+        Returns:
+            q (m,) [rad] and q̇ (m,) [rad/s] after the last step.
+        """
+        arm, cid, joints = self.arm_id, self.cid, self.joints
+        qe = [float(x) for x in q_eq]
+        gains = list(zip(qe, self.Kp, self.Kd, strict=True))
+        # Plain Python floats: for three joints they are several times faster than numpy.
+        s = p.getJointStates(arm, joints, physicsClientId=cid)
+        for _ in range(n):
+            tau = [kp * (e - sj[0]) - kd * sj[1] for (e, kp, kd), sj in zip(gains, s)]
+            p.setJointMotorControlArray(arm, joints, p.TORQUE_CONTROL, forces=tau,
+                                        physicsClientId=cid)
+            p.stepSimulation(physicsClientId=cid)
+            s = p.getJointStates(arm, joints, physicsClientId=cid)
+        return np.array([x[0] for x in s]), np.array([x[1] for x in s])
+
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        """Joint angles q (m,) [rad] and rates q̇ (m,) [rad/s]."""
+        s = p.getJointStates(self.arm_id, self.joints, physicsClientId=self.cid)
+        return np.array([x[0] for x in s]), np.array([x[1] for x in s])
+
+    def contact_forces(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Contact points of the last step between arm and clutter.
+
+        Returns:
+            link (n,) of the arm link touched, point on the arm (n, 2) [m], and the force the
+            object exerts on the arm (n, 2) [N]: normal force plus both friction components.
+        """
+        pts = p.getContactPoints(bodyA=self.arm_id, physicsClientId=self.cid)
+        if not pts:
+            return np.zeros(0, dtype=int), np.zeros((0, 2)), np.zeros((0, 2))
+        a = np.array(
+            [
+                (c[3], c[5][0], c[5][1], *c[7][:2], c[9], c[10], *c[11][:2], c[12], *c[13][:2])
+                for c in pts
+            ]
+        )
+        link = a[:, 0].astype(int)
+        point = a[:, 1:3]
+        # contactNormalOnB points from the object to the arm; friction directions likewise
+        # give the force on body A (checked against the static balance in the tests).
+        force = a[:, 5:6] * a[:, 3:5] + a[:, 6:7] * a[:, 7:9] + a[:, 9:10] * a[:, 10:12]
+        return link, point, force
+
+    def obstacle_positions(self) -> np.ndarray:
+        """Centres of the movable obstacles now, shape (n, 2) [m] (empty when fixed)."""
+        out = []
+        for body in self.obstacle_ids:
+            if p.getNumJoints(body, physicsClientId=self.cid) == 2:
+                ls = p.getLinkState(body, 1, physicsClientId=self.cid)
+                out.append(ls[0][:2])
+        return np.array(out).reshape(-1, 2)
+
+
+def _build_arm(cid: int, arm: PlanarArm, params: WorldParams) -> int:
+    """A fixed-base multibody: link j is a capsule from joint j to joint j+1 along local +x."""
+    along_x = p.getQuaternionFromEuler([0.0, np.pi / 2, 0.0])  # capsules lie along local z
+    shapes = [
+        p.createCollisionShape(
+            p.GEOM_CAPSULE,
+            radius=arm.radius,
+            height=float(length),
+            collisionFramePosition=[float(length) / 2, 0.0, 0.0],
+            collisionFrameOrientation=along_x,
+            physicsClientId=cid,
+        )
+        for length in arm.link_lengths
+    ]
+    m = arm.m
+    body = p.createMultiBody(
+        baseMass=0.0,
+        baseCollisionShapeIndex=-1,
+        basePosition=[0.0, 0.0, 0.0],
+        baseOrientation=p.getQuaternionFromEuler([0.0, 0.0, arm.base_angle]),
+        linkMasses=[float(x) for x in arm.masses],
+        linkCollisionShapeIndices=shapes,
+        linkVisualShapeIndices=[-1] * m,
+        linkPositions=[[0.0, 0.0, 0.0]] + [[float(L), 0.0, 0.0] for L in arm.link_lengths[:-1]],
+        linkOrientations=[[0.0, 0.0, 0.0, 1.0]] * m,
+        linkInertialFramePositions=[[float(c), 0.0, 0.0] for c in arm.com],
+        linkInertialFrameOrientations=[[0.0, 0.0, 0.0, 1.0]] * m,
+        linkParentIndices=list(range(m)),
+        linkJointTypes=[p.JOINT_REVOLUTE] * m,
+        linkJointAxis=[[0.0, 0.0, 1.0]] * m,
+        physicsClientId=cid,
+    )
+    for j in range(m):
+        izz = float(arm.inertia_zz[j])
+        p.changeDynamics(
+            body, j,
+            linearDamping=0.0, angularDamping=0.0, jointDamping=0.0,
+            # Only I_zz acts in the plane; the other two are kept physical and non-zero.
+            localInertiaDiagonal=[izz / 10, izz, izz],
+            lateralFriction=params.friction, spinningFriction=0.0, rollingFriction=0.0,
+            restitution=0.0,
+            contactStiffness=params.contact_stiffness, contactDamping=params.contact_damping,
+            physicsClientId=cid,
+        )
+    # Bullet's default velocity motors would act as joint friction: switch them off.
+    p.setJointMotorControlArray(
+        body, list(range(m)), p.VELOCITY_CONTROL, forces=[0.0] * m, physicsClientId=cid
+    )
+    return body
+
+
+def _build_fixed(cid: int, centers: np.ndarray, radius: float) -> int:
+    """All fixed obstacles as one static compound body (≈2× faster than separate bodies)."""
+    if len(centers) == 0:
+        return -1
+    n = len(centers)
+    shape = p.createCollisionShapeArray(
+        shapeTypes=[p.GEOM_CAPSULE] * n,
+        radii=[radius] * n,
+        lengths=[_OBSTACLE_HEIGHT] * n,
+        collisionFramePositions=[[float(x), float(y), 0.0] for x, y in centers],
+        physicsClientId=cid,
+    )
+    body = p.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=shape, physicsClientId=cid)
+    # Friction combines as a product in Bullet: 1.0 here leaves the arm's coefficient.
+    p.changeDynamics(body, -1, lateralFriction=1.0, restitution=0.0, physicsClientId=cid)
+    return body
+
+
+def _build_movable(cid: int, center: np.ndarray, radius: float, params: WorldParams) -> int:
+    """A planar sliding obstacle: two prismatic joints (x, y) on a fixed base.
+
+    Sliding friction is a velocity motor with target 0 and force limit ``movable_friction``
+    on each axis (Coulomb-like, bounded per axis rather than by the norm).
+    """
+    shape = p.createCollisionShape(
+        p.GEOM_CAPSULE, radius=radius, height=_OBSTACLE_HEIGHT, physicsClientId=cid
+    )
+    body = p.createMultiBody(
+        baseMass=0.0,
+        baseCollisionShapeIndex=-1,
+        basePosition=[float(center[0]), float(center[1]), 0.0],
+        linkMasses=[1e-3, float(params.movable_mass)],
+        linkCollisionShapeIndices=[-1, shape],
+        linkVisualShapeIndices=[-1, -1],
+        linkPositions=[[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]],
+        linkOrientations=[[0.0, 0.0, 0.0, 1.0]] * 2,
+        linkInertialFramePositions=[[0.0, 0.0, 0.0]] * 2,
+        linkInertialFrameOrientations=[[0.0, 0.0, 0.0, 1.0]] * 2,
+        linkParentIndices=[0, 1],
+        linkJointTypes=[p.JOINT_PRISMATIC, p.JOINT_PRISMATIC],
+        linkJointAxis=[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+        physicsClientId=cid,
+    )
+    for j in (0, 1):
+        p.changeDynamics(body, j, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0,
+                         lateralFriction=1.0, restitution=0.0, physicsClientId=cid)
+    p.setJointMotorControlArray(
+        body, [0, 1], p.VELOCITY_CONTROL, targetVelocities=[0.0, 0.0],
+        forces=[params.movable_friction] * 2, physicsClientId=cid,
+    )
+    return body

@@ -1,0 +1,126 @@
+"""The trial loop: one reach from the start pose to a goal through one layout (paper §6).
+
+At every control tick (``control_dt``, 100 Hz by default) the loop reads the joint state and
+the tactile skin, records every taxel force above the noise threshold, checks the ending
+rules (success within ``success_radius`` of the goal; failure when a taxel measures more
+than ``max_force``, or at ``timeout``), asks the controller for Δq_eq and advances the
+physics ``substeps`` steps with q_eq held.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from controllers.base import Controller, Observation
+from worlds.arm import PlanarArm
+from worlds.clutter import Layout
+from worlds.params import TaskParams, WorldParams
+from worlds.record import Outcome, StepLog, TrialRecord
+from worlds.scene import Scene
+from worlds.taxels import TaxelSkin
+
+__all__ = ["run_trial"]
+
+
+def run_trial(
+    world: WorldParams,
+    task: TaskParams,
+    layout: Layout,
+    controller: Controller,
+    *,
+    arm: PlanarArm | None = None,
+    log: bool = False,
+) -> TrialRecord:
+    """Run one trial in this process's PyBullet client and return its record.
+
+    Args:
+        world, task: validated parameters (see :mod:`worlds.params`).
+        layout: obstacles and goal (see :func:`worlds.clutter.make_layout`).
+        controller: any :class:`controllers.base.Controller`; it is reset first.
+        arm: the arm model, when the caller already built it from ``world.arm``.
+        log: keep a per-tick :class:`StepLog` in the record.
+    """
+    wall0 = time.perf_counter()
+    arm = world.arm.build() if arm is None else arm
+    skin = TaxelSkin.build(arm, world.taxel_spacing, world.noise_threshold)
+    scene = Scene.build(world, arm, layout)
+    q_eq = world.arm.q0.copy()
+    scene.reset_arm(q_eq)
+    q, qdot = scene.state()
+    controller.reset()
+
+    n_max = int(np.floor(task.timeout / world.control_dt + 1e-9))
+    substeps = world.substeps
+    goal = np.asarray(layout.goal, dtype=float)
+    samples: list[np.ndarray] = []
+    step_t, build_t, solve_t = (np.zeros(n_max) for _ in range(3))
+    failures = 0
+    path = 0.0
+    x_prev = arm.fk(q_eq)
+    logs: dict[str, list] = {k: [] for k in ("t", "q", "qdot", "q_eq", "x_ee", "dq_eq", "c")}
+    outcome = Outcome.TIMEOUT
+    k = 0
+    max_force = 0.0
+    while True:
+        t = k * world.control_dt
+        x_ee = arm.fk(q)
+        path += float(np.hypot(*(x_ee - x_prev)))
+        x_prev = x_ee
+        reading, contacts = skin.measure(arm, q, *scene.contact_forces())
+        if len(contacts):
+            samples.append(contacts.force.astype(np.float32))
+            max_force = max(max_force, float(contacts.force.max()))
+        if np.hypot(*(x_ee - goal)) < task.success_radius:
+            outcome = Outcome.SUCCESS
+            break
+        if reading.size and reading.max() > task.max_force:
+            outcome = Outcome.FORCE_LIMIT
+            break
+        if k >= n_max:
+            break
+        obs = Observation(t=t, q=q, qdot=qdot, q_eq=q_eq.copy(), x_ee=x_ee, goal=goal,
+                          contacts=contacts)
+        c0 = time.perf_counter()
+        cmd = controller.step(obs)
+        step_t[k] = time.perf_counter() - c0
+        build_t[k], solve_t[k] = cmd.build_time, cmd.solve_time
+        if not cmd.solved:
+            failures += 1
+        else:
+            q_eq = q_eq + cmd.dq_eq
+        if log:
+            for key, v in zip(logs, (t, q, qdot, obs.q_eq, x_ee, cmd.dq_eq, contacts),
+                              strict=True):
+                logs[key].append(v)
+        q, qdot = scene.step(q_eq, substeps)
+        k += 1
+
+    duration = k * world.control_dt
+    step_log = None
+    if log:
+        step_log = StepLog(
+            t=np.array(logs["t"]), q=np.array(logs["q"]).reshape(-1, arm.m),
+            qdot=np.array(logs["qdot"]).reshape(-1, arm.m),
+            q_eq=np.array(logs["q_eq"]).reshape(-1, arm.m),
+            x_ee=np.array(logs["x_ee"]).reshape(-1, 2),
+            dq_eq=np.array(logs["dq_eq"]).reshape(-1, arm.m), contacts=logs["c"],
+        )
+    return TrialRecord(
+        outcome=outcome,
+        duration=duration,
+        time_to_complete=duration if outcome == Outcome.SUCCESS else float("nan"),
+        path_length=path,
+        final_distance=float(np.hypot(*(x_prev - goal))),
+        force_samples=np.concatenate(samples) if samples else np.zeros(0, np.float32),
+        max_force=max_force,
+        n_steps=k,
+        solver_failures=failures,
+        step_times=step_t[:k].copy(),
+        build_times=build_t[:k].copy(),
+        solve_times=solve_t[:k].copy(),
+        wall_time=time.perf_counter() - wall0,
+        physics_steps=k * substeps,
+        log=step_log,
+    )
