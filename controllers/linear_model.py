@@ -174,6 +174,7 @@ def linearise(
     K_d: np.ndarray,
     k_c: float,
     dt_d: float,
+    x_ee: np.ndarray | None = None,
 ) -> LinearModel:
     """Build the discrete linear model at the state (q, q̇) with the given contacts.
 
@@ -184,12 +185,23 @@ def linearise(
         K_p, K_d: joint stiffness [N·m/rad] and damping [N·m·s/rad], (m, m).
         k_c: contact stiffness of the model springs [N/m].
         dt_d: discretisation step Δt_d [s].
+        x_ee: end-effector position fk(q) when the caller knows it, (2,) [m]; J_ee then comes
+            from the same (vectorised) ``point_jacobians`` call as the contact Jacobians.
     """
     q = np.asarray(q, dtype=float)
     qdot = np.asarray(qdot, dtype=float)
     M = arm.mass_matrix(q)
     C = arm.coriolis(q, qdot)
-    J_c = arm.point_jacobians(q, contacts.link, contacts.point)
+    n = len(contacts)
+    if x_ee is None:
+        J_c = arm.point_jacobians(q, contacts.link, contacts.point)
+        J_ee = arm.jacobian_ee(q)
+    else:
+        # The end effector is a point on the last link: one call serves it and the contacts.
+        links = np.append(np.asarray(contacts.link, dtype=int), arm.m - 1)
+        points = np.vstack([np.reshape(contacts.point, (n, 2)), np.reshape(x_ee, (1, 2))])
+        J_all = arm.point_jacobians(q, links, points)
+        J_c, J_ee = J_all[:n], J_all[n]
     A, B, tau_c0, _ = continuous_model(
         M, C, K_p, K_d, J_c, contacts.normal, contacts.force, k_c
     )
@@ -200,7 +212,7 @@ def linearise(
         A=A,
         B=B,
         M=M,
-        J_ee=arm.jacobian_ee(q),
+        J_ee=J_ee,
         f_rows=contact_rows(J_c, contacts.normal, k_c),
         forces=np.asarray(contacts.force, dtype=float),
         tau_c0=tau_c0,

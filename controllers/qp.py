@@ -35,22 +35,26 @@ class CscPattern:
     keeps explicit zeros there.
     """
 
-    def __init__(self, mask: np.ndarray) -> None:
+    def __init__(self, mask: np.ndarray, shape: tuple[int, int] | None = None) -> None:
+        """``mask`` marks the entries; ``shape`` (≥ mask.shape) pads the matrix with empty
+        rows and columns beyond the mask, e.g. the slack columns of a Hessian."""
         mask = np.asarray(mask, dtype=bool)
-        self.shape = mask.shape
+        self.shape = tuple(shape) if shape is not None else mask.shape
         cols, rows = np.nonzero(mask.T)  # column-major order
         self.rows = rows.astype(np.int32)
         self.cols = cols.astype(np.int32)
-        self.indptr = np.zeros(mask.shape[1] + 1, dtype=np.int32)
-        np.cumsum(np.bincount(cols, minlength=mask.shape[1]), out=self.indptr[1:])
-        self._flat = (self.rows.astype(np.intp) * mask.shape[1] + self.cols).astype(np.intp)
+        self.indptr = np.full(self.shape[1] + 1, rows.size, dtype=np.int32)
+        self.indptr[0] = 0
+        counts = np.bincount(cols, minlength=mask.shape[1])
+        np.cumsum(counts, out=self.indptr[1 : mask.shape[1] + 1])
+        self._flat = rows.astype(np.intp) * mask.shape[1] + cols
 
     @property
     def nnz(self) -> int:
         return int(self.rows.size)
 
     def gather(self, dense: np.ndarray) -> np.ndarray:
-        """Entries of ``dense`` (shape ``self.shape``) on the pattern, in CSC order."""
+        """Entries of ``dense`` (the mask's shape) on the pattern, in CSC order."""
         return dense.reshape(-1)[self._flat]
 
     def matrix(self, data: np.ndarray) -> sp.csc_matrix:

@@ -1,0 +1,348 @@
+"""Dynamic MPC (Killpack et al. 2016, §3.4, Eqs. 26-35), solved with piqp.
+
+Over a horizon of N = H_u + H_y + 1 steps of Δt_d the controller chooses Δq_eq[0..H_u]
+(Δq_eq[k] = 0 for k > H_u) to
+
+.. math::
+
+    \\min\\; α‖Δx_{des} - J_{ee}(q[N] - q[0])‖² + β \\sum_{k=0}^{H_u}\\sum_i
+    \\max(f_i[k+1] - f_{thr}, 0) + ζ \\sum_{k=0}^{H_u}\\sum_i \\max(|f_i[k+1] - f_i[k]|
+    - Δf_{rate}, 0) + μ \\sum_{k=0}^{H_u} ‖Δq_{eq}[k]‖²
+
+with f_i[k] = f_i + k_c n̂ᵢᵀJ_ci(q[k] − q[0]) and subject to the linear model of Eq. 30
+(:mod:`controllers.linear_model`), q_min ≤ q[k+1] ≤ q_max, |Δq_eq[k]| ≤ Δq_max and
+|2 M q̇[k+1]| ≤ d_impact f_thr Δt_impact for k = 0..N−1.
+
+The QP is *condensed*: the states are affine in u = [Δq_eq[0]; …; Δq_eq[H_u]],
+``x[k+1] = x_free[k+1] + Γ[k] u``, so its variables are u and the hinge slacks only
+(s for Eq. 27, t for Eq. 28, both ≥ 0 with linear cost β, ζ). With this sign convention
+(f_thr − f_i on the right-hand side) every slack is in newtons, the same scale as the
+force rows, which keeps piqp's equilibration well conditioned.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import numpy as np
+
+from clutterbench.errors import ConfigError
+from controllers.base import ArmModel, Command, Controller, Observation
+from controllers.linear_model import LinearModel, linearise
+from controllers.qp import CscPattern, solve_sparse
+
+__all__ = ["DynamicMPC", "DynamicMPCParams", "Prediction", "check_fields", "gains", "param"]
+
+#: Dotted prefix of controller parameters in the configuration (conf/controller/*.yaml).
+PREFIX = "controller.params"
+
+
+# ---------------------------------------------------------------- parameter helpers
+# (shared with quasistatic_mpc and registry; they belong to no single controller)
+def param(default: Any, lo: float = -math.inf, hi: float = math.inf, *, lo_open: bool = False,
+          kind: type = float) -> Any:
+    """A dataclass field with its accepted range [lo, hi] (or (lo, hi] when ``lo_open``)
+    and kind (float, int, or list of floats), read by :func:`check_fields`."""
+    meta = {"lo": lo, "hi": hi, "lo_open": lo_open, "kind": kind}
+    if isinstance(default, list):
+        return field(default_factory=lambda: list(default), metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+def _number(key: str, value: Any, kind: type) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.number):
+        raise ConfigError(key, value, f"must be a number ({kind.__name__})")
+    if kind is int and float(value) != int(value):
+        raise ConfigError(key, value, "must be an integer")
+    if not math.isfinite(float(value)):
+        raise ConfigError(key, value, "must be finite")
+    return int(value) if kind is int else float(value)
+
+
+def check_fields(params: Any, prefix: str = PREFIX) -> None:
+    """Coerce and range-check every field declared with :func:`param`, in place.
+
+    Raises:
+        ConfigError: naming ``<prefix>.<field>`` for a wrong type or an out-of-range value.
+    """
+    for f in fields(params):
+        if "kind" not in f.metadata:
+            continue
+        meta, key, value = f.metadata, f"{prefix}.{f.name}", getattr(params, f.name)
+        if meta["kind"] is list:
+            if isinstance(value, str | bytes) or not hasattr(value, "__len__"):
+                raise ConfigError(key, value, "must be a list of numbers, one per joint")
+            value = [_number(key, v, float) for v in value]
+        else:
+            value = _number(key, value, meta["kind"])
+        for v in value if isinstance(value, list) else [value]:
+            low_bad = v <= meta["lo"] if meta["lo_open"] else v < meta["lo"]
+            if low_bad or v > meta["hi"]:
+                op = ">" if meta["lo_open"] else "≥"
+                raise ConfigError(key, value, f"must be {op} {meta['lo']} and ≤ {meta['hi']}")
+        setattr(params, f.name, value)
+
+
+def gains(params: Any, m: int, prefix: str = PREFIX) -> tuple[np.ndarray, np.ndarray]:
+    """K_p = diag(params.Kp) [N·m/rad] and K_d = diag(params.Kd) [N·m·s/rad], (m, m)."""
+    for name in ("Kp", "Kd"):
+        if len(getattr(params, name)) != m:
+            raise ConfigError(f"{prefix}.{name}", getattr(params, name),
+                              f"needs {m} entries, one per joint of the arm")
+    return np.diag(np.asarray(params.Kp, float)), np.diag(np.asarray(params.Kd, float))
+
+#: Smallest impact duration Δt_impact [s]: a + b·f_thr turns negative for large thresholds
+#: when b < 0, which would make Eq. 35 infeasible for any motion.
+IMPACT_DT_MIN = 0.01
+
+
+@dataclass
+class DynamicMPCParams:
+    """Parameters of :class:`DynamicMPC` (paper §3.4 and SPEC §3).
+
+    Defaults are the original simulation values except Δq_max = 0.1 rad (SPEC §7).
+    Out-of-range values raise :class:`~clutterbench.errors.ConfigError` at construction.
+
+    Attributes:
+        alpha: weight α of the end-effector term, Eq. 26 [1/m²].
+        beta: weight β of the force-above-threshold hinge, Eq. 27 [1/N].
+        zeta: weight ζ of the force-rate hinge, Eq. 28 [1/N].
+        mu: weight μ of the control effort, Eq. 29 [1/rad²].
+        waypoint: waypoint step size for Δx_des, Eq. 26 [m].
+        dq_max: bound Δq_max,eq on each |Δq_eq[k]| entry, Eq. 34 [rad].
+        df_rate: allowed force change per step Δf_rate, Eq. 28 [N].
+        impact_dt_a: intercept a of Δt_impact = a + b·f_thr, Eq. 35 [s].
+        impact_dt_b: slope b of Δt_impact, Eq. 35 [s/N].
+        d_impact: moment arm d_impact, Eq. 22/35 [m].
+        k_c: model contact stiffness k_c, Eq. 4 [N/m].
+        H_u: last step with free control effort, Eqs. 26-34.
+        H_y: steps after H_u with Δq_eq = 0.
+        Kp: joint stiffness diagonal K_p, Eq. 1 [N·m/rad].
+        Kd: joint damping diagonal K_d, Eq. 1 [N·m·s/rad].
+        dt_d: model discretisation step Δt_d, Eqs. 18-19 [s].
+    """
+
+    alpha: float = param(239.0, lo=0.0)
+    beta: float = param(255.0, lo=0.0)
+    zeta: float = param(0.743, lo=0.0)
+    mu: float = param(15.0, lo=0.0, lo_open=True)  # μ > 0 keeps the QP strictly convex
+    waypoint: float = param(0.015, lo=0.0, lo_open=True)
+    dq_max: float = param(0.1, lo=0.0, lo_open=True)
+    df_rate: float = param(35.0, lo=0.0)
+    impact_dt_a: float = param(0.825)
+    impact_dt_b: float = param(-0.025)
+    d_impact: float = param(0.02, lo=0.0, lo_open=True)
+    k_c: float = param(48000.0, lo=0.0)
+    H_u: int = param(4, lo=0, kind=int)
+    H_y: int = param(1, lo=0, kind=int)
+    Kp: list[float] = param([30.0, 20.0, 15.0], lo=0.0, lo_open=True, kind=list)
+    Kd: list[float] = param([15.0, 10.0, 8.0], lo=0.0, kind=list)
+    dt_d: float = param(0.01, lo=0.0, lo_open=True)
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """The linear model's prediction for the last solved step (paper §5, Figs. 8-11).
+
+    Attributes:
+        q: predicted joint angles q[1..N], (N, m) [rad].
+        qdot: predicted joint rates q̇[1..N], (N, m) [rad/s].
+        dq_eq: the full control sequence Δq_eq[0..N−1] (zeros after H_u), (N, m) [rad].
+        q_eq: equilibrium angles applied during each step, q_eq[k+1], (N, m) [rad].
+        forces: predicted normal forces f_i[1..N] of the model contacts, (N, n) [N].
+        model: the linear model the prediction came from.
+    """
+
+    q: np.ndarray
+    qdot: np.ndarray
+    dq_eq: np.ndarray
+    q_eq: np.ndarray
+    forces: np.ndarray
+    model: LinearModel
+
+
+@dataclass
+class _Structure:
+    """QP index data that depends only on the contact count n (cached per n)."""
+
+    G: CscPattern  # full constraint pattern (rows, nz)
+    G_u: CscPattern  # its first nU columns: the Δq_eq block
+    slack_data: np.ndarray  # constant ±1 entries of the slack columns, CSC order
+    P: CscPattern  # upper triangle of the Δq_eq block
+    n_rows: int
+    nz: int
+    cache: dict = field(default_factory=dict)
+
+
+class DynamicMPC(Controller):
+    """Dynamic MPC of Eqs. 26-35; see the module docstring for the optimisation problem.
+
+    Args:
+        arm: arm model giving M, C and the Jacobians.
+        f_threshold: the task's contact force threshold f_thr [N].
+        dt: control period [s] (the model step is ``params.dt_d``).
+        params: controller parameters; the defaults are the paper's original values.
+
+    After each solved step :attr:`last_prediction` holds the predicted trajectory.
+    """
+
+    name = "dynamic_mpc"
+
+    def __init__(
+        self,
+        arm: ArmModel,
+        f_threshold: float,
+        dt: float,
+        params: DynamicMPCParams | None = None,
+    ) -> None:
+        super().__init__(arm, f_threshold, dt)
+        self.params = params or DynamicMPCParams()
+        self.K_p, self.K_d = gains(self.params, arm.m)
+        p = self.params
+        self.impact_dt = max(p.impact_dt_a + p.impact_dt_b * self.f_threshold, IMPACT_DT_MIN)
+        #: Bound on every entry of 2 M q̇[k+1] (Eq. 35) [N·m·s].
+        self.impulse_max = p.d_impact * self.f_threshold * self.impact_dt
+        self.N = p.H_u + p.H_y + 1
+        self.nu = p.H_u + 1
+        N, nu = self.N, self.nu
+        # Γ[k] block j is Φ[k−j] for j ≤ min(k, H_u): index arrays for one fancy gather.
+        k, j = np.meshgrid(np.arange(N), np.arange(nu), indexing="ij")
+        self._phi_idx = np.clip(k - j, 0, None)
+        self._phi_mask = (j <= k)[:, :, None, None]
+        self._structures: dict[int, _Structure] = {}
+        self.last_prediction: Prediction | None = None
+        self.n_failures = 0
+
+    def reset(self) -> None:
+        self.last_prediction = None
+        self.n_failures = 0
+
+    # ------------------------------------------------------------------ QP structure
+    def _structure(self, n: int) -> _Structure:
+        """Row layout: [q limits (N·m); impulse (N·m); Eq. 27 (nu·n); Eq. 28 upper (nu·n);
+        Eq. 28 lower (nu·n)]; variables: [u (nu·m); s (nu·n); t (nu·n)]."""
+        if n in self._structures:
+            return self._structures[n]
+        m, N, nu = self.arm.m, self.N, self.nu
+        nU, nf = nu * m, nu * n
+        n_rows, nz = 2 * N * m + 3 * nf, nU + 2 * nf
+        step = np.concatenate(
+            [np.repeat(np.arange(N), m), np.repeat(np.arange(N), m)]
+            + [np.repeat(np.arange(nu), n)] * 3
+        )
+        causal = np.arange(nU)[None, :] // m <= step[:, None]  # Δq_eq[j] acts from step j on
+        mask = np.zeros((n_rows, nz), dtype=bool)
+        mask[:, :nU] = causal
+        r0 = 2 * N * m
+        f = np.arange(nf)
+        mask[r0 + f, nU + f] = True  # f_i[k+1] − s ≤ f_thr
+        mask[r0 + nf + f, nU + nf + f] = True  # Δf − t ≤ Δf_rate
+        mask[r0 + 2 * nf + f, nU + nf + f] = True  # Δf + t ≥ −Δf_rate
+        slack = np.concatenate([-np.ones(nf), np.tile([-1.0, 1.0], nf)])
+        s = _Structure(
+            G=CscPattern(mask),
+            G_u=CscPattern(causal),
+            slack_data=slack,
+            P=CscPattern(np.triu(np.ones((nU, nU), dtype=bool)), shape=(nz, nz)),
+            n_rows=n_rows,
+            nz=nz,
+        )
+        self._structures[n] = s
+        return s
+
+    # ------------------------------------------------------------------ condensing
+    def _condense(self, lm: LinearModel, q_eq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Free response x_free[0..N] (N+1, 2m) and Γ (N, 2m, nu·m) with
+        x[k+1] = x_free[k+1] + Γ[k] u: Eq. 30 unrolled with inputs
+        q_eq[k+1] = q_eq[0] + Σ_{j≤k} Δq_eq[j]."""
+        m, N = lm.m, self.N
+        B_q = lm.B_d[:, :m]
+        w = B_q @ q_eq + lm.drift()
+        x_free = np.empty((N + 1, 2 * m))
+        x_free[0] = lm.x0
+        Phi = np.empty((N, 2 * m, m))  # Φ_i = Σ_{l≤i} A_d^l B_q
+        Phi[0] = B_q
+        for i in range(N):
+            x_free[i + 1] = lm.A_d @ x_free[i] + w
+            if i:
+                Phi[i] = lm.A_d @ Phi[i - 1] + B_q
+        Gam = Phi[self._phi_idx] * self._phi_mask  # (N, nu, 2m, m)
+        return x_free, Gam.transpose(0, 2, 1, 3).reshape(N, 2 * m, self.nu * m)
+
+    # ------------------------------------------------------------------ step
+    def step(self, obs: Observation) -> Command:
+        t0 = time.perf_counter()
+        p, arm = self.params, self.arm
+        m, N, nu = arm.m, self.N, self.nu
+        q0 = np.asarray(obs.q, dtype=float)
+        q_eq = np.asarray(obs.q_eq, dtype=float)
+        lm = linearise(arm, q0, obs.qdot, obs.contacts, self.K_p, self.K_d, p.k_c, p.dt_d,
+                       x_ee=obs.x_ee)
+        n = lm.forces.size
+        st = self._structure(n)
+        x_free, Gam = self._condense(lm, q_eq)
+        qd_f, q_f = x_free[:, :m], x_free[:, m:]
+        G_v, G_q = Gam[:, :m], Gam[:, m:]  # (N, m, nU)
+        F = lm.f_rows  # (n, m) [N/rad]
+
+        # Cost (Eqs. 26, 29): ½uᵀPu + cᵀu with P = 2(α TᵀT + μI), T = J_ee Γ_q[N−1].
+        T = lm.J_ee @ G_q[-1]
+        e_x = self.waypoint(obs.x_ee, obs.goal, p.waypoint) - lm.J_ee @ (q_f[-1] - q0)
+        P_u = 2.0 * p.alpha * (T.T @ T)
+        P_u[np.diag_indices_from(P_u)] += 2.0 * p.mu
+        c = np.concatenate([-2.0 * p.alpha * (T.T @ e_x), np.full(nu * n, p.beta),
+                            np.full(nu * n, p.zeta)])
+
+        # Constraint rows on u; the slack columns carry constant ±1.
+        dG = G_q[:nu] - np.concatenate([np.zeros((1, m, nu * m)), G_q[: nu - 1]])
+        G_rows = np.concatenate([
+            G_q.reshape(N * m, nu * m),
+            (2.0 * lm.M @ G_v).reshape(N * m, nu * m),
+            (F @ G_q[:nu]).reshape(nu * n, nu * m),
+            np.tile((F @ dG).reshape(nu * n, nu * m), (2, 1)),
+        ])
+        f_free = (q_f[1 : nu + 1] - q0) @ F.T  # predicted force change without Δq_eq (nu, n)
+        df_free = (q_f[1 : nu + 1] - q_f[:nu]) @ F.T
+        imp_free = (qd_f[1:] @ lm.M.T * 2.0).reshape(-1)
+        big = np.full(nu * n, np.inf)
+        h_l = np.concatenate([
+            (arm.q_min - q_f[1:]).reshape(-1),
+            -self.impulse_max - imp_free,
+            -big,
+            -big,
+            (-p.df_rate - df_free).reshape(-1),
+        ])
+        h_u = np.concatenate([
+            (arm.q_max - q_f[1:]).reshape(-1),
+            self.impulse_max - imp_free,
+            (self.f_threshold - lm.forces - f_free).reshape(-1),
+            (p.df_rate - df_free).reshape(-1),
+            big,
+        ])
+        x_l = np.concatenate([np.full(nu * m, -p.dq_max), np.zeros(2 * nu * n)])
+        x_u = np.concatenate([np.full(nu * m, p.dq_max), np.full(2 * nu * n, np.inf)])
+        G = st.G.matrix(np.concatenate([st.G_u.gather(G_rows), st.slack_data]))
+        P = st.P.matrix(st.P.gather(P_u))
+        build_time = time.perf_counter() - t0
+
+        sol = solve_sparse(P, c, G, h_l, h_u, x_l, x_u)
+        if not sol.solved:
+            self.n_failures += 1
+            self.last_prediction = None
+            return Command(dq_eq=np.zeros(m), build_time=build_time,
+                           solve_time=sol.solve_time, solved=False, status=sol.status)
+        u = sol.x[: nu * m]
+        x = x_free[1:] + Gam @ u
+        dq = np.zeros((N, m))
+        dq[:nu] = u.reshape(nu, m)
+        self.last_prediction = Prediction(
+            q=x[:, m:], qdot=x[:, :m], dq_eq=dq, q_eq=q_eq + np.cumsum(dq, axis=0),
+            forces=lm.predicted_forces(x[:, m:]), model=lm,
+        )
+        return Command(dq_eq=dq[0].copy(), build_time=build_time, solve_time=sol.solve_time)

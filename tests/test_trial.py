@@ -1,0 +1,78 @@
+"""The trial loop: ending rules, records, determinism (baseline controller)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from controllers.naive import NaiveController
+from worlds.clutter import Layout, make_layout
+from worlds.params import TaskParams, WorldParams
+from worlds.record import Outcome
+from worlds.trial import run_trial
+
+
+def _run(world, task, layout, **kw):
+    arm = world.validate()
+    return run_trial(world, task, layout, NaiveController(arm, task.f_threshold,
+                                                          world.control_dt), arm=arm, **kw)
+
+
+def test_free_space_reach_succeeds_within_two_centimetres():
+    world, task = WorldParams(n_objects=0), TaskParams()
+    goal = np.array([0.6, 0.0])
+    rec = _run(world, task, Layout(np.zeros((0, 2)), 0.01, goal), log=True)
+    assert rec.outcome == Outcome.SUCCESS
+    assert rec.final_distance < task.success_radius
+    assert rec.time_to_complete == rec.duration == pytest.approx(rec.n_steps * 0.01)
+    assert rec.force_samples.size == 0 and rec.max_force == 0.0
+    # Path length at least the straight-line distance, and consistent with the log.
+    x0 = world.validate().fk(world.arm.q0)
+    assert rec.path_length >= np.linalg.norm(goal - x0) - task.success_radius
+    steps = np.linalg.norm(np.diff(rec.log.x_ee, axis=0), axis=1).sum()
+    assert rec.path_length == pytest.approx(steps, rel=0.05)
+    assert rec.physics_steps == 10 * rec.n_steps
+    assert rec.step_times.shape == (rec.n_steps,)
+
+
+def test_timeout_ends_the_trial_at_the_configured_time():
+    world, task = WorldParams(n_objects=0), TaskParams(timeout=0.5)
+    rec = _run(world, task, Layout(np.zeros((0, 2)), 0.01, np.array([0.6, 0.0])))
+    assert rec.outcome == Outcome.TIMEOUT
+    assert rec.duration == pytest.approx(0.5)
+    assert np.isnan(rec.time_to_complete)
+
+
+def test_ignoring_contact_hits_the_force_limit_and_samples_are_recorded():
+    world, task = WorldParams(n_objects=20), TaskParams(max_force=30.0)
+    arm = world.validate()
+    # Seed 1 is a layout where the straight-line reach runs into an obstacle.
+    rec = _run(world, task, make_layout(world, arm, 1))
+    assert rec.outcome == Outcome.FORCE_LIMIT
+    assert 30.0 < rec.max_force < 45.0  # just past the limit at 100 Hz sampling
+    assert rec.force_samples.dtype == np.float32
+    assert rec.force_samples.min() > world.noise_threshold
+    assert rec.max_force == pytest.approx(float(rec.force_samples.max()))
+
+
+def test_same_seed_gives_identical_record():
+    world, task = WorldParams(n_objects=80), TaskParams()
+    arm = world.validate()
+    a = _run(world, task, make_layout(world, arm, 2), log=True)
+    b = _run(world, task, make_layout(world, arm, 2), log=True)
+    assert a.outcome == b.outcome and a.duration == b.duration
+    np.testing.assert_array_equal(a.force_samples, b.force_samples)
+    np.testing.assert_array_equal(a.log.q, b.log.q)
+    assert a.path_length == b.path_length and a.max_force == b.max_force
+
+
+def test_movable_obstacles_get_pushed_aside():
+    world = WorldParams(n_objects=0, movable=True)
+    arm = world.validate()
+    x0 = arm.fk(world.arm.q0)
+    goal = np.array([0.6, 0.0])
+    # One movable obstacle right on the straight path to the goal.
+    mid = x0 + 0.5 * (goal - x0)
+    rec = _run(world, TaskParams(), Layout(mid[None], 0.01, goal, movable=True))
+    assert rec.max_force > world.noise_threshold  # it was touched
+    assert rec.outcome != Outcome.ERROR

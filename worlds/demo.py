@@ -1,0 +1,50 @@
+"""``clutter-trial``: run one trial, print its outcome, write a picture.
+
+The smallest end-to-end check of an installation::
+
+    clutter-trial --objects 20 --seed 3 --controller naive --out trial.png
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from worlds.clutter import make_layout
+from worlds.params import TaskParams, WorldParams
+from worlds.picture import save_trial_picture
+from worlds.taxels import TaxelSkin
+from worlds.trial import run_trial
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="clutter-trial", description=__doc__.splitlines()[0])
+    ap.add_argument("--objects", type=int, default=20, help="number of obstacles")
+    ap.add_argument("--seed", type=int, default=0, help="layout and goal seed")
+    ap.add_argument("--threshold", type=float, default=5.0, help="force threshold [N]")
+    ap.add_argument("--controller", default="naive", help="controller name")
+    ap.add_argument("--out", default="trial.png", help="PNG to write")
+    args = ap.parse_args(argv)
+
+    from controllers.registry import make_controller  # registry grows with the controllers
+
+    world = WorldParams(n_objects=args.objects)
+    task = TaskParams(f_threshold=args.threshold)
+    arm = world.validate()
+    task.validate()
+    layout = make_layout(world, arm, args.seed)
+    controller = make_controller(args.controller, {}, arm, task.f_threshold, world.control_dt)
+    rec = run_trial(world, task, layout, controller, arm=arm, log=True)
+    print(
+        f"{args.controller} | {args.objects} objects | seed {args.seed} | "
+        f"{rec.outcome} in {rec.duration:.2f} s | max force {rec.max_force:.1f} N | "
+        f"{rec.force_samples.size} force samples | {rec.solver_failures} solver failures | "
+        f"real-time factor {rec.duration / rec.wall_time:.0f}×"
+    )
+    out = save_trial_picture(args.out, arm, layout, rec, q0=world.arm.q0,
+                             skin=TaxelSkin.build(arm, world.taxel_spacing))
+    print(f"picture: {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,97 @@
+"""Pictures of a world and of a trial in the manner of the paper's Fig. 5 (matplotlib, PNG)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # files only; never needs a display
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Circle  # noqa: E402
+
+from controllers.base import Contacts  # noqa: E402
+from worlds.arm import PlanarArm  # noqa: E402
+from worlds.clutter import Layout  # noqa: E402
+from worlds.record import TrialRecord  # noqa: E402
+from worlds.taxels import TaxelSkin  # noqa: E402
+
+__all__ = ["draw_world", "save_trial_picture"]
+
+_FORCE_SCALE = 0.01  # arrow length per newton [m/N]
+
+
+def draw_world(
+    ax: plt.Axes,
+    arm: PlanarArm,
+    layout: Layout,
+    q: np.ndarray,
+    *,
+    contacts: Contacts | None = None,
+    skin: TaxelSkin | None = None,
+    path: np.ndarray | None = None,
+    obstacles: np.ndarray | None = None,
+    alpha: float = 1.0,
+) -> None:
+    """Draw obstacles (red), goal (cyan), the arm at ``q`` with its taxels (orange), the
+    normal taxel forces as red arrows and the end-effector path (grey)."""
+    centers = layout.centers if obstacles is None else obstacles
+    for c in centers:
+        ax.add_patch(Circle(c, layout.radius, color="tab:red", alpha=0.8, lw=0))
+    ax.add_patch(Circle(layout.goal, 0.02, color="c", alpha=0.6, lw=0))
+    ax.plot(*layout.goal, "c*", ms=10)
+    if path is not None and len(path):
+        ax.plot(path[:, 0], path[:, 1], color="0.5", lw=1, label="end-effector path")
+    P = arm.joint_positions(q)
+    ax.plot(P[:, 0], P[:, 1], "-", color="tab:blue", lw=2 * 72 * arm.radius / 0.15,
+            solid_capstyle="round", alpha=0.35 * alpha)
+    ax.plot(P[:, 0], P[:, 1], "o-", color="tab:blue", lw=1.5, ms=4, alpha=alpha)
+    if skin is not None:
+        pos, _ = skin.frames(arm, q)
+        ax.plot(pos[:, 0], pos[:, 1], ".", color="tab:orange", ms=1.5, alpha=alpha)
+    if contacts is not None and len(contacts):
+        f = -contacts.force[:, None] * contacts.normal * _FORCE_SCALE
+        ax.quiver(contacts.point[:, 0] - f[:, 0], contacts.point[:, 1] - f[:, 1],
+                  f[:, 0], f[:, 1], angles="xy", scale_units="xy", scale=1,
+                  color="tab:red", width=0.004)
+    ax.set_aspect("equal")
+    ax.set_xlim(-0.3, 0.9)
+    ax.set_ylim(-0.65, 0.65)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+
+
+def save_trial_picture(
+    path: str | Path,
+    arm: PlanarArm,
+    layout: Layout,
+    record: TrialRecord,
+    *,
+    q0: np.ndarray,
+    skin: TaxelSkin | None = None,
+    title: str = "",
+) -> Path:
+    """A PNG of one trial: start pose (faint), final pose, path, and the contact forces of
+    the tick with the largest force. Needs a record made with ``log=True``."""
+    if record.log is None:
+        raise ValueError("save_trial_picture needs a TrialRecord made with log=True")
+    lg = record.log
+    fig, ax = plt.subplots(figsize=(6, 6.2))
+    draw_world(ax, arm, layout, q0, alpha=0.3)
+    k_end = len(lg.t) - 1
+    forces = [c.force.max() if len(c) else 0.0 for c in lg.contacts]
+    k_peak = int(np.argmax(forces)) if forces and max(forces) > 0 else k_end
+    draw_world(ax, arm, layout, lg.q[k_peak], contacts=lg.contacts[k_peak], skin=skin,
+               path=lg.x_ee)
+    if k_end != k_peak:
+        draw_world(ax, arm, layout, lg.q[k_end], alpha=0.6)
+    ax.set_title(title or (
+        f"{record.outcome} after {record.duration:.2f} s; max force {record.max_force:.1f} N"
+        f" (arrows at t = {lg.t[k_peak]:.2f} s)"), fontsize=9)
+    fig.tight_layout()
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return out
