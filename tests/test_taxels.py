@@ -62,3 +62,24 @@ def test_contact_only_assigned_to_taxels_of_its_own_link(arm):
     for link in (1, 2):
         _, c = skin.measure(arm, q, np.array([link]), P[2][None], np.array([[3.0, 3.0]]))
         assert set(c.link.tolist()) <= {link}
+
+
+def test_nearest_taxel_matches_brute_force_search(arm):
+    skin = TaxelSkin.build(arm)
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        q = rng.uniform(arm.q_min, arm.q_max)
+        P = arm.joint_positions(q)
+        links = rng.integers(0, arm.m, 30)
+        # Points around each link's capsule, caps and tip included.
+        s = rng.uniform(-0.02, 1.0, 30) * (arm.link_lengths[links] + 0.02)
+        th = arm.link_angles(q)[links]
+        u = np.stack([np.cos(th), np.sin(th)], axis=1)
+        off = rng.uniform(-1.2, 1.2, 30)[:, None] * arm.radius
+        points = P[links] + s[:, None] * u + off * np.stack([-u[:, 1], u[:, 0]], 1)
+        pos, _ = skin.frames(arm, q)
+        d2 = np.sum((points[:, None] - pos[None]) ** 2, axis=-1)
+        d2[skin.link[None, :] != links[:, None]] = np.inf
+        brute = d2.min(axis=1)
+        got = d2[np.arange(30), skin.nearest(arm, q, links, points)]
+        np.testing.assert_allclose(got, brute, atol=1e-15)  # ties may pick either taxel

@@ -102,12 +102,17 @@ class PlanarArm:
         """World angle of each link, shape (m,) [rad]."""
         return self.base_angle + np.cumsum(q)
 
+    def link_frames(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Joint positions (m+1, 2) [m] (end effector last) and unit link directions (m, 2)."""
+        # Complex numbers make the chain one cumulative sum (and are the fastest route).
+        e = np.exp(1j * self.link_angles(q))
+        z = np.zeros(self.m + 1, dtype=complex)
+        np.cumsum(self.link_lengths * e, out=z[1:])
+        return z.view(np.float64).reshape(self.m + 1, 2), e.view(np.float64).reshape(self.m, 2)
+
     def joint_positions(self, q: np.ndarray) -> np.ndarray:
         """Positions of joints 0..m-1 and of the end effector, shape (m+1, 2) [m]."""
-        # Complex numbers make the chain one cumulative sum (and are the fastest route).
-        z = np.zeros(self.m + 1, dtype=complex)
-        np.cumsum(self.link_lengths * np.exp(1j * self.link_angles(q)), out=z[1:])
-        return np.column_stack([z.real, z.imag])
+        return self.link_frames(q)[0]
 
     def fk(self, q: np.ndarray) -> np.ndarray:
         """End-effector position x_ee, shape (2,) [m]."""
@@ -147,7 +152,8 @@ class PlanarArm:
 
     def jacobian_ee(self, q: np.ndarray) -> np.ndarray:
         """End-effector Jacobian J_ee, shape (2, m)."""
-        return self.point_jacobian(q, self.m - 1, self.fk(q))
+        p = self.joint_positions(q)
+        return _perp(p[-1][None, :] - p[:-1]).T
 
     # ------------------------------------------------------------------ dynamics
     def _com_jacobians(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

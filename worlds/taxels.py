@@ -35,6 +35,9 @@ class TaxelSkin:
     side: np.ndarray
     radius: float
     noise_threshold: float
+    spacing: float
+    count: np.ndarray  # taxels on each side of each link, (m,)
+    first: np.ndarray  # index of each link's first left-side taxel, (m,)
 
     @staticmethod
     def build(arm: PlanarArm, spacing: float = 0.01, noise_threshold: float = 0.5) -> TaxelSkin:
@@ -45,6 +48,7 @@ class TaxelSkin:
                 links.append(np.full(s.size, j))
                 ss.append(s)
                 sides.append(np.full(s.size, side))
+        count = np.array([x.size for x in ss[::2]])
         links.append(np.array([arm.m - 1]))
         ss.append(np.array([arm.link_lengths[-1]]))
         sides.append(np.array([0.0]))
@@ -54,6 +58,9 @@ class TaxelSkin:
             side=np.concatenate(sides),
             radius=float(arm.radius),
             noise_threshold=float(noise_threshold),
+            spacing=float(spacing),
+            count=count,
+            first=np.concatenate([[0], np.cumsum(2 * count)[:-1]]),
         )
 
     def __len__(self) -> int:
@@ -92,17 +99,60 @@ class TaxelSkin:
         reading = np.zeros(len(self))
         if not len(links):
             return reading, Contacts.empty()
-        pos, normal = self.frames(arm, q)
-        # Nearest taxel on the same link: mask other links with an infinite distance.
-        d2 = np.sum((points[:, None, :] - pos[None, :, :]) ** 2, axis=-1)
-        d2[self.link[None, :] != np.asarray(links)[:, None]] = np.inf
-        nearest = np.argmin(d2, axis=1)
-        summed = np.zeros((len(self), 2))
-        np.add.at(summed, nearest, forces)
+        links = np.asarray(links, dtype=int)
+        P, U = arm.link_frames(q)
+        nearest = self._nearest(P, U, links, points)
+        if nearest.size == 1:
+            touched, summed = nearest, np.asarray(forces, dtype=float)
+        else:
+            touched, inverse = np.unique(nearest, return_inverse=True)
+            summed = np.zeros((touched.size, 2))
+            np.add.at(summed, inverse, forces)
+        pos, normal = self._frames_of(P, U, touched)
         # The object pushes into the arm, against the outward normal.
-        reading = np.maximum(0.0, -np.einsum("tk,tk->t", summed, normal))
-        on = np.flatnonzero(reading > self.noise_threshold)
+        f = np.maximum(0.0, -np.einsum("tk,tk->t", summed, normal))
+        reading[touched] = f
+        on = f > self.noise_threshold
         contacts = Contacts(
-            link=self.link[on], point=pos[on], normal=normal[on], force=reading[on]
+            link=self.link[touched[on]], point=pos[on], normal=normal[on], force=f[on]
         )
         return reading, contacts
+
+    def nearest(
+        self, arm: PlanarArm, q: np.ndarray, links: np.ndarray, points: np.ndarray
+    ) -> np.ndarray:
+        """Index of the nearest taxel on the same link for each point, shape (n,)."""
+        P, U = arm.link_frames(q)
+        return self._nearest(P, U, np.asarray(links, dtype=int), points)
+
+    def _nearest(
+        self, P: np.ndarray, U: np.ndarray, links: np.ndarray, points: np.ndarray
+    ) -> np.ndarray:
+        # In link coordinates the along-link coordinate picks the row and the sign of the
+        # lateral coordinate the side; on the last link the tip taxel competes too.
+        u = U[links]
+        d = points - P[links]
+        s = d[:, 0] * u[:, 0] + d[:, 1] * u[:, 1]
+        lateral = d[:, 1] * u[:, 0] - d[:, 0] * u[:, 1]
+        count = self.count[links]
+        k = np.clip(np.rint(s / self.spacing), 0, count - 1).astype(int)
+        right = lateral < 0
+        idx = self.first[links] + right * count + k
+        last = links == len(U) - 1
+        if last.any():
+            d_side = (s - k * self.spacing) ** 2 + (np.abs(lateral) - self.radius) ** 2
+            d_tip = (s - self.s[-1] - self.radius) ** 2 + lateral**2
+            idx = np.where(last & (d_tip < d_side), len(self) - 1, idx)
+        return idx
+
+    def _frames_of(
+        self, P: np.ndarray, U: np.ndarray, idx: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Positions and outward normals of the taxels ``idx``, each (k, 2)."""
+        link = self.link[idx]
+        u = U[link]
+        side = self.side[idx]
+        left = np.column_stack([-u[:, 1], u[:, 0]])
+        normal = np.where((side == 0)[:, None], u, side[:, None] * left)
+        pos = P[link] + self.s[idx][:, None] * u + self.radius * normal
+        return pos, normal

@@ -1,0 +1,74 @@
+"""Testbed speed: physics steps per second at 0, 20 and 80 obstacles, and the real-time
+factor of full trials with the naive baseline controller.
+
+    python benchmarks/bench_testbed.py [--repeats 5] [--trials 10]
+
+Physics steps/s is measured with the arm swinging under impedance control through the
+clutter of a layout (the real per-step cost: joint state, torque, collision, solve), median
+over repeats. The real-time factor is simulated time over wall time of whole trials
+(set-up, skin, controller and recording included), median over trials. Run it on an
+otherwise idle core; figures from a busy machine are lower.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+
+from controllers.naive import NaiveController
+from worlds.clutter import make_layout
+from worlds.params import TaskParams, WorldParams
+from worlds.scene import Scene
+from worlds.trial import run_trial
+
+
+def physics_steps_per_second(n_objects: int, repeats: int, steps: int = 5000) -> float:
+    world = WorldParams(n_objects=n_objects)
+    arm = world.validate()
+    rates = []
+    for r in range(repeats):
+        layout = make_layout(world, arm, 100 + r)
+        scene = Scene.build(world, arm, layout)
+        scene.reset_arm(world.arm.q0)
+        # Swing toward the goal side so the arm meets the clutter as in a trial.
+        q_eq = world.arm.q0 + np.array([0.9, -0.6, -1.2])
+        t0 = time.perf_counter()
+        scene.step(q_eq, steps)
+        rates.append(steps / (time.perf_counter() - t0))
+    return statistics.median(rates)
+
+
+def real_time_factor(n_objects: int, trials: int) -> tuple[float, float, dict[str, int]]:
+    world, task = WorldParams(n_objects=n_objects), TaskParams()
+    arm = world.validate()
+    rtf, sps, outcomes = [], [], {}
+    for seed in range(trials):
+        layout = make_layout(world, arm, seed)
+        rec = run_trial(world, task, layout,
+                        NaiveController(arm, task.f_threshold, world.control_dt), arm=arm)
+        rtf.append(rec.duration / rec.wall_time)
+        sps.append(rec.physics_steps / rec.wall_time)
+        outcomes[rec.outcome] = outcomes.get(rec.outcome, 0) + 1
+    return statistics.median(rtf), statistics.median(sps), outcomes
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--trials", type=int, default=10)
+    args = ap.parse_args()
+    print("physics steps per second (impedance control + collision, 1 ms steps), median:")
+    for n in (0, 20, 80):
+        print(f"  {n:3d} obstacles: {physics_steps_per_second(n, args.repeats):9.0f} steps/s")
+    print(f"\nfull trials with the naive controller, median over {args.trials} trials:")
+    for n in (0, 20, 80):
+        rtf, sps, outcomes = real_time_factor(n, args.trials)
+        print(f"  {n:3d} obstacles: real-time factor {rtf:5.1f}x, "
+              f"{sps:7.0f} physics steps/s overall, outcomes {outcomes}")
+
+
+if __name__ == "__main__":
+    main()
