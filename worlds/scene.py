@@ -54,7 +54,9 @@ class Scene:
     Kd: list[float]
 
     @staticmethod
-    def build(params: WorldParams, arm: PlanarArm, layout: Layout, cid: int | None = None) -> Scene:
+    def build(
+        params: WorldParams, arm: PlanarArm, layout: Layout, cid: int | None = None
+    ) -> Scene:
         """Reset the client's world and build arm and clutter in it."""
         cid = client() if cid is None else cid
         p.resetSimulation(physicsClientId=cid)
@@ -97,7 +99,7 @@ class Scene:
         # Plain Python floats: for three joints they are several times faster than numpy.
         s = p.getJointStates(arm, joints, physicsClientId=cid)
         for _ in range(n):
-            tau = [kp * (e - sj[0]) - kd * sj[1] for (e, kp, kd), sj in zip(gains, s)]
+            tau = [kp * (e - sj[0]) - kd * sj[1] for (e, kp, kd), sj in zip(gains, s, strict=True)]
             p.setJointMotorControlArray(arm, joints, p.TORQUE_CONTROL, forces=tau,
                                         physicsClientId=cid)
             p.stepSimulation(physicsClientId=cid)
