@@ -32,7 +32,7 @@ import numpy as np
 from clutterbench.errors import ConfigError
 from controllers.base import ArmModel, Command, Controller, Observation
 from controllers.linear_model import LinearModel, linearise
-from controllers.qp import CscPattern, solve_sparse
+from controllers.qp import HingeQP, solve_hinge_qp
 
 __all__ = ["DynamicMPC", "DynamicMPCParams", "Prediction", "check_fields", "gains", "param"]
 
@@ -167,19 +167,6 @@ class Prediction:
     model: LinearModel
 
 
-@dataclass
-class _Structure:
-    """QP index data that depends only on the contact count n (cached per n)."""
-
-    G: CscPattern  # full constraint pattern (rows, nz)
-    G_u: CscPattern  # its first nU columns: the Δq_eq block
-    slack_data: np.ndarray  # constant ±1 entries of the slack columns, CSC order
-    P: CscPattern  # upper triangle of the Δq_eq block
-    n_rows: int
-    nz: int
-    cache: dict = field(default_factory=dict)
-
-
 class DynamicMPC(Controller):
     """Dynamic MPC of Eqs. 26-35; see the module docstring for the optimisation problem.
 
@@ -215,46 +202,12 @@ class DynamicMPC(Controller):
         k, j = np.meshgrid(np.arange(N), np.arange(nu), indexing="ij")
         self._phi_idx = np.clip(k - j, 0, None)
         self._phi_mask = (j <= k)[:, :, None, None]
-        self._structures: dict[int, _Structure] = {}
         self.last_prediction: Prediction | None = None
         self.n_failures = 0
 
     def reset(self) -> None:
         self.last_prediction = None
         self.n_failures = 0
-
-    # ------------------------------------------------------------------ QP structure
-    def _structure(self, n: int) -> _Structure:
-        """Row layout: [q limits (N·m); impulse (N·m); Eq. 27 (nu·n); Eq. 28 upper (nu·n);
-        Eq. 28 lower (nu·n)]; variables: [u (nu·m); s (nu·n); t (nu·n)]."""
-        if n in self._structures:
-            return self._structures[n]
-        m, N, nu = self.arm.m, self.N, self.nu
-        nU, nf = nu * m, nu * n
-        n_rows, nz = 2 * N * m + 3 * nf, nU + 2 * nf
-        step = np.concatenate(
-            [np.repeat(np.arange(N), m), np.repeat(np.arange(N), m)]
-            + [np.repeat(np.arange(nu), n)] * 3
-        )
-        causal = np.arange(nU)[None, :] // m <= step[:, None]  # Δq_eq[j] acts from step j on
-        mask = np.zeros((n_rows, nz), dtype=bool)
-        mask[:, :nU] = causal
-        r0 = 2 * N * m
-        f = np.arange(nf)
-        mask[r0 + f, nU + f] = True  # f_i[k+1] − s ≤ f_thr
-        mask[r0 + nf + f, nU + nf + f] = True  # Δf − t ≤ Δf_rate
-        mask[r0 + 2 * nf + f, nU + nf + f] = True  # Δf + t ≥ −Δf_rate
-        slack = np.concatenate([-np.ones(nf), np.tile([-1.0, 1.0], nf)])
-        s = _Structure(
-            G=CscPattern(mask),
-            G_u=CscPattern(causal),
-            slack_data=slack,
-            P=CscPattern(np.triu(np.ones((nU, nU), dtype=bool)), shape=(nz, nz)),
-            n_rows=n_rows,
-            nz=nz,
-        )
-        self._structures[n] = s
-        return s
 
     # ------------------------------------------------------------------ condensing
     def _condense(self, lm: LinearModel, q_eq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -276,73 +229,72 @@ class DynamicMPC(Controller):
         return x_free, Gam.transpose(0, 2, 1, 3).reshape(N, 2 * m, self.nu * m)
 
     # ------------------------------------------------------------------ step
-    def step(self, obs: Observation) -> Command:
-        t0 = time.perf_counter()
+    def build(self, obs: Observation) -> tuple[HingeQP, LinearModel, np.ndarray, np.ndarray]:
+        """The QP of Eqs. 26-35 over u = [Δq_eq[0]; …; Δq_eq[H_u]] (nu·m,) [rad].
+
+        Returns the problem, the linear model, the free response x_free (N+1, 2m) and
+        Γ (N, 2m, nu·m) so that the predicted states are x[k+1] = x_free[k+1] + Γ[k] u.
+        """
         p, arm = self.params, self.arm
         m, N, nu = arm.m, self.N, self.nu
         q0 = np.asarray(obs.q, dtype=float)
-        q_eq = np.asarray(obs.q_eq, dtype=float)
         lm = linearise(arm, q0, obs.qdot, obs.contacts, self.K_p, self.K_d, p.k_c, p.dt_d,
                        x_ee=obs.x_ee)
-        n = lm.forces.size
-        st = self._structure(n)
-        x_free, Gam = self._condense(lm, q_eq)
+        n, nU = lm.forces.size, nu * m
+        x_free, Gam = self._condense(lm, np.asarray(obs.q_eq, dtype=float))
         qd_f, q_f = x_free[:, :m], x_free[:, m:]
         G_v, G_q = Gam[:, :m], Gam[:, m:]  # (N, m, nU)
         F = lm.f_rows  # (n, m) [N/rad]
 
-        # Cost (Eqs. 26, 29): ½uᵀPu + cᵀu with P = 2(α TᵀT + μI), T = J_ee Γ_q[N−1].
+        # Eqs. 26 + 29: α‖e_x − T u‖² + μ‖u‖² with T = J_ee Γ_q[N−1], as ½uᵀPu + cᵀu.
         T = lm.J_ee @ G_q[-1]
         e_x = self.waypoint(obs.x_ee, obs.goal, p.waypoint) - lm.J_ee @ (q_f[-1] - q0)
-        P_u = 2.0 * p.alpha * (T.T @ T)
-        P_u[np.diag_indices_from(P_u)] += 2.0 * p.mu
-        c = np.concatenate([-2.0 * p.alpha * (T.T @ e_x), np.full(nu * n, p.beta),
-                            np.full(nu * n, p.zeta)])
+        P = 2.0 * p.alpha * (T.T @ T) + 2.0 * p.mu * np.eye(nU)
+        c = -2.0 * p.alpha * (T.T @ e_x)
 
-        # Constraint rows on u; the slack columns carry constant ±1.
-        dG = G_q[:nu] - np.concatenate([np.zeros((1, m, nu * m)), G_q[: nu - 1]])
-        G_rows = np.concatenate([
-            G_q.reshape(N * m, nu * m),
-            (2.0 * lm.M @ G_v).reshape(N * m, nu * m),
-            (F @ G_q[:nu]).reshape(nu * n, nu * m),
-            np.tile((F @ dG).reshape(nu * n, nu * m), (2, 1)),
-        ])
-        f_free = (q_f[1 : nu + 1] - q0) @ F.T  # predicted force change without Δq_eq (nu, n)
-        df_free = (q_f[1 : nu + 1] - q_f[:nu]) @ F.T
-        imp_free = (qd_f[1:] @ lm.M.T * 2.0).reshape(-1)
-        big = np.full(nu * n, np.inf)
-        h_l = np.concatenate([
-            (arm.q_min - q_f[1:]).reshape(-1),
-            -self.impulse_max - imp_free,
-            -big,
-            -big,
-            (-p.df_rate - df_free).reshape(-1),
-        ])
-        h_u = np.concatenate([
-            (arm.q_max - q_f[1:]).reshape(-1),
-            self.impulse_max - imp_free,
-            (self.f_threshold - lm.forces - f_free).reshape(-1),
-            (p.df_rate - df_free).reshape(-1),
-            big,
-        ])
-        x_l = np.concatenate([np.full(nu * m, -p.dq_max), np.zeros(2 * nu * n)])
-        x_u = np.concatenate([np.full(nu * m, p.dq_max), np.full(2 * nu * n, np.inf)])
-        G = st.G.matrix(np.concatenate([st.G_u.gather(G_rows), st.slack_data]))
-        P = st.P.matrix(st.P.gather(P_u))
-        build_time = time.perf_counter() - t0
+        # Eqs. 32-33 and 35 for k = 0..N−1: rows on q[k+1] and 2 M q̇[k+1].
+        imp_free = (2.0 * qd_f[1:] @ lm.M.T).ravel()
+        L = self.impulse_max
+        A = np.concatenate([G_q.reshape(N * m, nU), (2.0 * lm.M @ G_v).reshape(N * m, nU)])
+        lo = np.concatenate([(arm.q_min - q_f[1:]).ravel(), -L - imp_free])
+        hi = np.concatenate([(arm.q_max - q_f[1:]).ravel(), L - imp_free])
 
-        sol = solve_sparse(P, c, G, h_l, h_u, x_l, x_u)
+        # Eq. 27: β max(f_i[k+1] − f_thr, 0); Eq. 28: ζ max(±(f_i[k+1] − f_i[k]) − Δf_rate, 0)
+        # (with Δf_rate ≥ 0 the two signs never both bite, so |·| splits exactly), k = 0..H_u.
+        fG = (F @ G_q[:nu]).reshape(nu * n, nU)
+        dfG = (F @ (G_q[:nu] - np.concatenate([np.zeros((1, m, nU)), G_q[: nu - 1]])))
+        dfG = dfG.reshape(nu * n, nU)
+        f_free = (lm.forces + (q_f[1 : nu + 1] - q0) @ F.T).ravel()
+        df_free = ((q_f[1 : nu + 1] - q_f[:nu]) @ F.T).ravel()
+        H = np.concatenate([fG, dfG, -dfG])
+        b = np.concatenate([f_free - self.f_threshold, df_free - p.df_rate, -df_free - p.df_rate])
+        w = np.concatenate([np.full(nu * n, p.beta), np.full(2 * nu * n, p.zeta)])
+
+        # Structural zeros: Δq_eq[j] reaches the states from step j on.
+        step_A = np.tile(np.repeat(np.arange(N), m), 2)
+        step_H = np.tile(np.repeat(np.arange(nu), n), 3)
+        col = np.arange(nU) // m
+        qp = HingeQP(P=P, c=c, A=A, lo=lo, hi=hi, H=H, b=b, w=w,
+                     u_max=np.full(nU, p.dq_max), mask_A=col[None, :] <= step_A[:, None],
+                     mask_H=col[None, :] <= step_H[:, None])
+        return qp, lm, x_free, Gam
+
+    def step(self, obs: Observation) -> Command:
+        t0 = time.perf_counter()
+        m, N, nu = self.arm.m, self.N, self.nu
+        qp, lm, x_free, Gam = self.build(obs)
+        sol = solve_hinge_qp(qp)
+        build_time = time.perf_counter() - t0 - sol.solve_time
         if not sol.solved:
             self.n_failures += 1
             self.last_prediction = None
             return Command(dq_eq=np.zeros(m), build_time=build_time,
                            solve_time=sol.solve_time, solved=False, status=sol.status)
-        u = sol.x[: nu * m]
-        x = x_free[1:] + Gam @ u
+        x = x_free[1:] + Gam @ sol.u
         dq = np.zeros((N, m))
-        dq[:nu] = u.reshape(nu, m)
+        dq[:nu] = sol.u.reshape(nu, m)
         self.last_prediction = Prediction(
-            q=x[:, m:], qdot=x[:, :m], dq_eq=dq, q_eq=q_eq + np.cumsum(dq, axis=0),
+            q=x[:, m:], qdot=x[:, :m], dq_eq=dq, q_eq=obs.q_eq + np.cumsum(dq, axis=0),
             forces=lm.predicted_forces(x[:, m:]), model=lm,
         )
         return Command(dq_eq=dq[0].copy(), build_time=build_time, solve_time=sol.solve_time)

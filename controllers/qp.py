@@ -1,18 +1,33 @@
-"""A thin wrapper around piqp for the controllers' small QPs.
+"""Small convex problems with hinge penalties, presolved and handed to piqp.
 
-piqp solves
+The MPC problems here all have the form (u ∈ ℝ^{n_u})
+
+.. math::
+
+    \\min_u \\tfrac12 u^T P u + c^T u + \\sum_j w_j \\max(H_j u + b_j, 0)
+    \\quad\\text{s.t.}\\quad l \\le A u \\le h,\\; |u| \\le u_{max}
+
+(:class:`HingeQP`). Each hinge that can change sign becomes a slack s_j ≥ 0 with
+H_j u − s_j ≤ −b_j and linear cost w_j s_j, and piqp solves
 
 .. math::
 
     \\min_x \\tfrac12 x^T P x + c^T x \\quad\\text{s.t.}\\quad
-    h_l \\le G x \\le h_u,\\; x_l \\le x \\le x_u
+    h_l \\le G x \\le h_u,\\; x_l \\le x \\le x_u, \\qquad x = [u; s]
 
-and reads only the upper triangle of P. Two facts about piqp 0.7 shape this module
-(SPEC §4 notes): ``update()`` silently breaks when the sparsity pattern changes, and
-``scipy.sparse.csc_matrix(dense)`` drops exact zeros and so changes the pattern from one
-step to the next. We therefore build every CSC matrix from a *structural* pattern
-(:class:`CscPattern`, fixed per problem shape, zeros kept as explicit entries) and always
-check the solver status.
+reading only the upper triangle of P.
+
+Presolve: the box |u| ≤ u_max bounds every row, H_j u ∈ [−ρ_j, ρ_j] with ρ_j = Σ_i
+|H_ji| u_max,i. A hinge with b_j + ρ_j ≤ 0 is identically zero and is dropped; one with
+b_j − ρ_j ≥ 0 is identically linear and moves into c; a constraint row that the box alone
+satisfies is dropped. These are exact (same optimum), and they shrink the MPC problems
+several-fold, which is what makes piqp fast here: its cost is set-up plus ~15 interior-point
+iterations whose price grows with the number of rows and slacks.
+
+piqp 0.7 facts (SPEC §4): ``update()`` breaks silently when the pattern changes, so since
+the presolved pattern changes every step we always set up afresh (cheap); CSC matrices
+are built from structural masks, never with ``csc_matrix(dense)`` (which drops zeros); the
+status is always checked.
 """
 
 from __future__ import annotations
@@ -24,42 +39,41 @@ import numpy as np
 import piqp
 import scipy.sparse as sp
 
-__all__ = ["CscPattern", "QPSolution", "solve_sparse", "solver_settings"]
+__all__ = ["HingeQP", "QPSolution", "solve_hinge_qp"]
+
+#: Above this many variables the sparse solver beats the dense one (measured, piqp 0.7).
+DENSE_MAX_VARS = 40
 
 
-class CscPattern:
-    """A fixed CSC sparsity pattern taken from a boolean mask of shape (rows, cols).
+@dataclass(frozen=True)
+class HingeQP:
+    """Data of the hinge-penalised QP in the module docstring.
 
-    :meth:`gather` reads the pattern's entries from a dense array in CSC order
-    (column-major, rows ascending), so ``matrix(gather(D))`` equals D on the pattern and
-    keeps explicit zeros there.
+    Attributes:
+        P: Hessian, (n_u, n_u), symmetric positive definite.
+        c: linear cost, (n_u,).
+        A: constraint rows, (r, n_u); lo, hi: their bounds, (r,) (±inf allowed).
+        H: hinge rows, (h, n_u); b: hinge offsets, (h,); w: hinge weights ≥ 0, (h,).
+        u_max: box bound on |u|, (n_u,), positive.
+        mask_A, mask_H: structural non-zeros of A and H (None: all entries).
     """
 
-    def __init__(self, mask: np.ndarray, shape: tuple[int, int] | None = None) -> None:
-        """``mask`` marks the entries; ``shape`` (≥ mask.shape) pads the matrix with empty
-        rows and columns beyond the mask, e.g. the slack columns of a Hessian."""
-        mask = np.asarray(mask, dtype=bool)
-        self.shape = tuple(shape) if shape is not None else mask.shape
-        cols, rows = np.nonzero(mask.T)  # column-major order
-        self.rows = rows.astype(np.int32)
-        self.cols = cols.astype(np.int32)
-        self.indptr = np.full(self.shape[1] + 1, rows.size, dtype=np.int32)
-        self.indptr[0] = 0
-        counts = np.bincount(cols, minlength=mask.shape[1])
-        np.cumsum(counts, out=self.indptr[1 : mask.shape[1] + 1])
-        self._flat = rows.astype(np.intp) * mask.shape[1] + cols
+    P: np.ndarray
+    c: np.ndarray
+    A: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    H: np.ndarray
+    b: np.ndarray
+    w: np.ndarray
+    u_max: np.ndarray
+    mask_A: np.ndarray | None = None  # noqa: N815 - named after the matrix A
+    mask_H: np.ndarray | None = None  # noqa: N815 - named after the matrix H
 
-    @property
-    def nnz(self) -> int:
-        return int(self.rows.size)
-
-    def gather(self, dense: np.ndarray) -> np.ndarray:
-        """Entries of ``dense`` (the mask's shape) on the pattern, in CSC order."""
-        return dense.reshape(-1)[self._flat]
-
-    def matrix(self, data: np.ndarray) -> sp.csc_matrix:
-        """The CSC matrix with these entries (length ``nnz``) on the pattern."""
-        return sp.csc_matrix((data, self.rows, self.indptr), shape=self.shape)
+    def cost(self, u: np.ndarray) -> float:
+        """The original (non-smooth) objective at u."""
+        hinge = np.maximum(self.H @ u + self.b, 0.0)
+        return float(0.5 * u @ self.P @ u + self.c @ u + self.w @ hinge)
 
 
 @dataclass(frozen=True)
@@ -67,26 +81,37 @@ class QPSolution:
     """Result of one solve.
 
     Attributes:
-        x: primal solution (zeros when not solved), shape (n,).
+        u: the minimiser (zeros when not solved), (n_u,).
         solved: True when piqp reported PIQP_SOLVED.
-        status: piqp's status name, e.g. ``"PIQP_SOLVED"`` or ``"PIQP_MAX_ITER_REACHED"``.
-        iterations: interior-point iterations taken.
-        solve_time: wall time of setup + solve [s].
+        status: piqp's status name, e.g. ``"PIQP_SOLVED"`` or ``"PIQP_PRIMAL_INFEASIBLE"``.
+        iterations: interior-point iterations.
+        solve_time: wall time of piqp set-up + solve [s].
+        n_vars, n_rows: size of the presolved problem handed to piqp.
     """
 
-    x: np.ndarray
+    u: np.ndarray
     solved: bool
     status: str
     iterations: int
     solve_time: float
+    n_vars: int
+    n_rows: int
 
 
-def solver_settings(solver: piqp.SparseSolver | piqp.DenseSolver) -> None:
-    """Settings shared by the controllers' solvers.
+def _csc(M: np.ndarray, mask: np.ndarray, size: int | None = None) -> sp.csc_matrix:
+    """CSC matrix of the entries of M on ``mask`` (explicit zeros kept); with ``size`` the
+    square (size, size) matrix with M in its top-left corner."""
+    cols, rows = np.nonzero(mask.T)  # column-major order, rows ascending within a column
+    shape = M.shape if size is None else (size, size)
+    indptr = np.full(shape[1] + 1, rows.size, dtype=np.int32)
+    indptr[0] = 0
+    np.cumsum(np.bincount(cols, minlength=M.shape[1]), out=indptr[1 : M.shape[1] + 1])
+    return sp.csc_matrix((M[rows, cols], rows, indptr), shape=shape)
 
-    Tolerances of 1e-7 are far below anything that matters for q_eq (≈1e-7 rad) and cost
-    fewer iterations than piqp's defaults; the iteration cap bounds the worst-case step time.
-    """
+
+def _settings(solver: piqp.SparseSolver | piqp.DenseSolver) -> None:
+    # 1e-7 is far below anything that matters for q_eq and costs fewer iterations than
+    # piqp's defaults; the iteration cap bounds the worst-case step time.
     st = solver.settings
     st.eps_abs = 1e-7
     st.eps_rel = 1e-8
@@ -94,29 +119,61 @@ def solver_settings(solver: piqp.SparseSolver | piqp.DenseSolver) -> None:
     st.verbose = False
 
 
-def solve_sparse(
-    P: sp.csc_matrix,
-    c: np.ndarray,
-    G: sp.csc_matrix,
-    h_l: np.ndarray,
-    h_u: np.ndarray,
-    x_l: np.ndarray,
-    x_u: np.ndarray,
-) -> QPSolution:
-    """Set up a fresh ``piqp.SparseSolver`` and solve (set-up is cheap for the sparse solver,
-    and a fresh solver can never inherit a broken state from a mismatched ``update()``)."""
+def solve_hinge_qp(qp: HingeQP, presolve: bool = True) -> QPSolution:
+    """Presolve ``qp`` (module docstring) and solve it with piqp.
+
+    The dense solver is used for problems of at most :data:`DENSE_MAX_VARS` variables, the
+    sparse one above.
+    """
+    n_u = qp.c.size
+    c_u = qp.c.copy()
+    keep_A = np.ones(qp.lo.size, dtype=bool)
+    keep_H = np.ones(qp.b.size, dtype=bool)
+    if presolve:
+        rho_A = np.abs(qp.A) @ qp.u_max
+        keep_A = (rho_A > qp.hi) | (-rho_A < qp.lo)
+        rho_H = np.abs(qp.H) @ qp.u_max
+        linear = qp.b - rho_H >= 0.0
+        keep_H = (qp.b + rho_H > 0.0) & ~linear
+        c_u += qp.w[linear] @ qp.H[linear]
+    A, H = qp.A[keep_A], qp.H[keep_H]
+    n_s = H.shape[0]
+    n_x, n_r = n_u + n_s, A.shape[0] + n_s
+    G = np.zeros((n_r, n_x))
+    G[: A.shape[0], :n_u] = A
+    G[A.shape[0] :, :n_u] = H
+    G[A.shape[0] :, n_u:] = -np.eye(n_s)
+    h_l = np.concatenate([qp.lo[keep_A], np.full(n_s, -np.inf)])
+    h_u = np.concatenate([qp.hi[keep_A], -qp.b[keep_H]])
+    x_l = np.concatenate([-qp.u_max, np.zeros(n_s)])
+    x_u = np.concatenate([qp.u_max, np.full(n_s, np.inf)])
+    c = np.concatenate([c_u, qp.w[keep_H]])
+
     t0 = time.perf_counter()
-    solver = piqp.SparseSolver()
-    solver_settings(solver)
-    solver.setup(P, c, None, None, G, h_l, h_u, x_l, x_u)
+    if n_x <= DENSE_MAX_VARS:
+        P = np.zeros((n_x, n_x))
+        P[:n_u, :n_u] = qp.P
+        solver = piqp.DenseSolver()
+        _settings(solver)
+        solver.setup(P, c, None, None, G, h_l, h_u, x_l, x_u)
+    else:
+        mask = np.zeros((n_r, n_x), dtype=bool)
+        mask[: A.shape[0], :n_u] = True if qp.mask_A is None else qp.mask_A[keep_A]
+        mask[A.shape[0] :, :n_u] = True if qp.mask_H is None else qp.mask_H[keep_H]
+        mask[A.shape[0] + np.arange(n_s), n_u + np.arange(n_s)] = True
+        P = _csc(np.triu(qp.P), np.triu(np.ones((n_u, n_u), dtype=bool)), n_x)
+        solver = piqp.SparseSolver()
+        _settings(solver)
+        solver.setup(P, c, None, None, _csc(G, mask), h_l, h_u, x_l, x_u)
     status = solver.solve()
-    res = solver.result
+    solve_time = time.perf_counter() - t0
     solved = status == piqp.PIQP_SOLVED
-    x = np.array(res.x) if solved else np.zeros(c.size)
     return QPSolution(
-        x=x,
+        u=np.array(solver.result.x[:n_u]) if solved else np.zeros(n_u),
         solved=bool(solved),
         status=status.name,
-        iterations=int(res.info.iter),
-        solve_time=time.perf_counter() - t0,
+        iterations=int(solver.result.info.iter),
+        solve_time=solve_time,
+        n_vars=n_x,
+        n_rows=n_r,
     )

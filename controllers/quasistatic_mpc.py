@@ -1,0 +1,167 @@
+"""Quasistatic MPC (Jain et al. 2013), the paper's baseline (SPEC §2, facts from the
+original code).
+
+A single-step, quasistatic model: the arm is a set of joint springs K_j = K_p, contacts are
+springs K_ci = k_c n̂ᵢn̂ᵢᵀ, and after a change Δφ = Δq_eq of the equilibrium angles the arm
+settles where joint and contact torques balance,
+
+.. math::
+
+    K_j(Δφ − Δq) = \\sum_i J_{ci}^T K_{ci} J_{ci} Δq
+    \\;\\Rightarrow\\; Δq = P_2 K_j Δφ,\\quad P_2 = (\\textstyle\\sum_i J_{ci}^T K_{ci} J_{ci}
+    + K_j)^{-1}
+
+with hand motion Δx = J_ee Δq and normal-force changes Δf_i = n̂ᵢᵀ K_ci J_ci Δq. The
+controller solves
+
+.. math::
+
+    \\min_{Δφ}\\; ‖Δx_g − J_{ee} P_2 K_j Δφ‖² + w‖K_j Δφ‖²
+    + \\sum_{i:\\, f_i > f_{thr}} \\big((Δf_i + δ)² − δ²\\big)
+
+subject to δf_min,i ≤ Δf_i ≤ δf_max,i and q_min ≤ q + Δq ≤ q_max, where
+δf_max = min(f_thr − f_i, ḟ_max Δt), δf_min = max(−f_thr − f_i, −ḟ_max Δt), and for a contact
+already above f_thr, δf_max = −0.01 N and δf_min = −10 N. The hand step is
+Δx_g = min(‖goal − x_ee‖, v_hand Δt) along the error.
+
+Scaling: the natural cost is ~1e-7 (a 0.5 mm hand step squared) and Δφ ~ 1e-3 rad, far
+below piqp's tolerances, so the QP is posed in z = Δφ/s with s = v_hand·Δt [rad] and the cost
+divided by s² [m²]; neither changes the minimiser.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from clutterbench.errors import ConfigError
+from controllers.base import ArmModel, Command, Controller, Observation
+from controllers.dynamic_mpc import check_fields, param
+from controllers.linear_model import contact_rows
+from controllers.qp import HingeQP, solve_hinge_qp
+
+__all__ = ["QuasistaticMPC", "QuasistaticMPCParams"]
+
+
+@dataclass
+class QuasistaticMPCParams:
+    """Parameters of :class:`QuasistaticMPC` (original values of Jain et al. 2013).
+
+    Attributes:
+        k_c: model contact stiffness k_c [N/m].
+        w: weight of the joint-torque term w‖K_j Δφ‖² [m²/(N·m)²].
+        delta: offset δ of the term pushing forces above threshold down [N].
+        force_rate: allowed force change rate ḟ_max, bounds |Δf_i| ≤ ḟ_max Δt [N/s].
+        hand_speed: hand speed v_hand; the hand step is v_hand Δt [m/s].
+        df_above_max: δf_max for a contact already above f_thr [N] (negative: must drop).
+        df_above_min: δf_min for a contact already above f_thr [N].
+        Kp: joint stiffness diagonal, K_j = K_p [N·m/rad].
+    """
+
+    k_c: float = param(1000.0, lo=0.0)
+    w: float = param(1e-5, lo=0.0)
+    delta: float = param(0.2, lo=0.0)
+    force_rate: float = param(10.0, lo=0.0, lo_open=True)
+    hand_speed: float = param(0.05, lo=0.0, lo_open=True)
+    df_above_max: float = param(-0.01, hi=0.0)
+    df_above_min: float = param(-10.0, hi=0.0)
+    Kp: list[float] = param([30.0, 20.0, 15.0], lo=0.0, lo_open=True, kind=list)
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+
+
+@dataclass(frozen=True)
+class QuasistaticModel:
+    """The single-step model at one tick; every map takes Δφ [rad] (m,).
+
+    Attributes:
+        K_j: joint stiffness, (m, m) [N·m/rad].
+        P2: (Σ J_ciᵀK_ciJ_ci + K_j)⁻¹, (m, m) [rad/(N·m)].
+        dq: Δq = P2 K_j Δφ map, (m, m).
+        dx: Δx = J_ee P2 K_j Δφ map, (2, m) [m/rad].
+        df: Δf_i = n̂ᵢᵀK_ciJ_ci P2 K_j Δφ map, (n, m) [N/rad].
+    """
+
+    K_j: np.ndarray
+    P2: np.ndarray
+    dq: np.ndarray
+    dx: np.ndarray
+    df: np.ndarray
+
+
+class QuasistaticMPC(Controller):
+    """Quasistatic MPC; see the module docstring for the model and the problem.
+
+    Args:
+        arm: arm model (Jacobians, joint limits).
+        f_threshold: the task's force threshold f_thr [N].
+        dt: control period Δt [s].
+        params: controller parameters; defaults are the original values.
+    """
+
+    name = "quasistatic_mpc"
+
+    def __init__(self, arm: ArmModel, f_threshold: float, dt: float,
+                 params: QuasistaticMPCParams | None = None) -> None:
+        super().__init__(arm, f_threshold, dt)
+        self.params = params or QuasistaticMPCParams()
+        if len(self.params.Kp) != arm.m:
+            raise ConfigError("controller.params.Kp", self.params.Kp,
+                              f"needs {arm.m} entries, one per joint of the arm")
+        self.K_j = np.diag(np.asarray(self.params.Kp, dtype=float))
+        self.n_failures = 0
+
+    def reset(self) -> None:
+        self.n_failures = 0
+
+    def model(self, obs: Observation) -> QuasistaticModel:
+        """The quasistatic model at the observation's configuration."""
+        c, n, m = obs.contacts, len(obs.contacts), self.arm.m
+        links = np.append(np.asarray(c.link, dtype=int), m - 1)
+        points = np.vstack([np.reshape(c.point, (n, 2)), np.reshape(obs.x_ee, (1, 2))])
+        J = self.arm.point_jacobians(np.asarray(obs.q, dtype=float), links, points)
+        F = contact_rows(J[:n], c.normal, self.params.k_c)  # k_c n̂ᵢᵀ J_ci, (n, m)
+        K_sum = F.T @ (F / self.params.k_c) if n else np.zeros((m, m))
+        P2 = np.linalg.inv(K_sum + self.K_j)
+        dq = P2 @ self.K_j
+        return QuasistaticModel(K_j=self.K_j, P2=P2, dq=dq, dx=J[n] @ dq, df=F @ dq)
+
+    def build(self, obs: Observation) -> tuple[HingeQP, float, QuasistaticModel]:
+        """The QP in z = Δφ/s; returns it, the scale s [rad] and the model."""
+        p = self.params
+        s = p.hand_speed * self.dt
+        qm = self.model(obs)
+        f = np.asarray(obs.contacts.force, dtype=float)
+        dx_g = self.waypoint(obs.x_ee, obs.goal, s)
+        above = f > self.f_threshold
+        # Σ (Δf_i + δ)² − δ² over contacts above threshold = Δfᵀ Δf + 2δ Σ Δf_i.
+        D = qm.df[above]
+        P = 2.0 * (qm.dx.T @ qm.dx + p.w * qm.K_j.T @ qm.K_j + D.T @ D)
+        c = -2.0 * qm.dx.T @ dx_g + 2.0 * p.delta * D.sum(axis=0)
+        rate = p.force_rate * self.dt
+        df_max = np.where(above, p.df_above_max, np.minimum(self.f_threshold - f, rate))
+        df_min = np.where(above, p.df_above_min, np.maximum(-self.f_threshold - f, -rate))
+        q = np.asarray(obs.q, dtype=float)
+        m = self.arm.m
+        # With Δφ = s z and the cost divided by s²: P_z = P, c_z = c / s, rows A_z = A s.
+        qp = HingeQP(
+            P=P, c=c / s, A=np.vstack([qm.df, qm.dq]) * s,
+            lo=np.concatenate([df_min, self.arm.q_min - q]),
+            hi=np.concatenate([df_max, self.arm.q_max - q]),
+            H=np.zeros((0, m)), b=np.zeros(0), w=np.zeros(0), u_max=np.full(m, np.inf),
+        )
+        return qp, s, qm
+
+    def step(self, obs: Observation) -> Command:
+        t0 = time.perf_counter()
+        qp, s, _ = self.build(obs)
+        sol = solve_hinge_qp(qp, presolve=False)
+        build_time = time.perf_counter() - t0 - sol.solve_time
+        if not sol.solved:
+            self.n_failures += 1
+            return Command(dq_eq=np.zeros(self.arm.m), build_time=build_time,
+                           solve_time=sol.solve_time, solved=False, status=sol.status)
+        return Command(dq_eq=sol.u * s, build_time=build_time, solve_time=sol.solve_time)

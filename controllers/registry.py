@@ -1,0 +1,70 @@
+"""Controllers by name: ``make_controller("dynamic_mpc", {"alpha": 200.0}, arm, 5.0, 0.01)``.
+
+:data:`CONTROLLERS` maps a configuration name (``conf/controller/<name>.yaml``) to the
+controller class and its parameter dataclass. Every controller class takes
+``(arm, f_threshold, dt, params)``; adding one is one line here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+from clutterbench.errors import ConfigError
+from controllers.base import ArmModel, Controller
+from controllers.dynamic_mpc import PREFIX, DynamicMPC, DynamicMPCParams
+from controllers.quasistatic_mpc import QuasistaticMPC, QuasistaticMPCParams
+
+__all__ = ["CONTROLLERS", "make_controller", "make_params"]
+
+#: name -> (controller class, parameter dataclass)
+CONTROLLERS: dict[str, tuple[type[Controller], type]] = {
+    "dynamic_mpc": (DynamicMPC, DynamicMPCParams),
+    "quasistatic_mpc": (QuasistaticMPC, QuasistaticMPCParams),
+}
+
+
+def make_params(name: str, params: dict[str, Any] | None = None) -> Any:
+    """The parameter dataclass of controller ``name`` with ``params`` overriding defaults.
+
+    Raises:
+        ConfigError: ``controller.name`` for an unknown controller,
+            ``controller.params.<key>`` for an unknown key or an invalid value.
+    """
+    if name not in CONTROLLERS:
+        raise ConfigError("controller.name", name,
+                          f"unknown controller; choose one of {sorted(CONTROLLERS)}")
+    cls = CONTROLLERS[name][1]
+    known = {f.name for f in dataclasses.fields(cls)}
+    params = dict(params or {})
+    for key, value in params.items():
+        if key not in known:
+            raise ConfigError(f"{PREFIX}.{key}", value,
+                              f"not a parameter of {name}; known: {sorted(known)}")
+    try:
+        return cls(**params)
+    except TypeError as err:  # parameter classes without their own checks
+        raise ConfigError(f"{PREFIX}", params, f"invalid parameters for {name}: {err}") from err
+
+
+def make_controller(name: str, params: dict[str, Any] | None, arm: ArmModel,
+                    f_threshold: float, dt: float) -> Controller:
+    """Build controller ``name`` with ``params`` (a plain dict, e.g. from Hydra).
+
+    Args:
+        name: a key of :data:`CONTROLLERS`.
+        params: parameter overrides; missing keys keep their defaults.
+        arm: the arm model.
+        f_threshold: the task's force threshold f_thr [N].
+        dt: control period [s].
+
+    Raises:
+        ConfigError: naming the offending key (see :func:`make_params`), also for
+            f_threshold or dt not positive.
+    """
+    if not f_threshold > 0:
+        raise ConfigError("task.f_threshold", f_threshold, "must be positive [N]")
+    if not dt > 0:
+        raise ConfigError("controller.dt", dt, "must be positive [s]")
+    p = make_params(name, params)  # raises for unknown names first
+    return CONTROLLERS[name][0](arm, f_threshold, dt, p)
