@@ -13,6 +13,7 @@ from typing import Any
 from clutterbench.errors import ConfigError
 from controllers.base import ArmModel, Controller
 from controllers.dynamic_mpc import PREFIX, DynamicMPC, DynamicMPCParams
+from controllers.naive import NaiveController, NaiveParams
 from controllers.quasistatic_mpc import QuasistaticMPC, QuasistaticMPCParams
 
 __all__ = ["CONTROLLERS", "make_controller", "make_params"]
@@ -21,6 +22,7 @@ __all__ = ["CONTROLLERS", "make_controller", "make_params"]
 CONTROLLERS: dict[str, tuple[type[Controller], type]] = {
     "dynamic_mpc": (DynamicMPC, DynamicMPCParams),
     "quasistatic_mpc": (QuasistaticMPC, QuasistaticMPCParams),
+    "naive": (NaiveController, NaiveParams),
 }
 
 

@@ -1,0 +1,5 @@
+"""``python -m campaign``: same as ``clutter-campaign``."""
+
+from campaign.app import main
+
+main()

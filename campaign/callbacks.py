@@ -1,0 +1,44 @@
+"""Hydra callback that prints the campaign summary when all jobs are done.
+
+It collects each job's return value (errors and store path), prints the summary of every
+dataset the run wrote to, and makes the process exit with status 1 when any trial of the
+run ended in an error row, so scripts and schedulers can tell.
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Any
+
+from hydra.experimental.callback import Callback
+from omegaconf import DictConfig
+
+from campaign.summary import print_summary
+
+__all__ = ["SummaryCallback"]
+
+
+class SummaryCallback(Callback):
+    def __init__(self) -> None:
+        self.errors = 0
+        self.stores: dict[str, str] = {}
+
+    def on_job_end(self, config: DictConfig, job_return: Any, **kwargs: Any) -> None:
+        value = getattr(job_return, "_return_value", None)
+        if isinstance(value, dict):
+            self.errors += int(value.get("errors", 0))
+            self.stores[value["store"]] = value["campaign"]
+
+    def _finish(self) -> None:
+        for store, campaign in self.stores.items():
+            print_summary(store, campaign)
+        if self.errors:
+            print(f"clutter-campaign: {self.errors} trial(s) ended in an error; see the "
+                  "'error' column of the trials table", file=sys.stderr, flush=True)
+            sys.exit(1)
+
+    def on_run_end(self, config: DictConfig, **kwargs: Any) -> None:
+        self._finish()
+
+    def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        self._finish()

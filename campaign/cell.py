@@ -1,0 +1,161 @@
+"""One cell of a campaign: a world, a task and a controller, over ``n_trials`` matched trials.
+
+:func:`plan_cell` checks every value and derives the trials' specs before anything runs;
+:func:`run_cell` skips what is already stored, runs the rest and writes it in batches.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+from tqdm.auto import tqdm
+
+from campaign.config import CampaignConf, ControllerConf, ExecutorConf, StoreConf, check_campaign
+from campaign.execute import backend, clear_dead_markers, execute
+from campaign.identity import canonical_json, layout_seed, trial_key
+from campaign.store import ResultStore
+from campaign.worker import TrialResult, TrialSpec
+from controllers.registry import make_params
+from worlds.params import TaskParams, WorldParams
+from worlds.record import Outcome
+
+__all__ = ["CellPlan", "CellReport", "plan_cell", "run_cell"]
+
+
+@dataclass
+class CellPlan:
+    """A checked cell: its label, its store and the specs of all its trials."""
+
+    label: str
+    store: ResultStore
+    store_conf: StoreConf
+    executor: ExecutorConf
+    campaign: CampaignConf
+    specs: list[TrialSpec]
+
+
+@dataclass
+class CellReport:
+    """What running a cell did."""
+
+    label: str
+    total: int
+    skipped: int
+    ran: int
+    succeeded: int
+    errors: int
+    worker_deaths: int
+    wall_time: float  # [s]
+    trial_time: float  # sum of the trials' own wall times [s]
+    write_time: float  # time spent writing batches [s]
+
+
+def _as(cls: type, node: Any) -> Any:
+    """A dataclass instance from a (structured) OmegaConf node or a plain dataclass."""
+    if dataclasses.is_dataclass(node):
+        return node
+    return OmegaConf.to_object(node) if isinstance(node, DictConfig) else cls(**node)
+
+
+def plan_cell(cfg: DictConfig | Any, store_path: str | Path) -> CellPlan:
+    """Check the configuration of one cell and derive its trial specs.
+
+    Raises:
+        ConfigError: naming the first bad key; nothing has been written.
+    """
+    campaign: CampaignConf = _as(CampaignConf, cfg.campaign)
+    store_conf: StoreConf = _as(StoreConf, cfg.store)
+    executor: ExecutorConf = _as(ExecutorConf, cfg.executor)
+    world: WorldParams = _as(WorldParams, cfg.world)
+    task: TaskParams = _as(TaskParams, cfg.task)
+    ctrl: ControllerConf = _as(ControllerConf, cfg.controller)
+    check_campaign(campaign, store_conf, executor)
+    world.validate()
+    task.validate()
+    kind = ctrl.kind or ctrl.name
+    params = dataclasses.asdict(make_params(kind, dict(ctrl.params)))  # all defaults filled
+    ident = {
+        "world": canonical_json(world),
+        "task": canonical_json(task),
+        "controller_params": canonical_json(params),
+    }
+    faults = {i: "raise" for i in campaign.faults.raise_at}
+    faults |= {i: "kill" for i in campaign.faults.kill_at}
+    store = ResultStore(store_path, metadata={"config": OmegaConf.to_container(cfg)
+                                              if isinstance(cfg, DictConfig) else None})
+    specs = []
+    for i in range(campaign.first_trial, campaign.first_trial + campaign.n_trials):
+        seed = layout_seed(campaign.seed, world.n_objects, i)
+        key = trial_key({"trial_index": i, "layout_seed": seed, "controller": ctrl.name,
+                         "controller_kind": kind, **ident})
+        specs.append(TrialSpec(
+            key=key, campaign=campaign.name, trial_index=i, layout_seed=seed, world=world,
+            task=task, controller=ctrl.name, controller_kind=kind, controller_params=params,
+            identity_json=ident, fault=faults.get(i, ""), inflight_dir=str(store.inflight_dir),
+        ))
+    label = (f"{ctrl.name} | {world.n_objects} obj{' movable' if world.movable else ''} | "
+             f"{task.f_threshold:g} N")
+    return CellPlan(label, store, store_conf, executor, campaign, specs)
+
+
+def run_cell(plan: CellPlan) -> CellReport:
+    """Run the trials of ``plan`` not yet stored; safe to interrupt at any moment."""
+    t0 = time.perf_counter()
+    store = plan.store
+    store.remove_orphans()
+    clear_dead_markers(store.inflight_dir)
+    stored = store.stored_outcomes()
+    retry = {s.key for s in plan.specs
+             if plan.campaign.retry_errors and stored.get(s.key) == Outcome.ERROR}
+    store.drop_keys(retry)
+    pending = [s for s in plan.specs if s.key not in stored or s.key in retry]
+    rows: list[dict] = []
+    forces: list = []
+    counts = {"ok": 0, "err": 0, "trial": 0.0, "write": 0.0}
+    last_flush = time.monotonic()
+
+    def flush() -> None:
+        nonlocal last_flush
+        if rows:
+            w0 = time.perf_counter()
+            store.write_batch(rows, forces)
+            counts["write"] += time.perf_counter() - w0
+            rows.clear()
+            forces.clear()
+        last_flush = time.monotonic()
+
+    bar = tqdm(total=len(plan.specs), initial=len(plan.specs) - len(pending), desc=plan.label,
+               unit="trial", disable=not plan.campaign.progress or not pending, leave=True)
+
+    def on_result(res: TrialResult) -> None:
+        rows.append(res.row)
+        forces.append(res.forces)
+        counts["ok"] += bool(res.row["success"])
+        counts["err"] += res.row["outcome"] == Outcome.ERROR
+        counts["trial"] += res.row["wall_time"] or 0.0
+        bar.set_postfix(success=f"{counts['ok']}/{bar.n + 1 - bar.initial}",
+                        errors=counts["err"], refresh=False)
+        bar.update(1)
+        if (len(rows) >= plan.store_conf.flush_every
+                or time.monotonic() - last_flush >= plan.store_conf.flush_seconds):
+            flush()
+
+    deaths = 0
+    try:
+        if pending:
+            with backend(plan.executor):
+                deaths = execute(pending, on_result, store.inflight_dir)
+    finally:  # even on Ctrl-C: keep what has finished
+        flush()
+        bar.close()
+    return CellReport(
+        label=plan.label, total=len(plan.specs), skipped=len(plan.specs) - len(pending),
+        ran=len(pending), succeeded=counts["ok"], errors=counts["err"],
+        worker_deaths=deaths, wall_time=time.perf_counter() - t0,
+        trial_time=counts["trial"], write_time=counts["write"],
+    )

@@ -1,0 +1,120 @@
+"""Structured configs of the campaign app, registered with Hydra's ConfigStore.
+
+The ``world`` and ``task`` nodes are the testbed's own dataclasses
+(:class:`worlds.params.WorldParams`, :class:`worlds.params.TaskParams`), so a typo or a
+wrong type in any knob fails when Hydra composes the config, naming the key. Controller
+parameters are a free dict here and are checked against the controller's own parameter
+dataclass by :func:`controllers.registry.make_params` before any trial runs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING
+
+from clutterbench.errors import ConfigError
+from worlds.params import TaskParams, WorldParams
+
+__all__ = ["CampaignConf", "StoreConf", "ExecutorConf", "ControllerConf", "FaultConf",
+           "Config", "register_configs", "check_campaign"]
+
+
+@dataclass
+class FaultConf:
+    """Deliberate faults, to test that a campaign survives them (leave empty otherwise).
+
+    ``raise_at``: trial indices whose trial raises an exception (recorded as an error row).
+    ``kill_at``: trial indices whose worker process kills itself with SIGKILL, every attempt.
+    """
+
+    raise_at: list[int] = field(default_factory=list)
+    kill_at: list[int] = field(default_factory=list)
+
+
+@dataclass
+class CampaignConf:
+    """What to run.
+
+    ``name``: label stored with every trial and default dataset folder name.
+    ``seed``: campaign seed; layouts derive from (seed, n_objects, trial index).
+    ``n_trials``: trials per cell. ``first_trial``: index of the first of them.
+    ``retry_errors``: run again the trials whose stored row is an error.
+    ``progress``: show a progress bar.
+    """
+
+    name: str = "default"
+    seed: int = 0
+    n_trials: int = 4
+    first_trial: int = 0
+    retry_errors: bool = False
+    progress: bool = True
+    faults: FaultConf = field(default_factory=FaultConf)
+
+
+@dataclass
+class StoreConf:
+    """Where results go: ``path`` (relative paths are from the directory the command was
+    started in); a batch is written every ``flush_every`` trials or ``flush_seconds``."""
+
+    path: str = "results/${campaign.name}"
+    flush_every: int = 10
+    flush_seconds: float = 10.0
+
+
+@dataclass
+class ExecutorConf:
+    """How trials are executed.
+
+    ``kind``: ``local`` (joblib's process pool) or ``dask`` (dask.distributed).
+    ``n_jobs``: worker processes for ``local``, and for a local Dask cluster; -1 = all cores.
+    ``address``: Dask scheduler address (``tcp://host:8786``); empty starts a local cluster.
+    """
+
+    kind: str = "local"
+    n_jobs: int = 2
+    address: str | None = None
+
+
+@dataclass
+class ControllerConf:
+    """A controller: ``name`` labels it in the dataset; ``kind`` picks the implementation
+    (defaults to ``name``); ``params`` override its defaults (see ``conf/controller/``)."""
+
+    name: str = MISSING
+    kind: str | None = None
+    params: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class Config:
+    campaign: CampaignConf = field(default_factory=CampaignConf)
+    store: StoreConf = field(default_factory=StoreConf)
+    executor: ExecutorConf = field(default_factory=ExecutorConf)
+    world: WorldParams = field(default_factory=WorldParams)
+    task: TaskParams = field(default_factory=TaskParams)
+    controller: ControllerConf = field(default_factory=ControllerConf)
+
+
+def register_configs() -> None:
+    """Register the schemas; ``conf/config.yaml`` lists ``clutterbench_schema`` first."""
+    cs = ConfigStore.instance()
+    cs.store(name="clutterbench_schema", node=Config)
+
+
+def check_campaign(campaign: CampaignConf, store: StoreConf, executor: ExecutorConf) -> None:
+    """Values Hydra's types cannot check; raises ConfigError naming the key."""
+    if campaign.n_trials < 1:
+        raise ConfigError("campaign.n_trials", campaign.n_trials, "must be at least 1")
+    if campaign.first_trial < 0:
+        raise ConfigError("campaign.first_trial", campaign.first_trial, "must be ≥ 0")
+    if not campaign.name or "/" in campaign.name:
+        raise ConfigError("campaign.name", campaign.name, "must be a non-empty folder name")
+    if store.flush_every < 1:
+        raise ConfigError("store.flush_every", store.flush_every, "must be at least 1")
+    if executor.kind not in ("local", "dask"):
+        raise ConfigError("executor.kind", executor.kind, "choose 'local' or 'dask'")
+    if executor.n_jobs == 0 or executor.n_jobs < -1:
+        raise ConfigError("executor.n_jobs", executor.n_jobs, "must be ≥ 1, or -1 for all")

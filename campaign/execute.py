@@ -1,0 +1,137 @@
+"""Running many trials on joblib workers, streaming results, surviving dead workers.
+
+Trials go to joblib ``Parallel(return_as="generator_unordered")`` under the configured
+backend (loky processes locally, or Dask), and each result is handed to the caller as soon
+as it arrives. When a worker process dies, joblib aborts the whole call; the in-flight
+markers (see :mod:`campaign.worker`) of dead processes name the trials that were running.
+Those *suspects* are run again one at a time in a fresh single-process pool: an innocent
+one completes (``attempts = 2``), the culprit kills that pool too and is recorded as an
+error row. The rest are resubmitted as before.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import multiprocessing
+import os
+import socket
+from collections.abc import Callable, Iterator
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from pathlib import Path
+
+import numpy as np
+from joblib import Parallel, delayed, parallel_config
+
+from campaign.config import ExecutorConf
+from campaign.worker import TrialResult, TrialSpec, _row, run_spec
+
+__all__ = ["backend", "execute", "clear_dead_markers"]
+
+_MAX_ROUNDS = 5  # resubmissions after worker deaths before every remaining trial is isolated
+
+
+@contextlib.contextmanager
+def backend(conf: ExecutorConf) -> Iterator[int]:
+    """Enter the configured joblib backend; yields the number of parallel workers."""
+    n_jobs = (os.cpu_count() or 1) if conf.n_jobs == -1 else conf.n_jobs
+    if conf.kind == "local":
+        with parallel_config(backend="loky", n_jobs=n_jobs):
+            yield n_jobs
+        return
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError as err:  # pragma: no cover - depends on the installation
+        raise ImportError(
+            "executor=dask needs dask.distributed: pip install 'clutterbench[dask]'"
+        ) from err
+    if conf.address:
+        client = Client(conf.address)
+        cluster = None
+    else:
+        cluster = LocalCluster(n_workers=n_jobs, threads_per_worker=1, processes=True,
+                               dashboard_address=None)
+        client = Client(cluster)
+    try:
+        workers = len(client.scheduler_info().get("workers", {})) or n_jobs
+        with parallel_config(backend="dask", n_jobs=-1):
+            yield workers
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _dead_markers(inflight: Path) -> dict[str, Path]:
+    """trial key → marker file, for markers of this host's processes that no longer run."""
+    out: dict[str, Path] = {}
+    if not inflight.is_dir():
+        return out
+    host = socket.gethostname()
+    for f in inflight.iterdir():
+        h, _, pid = f.name.rpartition("-")
+        if h != host or not pid.isdigit():
+            continue
+        try:
+            os.kill(int(pid), 0)
+        except ProcessLookupError:
+            with contextlib.suppress(OSError):
+                out[f.read_text()] = f
+        except PermissionError:  # alive, another user's
+            pass
+    return out
+
+
+def clear_dead_markers(inflight: Path) -> None:
+    """Forget markers left by processes of an earlier, interrupted run."""
+    for f in _dead_markers(inflight).values():
+        f.unlink(missing_ok=True)
+
+
+def _isolated(spec: TrialSpec) -> TrialResult:
+    """Run one trial alone in a fresh process; an error row if that process dies too."""
+    spec = dataclasses.replace(spec, attempt=spec.attempt + 1, inflight_dir="")
+    ctx = multiprocessing.get_context("spawn")  # never fork a process that holds threads
+    with ProcessPoolExecutor(max_workers=1, mp_context=ctx) as pool:
+        try:
+            return pool.submit(run_spec, spec).result()
+        except BrokenProcessPool:
+            row = _row(spec, None, "worker process died while running this trial "
+                       f"({spec.attempt} attempts)", 0.0)
+            return TrialResult(row, np.zeros(0, np.float32))
+
+
+def execute(
+    specs: list[TrialSpec],
+    on_result: Callable[[TrialResult], None],
+    inflight: Path,
+) -> int:
+    """Run ``specs`` under the current joblib backend, calling ``on_result`` for each
+    result as it arrives. Returns the number of worker deaths survived."""
+    remaining = {s.key: s for s in specs}
+    deaths = 0
+    rounds = 0
+    while remaining:
+        try:
+            results = Parallel(return_as="generator_unordered", batch_size=1,
+                               pre_dispatch="2*n_jobs")(
+                delayed(run_spec)(s) for s in list(remaining.values())
+            )
+            for res in results:
+                remaining.pop(res.row["trial_key"], None)
+                on_result(res)
+        except Exception:  # a dead worker: run_spec itself never raises
+            deaths += 1
+            rounds += 1
+            dead = _dead_markers(inflight)
+            suspects = [remaining[k] for k in dead if k in remaining]
+            if rounds >= _MAX_ROUNDS or not suspects:
+                suspects = list(remaining.values()) if rounds >= _MAX_ROUNDS else suspects
+            for f in dead.values():
+                f.unlink(missing_ok=True)
+            for s in suspects:
+                res = _isolated(s)
+                remaining.pop(s.key, None)
+                on_result(res)
+    return deaths

@@ -1,0 +1,143 @@
+"""What a worker process does with one trial: build it, run it, turn it into a row.
+
+Runs in joblib or Dask worker processes, so it lives in an importable module and keeps
+everything picklable. The PyBullet client is created lazily in the worker itself
+(:func:`worlds.scene.client`). A trial that raises comes back as an error row; a worker
+that dies leaves an *in-flight marker* naming its trial, which the parent uses to tell
+which trial killed it.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import time
+import traceback
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from clutterbench import __version__
+from controllers.registry import make_controller
+from worlds.clutter import make_layout
+from worlds.params import TaskParams, WorldParams
+from worlds.record import Outcome, TrialRecord
+from worlds.trial import run_trial
+
+__all__ = ["TrialSpec", "TrialResult", "run_spec", "marker_name"]
+
+
+def marker_name(pid: int | None = None) -> str:
+    """In-flight marker file name of a worker process: host and pid."""
+    return f"{socket.gethostname()}-{os.getpid() if pid is None else pid}"
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    """Everything a worker needs to run one trial (picklable)."""
+
+    key: str
+    campaign: str
+    trial_index: int
+    layout_seed: int
+    world: WorldParams
+    task: TaskParams
+    controller: str
+    controller_kind: str
+    controller_params: dict[str, Any]
+    identity_json: dict[str, str]  # canonical JSON of world, task, controller params
+    fault: str = ""  # "", "raise" or "kill" (see campaign.config.FaultConf)
+    inflight_dir: str = ""  # where to leave the in-flight marker; "" for none
+    attempt: int = 1
+
+
+@dataclass
+class TrialResult:
+    """A row of the trials table and the trial's force samples (float32, [N])."""
+
+    row: dict[str, Any]
+    forces: np.ndarray
+
+
+def _row(spec: TrialSpec, rec: TrialRecord | None, error: str | None, wall: float) -> dict:
+    def q(x: np.ndarray, p: float) -> float:
+        return float(np.percentile(x, p)) if x.size else float("nan")
+
+    base = {
+        "trial_key": spec.key,
+        "campaign": spec.campaign,
+        "trial_index": spec.trial_index,
+        "layout_seed": spec.layout_seed,
+        "n_objects": spec.world.n_objects,
+        "movable": spec.world.movable,
+        "f_threshold": float(spec.task.f_threshold),
+        "controller": spec.controller,
+        "controller_kind": spec.controller_kind,
+        "controller_params": spec.identity_json["controller_params"],
+        "world_params": spec.identity_json["world"],
+        "task_params": spec.identity_json["task"],
+        "attempts": spec.attempt,
+        "version": __version__,
+    }
+    if rec is None:
+        nan = float("nan")
+        return base | {
+            "outcome": Outcome.ERROR, "success": False, "duration": nan,
+            "time_to_complete": nan, "path_length": nan, "final_distance": nan,
+            "max_force": nan, "n_force_samples": 0, "n_steps": 0, "solver_failures": 0,
+            "step_time_median": nan, "step_time_p99": nan, "step_time_max": nan,
+            "build_time_median": nan, "solve_time_median": nan, "wall_time": wall,
+            "error": error,
+        }
+    st = rec.step_times
+    return base | {
+        "outcome": rec.outcome,
+        "success": rec.success,
+        "duration": rec.duration,
+        "time_to_complete": rec.time_to_complete,
+        "path_length": rec.path_length,
+        "final_distance": rec.final_distance,
+        "max_force": rec.max_force,
+        "n_force_samples": int(rec.force_samples.size),
+        "n_steps": rec.n_steps,
+        "solver_failures": rec.solver_failures,
+        "step_time_median": q(st, 50),
+        "step_time_p99": q(st, 99),
+        "step_time_max": float(st.max()) if st.size else float("nan"),
+        "build_time_median": q(rec.build_times, 50),
+        "solve_time_median": q(rec.solve_times, 50),
+        "wall_time": rec.wall_time,
+        "error": None,
+    }
+
+
+def run_spec(spec: TrialSpec) -> TrialResult:
+    """Run one trial; never raises for a trial's own failure."""
+    marker = Path(spec.inflight_dir) / marker_name() if spec.inflight_dir else None
+    if marker is not None:
+        marker.parent.mkdir(parents=True, exist_ok=True)
+        marker.write_text(spec.key)
+    t0 = time.perf_counter()
+    try:
+        if spec.fault == "kill":
+            os.kill(os.getpid(), signal.SIGKILL)
+        if spec.fault == "raise":
+            raise RuntimeError(f"injected fault in trial {spec.trial_index}")
+        arm = spec.world.validate()
+        layout = make_layout(spec.world, arm, spec.layout_seed)
+        controller = make_controller(spec.controller_kind, spec.controller_params, arm,
+                                     spec.task.f_threshold, spec.world.control_dt)
+        rec = run_trial(spec.world, spec.task, layout, controller, arm=arm)
+        result = TrialResult(_row(spec, rec, None, rec.wall_time), rec.force_samples)
+    except Exception as err:  # a failing trial must not end the campaign
+        tb = traceback.format_exc(limit=8)
+        result = TrialResult(
+            _row(spec, None, f"{type(err).__name__}: {err}\n{tb}", time.perf_counter() - t0),
+            np.zeros(0, np.float32),
+        )
+    if marker is not None:
+        marker.unlink(missing_ok=True)
+    return result

@@ -1,0 +1,35 @@
+# clutter-campaign's primary config. Every key is typed by campaign/config.py (structured
+# configs): a typo or a wrong type fails at start-up, naming the key.
+defaults:
+  - clutterbench_schema
+  - controller: dynamic_mpc
+  - executor: local
+  - _self_
+
+campaign:
+  name: default
+  seed: 0
+  n_trials: 3        # per cell; the paper ran 1200
+
+store:
+  path: results/${campaign.name}
+
+hydra:
+  # The bare command is a small complete campaign: 3 controllers x 2 densities x 2 thresholds.
+  # Command-line overrides replace these sweeps (e.g. controller=naive runs 4 cells).
+  mode: MULTIRUN
+  sweeper:
+    params:
+      controller: dynamic_mpc,quasistatic_mpc,naive
+      world.n_objects: 20,80
+      task.f_threshold: 5,25
+  job:
+    chdir: false
+  run:
+    dir: ${store.path}/hydra/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: ${store.path}/hydra/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}
+  callbacks:
+    summary:
+      _target_: campaign.callbacks.SummaryCallback
