@@ -1,0 +1,229 @@
+"""Dynamic MPC (Eqs. 26-35) against an independent solve, its constraints and behaviour;
+the registry and the configuration files."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from scipy.optimize import minimize
+
+from clutterbench.errors import ConfigError
+from controllers.base import Contacts, Observation
+from controllers.dynamic_mpc import DynamicMPC, DynamicMPCParams
+from controllers.qp import solve_hinge_qp
+from controllers.registry import CONTROLLERS, make_controller, make_params
+from worlds.arm import paper_arm
+
+ARM = paper_arm()
+GOAL = np.array([0.6, 0.0])
+CONF = Path(__file__).resolve().parents[1] / "conf" / "controller"
+
+
+def random_observation(rng: np.random.Generator, n: int, qdot_scale: float = 0.02
+                       ) -> Observation:
+    """q inside the limits, small q̇ and q_eq offsets, n taxels on the arm surface."""
+    q = rng.uniform(ARM.q_min + 0.15, ARM.q_max - 0.15)
+    p = ARM.joint_positions(q)
+    link = rng.integers(0, ARM.m, n)
+    d = p[link + 1] - p[link]
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    normal = np.stack([-d[:, 1], d[:, 0]], axis=1) * rng.choice([-1.0, 1.0], (n, 1))
+    point = p[link] + rng.uniform(0, 1, (n, 1)) * (p[link + 1] - p[link]) + ARM.radius * normal
+    contacts = Contacts(link, point, normal, rng.uniform(0.5, 12.0, n))
+    return Observation(t=0.0, q=q, qdot=rng.normal(0, qdot_scale, 3),
+                       q_eq=q + rng.normal(0, 0.01, 3), x_ee=ARM.fk(q),
+                       goal=GOAL + rng.normal(0, 0.05, 2), contacts=contacts)
+
+
+def reference_cost(ctl: DynamicMPC, obs: Observation, dq_seq: np.ndarray):
+    """The paper's cost (Eqs. 26-29) and predicted trajectory, by forward simulation of
+    Eq. 20 (no condensing, no slacks): returns cost, q[1..N], q̇[1..N], forces f[1..N]."""
+    p = ctl.params
+    qp, lm, _, _ = ctl.build(obs)
+    full = np.zeros((ctl.N, 3))
+    full[: ctl.nu] = dq_seq.reshape(ctl.nu, 3)
+    x = lm.simulate(obs.q_eq + np.cumsum(full, axis=0))
+    q, qd = x[:, 3:], x[:, :3]
+    q_all = np.vstack([obs.q, q])
+    f = lm.predicted_forces(q)
+    df = (q_all[1:] - q_all[:-1]) @ lm.f_rows.T
+    dx_des = ctl.waypoint(obs.x_ee, obs.goal, p.waypoint)
+    nu = ctl.nu
+    cost = (p.alpha * np.sum((dx_des - lm.J_ee @ (q[-1] - obs.q)) ** 2)
+            + p.beta * np.maximum(f[:nu] - ctl.f_threshold, 0).sum()
+            + p.zeta * np.maximum(np.abs(df[:nu]) - p.df_rate, 0).sum()
+            + p.mu * np.sum(dq_seq**2))
+    return cost, q, qd, f, lm
+
+
+def reference_solve(ctl: DynamicMPC, obs: Observation) -> np.ndarray:
+    """SLSQP on the smooth epigraph form of the same problem, states by forward simulation."""
+    p, nu, n = ctl.params, ctl.nu, len(obs.contacts)
+    nU, nh = 3 * nu, nu * n
+
+    def parts(z):
+        _, q, qd, f, lm = reference_cost(ctl, obs, z[:nU])
+        q_all = np.vstack([obs.q, q])
+        df = (q_all[1:] - q_all[:-1]) @ lm.f_rows.T
+        return q, qd, f[:nu].ravel(), df[:nu].ravel(), lm
+
+    def objective(z):
+        _, q, _, _, lm = reference_cost(ctl, obs, z[:nU])
+        dx = ctl.waypoint(obs.x_ee, obs.goal, p.waypoint) - lm.J_ee @ (q[-1] - obs.q)
+        return (p.alpha * dx @ dx + p.mu * z[:nU] @ z[:nU] + p.beta * z[nU:nU + nh].sum()
+                + p.zeta * z[nU + nh:].sum())
+
+    def inequalities(z):  # all ≥ 0
+        q, qd, f, df, lm = parts(z)
+        s, t = z[nU:nU + nh], z[nU + nh:]
+        imp = (2.0 * qd @ lm.M.T).ravel()
+        return np.concatenate([(q - ARM.q_min).ravel(), (ARM.q_max - q).ravel(),
+                               ctl.impulse_max - imp, ctl.impulse_max + imp,
+                               s - (f - ctl.f_threshold), t - (np.abs(df) - p.df_rate)])
+
+    z0 = np.zeros(nU + 2 * nh)
+    z0[nU:] = 100.0  # a feasible start for the slacks
+    bounds = [(-p.dq_max, p.dq_max)] * nU + [(0, None)] * (2 * nh)
+    res = minimize(objective, z0, method="SLSQP", bounds=bounds,
+                   constraints=[{"type": "ineq", "fun": inequalities}],
+                   options={"ftol": 1e-13, "maxiter": 500})
+    return res.x[:nU]
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_matches_independent_solve_and_constraints(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    obs = random_observation(rng, n=seed % 6)
+    f_thr = [5.0, 25.0][seed % 2]
+    ctl = DynamicMPC(ARM, f_thr, 0.01)
+    cmd = ctl.step(obs)
+    assert cmd.solved, cmd.status
+    pred = ctl.last_prediction
+    u = pred.dq_eq[: ctl.nu].ravel()
+    ref = reference_solve(ctl, obs)
+    c_piqp, q, qd, f, lm = reference_cost(ctl, obs, u)
+    c_ref = reference_cost(ctl, obs, ref)[0]
+    # The problem is strictly convex in u (μ > 0): same minimiser, piqp never worse.
+    assert c_piqp <= c_ref + 1e-7 * max(1.0, abs(c_ref))
+    np.testing.assert_allclose(u, ref, atol=2e-5)
+    # Every constraint of Eqs. 32-35, on the forward-simulated trajectory.
+    tol = 1e-6
+    assert np.all(q >= ARM.q_min - tol) and np.all(q <= ARM.q_max + tol)
+    assert np.all(np.abs(u) <= ctl.params.dq_max + 1e-9)
+    assert np.all(np.abs(2.0 * qd @ lm.M.T) <= ctl.impulse_max + tol)
+    # The stored prediction is the forward simulation of the stored sequence.
+    np.testing.assert_allclose(pred.q, q, atol=1e-10)
+    np.testing.assert_allclose(pred.qdot, qd, atol=1e-9)
+    np.testing.assert_allclose(pred.forces, f, atol=1e-5)
+    np.testing.assert_allclose(cmd.dq_eq, pred.dq_eq[0])
+    assert np.all(pred.dq_eq[ctl.nu:] == 0.0)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_presolve_is_exact(seed: int) -> None:
+    """Dropping provably inactive rows and hinges changes nothing beyond the solver's
+    tolerance (≈1e-6 rad on Δq_eq, 1e-7 relative on the cost), and shrinks the problem."""
+    obs = random_observation(np.random.default_rng(100 + seed), n=5)
+    qp = DynamicMPC(ARM, 5.0, 0.01).build(obs)[0]
+    a, b = solve_hinge_qp(qp, presolve=True), solve_hinge_qp(qp, presolve=False)
+    assert a.solved and b.solved
+    assert a.n_vars < b.n_vars and a.n_rows < b.n_rows
+    np.testing.assert_allclose(a.u, b.u, atol=1e-5)
+    assert qp.cost(a.u) == pytest.approx(qp.cost(b.u), rel=1e-6, abs=1e-9)
+
+
+def at_rest(q_deg, contacts: Contacts | None = None) -> Observation:
+    """At rest (q̇ = 0) and in equilibrium: q_eq = q − K_p⁻¹ τ_c0 balances the contacts."""
+    q = np.deg2rad(q_deg)
+    c = contacts or Contacts.empty()
+    J = ARM.point_jacobians(q, c.link, c.point)
+    tau_c0 = -np.einsum("nam,na,n->m", J, c.normal, c.force)
+    q_eq = q - tau_c0 / np.array([30.0, 20.0, 15.0])
+    return Observation(t=0.0, q=q, qdot=np.zeros(3), q_eq=q_eq, x_ee=ARM.fk(q), goal=GOAL,
+                       contacts=c)
+
+
+@pytest.mark.parametrize("f_thr", [5.0, 25.0])
+def test_free_space_first_step_moves_toward_goal(f_thr: float) -> None:
+    obs = at_rest([-50.0, 70.0, 145.0])
+    ctl = DynamicMPC(ARM, f_thr, 0.01)
+    cmd = ctl.step(obs)
+    toward = (obs.goal - obs.x_ee) / np.linalg.norm(obs.goal - obs.x_ee)
+    J_ee = ARM.jacobian_ee(obs.q)
+    assert cmd.solved and (J_ee @ cmd.dq_eq) @ toward > 1e-4
+    predicted = J_ee @ (ctl.last_prediction.q[-1] - obs.q)
+    assert predicted @ toward > 0.5 * np.linalg.norm(predicted)
+
+
+def test_forces_near_threshold_stay_within_it() -> None:
+    """A 4.5 N contact on the forearm whose normal faces the goal: moving on would press it,
+    so the predicted force stays ≤ f_thr (+ the hinge's tiny trade-off) over the horizon."""
+    q = np.deg2rad([-50.0, 70.0, 145.0])
+    p = ARM.joint_positions(q)
+    d = (p[3] - p[2]) / np.linalg.norm(p[3] - p[2])
+    normal = np.array([-d[1], d[0]])
+    if normal @ (GOAL - p[3]) < 0:
+        normal = -normal
+    point = p[2] + 0.7 * (p[3] - p[2]) + ARM.radius * normal
+    c = Contacts(np.array([2]), point[None], normal[None], np.array([4.5]))
+    ctl = DynamicMPC(ARM, 5.0, 0.01)
+    cmd = ctl.step(at_rest([-50.0, 70.0, 145.0], c))
+    assert cmd.solved
+    assert np.all(ctl.last_prediction.forces[: ctl.nu] <= 5.0 + 0.01)
+
+
+def test_infeasible_problem_holds_q_eq() -> None:
+    """A joint rate far beyond the impulse bound of Eq. 35 makes the QP infeasible."""
+    obs = at_rest([-50.0, 70.0, 145.0])
+    obs = Observation(t=0.0, q=obs.q, qdot=np.array([3.0, -3.0, 3.0]), q_eq=obs.q_eq,
+                      x_ee=obs.x_ee, goal=GOAL)
+    ctl = DynamicMPC(ARM, 5.0, 0.01)
+    cmd = ctl.step(obs)
+    assert not cmd.solved and "INFEASIBLE" in cmd.status
+    assert np.all(cmd.dq_eq == 0.0) and ctl.n_failures == 1 and ctl.last_prediction is None
+
+
+# ---------------------------------------------------------------- registry and config
+def test_registry_builds_both_with_defaults() -> None:
+    for name in ("dynamic_mpc", "quasistatic_mpc"):
+        ctl = make_controller(name, {}, ARM, 5.0, 0.01)
+        assert isinstance(ctl, CONTROLLERS[name][0]) and ctl.name == name
+
+
+@pytest.mark.parametrize("name", ["dynamic_mpc", "quasistatic_mpc"])
+def test_yaml_lists_every_parameter_with_its_default(name: str) -> None:
+    conf = yaml.safe_load((CONF / f"{name}.yaml").read_text())
+    assert conf["name"] == name
+    params = make_params(name, conf["params"])
+    assert params == CONTROLLERS[name][1]()
+    assert set(conf["params"]) == set(vars(params))
+
+
+@pytest.mark.parametrize(
+    ("name", "params", "key"),
+    [
+        ("nope", {}, "controller.name"),
+        ("dynamic_mpc", {"alhpa": 1.0}, "controller.params.alhpa"),
+        ("dynamic_mpc", {"alpha": -1.0}, "controller.params.alpha"),
+        ("dynamic_mpc", {"mu": 0.0}, "controller.params.mu"),
+        ("dynamic_mpc", {"H_u": -1}, "controller.params.H_u"),
+        ("dynamic_mpc", {"H_y": 1.5}, "controller.params.H_y"),
+        ("dynamic_mpc", {"dq_max": "big"}, "controller.params.dq_max"),
+        ("dynamic_mpc", {"Kp": [1.0, 2.0]}, "controller.params.Kp"),
+        ("dynamic_mpc", {"k_c": float("nan")}, "controller.params.k_c"),
+        ("quasistatic_mpc", {"w": -1e-5}, "controller.params.w"),
+        ("quasistatic_mpc", {"df_above_max": 1.0}, "controller.params.df_above_max"),
+    ],
+)
+def test_bad_configuration_names_the_key(name: str, params: dict, key: str) -> None:
+    with pytest.raises(ConfigError) as err:
+        make_controller(name, params, ARM, 5.0, 0.01)
+    assert err.value.key == key
+
+
+def test_params_are_validated_without_the_registry() -> None:
+    with pytest.raises(ConfigError, match="beta"):
+        DynamicMPCParams(beta=-2.0)

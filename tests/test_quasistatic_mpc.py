@@ -1,0 +1,168 @@
+"""Quasistatic MPC against references; invariants of both MPC controllers."""
+
+from __future__ import annotations
+
+import numpy as np
+import piqp
+import pytest
+from scipy.optimize import minimize
+
+from controllers.base import Contacts, Observation
+from controllers.quasistatic_mpc import QuasistaticMPC
+from controllers.registry import make_controller
+from worlds.arm import paper_arm
+
+ARM = paper_arm()
+GOAL = np.array([0.6, 0.0])
+
+
+def random_observation(rng: np.random.Generator, n: int, f_max: float = 12.0) -> Observation:
+    """q inside the limits, at rest, n taxels on the arm surface with forces 0.5-f_max N."""
+    q = rng.uniform(ARM.q_min + 0.15, ARM.q_max - 0.15)
+    p = ARM.joint_positions(q)
+    link = rng.integers(0, ARM.m, n)
+    d = p[link + 1] - p[link]
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    normal = np.stack([-d[:, 1], d[:, 0]], axis=1) * rng.choice([-1.0, 1.0], (n, 1))
+    point = p[link] + rng.uniform(0, 1, (n, 1)) * (p[link + 1] - p[link]) + ARM.radius * normal
+    contacts = Contacts(link, point, normal, rng.uniform(0.5, f_max, n))
+    return Observation(t=0.0, q=q, qdot=rng.normal(0, 0.02, 3), q_eq=q + rng.normal(0, 0.01, 3),
+                       x_ee=ARM.fk(q), goal=GOAL + rng.normal(0, 0.05, 2), contacts=contacts)
+
+
+@pytest.mark.parametrize("n", [0, 1, 4])
+def test_predicted_motion_is_the_static_equilibrium(n: int) -> None:
+    """Δq = P2 K_j Δφ solves K_j(Δφ − Δq) = Σ J_ciᵀ K_ci J_ci Δq, assembled contact by
+    contact from single-point Jacobians, and its force and hand maps follow."""
+    rng = np.random.default_rng(n)
+    obs = random_observation(rng, n)
+    ctl = QuasistaticMPC(ARM, 5.0, 0.01)
+    qm = ctl.model(obs)
+    K_j, k_c, c = np.diag([30.0, 20.0, 15.0]), 1000.0, obs.contacts
+    J = [ARM.point_jacobian(obs.q, int(i), x) for i, x in zip(c.link, c.point, strict=True)]
+    K_sum = sum((k_c * J_i.T @ np.outer(n_i, n_i) @ J_i for J_i, n_i in
+                 zip(J, c.normal, strict=True)), np.zeros((3, 3)))
+    dphi = rng.normal(0, 0.01, 3)
+    dq = np.linalg.solve(K_j + K_sum, K_j @ dphi)
+    np.testing.assert_allclose(qm.dq @ dphi, dq, rtol=1e-10, atol=1e-15)
+    np.testing.assert_allclose(qm.dx @ dphi, ARM.jacobian_ee(obs.q) @ dq, atol=1e-14)
+    df = [k_c * n_i @ J_i @ dq for J_i, n_i in zip(J, c.normal, strict=True)]
+    np.testing.assert_allclose(qm.df @ dphi, np.reshape(df, n), atol=1e-10)
+
+
+def reference(ctl: QuasistaticMPC, obs: Observation) -> np.ndarray:
+    """SLSQP on the original cost and constraints in Δφ (3 variables), scaled by 1e3."""
+    qm, p, f = ctl.model(obs), ctl.params, obs.contacts.force
+    f_thr, rate = ctl.f_threshold, p.force_rate * ctl.dt
+    dx_g = ctl.waypoint(obs.x_ee, obs.goal, p.hand_speed * ctl.dt)
+    above = f > f_thr
+
+    def cost(z):
+        dphi = z * 1e-3
+        df = qm.df @ dphi
+        return 1e6 * (np.sum((dx_g - qm.dx @ dphi) ** 2) + p.w * np.sum((qm.K_j @ dphi) ** 2)
+                      + np.sum((df[above] + p.delta) ** 2 - p.delta**2))
+
+    hi = np.where(above, -0.01, np.minimum(f_thr - f, rate))
+    lo = np.where(above, -10.0, np.maximum(-f_thr - f, -rate))
+
+    def ineq(z):
+        dphi = z * 1e-3
+        df, q = qm.df @ dphi, obs.q + qm.dq @ dphi
+        return np.concatenate([hi - df, df - lo, q - ARM.q_min, ARM.q_max - q])
+
+    res = minimize(cost, np.zeros(3), method="SLSQP", constraints=[{"type": "ineq",
+                   "fun": ineq}], options={"ftol": 1e-14, "maxiter": 500})
+    return res.x * 1e-3
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_matches_independent_solve_and_constraints(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    obs = random_observation(rng, n=seed % 5, f_max=8.0)
+    ctl = QuasistaticMPC(ARM, 5.0, 0.01)
+    cmd = ctl.step(obs)
+    assert cmd.solved, cmd.status
+    # Pushing forces above threshold down makes P ill-conditioned (cond ≈ 1e5), so compare
+    # the cost tightly and Δφ loosely: piqp is never worse than SLSQP beyond 1e-7.
+    ref = reference(ctl, obs)
+    qp, s, _ = ctl.build(obs)
+    assert qp.cost(cmd.dq_eq / s) <= qp.cost(ref / s) + 1e-7 * abs(qp.cost(ref / s))
+    np.testing.assert_allclose(cmd.dq_eq, ref, rtol=1e-3, atol=1e-6)
+    qm, f = ctl.model(obs), obs.contacts.force
+    df, q = qm.df @ cmd.dq_eq, obs.q + qm.dq @ cmd.dq_eq
+    above = f > 5.0
+    tol = 1e-7
+    assert np.all(df[~above] <= np.minimum(5.0 - f[~above], 0.1) + tol)
+    assert np.all(df[~above] >= -0.1 - tol)
+    assert np.all(df[above] <= -0.01 + tol) and np.all(df[above] >= -10.0 - tol)
+    assert np.all(q >= ARM.q_min - tol) and np.all(q <= ARM.q_max + tol)
+
+
+def test_free_space_step_is_the_regularised_least_squares_solution() -> None:
+    """No contacts, no active limits: Δφ = (DᵀD + w K_jᵀK_j)⁻¹ Dᵀ Δx_g with D = J_ee (P2 = K_j⁻¹),
+    Δx_g 0.5 mm (0.05 m/s · 10 ms) at the goal, and the hand moves toward it."""
+    q = np.deg2rad([-50.0, 70.0, 145.0])
+    obs = Observation(t=0.0, q=q, qdot=np.zeros(3), q_eq=q, x_ee=ARM.fk(q), goal=GOAL)
+    cmd = QuasistaticMPC(ARM, 5.0, 0.01).step(obs)
+    D, K_j = ARM.jacobian_ee(q), np.diag([30.0, 20.0, 15.0])
+    step = 5e-4 * (GOAL - obs.x_ee) / np.linalg.norm(GOAL - obs.x_ee)
+    expected = np.linalg.solve(D.T @ D + 1e-5 * K_j.T @ K_j, D.T @ step)
+    np.testing.assert_allclose(cmd.dq_eq, expected, rtol=1e-6, atol=1e-12)
+    assert (D @ cmd.dq_eq) @ step > 0.9 * step @ step
+
+
+# ---------------------------------------------------------------- both controllers
+BOTH = ["dynamic_mpc", "quasistatic_mpc"]
+
+
+@pytest.mark.parametrize("name", BOTH)
+def test_goal_reached_at_rest_means_no_motion(name: str) -> None:
+    q = np.deg2rad([-40.0, 80.0, 120.0])
+    obs = Observation(t=0.0, q=q, qdot=np.zeros(3), q_eq=q, x_ee=ARM.fk(q), goal=ARM.fk(q))
+    cmd = make_controller(name, {}, ARM, 5.0, 0.01).step(obs)
+    assert cmd.solved and np.all(np.abs(cmd.dq_eq) < 1e-6)
+
+
+@pytest.mark.parametrize("name", BOTH)
+def test_random_observations_give_bounded_finite_steps(name: str) -> None:
+    ctl = make_controller(name, {}, ARM, 5.0, 0.01)
+    rng = np.random.default_rng(42)
+    for i in range(20):
+        cmd = ctl.step(random_observation(rng, n=i % 6))
+        assert cmd.dq_eq.shape == (3,) and np.all(np.isfinite(cmd.dq_eq))
+        assert cmd.build_time > 0 and cmd.solve_time > 0
+        # Random taxels can pinch a link from both sides, which may be infeasible: then the
+        # controller must hold q_eq.
+        assert cmd.solved or np.all(cmd.dq_eq == 0.0)
+        if name == "dynamic_mpc":
+            assert np.all(np.abs(cmd.dq_eq) <= ctl.params.dq_max + 1e-9)
+
+
+class _FailingSolver:
+    """Stands in for piqp's solvers: every solve stops at the iteration limit."""
+
+    def __init__(self, real: type) -> None:
+        self._s = real()
+        self.settings, self.setup = self._s.settings, self._s.setup
+
+    @property
+    def result(self):
+        return self._s.result
+
+    def solve(self):
+        self._s.solve()
+        return piqp.PIQP_MAX_ITER_REACHED
+
+
+@pytest.mark.parametrize("name", BOTH)
+def test_solver_failure_holds_q_eq(name: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    import controllers.qp as qp
+
+    for attr in ("SparseSolver", "DenseSolver"):
+        real = getattr(piqp, attr)
+        monkeypatch.setattr(qp.piqp, attr, lambda real=real: _FailingSolver(real))
+    ctl = make_controller(name, {}, ARM, 5.0, 0.01)
+    cmd = ctl.step(random_observation(np.random.default_rng(0), n=2))
+    assert not cmd.solved and cmd.status == "PIQP_MAX_ITER_REACHED"
+    assert np.all(cmd.dq_eq == 0.0) and ctl.n_failures == 1
