@@ -38,21 +38,12 @@ def run(cfg: DictConfig) -> dict:
     """Run one cell; returns counts for the summary callback."""
     plan = plan_cell(cfg, store_path(cfg))
     rep = run_cell(plan)
-    overhead = rep.wall_time - rep.trial_time / max(1, _workers(cfg))
     print(
         f"{rep.label}: {rep.ran} run, {rep.skipped} already stored, {rep.succeeded} succeeded, "
-        f"{rep.errors} errors, {rep.worker_deaths} worker deaths, {rep.wall_time:.1f} s "
-        f"(writing {rep.write_time:.2f} s, other overhead ≈ {max(0.0, overhead):.1f} s)",
+        f"{rep.errors} errors, {rep.worker_deaths} worker deaths, {rep.wall_time:.1f} s",
         flush=True,
     )
     return {"errors": rep.errors, "store": str(plan.store.path), "campaign": plan.campaign.name}
-
-
-def _workers(cfg: DictConfig) -> int:
-    import os
-
-    n = int(cfg.executor.n_jobs)
-    return (os.cpu_count() or 1) if n == -1 else n
 
 
 @hydra.main(version_base="1.3", config_path="../conf", config_name="config")

@@ -116,7 +116,7 @@ def run_cell(plan: CellPlan) -> CellReport:
     pending = [s for s in plan.specs if s.key not in stored or s.key in retry]
     rows: list[dict] = []
     forces: list = []
-    counts = {"ok": 0, "err": 0, "trial": 0.0, "write": 0.0}
+    counts = {"ok": 0, "err": 0, "done": 0, "trial": 0.0, "write": 0.0}
     last_flush = time.monotonic()
 
     def flush() -> None:
@@ -138,8 +138,9 @@ def run_cell(plan: CellPlan) -> CellReport:
         counts["ok"] += bool(res.row["success"])
         counts["err"] += res.row["outcome"] == Outcome.ERROR
         counts["trial"] += res.row["wall_time"] or 0.0
-        bar.set_postfix(success=f"{counts['ok']}/{bar.n + 1 - bar.initial}",
-                        errors=counts["err"], refresh=False)
+        counts["done"] += 1
+        bar.set_postfix(success=f"{counts['ok']}/{counts['done']}", errors=counts["err"],
+                        refresh=False)
         bar.update(1)
         if (len(rows) >= plan.store_conf.flush_every
                 or time.monotonic() - last_flush >= plan.store_conf.flush_seconds):

@@ -102,6 +102,23 @@ def _isolated(spec: TrialSpec) -> TrialResult:
             return TrialResult(row, np.zeros(0, np.float32))
 
 
+class _WorkerDied(Exception):
+    """The parallel call broke: a worker process died."""
+
+
+def _until_broken(results: Iterator[TrialResult]) -> Iterator[TrialResult]:
+    """Results as they come; a failure of the machinery itself becomes _WorkerDied.
+
+    ``run_spec`` turns every trial's own exception into an error row, so whatever the
+    iteration raises comes from the pool (TerminatedWorkerError, BrokenProcessPool, Dask's
+    KilledWorker, ...).
+    """
+    try:
+        yield from results
+    except Exception as err:
+        raise _WorkerDied(str(err)) from err
+
+
 def execute(
     specs: list[TrialSpec],
     on_result: Callable[[TrialResult], None],
@@ -113,23 +130,24 @@ def execute(
     deaths = 0
     rounds = 0
     while remaining:
+        results = Parallel(return_as="generator_unordered", batch_size=1,
+                           pre_dispatch="2*n_jobs")(
+            delayed(run_spec)(s) for s in list(remaining.values())
+        )
         try:
-            results = Parallel(return_as="generator_unordered", batch_size=1,
-                               pre_dispatch="2*n_jobs")(
-                delayed(run_spec)(s) for s in list(remaining.values())
-            )
-            for res in results:
+            for res in _until_broken(results):
                 remaining.pop(res.row["trial_key"], None)
                 on_result(res)
-        except Exception:  # a dead worker: run_spec itself never raises
+        except _WorkerDied:
             deaths += 1
             rounds += 1
             dead = _dead_markers(inflight)
-            suspects = [remaining[k] for k in dead if k in remaining]
-            if rounds >= _MAX_ROUNDS or not suspects:
-                suspects = list(remaining.values()) if rounds >= _MAX_ROUNDS else suspects
             for f in dead.values():
                 f.unlink(missing_ok=True)
+            if rounds >= _MAX_ROUNDS:  # cannot tell who: isolate everything left
+                suspects = list(remaining.values())
+            else:
+                suspects = [remaining[k] for k in dead if k in remaining]
             for s in suspects:
                 res = _isolated(s)
                 remaining.pop(s.key, None)

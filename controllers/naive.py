@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from clutterbench.errors import ConfigError
 from controllers.base import ArmModel, Command, Controller, Observation
 
 __all__ = ["NaiveParams", "NaiveController"]
@@ -29,6 +30,12 @@ class NaiveParams:
     speed: float = 0.05
     damping: float = 0.05
     dq_max: float = 0.1
+
+    def __post_init__(self) -> None:
+        for key in ("speed", "damping", "dq_max"):
+            value = getattr(self, key)
+            if not (isinstance(value, int | float) and value > 0):
+                raise ConfigError(f"controller.params.{key}", value, "must be a positive number")
 
 
 class NaiveController(Controller):
