@@ -1,0 +1,83 @@
+"""``clutter-report`` / ``python -m analysis``: write the report of a results dataset.
+
+    python -m analysis store.path=results/default
+    python -m analysis store.path=results/default report.out=paper/report report.n_resamples=2000
+
+A Hydra app (``conf/report.yaml``); every ``report.*`` key can be overridden on the command
+line. Exits with status 2 and a one-line message when the dataset is missing or malformed.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import hydra
+from omegaconf import DictConfig, OmegaConf
+
+from clutterbench.errors import ClutterbenchError, DatasetError
+
+from .report import ReportOptions, build_report
+from .table1 import StatOptions
+
+__all__ = ["main", "options_from_config"]
+
+
+def _positive_int(cfg: DictConfig, key: str) -> int:
+    value = OmegaConf.select(cfg, key)
+    if not isinstance(value, int) or isinstance(value, bool) or value < 0:
+        from clutterbench.errors import ConfigError
+
+        raise ConfigError(key, value, "expected a non-negative integer")
+    return value
+
+
+def options_from_config(cfg: DictConfig) -> tuple[Path, ReportOptions]:
+    """The dataset path and report options of a ``conf/report.yaml`` configuration."""
+    from clutterbench.errors import ConfigError
+
+    r = cfg.report
+    conf = float(r.confidence)
+    if not 0.0 < conf < 1.0:
+        raise ConfigError("report.confidence", r.confidence, "expected a level in (0, 1)")
+    alpha = float(r.alpha)
+    if not 0.0 < alpha < 1.0:
+        raise ConfigError("report.alpha", r.alpha, "expected a level in (0, 1)")
+    qs = tuple(float(q) for q in r.percentiles)
+    if not qs or any(not 0.0 < q < 100.0 for q in qs):
+        raise ConfigError("report.percentiles", list(r.percentiles), "expected values in (0, 100)")
+    stats = StatOptions(qs, conf, alpha, _positive_int(cfg, "report.n_resamples"),
+                        _positive_int(cfg, "report.seed"))
+    options = ReportOptions(
+        out=Path(r.out) if r.out is not None else None,
+        stats=stats,
+        setting_columns=tuple(str(c) for c in r.setting_columns),
+        controllers=tuple(str(c) for c in (r.controllers or ())),
+        figures=bool(r.figures),
+        exceedance_points=max(2, _positive_int(cfg, "report.exceedance_points")),
+    )
+    return Path(str(cfg.store.path)), options
+
+
+@hydra.main(version_base="1.3", config_path="pkg://conf", config_name="report")
+def _app(cfg: DictConfig) -> None:
+    try:
+        store, options = options_from_config(cfg)
+        result = build_report(store, options)
+    except DatasetError as exc:
+        print(f"clutter-report: dataset error: {exc}", file=sys.stderr)
+        sys.exit(2)
+    except ClutterbenchError as exc:
+        print(f"clutter-report: {exc}", file=sys.stderr)
+        sys.exit(2)
+    stages = ", ".join(f"{k} {v:.1f} s" for k, v in result.seconds.items())
+    print(f"report: {result.out / 'report.md'} ({len(result.files)} files; {stages})")
+
+
+def main() -> None:
+    """Console-script entry point (``clutter-report``)."""
+    _app()
+
+
+if __name__ == "__main__":
+    main()

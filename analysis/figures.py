@@ -1,0 +1,133 @@
+"""The report's figures as PNG (matplotlib, Agg backend; nothing is shown on screen).
+
+- Fig. 12: percent of force samples at or above x against x, one panel per setting,
+  controllers overlaid, log y axis, the setting's force threshold marked.
+- Success rate and mean time to complete per cell, with their intervals.
+- §5 prediction accuracy (Figs. 8 and 10): median |error| with 25th/75th percentile bars per
+  horizon step, beside the median |actual change|, free space and contact.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # files only: no display on a cluster node or in CI
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+__all__ = ["plot_exceedance", "plot_cell_metric", "plot_prediction"]
+
+_DPI = 150
+
+
+def _grid(n: int) -> tuple[int, int]:
+    cols = min(n, 2) if n <= 4 else math.ceil(math.sqrt(n))
+    return math.ceil(n / cols), cols
+
+
+def _color(i: int) -> str:
+    return f"C{i % 10}"
+
+
+def plot_exceedance(curves: pd.DataFrame, settings: pd.DataFrame, controllers: list[str],
+                    path: Path) -> Path:
+    """Fig. 12 from the long table ``curves`` (setting, controller, force, percent_above).
+
+    ``settings`` gives panel order and labels (``label``) and, when present, the
+    ``f_threshold`` marked as a dashed line [N].
+    """
+    rows, cols = _grid(len(settings))
+    fig, axes = plt.subplots(rows, cols, figsize=(5.0 * cols, 3.6 * rows), squeeze=False)
+    for ax, (_, s) in zip(axes.flat, settings.iterrows(), strict=False):
+        sub = curves[curves["setting"] == s["label"]]
+        for i, c in enumerate(controllers):
+            cc = sub[(sub["controller"] == c) & (sub["percent_above"] > 0)]
+            if len(cc):
+                ax.step(cc["force"], cc["percent_above"], where="post", color=_color(i),
+                        label=c)
+        if "f_threshold" in s:
+            ax.axvline(float(s["f_threshold"]), color="0.4", ls="--", lw=1,
+                       label=f"threshold {float(s['f_threshold']):g} N")
+        ax.set_yscale("log")
+        ax.set_title(str(s["label"]))
+        ax.set_xlabel("contact force x [N]")
+        ax.set_ylabel("samples ≥ x [%]")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    for ax in list(axes.flat)[len(settings):]:
+        ax.set_visible(False)
+    fig.suptitle("Percent of contact-force samples at or above x (cf. paper Fig. 12)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=_DPI)
+    plt.close(fig)
+    return path
+
+
+def plot_cell_metric(table1: pd.DataFrame, settings: pd.DataFrame, controllers: list[str],
+                     value: str, low: str, high: str, ylabel: str, title: str, path: Path,
+                     scale: float = 1.0) -> Path:
+    """One point per cell with its interval: settings along x, controllers side by side.
+    Cells whose value is undefined are left out (and their absence is visible)."""
+    fig, ax = plt.subplots(figsize=(max(5.0, 1.6 * len(settings) + 2), 3.8))
+    width = 0.8 / max(len(controllers), 1)
+    for i, c in enumerate(controllers):
+        sub = table1[table1["controller"] == c].set_index("setting")
+        x, y, lo, hi = [], [], [], []
+        for j, label in enumerate(settings["label"]):
+            if label in sub.index and np.isfinite(sub.at[label, value]):
+                v = sub.at[label, value] * scale
+                a, b = sub.at[label, low] * scale, sub.at[label, high] * scale
+                x.append(j - 0.4 + width * (i + 0.5))
+                y.append(v)
+                lo.append(v - a if np.isfinite(a) else 0.0)
+                hi.append(b - v if np.isfinite(b) else 0.0)
+        if x:
+            ax.errorbar(x, y, yerr=[lo, hi], fmt="o", capsize=4, color=_color(i), label=c)
+    ax.set_xticks(range(len(settings)), list(settings["label"]), rotation=15, ha="right")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(True, axis="y", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=_DPI)
+    plt.close(fig)
+    return path
+
+
+def plot_prediction(summary: pd.DataFrame, path: Path) -> Path:
+    """Figs. 8 and 10: top, median |error| with 25th/75th percentile bars per horizon step;
+    bottom, median |error| beside median |actual change|; one column per setting."""
+    pooled = summary[summary["joint"] == "all"]
+    order = [s for s in ("free", "contact") if s in set(pooled["setting"])]
+    order += sorted(set(pooled["setting"]) - set(order))
+    fig, axes = plt.subplots(2, len(order), figsize=(4.5 * len(order), 6.5), squeeze=False)
+    for k, s in enumerate(order):
+        d = pooled[pooled["setting"] == s].sort_values("horizon_step")
+        h = d["horizon_step"].to_numpy()
+        med = d["error_median"].to_numpy()
+        top, bottom = axes[0, k], axes[1, k]
+        top.errorbar(h, med, yerr=[med - d["error_p25"], d["error_p75"] - med], fmt="o-",
+                     capsize=4, color="C0")
+        top.set_title(f"{s}: |prediction error|")
+        top.set_xlabel("horizon step")
+        top.set_ylabel("median |error| [rad]\n(bars: 25th-75th pct)")
+        w = 0.38
+        bottom.bar(h - w / 2, med, w, color="C0", label="median |error|")
+        bottom.bar(h + w / 2, d["actual_median"], w, color="C3", label="median |actual change|")
+        bottom.set_title(f"{s}: error vs actual change")
+        bottom.set_xlabel("horizon step")
+        bottom.set_ylabel("[rad]")
+        bottom.legend(fontsize=8)
+        for ax in (top, bottom):
+            ax.set_xticks(h)
+            ax.grid(True, axis="y", alpha=0.3)
+    fig.suptitle("Linear prediction model accuracy (cf. paper Figs. 8 and 10)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=_DPI)
+    plt.close(fig)
+    return path

@@ -1,0 +1,265 @@
+"""Read a results dataset (``docs/dataset.md``) into what the report needs, and nothing more.
+
+Only the needed columns are read. The forces table, which can hold tens of millions of rows,
+becomes two flat numpy arrays (force, trial row) without building a DataFrame: each record
+batch's ``trial_key`` dictionary (a few hundred keys) is mapped to trial rows once, then its
+int32 indices are mapped with one fancy-index.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.dataset as pads
+import pyarrow.parquet as pq
+
+from clutterbench.errors import DatasetError
+
+from .schema import (
+    DEFAULT_SETTING_COLUMNS,
+    FORCE_COLUMNS,
+    FORCES_DIR,
+    METADATA_KEY,
+    PREDICTION_COLUMNS,
+    PREDICTION_DIR,
+    REQUIRED_SETTING_COLUMNS,
+    TRIAL_COLUMNS,
+    TRIALS_DIR,
+)
+
+__all__ = ["GroupedForces", "Dataset", "load_dataset", "read_grouped_forces", "part_files"]
+
+
+@dataclass(frozen=True)
+class GroupedForces:
+    """The contact-force samples of the dataset, split by group (a cell of the report).
+
+    Attributes:
+        force: per group, its samples' forces, shape (n_g,) float32 [N].
+        trial: per group, each sample's row in :attr:`Dataset.trials`, shape (n_g,) int32.
+        n_orphans: samples whose ``trial_key`` has no row in the trials table (a writer that
+            died between its two files); dropped and reported.
+        n_excluded: samples of trials mapped to no group (error trials); dropped.
+    """
+
+    force: list[np.ndarray]
+    trial: list[np.ndarray]
+    n_orphans: int = 0
+    n_excluded: int = 0
+
+    @property
+    def n_samples(self) -> int:
+        return sum(len(f) for f in self.force)
+
+
+@dataclass(frozen=True)
+class Dataset:
+    """The parts of a results dataset the report reads.
+
+    Attributes:
+        path: the dataset directory (``store.path``).
+        trials: one row per trial, only the columns the report needs; row i is trial row i.
+        forces_files: the forces table's part files (read by :func:`read_grouped_forces`).
+        setting_columns: the trial columns that define a setting, in label order.
+        prediction: the §5 prediction table, or None when the dataset has none.
+        metadata: the distinct ``clutterbench`` JSON documents of the trial files' schemas,
+            keyed by (schema_version, version), for the report's provenance note.
+    """
+
+    path: Path
+    trials: pd.DataFrame
+    forces_files: list[Path]
+    setting_columns: tuple[str, ...]
+    prediction: pd.DataFrame | None = None
+    metadata: dict[tuple[str, str], dict[str, Any]] = field(default_factory=dict)
+
+
+def part_files(folder: Path) -> list[Path]:
+    """The Parquet part files of one table, sorted; hidden (``.tmp-*``) files are in-flight
+    writes and are skipped, as are ``_``-prefixed side files."""
+    if not folder.is_dir():
+        return []
+    return sorted(
+        p for p in folder.glob("*.parquet") if not p.name.startswith((".", "_")) and p.is_file()
+    )
+
+
+def _check_columns(files: Sequence[Path], needed: Sequence[str]) -> list[pa.Schema]:
+    """Read each file's schema (footer only) and raise on the first missing column.
+
+    Checked per file because a pyarrow dataset silently fills a column that one file lacks
+    with nulls.
+    """
+    schemas = []
+    for f in files:
+        try:
+            schema = pq.read_schema(f)
+        except (OSError, pa.ArrowException) as exc:
+            raise DatasetError(f"{f}: not a readable Parquet file ({exc})") from exc
+        missing = [c for c in needed if c not in schema.names]
+        if missing:
+            raise DatasetError(
+                f"{f}: missing column(s) {', '.join(missing)} (see docs/dataset.md); "
+                "was it written by another clutterbench version?"
+            )
+        schemas.append(schema)
+    return schemas
+
+
+def _table_files(root: Path, name: str, *, required: bool) -> list[Path]:
+    folder = root / name
+    files = part_files(folder)
+    if required and not folder.is_dir():
+        raise DatasetError(f"{folder}: missing table directory '{name}/' (see docs/dataset.md)")
+    return files
+
+
+def _metadata(schemas: Sequence[pa.Schema]) -> dict[tuple[str, str], dict[str, Any]]:
+    found: dict[tuple[str, str], dict[str, Any]] = {}
+    for s in schemas:
+        raw = (s.metadata or {}).get(METADATA_KEY)
+        if raw is None:
+            continue
+        try:
+            doc = json.loads(raw)
+        except ValueError:
+            continue  # provenance only: an unreadable note must not stop the report
+        if isinstance(doc, dict):
+            key = (str(doc.get("schema_version", "?")), str(doc.get("version", "?")))
+            found.setdefault(key, doc)
+    return found
+
+
+def _read_trials(root: Path, setting_columns: Sequence[str]) -> tuple[pd.DataFrame, tuple, dict]:
+    files = _table_files(root, TRIALS_DIR, required=True)
+    if not files:
+        raise DatasetError(
+            f"{root / TRIALS_DIR}: no trial files (part-*.parquet); nothing to report"
+        )
+    schemas = _check_columns(files, (*TRIAL_COLUMNS, *REQUIRED_SETTING_COLUMNS))
+    # Optional setting columns (e.g. campaign) count only when every file has them.
+    settings = tuple(
+        c for c in setting_columns if all(c in s.names for s in schemas)
+    ) or REQUIRED_SETTING_COLUMNS
+    for c in REQUIRED_SETTING_COLUMNS:
+        if c not in settings:
+            settings = (*settings, c)
+    columns = list(dict.fromkeys((*TRIAL_COLUMNS, *settings)))
+    table = pads.dataset([str(f) for f in files], format="parquet").to_table(columns=columns)
+    trials = table.to_pandas()
+    for c in ("trial_key", "controller", "outcome", *settings):
+        if trials[c].isna().any():
+            raise DatasetError(f"{root / TRIALS_DIR}: column {c} has null values")
+    dup = trials["trial_key"].duplicated()
+    if dup.any():
+        raise DatasetError(
+            f"{root / TRIALS_DIR}: {int(dup.sum())} duplicated trial_key(s), e.g. "
+            f"{trials.loc[dup, 'trial_key'].iloc[0]!r}; trial_key must be unique in a dataset"
+        )
+    trials["success"] = trials["success"].fillna(False).astype(bool)
+    for c in ("time_to_complete", "max_force"):
+        trials[c] = trials[c].astype("float64")
+    return trials.reset_index(drop=True), settings, _metadata(schemas)
+
+
+def read_grouped_forces(
+    dataset: Dataset, trial_group: np.ndarray, n_groups: int, batch_size: int = 1 << 20
+) -> GroupedForces:
+    """Stream the forces table and split its samples by the group of their trial.
+
+    Peak memory stays near one copy of the samples (4 + 4 bytes each) because each record
+    batch is split as it arrives; no DataFrame and no global sort are built.
+
+    Args:
+        dataset: the dataset, from :func:`load_dataset`.
+        trial_group: group of each trial row, shape (n_trials,) int; -1 drops its samples.
+        n_groups: number of groups.
+        batch_size: rows per record batch read.
+    """
+    files = dataset.forces_files
+    chunks_f: list[list[np.ndarray]] = [[] for _ in range(n_groups)]
+    chunks_t: list[list[np.ndarray]] = [[] for _ in range(n_groups)]
+    n_orphans = n_excluded = 0
+    if files:
+        keys_index = pd.Index(dataset.trials["trial_key"].astype(str).to_numpy(object))
+        # Group id + 1, so that "orphan or excluded" (-1) becomes 0 and sorts first.
+        group_of_row = np.append(np.asarray(trial_group, np.int64) + 1, 0)
+        sort_dtype = np.int16 if n_groups < np.iinfo(np.int16).max else np.int32
+        data = pads.dataset([str(f) for f in files], format="parquet")
+        for batch in data.to_batches(columns=list(FORCE_COLUMNS), batch_size=batch_size):
+            keys = batch.column("trial_key")
+            if not pa.types.is_dictionary(keys.type):
+                keys = pc.dictionary_encode(keys)
+            # Dictionary (a few hundred strings) -> trial row, then indices -> rows by gather.
+            lookup = keys_index.get_indexer(keys.dictionary.to_pylist())
+            lookup = np.append(lookup, -1).astype(np.int32)  # index -1 (null key) -> orphan
+            idx = keys.indices.fill_null(-1).to_numpy(zero_copy_only=False)
+            rows = lookup[idx]
+            values = batch.column("force")
+            if values.null_count:
+                raise DatasetError(f"{dataset.path / FORCES_DIR}: column force has null values")
+            force = values.to_numpy(zero_copy_only=False).astype(np.float32, copy=False)
+            group = group_of_row[rows].astype(sort_dtype)  # rows == -1 picks the appended 0
+            n_orphans += int(np.count_nonzero(rows < 0))
+            counts = np.bincount(group, minlength=n_groups + 1)
+            n_excluded += int(counts[0])
+            # A stable sort of 16-bit keys is a radix sort: linear in the batch size.
+            order = np.argsort(group, kind="stable")
+            bounds = np.cumsum(counts)
+            fs, ts = force[order], rows[order]
+            for g in np.flatnonzero(counts[1:]):
+                lo, hi = bounds[g], bounds[g + 1]
+                chunks_f[g].append(fs[lo:hi])
+                chunks_t[g].append(ts[lo:hi])
+        n_excluded -= n_orphans
+    return GroupedForces(
+        [np.concatenate(c) if c else np.empty(0, np.float32) for c in chunks_f],
+        [np.concatenate(c) if c else np.empty(0, np.int32) for c in chunks_t],
+        n_orphans,
+        n_excluded,
+    )
+
+
+def _read_prediction(root: Path) -> pd.DataFrame | None:
+    files = _table_files(root, PREDICTION_DIR, required=False)
+    if not files:
+        return None
+    _check_columns(files, PREDICTION_COLUMNS)
+    table = pads.dataset([str(f) for f in files], format="parquet").to_table(
+        columns=list(PREDICTION_COLUMNS)
+    )
+    return table.to_pandas()
+
+
+def load_dataset(
+    path: str | Path, setting_columns: Sequence[str] = DEFAULT_SETTING_COLUMNS
+) -> Dataset:
+    """Read the trials and (optional) prediction tables of a dataset directory, and check the
+    forces table's columns (its samples are streamed later by :func:`read_grouped_forces`).
+
+    Args:
+        path: the dataset directory (``store.path``), holding ``trials/`` and ``forces/``.
+        setting_columns: trial columns that define a setting; optional ones missing from the
+            dataset are skipped, the schema's (n_objects, movable, f_threshold) are required.
+
+    Raises:
+        DatasetError: the directory, a table or a column is missing, or trial keys repeat.
+    """
+    root = Path(path)
+    if not root.is_dir():
+        raise DatasetError(
+            f"{root}: no such dataset directory; pass store.path=<dir> pointing at a "
+            "campaign's results (it holds trials/ and forces/)"
+        )
+    trials, settings, meta = _read_trials(root, setting_columns)
+    forces_files = _table_files(root, FORCES_DIR, required=True)
+    _check_columns(forces_files, FORCE_COLUMNS)
+    return Dataset(root, trials, forces_files, settings, _read_prediction(root), meta)

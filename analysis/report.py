@@ -1,0 +1,258 @@
+"""Build the report folder of a results dataset: Table 1 (Markdown, CSV, LaTeX), the
+pairwise tests and speed-ups, the figures, and ``report.md`` putting them together.
+
+    from analysis.report import ReportOptions, build_report
+    build_report("results/default", ReportOptions())
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .cells import Cells, build_cells
+from .comparisons import compute_comparisons, significance_display, speedup_display
+from .forces import exceedance_percent
+from .load import Dataset, GroupedForces, load_dataset, read_grouped_forces
+from .matched import MatchedTimes, intersection_times, matched_success_times
+from .prediction import summarise_prediction
+from .schema import DEFAULT_SETTING_COLUMNS
+from .table1 import StatOptions, compute_table1, table1_display
+from .tables import DisplayTable, write_csv
+
+__all__ = ["ReportOptions", "ReportResult", "build_report"]
+
+
+@dataclass(frozen=True)
+class ReportOptions:
+    """What the report computes and where it goes.
+
+    Attributes:
+        out: report folder; None means ``<store.path>/report``.
+        stats: percentiles, interval level, significance level, bootstrap.
+        setting_columns: trial columns that define a setting.
+        controllers: controllers to list first, in this order (the rest follow sorted).
+        figures: write the PNG figures.
+        exceedance_points: points of each Fig. 12 curve.
+    """
+
+    out: Path | None = None
+    stats: StatOptions = field(default_factory=StatOptions)
+    setting_columns: tuple[str, ...] = DEFAULT_SETTING_COLUMNS
+    controllers: tuple[str, ...] = ()
+    figures: bool = True
+    exceedance_points: int = 1000
+
+
+@dataclass(frozen=True)
+class ReportResult:
+    """What was written. ``files`` maps a short name to its path; ``seconds`` the wall time
+    of each stage [s]."""
+
+    out: Path
+    files: dict[str, Path]
+    table1: pd.DataFrame
+    comparisons: pd.DataFrame
+    seconds: dict[str, float]
+
+
+def _exceedance_curves(cells: Cells, forces: GroupedForces, points: int) -> pd.DataFrame:
+    """Fig. 12 data, long format, on one force grid per setting (0 to its largest sample)."""
+    parts = []
+    for sid, setting in cells.settings.iterrows():
+        ids = np.flatnonzero(cells.cells["setting"].to_numpy() == sid)
+        top = max((float(forces.force[c].max()) for c in ids if forces.force[c].size),
+                  default=0.0)
+        if top <= 0.0:
+            continue
+        grid = np.linspace(0.0, top, points)
+        for c in ids:
+            if forces.force[c].size == 0:
+                continue
+            parts.append(pd.DataFrame({
+                "setting": setting["label"],
+                "controller": cells.cells.at[c, "controller"],
+                "force": grid,
+                "percent_above": exceedance_percent(forces.force[c], grid),
+            }))
+    if not parts:
+        return pd.DataFrame(columns=["setting", "controller", "force", "percent_above"])
+    return pd.concat(parts, ignore_index=True)
+
+
+def _write_table(table: DisplayTable, frame: pd.DataFrame, out: Path, stem: str,
+                 files: dict[str, Path]) -> None:
+    for ext, text in (("md", table.to_markdown()), ("tex", table.to_latex())):
+        p = out / f"{stem}.{ext}"
+        p.write_text(text, encoding="utf-8")
+        files[f"{stem}.{ext}"] = p
+    p = out / f"{stem}.csv"
+    write_csv(frame, str(p))
+    files[f"{stem}.csv"] = p
+
+
+def _provenance(ds: Dataset, cells: Cells, forces: GroupedForces) -> list[str]:
+    t = ds.trials
+    n_err = int((~cells.valid).sum())
+    lines = [
+        f"- Dataset: `{ds.path}`",
+        f"- Trials: {len(t):,} ({n_err:,} error trials, excluded from every statistic)",
+        f"- Force samples used: {forces.n_samples:,}"
+        + (f"; {forces.n_excluded:,} of error trials left out" if forces.n_excluded else "")
+        + (f"; {forces.n_orphans:,} without a trial row dropped" if forces.n_orphans else ""),
+        f"- Controllers: {', '.join(cells.controllers)}",
+        f"- Settings ({len(cells.settings)}): "
+        + "; ".join(str(x) for x in cells.settings["label"]),
+    ]
+    if cells.constant:
+        lines.append("- Same in every trial: " + ", ".join(
+            f"{k}={v}" for k, v in cells.constant.items()))
+    if ds.metadata:
+        lines.append("- Written by: " + ", ".join(
+            f"clutterbench {v} (schema {s})" for s, v in sorted(ds.metadata)))
+    lines.append(f"- Report generated {datetime.now(UTC):%Y-%m-%d %H:%M UTC}")
+    return lines
+
+
+def _report_md(ds: Dataset, cells: Cells, forces: GroupedForces, tables: dict[str, str],
+               figures: dict[str, str], pred: pd.DataFrame | None,
+               options: ReportOptions) -> str:
+    parts = ["# Reaching-in-clutter campaign report", "", *_provenance(ds, cells, forces), ""]
+    parts += ["## Table 1", "", tables["table1"], ""]
+    parts += ["## Success rates: two-proportion tests", "", tables["significance"], ""]
+    parts += ["## Time to complete: speed-ups and paired tests", "", tables["speedup"], ""]
+    captions = {
+        "fig12_exceedance.png": "Fig. 12: percent of contact-force samples at or above x",
+        "success_rate.png": "Success rate per cell (Wilson interval)",
+        "time_to_complete.png": "Mean time to complete on matched trials (bootstrap interval)",
+        "prediction_accuracy.png": "Prediction accuracy over the horizon (Figs. 8 and 10)",
+    }
+    if figures:
+        parts += ["## Figures", ""]
+        for name in figures:
+            parts += [f"### {captions.get(name, name)}", "", f"![{captions.get(name, name)}]"
+                      f"({name})", ""]
+    if pred is not None:
+        pooled = pred[pred["joint"] == "all"]
+        parts += ["## Prediction accuracy (§5)", "",
+                  "| setting | horizon step | n | median abs error [rad] (25th–75th) | "
+                  "median abs actual change [rad] |", "| --- | --- | --- | --- | --- |"]
+        for r in pooled.itertuples(index=False):
+            parts.append(f"| {r.setting} | {r.horizon_step} | {r.n} | {r.error_median:.2e} "
+                         f"({r.error_p25:.2e}–{r.error_p75:.2e}) | {r.actual_median:.2e} |")
+        parts += ["", "Per-joint rows: `prediction_accuracy.csv`.", ""]
+    s = options.stats
+    parts += [
+        "## Methods", "",
+        "- Percentiles of force: numpy's linear definition over all samples of a cell's valid "
+        "trials (the forces table holds only samples above the 0.5 N noise threshold).",
+        f"- Intervals at {100 * s.confidence:g} %: Wilson score for success rates; percentile "
+        f"bootstrap with {s.n_resamples} resamples of trials (not samples, which are "
+        f"correlated within a trial) for force percentiles and mean times, seed {s.seed}.",
+        "- Mean time to complete in Table 1: over the trials that every controller of the "
+        "setting completed, matched by setting, trial_index and layout_seed. Speed-ups and "
+        "Wilcoxon tests use each pair's own matched successes.",
+        f"- Success rates compared with the pooled two-proportion z-test, significance at "
+        f"p < {s.alpha:g}; `n/a` where a statistic is undefined (no trials, no successes, no "
+        "shared successes).",
+        "",
+    ]
+    return "\n".join(parts)
+
+
+def build_report(store_path: str | Path, options: ReportOptions | None = None) -> ReportResult:
+    """Read a dataset and write its report folder.
+
+    Args:
+        store_path: the dataset directory (``store.path``).
+        options: what to compute; defaults to :class:`ReportOptions` ().
+
+    Raises:
+        DatasetError: the dataset is missing, incomplete or inconsistent.
+    """
+    options = options or ReportOptions()
+    s = options.stats
+    seconds: dict[str, float] = {}
+    t0 = time.perf_counter()
+    ds = load_dataset(store_path, options.setting_columns)
+    cells = build_cells(ds.trials, ds.setting_columns, options.controllers)
+    seconds["read trials"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    group = np.where(cells.valid, cells.trial_cell, -1)
+    forces = read_grouped_forces(ds, group, cells.n_cells)
+    seconds["read forces"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    wide = matched_success_times(ds.trials, cells)
+    valid_cells = cells.cells.assign(n_valid=np.bincount(
+        cells.trial_cell[cells.valid], minlength=cells.n_cells))
+    times: dict[int, MatchedTimes] = {}
+    for sid, setting in cells.settings.iterrows():
+        here = valid_cells[(valid_cells["setting"] == sid) & (valid_cells["n_valid"] > 0)]
+        times[sid] = intersection_times(
+            wide, sid, list(here["controller"]), seed=s.seed, n_resamples=s.n_resamples,
+            confidence=s.confidence, identity=(setting["label"],),
+        )
+    table1 = compute_table1(ds.trials, cells, forces, times, s)
+    comparisons = compute_comparisons(table1, cells, wide, s)
+    curves = _exceedance_curves(cells, forces, options.exceedance_points)
+    pred = summarise_prediction(ds.prediction) if ds.prediction is not None else None
+    seconds["statistics"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    out = Path(options.out) if options.out is not None else ds.path / "report"
+    out.mkdir(parents=True, exist_ok=True)
+    files: dict[str, Path] = {}
+    t1 = table1_display(table1, cells, s)
+    _write_table(t1, table1, out, "table1", files)
+    sig = significance_display(comparisons, s)
+    spd = speedup_display(comparisons, s)
+    sig_cols = [c for c in comparisons.columns if not c.startswith(("time", "speedup",
+                                                                    "wilcoxon", "n_matched"))]
+    spd_cols = [c for c in comparisons.columns if c not in
+                {"n_a", "success_a", "rate_a", "n_b", "success_b", "rate_b", "z", "p_value",
+                 "significant"}]
+    _write_table(sig, comparisons[sig_cols], out, "significance", files)
+    _write_table(spd, comparisons[spd_cols], out, "speedup", files)
+    write_csv(curves, str(out / "fig12_exceedance.csv"))
+    files["fig12_exceedance.csv"] = out / "fig12_exceedance.csv"
+    if pred is not None:
+        write_csv(pred, str(out / "prediction_accuracy.csv"))
+        files["prediction_accuracy.csv"] = out / "prediction_accuracy.csv"
+
+    figures: dict[str, str] = {}
+    if options.figures:
+        from . import figures as fig  # matplotlib is imported only when figures are wanted
+
+        ctrls = list(cells.controllers)
+        made: list[Path] = [
+            fig.plot_exceedance(curves, cells.settings, ctrls, out / "fig12_exceedance.png"),
+            fig.plot_cell_metric(table1, cells.settings, ctrls, "success_rate",
+                                 "success_ci_low", "success_ci_high", "success rate [%]",
+                                 "Success rate (Wilson interval)", out / "success_rate.png",
+                                 scale=100.0),
+            fig.plot_cell_metric(table1, cells.settings, ctrls, "time_mean", "time_ci_low",
+                                 "time_ci_high", "mean time to complete [s]",
+                                 "Time to complete on matched trials (bootstrap interval)",
+                                 out / "time_to_complete.png"),
+        ]
+        if pred is not None:
+            made.append(fig.plot_prediction(pred, out / "prediction_accuracy.png"))
+        for p in made:
+            files[p.name] = p
+            figures[p.name] = p.name
+    seconds["write"] = time.perf_counter() - t0
+
+    md = _report_md(ds, cells, forces, {"table1": t1.to_markdown(),
+                                        "significance": sig.to_markdown(),
+                                        "speedup": spd.to_markdown()}, figures, pred, options)
+    (out / "report.md").write_text(md, encoding="utf-8")
+    files["report.md"] = out / "report.md"
+    return ReportResult(out, files, table1, comparisons, seconds)
+

@@ -1,0 +1,234 @@
+"""Synthetic results datasets with the exact schema of ``docs/dataset.md``, for tests and the
+benchmark. Nothing here runs a simulation: the values are drawn (or given by hand) so that
+the report's answers are known.
+
+    write_dataset(tmp / "ds", trials_frame, {"key-a": np.array([1.0, 2.0], np.float32)})
+    synthetic_campaign(tmp / "big", trials_per_cell=1250, mean_samples=5000)
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from .schema import FORCES_DIR, METADATA_KEY, PREDICTION_DIR, TRIALS_DIR
+
+__all__ = [
+    "TRIALS_SCHEMA",
+    "FORCES_SCHEMA",
+    "PREDICTION_SCHEMA",
+    "complete_trials",
+    "write_dataset",
+    "synthetic_campaign",
+    "synthetic_prediction",
+]
+
+_F64, _I64, _STR = pa.float64(), pa.int64(), pa.string()
+TRIALS_SCHEMA = pa.schema([
+    ("trial_key", _STR), ("campaign", _STR), ("trial_index", _I64), ("layout_seed", _I64),
+    ("n_objects", _I64), ("movable", pa.bool_()), ("f_threshold", _F64), ("controller", _STR),
+    ("controller_kind", _STR), ("controller_params", _STR), ("world_params", _STR),
+    ("task_params", _STR), ("outcome", _STR), ("success", pa.bool_()), ("duration", _F64),
+    ("time_to_complete", _F64), ("path_length", _F64), ("final_distance", _F64),
+    ("max_force", _F64), ("n_force_samples", _I64), ("n_steps", _I64),
+    ("solver_failures", _I64), ("step_time_median", _F64), ("step_time_p99", _F64),
+    ("step_time_max", _F64), ("build_time_median", _F64), ("solve_time_median", _F64),
+    ("wall_time", _F64), ("error", _STR), ("attempts", _I64), ("version", _STR),
+])
+FORCES_SCHEMA = pa.schema([("trial_key", pa.dictionary(pa.int32(), _STR)),
+                           ("force", pa.float32())])
+PREDICTION_SCHEMA = pa.schema([
+    ("setting", _STR), ("start", _I64), ("goal", _I64), ("tick", _I64),
+    ("horizon_step", _I64), ("joint", _I64), ("predicted_change", _F64),
+    ("actual_change", _F64), ("error", _F64),
+])
+
+_META = {METADATA_KEY: json.dumps({"schema_version": 1, "version": "0.1.0",
+                                   "config": {"synthetic": True}}).encode()}
+
+
+def _key(*parts: object) -> str:
+    return hashlib.sha1("/".join(map(str, parts)).encode()).hexdigest()[:20]
+
+
+def complete_trials(partial: pd.DataFrame | Mapping[str, Sequence]) -> pd.DataFrame:
+    """Fill every schema column that ``partial`` lacks with a plausible value.
+
+    ``partial`` needs at least ``controller`` and ``outcome``; ``trial_key``,
+    ``trial_index``, ``layout_seed`` and the settings default to distinct / paper values.
+    """
+    df = pd.DataFrame(partial).reset_index(drop=True)
+    n = len(df)
+    defaults: dict[str, object] = {
+        "campaign": "synthetic", "n_objects": 20, "movable": False, "f_threshold": 5.0,
+        "trial_index": np.arange(n), "controller_params": "{}", "world_params": "{}",
+        "task_params": "{}", "path_length": 1.0, "final_distance": 0.01, "max_force": 0.0,
+        "n_force_samples": 0, "n_steps": 100, "solver_failures": 0,
+        "step_time_median": 1e-3, "step_time_p99": 2e-3, "step_time_max": 3e-3,
+        "build_time_median": 4e-4, "solve_time_median": 6e-4, "wall_time": 1.0,
+        "attempts": 1, "version": "0.1.0",
+    }
+    for col, val in defaults.items():
+        if col not in df:
+            df[col] = val
+    if "layout_seed" not in df:
+        df["layout_seed"] = 1000 * df["n_objects"].astype(np.int64) + df["trial_index"]
+    if "controller_kind" not in df:
+        df["controller_kind"] = df["controller"]
+    if "success" not in df:
+        df["success"] = df["outcome"] == "success"
+    if "duration" not in df:
+        df["duration"] = np.where(df["outcome"] == "error", np.nan, 10.0)
+    if "time_to_complete" not in df:
+        df["time_to_complete"] = np.where(df["success"], df["duration"], np.nan)
+    if "error" not in df:
+        df["error"] = np.where(df["outcome"] == "error", "RuntimeError: synthetic", None)
+    if "trial_key" not in df:
+        df["trial_key"] = [
+            _key(*r) for r in df[["campaign", "n_objects", "movable", "f_threshold",
+                                  "controller", "trial_index"]].itertuples(index=False)
+        ]
+    return df[TRIALS_SCHEMA.names]
+
+
+def _write(table: pa.Table, folder: Path, name: str) -> None:
+    folder.mkdir(parents=True, exist_ok=True)
+    pq.write_table(table.replace_schema_metadata(_META), folder / name, compression="zstd")
+
+
+def _forces_table(keys: Sequence[str], samples: Sequence[np.ndarray]) -> pa.Table:
+    lengths = np.array([len(s) for s in samples], np.int64)
+    indices = np.repeat(np.arange(len(keys), dtype=np.int32), lengths)
+    force = (np.concatenate([np.asarray(s, np.float32) for s in samples]) if len(samples)
+             else np.empty(0, np.float32))
+    keys_arr = pa.DictionaryArray.from_arrays(pa.array(indices, pa.int32()),
+                                              pa.array(list(keys), _STR))
+    return pa.Table.from_arrays([keys_arr, pa.array(force, pa.float32())], schema=FORCES_SCHEMA)
+
+
+def write_dataset(
+    root: str | Path,
+    trials: pd.DataFrame | Mapping[str, Sequence],
+    forces: Mapping[str, np.ndarray] | None = None,
+    prediction: pd.DataFrame | None = None,
+    n_parts: int = 1,
+) -> Path:
+    """Write a dataset directory from hand-made tables.
+
+    Args:
+        root: dataset directory to create.
+        trials: trial rows (see :func:`complete_trials` for the columns that may be left out).
+        forces: force samples per ``trial_key`` [N]; ``n_force_samples`` and (when left at 0)
+            ``max_force`` of the trials are set from them.
+        prediction: optional prediction rows in :data:`PREDICTION_SCHEMA`.
+        n_parts: split the trials (and their forces) over this many part files.
+    """
+    root = Path(root)
+    df = complete_trials(trials)
+    forces = dict(forces or {})
+    counts = np.array([len(forces.get(k, ())) for k in df["trial_key"]], np.int64)
+    df["n_force_samples"] = counts
+    fmax = np.array([float(np.max(forces[k])) if len(forces.get(k, ())) else 0.0
+                     for k in df["trial_key"]])
+    df["max_force"] = np.where(df["max_force"] > 0, df["max_force"], fmax)
+    for p, part in enumerate(np.array_split(np.arange(len(df)), max(n_parts, 1))):
+        sub = df.iloc[part]
+        _write(pa.Table.from_pandas(sub, schema=TRIALS_SCHEMA, preserve_index=False),
+               root / TRIALS_DIR, f"part-synthetic-{p:05d}.parquet")
+        keys = [k for k in sub["trial_key"] if len(forces.get(k, ()))]
+        _write(_forces_table(keys, [forces[k] for k in keys]), root / FORCES_DIR,
+               f"part-synthetic-{p:05d}.parquet")
+    if prediction is not None:
+        _write(pa.Table.from_pandas(pd.DataFrame(prediction), schema=PREDICTION_SCHEMA,
+                                    preserve_index=False),
+               root / PREDICTION_DIR, "part-synthetic-00000.parquet")
+    return root
+
+
+def synthetic_prediction(seed: int = 0, n_predictions: int = 200, horizon: int = 5,
+                         n_joints: int = 3) -> pd.DataFrame:
+    """A §5 prediction table: errors that grow with the horizon step, larger in contact."""
+    rng = np.random.default_rng(seed)
+    frames = []
+    for setting, scale in (("free", 1e-3), ("contact", 4e-3)):
+        n = n_predictions * horizon * n_joints
+        step = np.tile(np.repeat(np.arange(1, horizon + 1), n_joints), n_predictions)
+        actual = rng.normal(0.0, 0.02, n) * step
+        predicted = actual + rng.normal(0.0, scale, n) * step
+        frames.append(pd.DataFrame({
+            "setting": setting, "start": np.repeat(np.arange(n_predictions), horizon * n_joints),
+            "goal": 0, "tick": 0, "horizon_step": step,
+            "joint": np.tile(np.arange(n_joints), n_predictions * horizon),
+            "predicted_change": predicted, "actual_change": actual,
+            "error": np.abs(predicted - actual),
+        }))
+    return pd.concat(frames, ignore_index=True)
+
+
+def synthetic_campaign(
+    root: str | Path,
+    *,
+    trials_per_cell: int = 1250,
+    n_objects: Sequence[int] = (20, 80),
+    thresholds: Sequence[float] = (5.0, 25.0),
+    controllers: Sequence[str] = ("dynamic_mpc", "quasistatic_mpc"),
+    mean_samples: float = 5000.0,
+    error_rate: float = 0.002,
+    files_per_cell: int = 1,
+    seed: int = 0,
+) -> Path:
+    """Write a campaign-sized dataset with realistic shapes, cell by cell (bounded memory).
+
+    Forces: a lognormal bulk near the threshold with a heavier tail for quasistatic MPC;
+    contact trials only (about 10 % of trials have no samples). Success rates fall with
+    clutter; times are longer for quasistatic MPC. Matched trials share trial_index and
+    layout_seed across controllers and thresholds.
+    """
+    root = Path(root)
+    rng = np.random.default_rng(seed)
+    for n_obj in n_objects:
+        for thr in thresholds:
+            for ci, ctrl in enumerate(controllers):
+                n = trials_per_cell
+                idx = np.arange(n)
+                p_success = 0.78 if n_obj <= 20 else 0.28
+                u = rng.random(n)
+                outcome = np.where(u < error_rate, "error",
+                                   np.where(u < p_success, "success",
+                                            np.where(u < p_success + 0.1, "force_limit",
+                                                     "timeout")))
+                base = 11.0 if ci == 0 else 21.0
+                duration = np.where(outcome == "error", np.nan,
+                                    rng.gamma(9.0, base / 9.0, n))
+                n_samples = np.where(rng.random(n) < 0.1, 0,
+                                     rng.geometric(1.0 / mean_samples, n)).astype(np.int64)
+                keys = [_key("synthetic", n_obj, False, thr, ctrl, i) for i in idx]
+                trials = pd.DataFrame({
+                    "trial_key": keys, "trial_index": idx, "layout_seed": 1000 * n_obj + idx,
+                    "n_objects": n_obj, "f_threshold": float(thr), "controller": ctrl,
+                    "outcome": outcome, "duration": duration,
+                })
+                tail = 0.25 if ci == 0 else 0.45
+                parts = np.array_split(idx, files_per_cell)
+                for p, part in enumerate(parts):
+                    sub_n = n_samples[part]
+                    total = int(sub_n.sum())
+                    force = (0.5 + thr * 0.7 * rng.lognormal(0.0, tail, total)).astype(np.float32)
+                    splits = np.split(force, np.cumsum(sub_n)[:-1])
+                    sub = trials.iloc[part].copy()
+                    sub["n_force_samples"] = sub_n
+                    sub["max_force"] = [float(s.max()) if s.size else 0.0 for s in splits]
+                    full = complete_trials(sub)
+                    name = f"part-synth-{n_obj}-{thr:g}-{ctrl}-{p:05d}.parquet"
+                    _write(pa.Table.from_pandas(full, schema=TRIALS_SCHEMA,
+                                                preserve_index=False), root / TRIALS_DIR, name)
+                    ks = [keys[i] for i in part]
+                    _write(_forces_table(ks, splits), root / FORCES_DIR, name)
+    return root

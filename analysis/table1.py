@@ -1,0 +1,193 @@
+"""Table 1 of the paper, for any campaign: one row per cell (setting × controller) with the
+success rate, force percentiles, maximum force and mean time to complete on the trials that
+every controller of the setting completed, each with its interval and the count behind it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from .cells import Cells
+from .forces import bootstrap_percentile_intervals, exact_percentiles
+from .load import GroupedForces
+from .matched import MatchedTimes
+from .stats import rng_for, wilson_interval
+from .tables import NA, Block, DisplayTable, fmt, fmt_ci, fmt_pct
+
+__all__ = ["StatOptions", "percentile_column", "local_trial_index", "compute_table1",
+           "table1_display"]
+
+
+@dataclass(frozen=True)
+class StatOptions:
+    """How the statistics are computed.
+
+    Attributes:
+        percentiles: force percentiles to report [0-100] (the paper: 99 and 99.9).
+        confidence: level of every interval (Wilson and bootstrap).
+        alpha: significance level of the tests.
+        n_resamples: bootstrap replicates (0 disables the bootstrap intervals).
+        seed: base seed of the bootstrap; each cell derives its own from its label.
+    """
+
+    percentiles: tuple[float, ...] = (99.0, 99.9)
+    confidence: float = 0.95
+    alpha: float = 0.05
+    n_resamples: int = 1000
+    seed: int = 0
+
+
+def percentile_column(q: float) -> str:
+    """Column name of a percentile: 99 -> ``force_p99``, 99.9 -> ``force_p99_9``."""
+    return "force_p" + f"{q:g}".replace(".", "_")
+
+
+def _ordinal(q: float) -> str:
+    s = f"{q:g}"
+    if s.endswith(("11", "12", "13")):
+        return s + "th"
+    return s + {"1": "st", "2": "nd", "3": "rd"}.get(s[-1], "th")
+
+
+def local_trial_index(cells: Cells) -> tuple[np.ndarray, np.ndarray]:
+    """Index of each valid trial among its cell's valid trials, and valid trials per cell.
+
+    Returns:
+        (local, n_valid): shapes (n_trials,) int64 (-1 for error trials) and (n_cells,).
+    """
+    cell = np.where(cells.valid, cells.trial_cell, cells.n_cells)
+    order = np.argsort(cell, kind="stable")
+    counts = np.bincount(cell, minlength=cells.n_cells + 1)
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    local = np.empty(cell.size, np.int64)
+    local[order] = np.arange(cell.size) - starts[cell[order]]
+    local[~cells.valid] = -1
+    return local, counts[: cells.n_cells]
+
+
+def compute_table1(
+    trials: pd.DataFrame,
+    cells: Cells,
+    forces: GroupedForces,
+    times: dict[int, MatchedTimes],
+    options: StatOptions,
+) -> pd.DataFrame:
+    """The tidy Table 1: one row per cell, NaN where a value is undefined.
+
+    Args:
+        trials: the trials table.
+        cells: its settings and cells.
+        forces: force samples grouped by cell id.
+        times: per setting id, the mean times over the setting's intersection.
+        options: percentiles, interval level, bootstrap.
+    """
+    valid = cells.valid
+    cell = cells.trial_cell
+    n_cells = cells.n_cells
+    n_trials = np.bincount(cell, minlength=n_cells)
+    n_valid = np.bincount(cell[valid], minlength=n_cells)
+    success = trials["success"].to_numpy(bool) & valid
+    n_success = np.bincount(cell[success], minlength=n_cells)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rate = np.where(n_valid > 0, n_success / np.maximum(n_valid, 1), np.nan)
+    lo, hi = wilson_interval(n_success, n_valid, options.confidence)
+    max_force = np.full(n_cells, np.nan)
+    mf = trials["max_force"].to_numpy(float)
+    ok = valid & np.isfinite(mf)
+    np.fmax.at(max_force, cell[ok], mf[ok])
+
+    local, _ = local_trial_index(cells)
+    qs = options.percentiles
+    pct = np.full((n_cells, len(qs)), np.nan)
+    pct_ci = np.full((n_cells, len(qs), 2), np.nan)
+    n_samples = np.zeros(n_cells, np.int64)
+    n_contact = np.zeros(n_cells, np.int64)
+    for c in range(n_cells):  # one iteration per cell; the work inside is vectorised
+        f = forces.force[c]
+        n_samples[c] = f.size
+        if f.size == 0:
+            continue
+        tl = local[forces.trial[c]]
+        n_contact[c] = np.count_nonzero(np.bincount(tl, minlength=n_valid[c]))
+        pct[c] = exact_percentiles(f, qs)
+        rng = rng_for(options.seed, ("forces", cells.cells.at[c, "label"]))
+        pct_ci[c] = bootstrap_percentile_intervals(
+            f, tl, int(n_valid[c]), qs, rng, options.n_resamples, options.confidence
+        )
+
+    frame = cells.settings.loc[cells.cells["setting"], list(cells.setting_columns)].reset_index(
+        drop=True
+    )
+    frame.insert(0, "setting", cells.settings["label"].to_numpy()[cells.cells["setting"]])
+    frame["controller"] = cells.cells["controller"].to_numpy()
+    frame["n_trials"] = n_trials
+    frame["n_errors"] = n_trials - n_valid
+    frame["n_valid"] = n_valid
+    frame["n_success"] = n_success
+    frame["success_rate"] = rate
+    frame["success_ci_low"] = lo
+    frame["success_ci_high"] = hi
+    frame["n_force_samples"] = n_samples
+    frame["n_contact_trials"] = n_contact
+    for i, q in enumerate(qs):
+        col = percentile_column(q)
+        frame[col] = pct[:, i]
+        frame[col + "_ci_low"] = pct_ci[:, i, 0]
+        frame[col + "_ci_high"] = pct_ci[:, i, 1]
+    frame["force_max"] = max_force
+    sid = cells.cells["setting"].to_numpy()
+    ctrl = cells.cells["controller"].to_numpy()
+    frame["n_matched"] = [times[s].n for s in sid]
+    frame["time_mean"] = [times[s].mean.get(k, np.nan) for s, k in zip(sid, ctrl, strict=True)]
+    ci = [times[s].ci.get(k, (np.nan, np.nan)) for s, k in zip(sid, ctrl, strict=True)]
+    frame["time_ci_low"] = [x[0] for x in ci]
+    frame["time_ci_high"] = [x[1] for x in ci]
+    return frame
+
+
+def table1_display(frame: pd.DataFrame, cells: Cells, options: StatOptions) -> DisplayTable:
+    """Table 1 laid out as in the paper: one block per setting, one column per controller."""
+    ctrls = list(cells.controllers)
+    conf = f"{100 * options.confidence:g} %"
+    blocks = []
+    for _, setting in cells.settings.iterrows():  # one block per setting
+        sub = frame[frame["setting"] == setting["label"]].set_index("controller")
+
+        def row(label: str, render, sub=sub) -> list[str]:
+            return [label] + [render(sub.loc[c]) if c in sub.index else NA for c in ctrls]
+
+        rows = [
+            row("Trials (errors, excluded)", lambda r: f"{r.n_trials} ({r.n_errors})"),
+            row(f"Success rate [{conf} CI] (successes/trials)",
+                lambda r: f"{fmt_pct(r.success_rate, r.success_ci_low, r.success_ci_high)}"
+                f" ({r.n_success}/{r.n_valid})"),
+        ]
+        for q in options.percentiles:
+            col = percentile_column(q)
+            rows.append(row(
+                f"{_ordinal(q)} percentile contact force [N]",
+                lambda r, col=col: fmt_ci(r[col], r[col + "_ci_low"], r[col + "_ci_high"]),
+            ))
+        rows += [
+            row("Maximum force in all trials [N]", lambda r: fmt(r.force_max)),
+            row("Force samples (trials with contact)",
+                lambda r: f"{r.n_force_samples:,} ({r.n_contact_trials})"),
+            row("Avg. time to complete [s] (matched trials)",
+                lambda r: f"{fmt_ci(r.time_mean, r.time_ci_low, r.time_ci_high, 2)}"
+                f" (n={r.n_matched})"),
+        ]
+        blocks.append(Block(str(setting["label"]), rows))
+    notes = [
+        f"Intervals: Wilson ({conf}) for success rates; percentile bootstrap over trials "
+        f"({options.n_resamples} resamples) for force percentiles and mean times.",
+        "Percentiles: numpy's linear definition over all force samples above the 0.5 N noise "
+        "threshold of the setting's valid trials.",
+        "Time to complete: mean over the trials (same trial_index and layout_seed) that every "
+        "controller of the setting completed.",
+        "Error trials are excluded from every statistic and counted in the first row.",
+    ]
+    caption = "Table 1: success rate, contact force and time to complete per setting"
+    return DisplayTable(["Setting / statistic", *ctrls], blocks, caption, notes)

@@ -1,0 +1,25 @@
+# clutter-report / python -m analysis: the report of one results dataset.
+#   python -m analysis store.path=results/default [report.out=paper/report] [report.figures=false]
+store:
+  path: ???            # the dataset directory (holds trials/ and forces/)
+report:
+  out: null            # report folder; null -> <store.path>/report
+  figures: true        # write the PNG figures
+  confidence: 0.95     # level of every interval (Wilson, bootstrap)
+  alpha: 0.05          # significance level of the tests
+  n_resamples: 1000    # bootstrap replicates; 0 disables the bootstrap intervals
+  seed: 0              # base seed of the bootstrap
+  percentiles: [99.0, 99.9]
+  setting_columns: [campaign, n_objects, movable, f_threshold]
+  controllers: [dynamic_mpc, quasistatic_mpc]   # listed first, in this order; others follow
+  exceedance_points: 1000
+
+# The report writes only to report.out: no Hydra output folder, no log file.
+defaults:
+  - _self_
+  - override hydra/job_logging: none
+  - override hydra/hydra_logging: none
+hydra:
+  output_subdir: null
+  run:
+    dir: .
