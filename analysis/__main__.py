@@ -10,32 +10,68 @@ line. Exits with status 2 and a one-line message when the dataset is missing or 
 from __future__ import annotations
 
 import sys
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import hydra
-from omegaconf import DictConfig, OmegaConf
+from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING, DictConfig, OmegaConf
 
-from clutterbench.errors import ClutterbenchError, DatasetError
+from clutterbench.errors import ClutterbenchError, ConfigError, DatasetError
 
 from .report import ReportOptions, build_report
 from .table1 import StatOptions
 
-__all__ = ["main", "options_from_config"]
+__all__ = ["main", "options_from_config", "ReportAppConfig", "register_configs"]
+
+
+@dataclass
+class StoreConfig:
+    """Where the dataset is: ``path``, the directory holding trials/ and forces/."""
+
+    path: str = MISSING
+
+
+@dataclass
+class ReportConfig:
+    """Typed schema of ``report.*`` (see conf/report.yaml for the meaning of each key)."""
+
+    out: str | None = None
+    figures: bool = True
+    confidence: float = 0.95
+    alpha: float = 0.05
+    n_resamples: int = 1000
+    seed: int = 0
+    percentiles: list[float] = field(default_factory=lambda: [99.0, 99.9])
+    setting_columns: list[str] = field(
+        default_factory=lambda: ["campaign", "n_objects", "movable", "f_threshold"]
+    )
+    controllers: list[str] = field(default_factory=list)
+    exceedance_points: int = 1000
+
+
+@dataclass
+class ReportAppConfig:
+    store: StoreConfig = field(default_factory=StoreConfig)
+    report: ReportConfig = field(default_factory=ReportConfig)
+
+
+def register_configs() -> None:
+    """Register the schema under ``report_schema`` so a wrong type fails at start-up."""
+    ConfigStore.instance().store(name="report_schema", node=ReportAppConfig)
 
 
 def _positive_int(cfg: DictConfig, key: str) -> int:
     value = OmegaConf.select(cfg, key)
     if not isinstance(value, int) or isinstance(value, bool) or value < 0:
-        from clutterbench.errors import ConfigError
-
         raise ConfigError(key, value, "expected a non-negative integer")
     return value
 
 
 def options_from_config(cfg: DictConfig) -> tuple[Path, ReportOptions]:
     """The dataset path and report options of a ``conf/report.yaml`` configuration."""
-    from clutterbench.errors import ConfigError
-
+    if OmegaConf.is_missing(cfg.store, "path"):
+        raise ConfigError("store.path", "???", "required: python -m analysis store.path=<dir>")
     r = cfg.report
     conf = float(r.confidence)
     if not 0.0 < conf < 1.0:
@@ -57,6 +93,9 @@ def options_from_config(cfg: DictConfig) -> tuple[Path, ReportOptions]:
         exceedance_points=max(2, _positive_int(cfg, "report.exceedance_points")),
     )
     return Path(str(cfg.store.path)), options
+
+
+register_configs()
 
 
 @hydra.main(version_base="1.3", config_path="pkg://conf", config_name="report")

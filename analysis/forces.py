@@ -11,9 +11,12 @@ correlated in time), so each replicate redraws the cell's trials with replacemen
 the percentile of the pooled samples of the drawn trials. Pooling is done with counts: each
 trial's samples are summarised by how many fall at or below a set of edges in the upper tail
 (edges are sample values at geometrically spaced ranks, dense towards the maximum), so a
-replicate's cumulative count is one row of a matrix product, and its percentile is
-interpolated between the two edges around the target rank. The replicate percentiles are
-thus exact at the edges and linear between them, far finer than the interval's width.
+replicate's cumulative counts are one row of a matrix product. A replicate's order
+statistic is exact when it falls on an edge (ties included) and interpolated between the two
+edges around it otherwise; the percentile then follows numpy's linear definition. Checked
+against ``np.percentile`` of the pooled samples: exact at the 99.9th percentile and within
+1 % of the p98.5-p99.95 spread at the 99th on 10^4-sample cells, far below the interval's
+width.
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ __all__ = [
     "exact_percentiles",
     "tail_counts",
     "replicate_percentiles",
+    "below_tail",
     "bootstrap_percentile_intervals",
     "exceedance_percent",
 ]
@@ -53,18 +57,24 @@ class TailCounts:
     """A cell's samples summarised per trial for the trial bootstrap.
 
     Attributes:
-        edges: force values in the upper tail, increasing, shape (E,) [N].
+        edges: distinct force values in the upper tail, increasing, shape (E,) [N].
         le: samples of each trial at or below each edge, shape (T, E) float64.
+        lt: samples of each trial strictly below each edge, shape (T, E) float64.
         total: samples of each trial, shape (T,) float64.
     """
 
     edges: np.ndarray
     le: np.ndarray
+    lt: np.ndarray
     total: np.ndarray
 
 
 def tail_counts(
-    force: np.ndarray, trial_local: np.ndarray, n_trials: int, q_min: float
+    force: np.ndarray,
+    trial_local: np.ndarray,
+    n_trials: int,
+    q_min: float,
+    tail_factor: float = _TAIL_FACTOR,
 ) -> TailCounts | None:
     """Summarise a cell's samples by trial (see the module docstring); None if no samples.
 
@@ -73,33 +83,56 @@ def tail_counts(
         trial_local: index of each sample's trial among the cell's trials, shape (n,) int.
         n_trials: number of trials in the cell (with or without samples).
         q_min: the smallest percentile that will be asked for.
+        tail_factor: the tail kept holds this many times the exceedance 1 - q_min/100 of
+            the samples (``inf``: all of them).
     """
     n = force.size
     if n == 0:
         return None
-    cut_q = max(0.0, 1.0 - _TAIL_FACTOR * (1.0 - q_min / 100.0))
+    cut_q = max(0.0, 1.0 - tail_factor * (1.0 - q_min / 100.0))
     k_cut = int(np.floor(cut_q * (n - 1)))
     threshold = np.partition(force, k_cut)[k_cut]
     in_tail = force >= threshold
-    tail = force[in_tail]
-    tail_trial = trial_local[in_tail]
+    tail = force[in_tail].astype(np.float64)
+    tail_trial = trial_local[in_tail].astype(np.int64)
     tail_sorted = np.sort(tail)
     m = tail_sorted.size
-    ranks = np.unique(np.round(m - np.geomspace(m, 1.0, _N_EDGES)).astype(np.int64))
-    edges = np.unique(tail_sorted[np.clip(ranks, 0, m - 1)]).astype(np.float64)
-    edges[0] = tail_sorted[0]
+    ranks = np.round(m - np.geomspace(m, 1.0, _N_EDGES)).astype(np.int64)
+    edges = np.unique(tail_sorted[np.clip(ranks, 0, m - 1)])  # edges[0] is the threshold
     e = edges.size
-    # Sample in (edges[j-1], edges[j]] -> bin j; "at or below edges[b]" = bins 0..b.
-    j = np.searchsorted(edges, tail.astype(np.float64), side="left")
-    hist = np.bincount(tail_trial * e + j, minlength=n_trials * e).reshape(n_trials, e)
+    # Sample in (edges[j-1], edges[j]] -> bin j, split into "< edges[j]" and "== edges[j]".
+    j = np.searchsorted(edges, tail, side="left")
+    on_edge = tail == edges[j]
+    cell = tail_trial * e + j
+    hist_in = np.bincount(cell[~on_edge], minlength=n_trials * e).reshape(n_trials, e)
+    hist_eq = np.bincount(cell[on_edge], minlength=n_trials * e).reshape(n_trials, e)
     total = np.bincount(trial_local, minlength=n_trials).astype(np.float64)
-    below = total - hist.sum(axis=1)
-    le = np.cumsum(hist, axis=1, dtype=np.float64) + below[:, None]
-    return TailCounts(edges, le, total)
+    below = total - hist_in.sum(axis=1) - hist_eq.sum(axis=1)
+    le = np.cumsum(hist_in + hist_eq, axis=1, dtype=np.float64) + below[:, None]
+    return TailCounts(edges, le, le - hist_eq, total)
+
+
+def _order_statistic(edges: np.ndarray, le: np.ndarray, lt: np.ndarray,
+                     j: np.ndarray) -> np.ndarray:
+    """Value of the j-th smallest (1-based) pooled sample per replicate, shape (R,) [N].
+
+    Exact when it lies on an edge (ties included); between two edges the samples there are
+    taken as evenly spread. Ranks below the tail are clamped to the lowest edge.
+    """
+    rows = np.arange(le.shape[0])
+    b = np.minimum((le < j[:, None]).sum(axis=1), edges.size - 1)
+    b0 = np.maximum(b - 1, 0)
+    on_edge = (j > lt[rows, b]) | (b == 0)
+    inside = lt[rows, b] - le[rows, b0]  # samples strictly between edges[b-1] and edges[b]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        frac = np.clip((j - le[rows, b0]) / (inside + 1.0), 0.0, 1.0)
+    between = edges[b0] + frac * (edges[b] - edges[b0])
+    return np.where(on_edge, edges[b], between)
 
 
 def replicate_percentiles(tc: TailCounts, weights: np.ndarray, q: Sequence[float]) -> np.ndarray:
-    """Percentiles of pooled samples, each trial's samples repeated weights[r, t] times.
+    """Percentiles (numpy linear definition) of pooled samples, each trial's samples repeated
+    weights[r, t] times.
 
     Args:
         tc: the cell's tail counts.
@@ -107,25 +140,28 @@ def replicate_percentiles(tc: TailCounts, weights: np.ndarray, q: Sequence[float
         q: percentiles [0-100].
 
     Returns:
-        shape (R, len(q)) [N]; NaN for a replicate with no samples. A target below the tail
-        (practically never) is clamped to the lowest edge.
+        shape (R, len(q)) [N]; NaN for a replicate with no samples. A rank below the tail
+        is clamped to the lowest edge: check with :func:`below_tail`.
     """
-    counts = weights @ tc.le  # (R, E): pooled samples at or below each edge
+    le = weights @ tc.le  # (R, E): pooled samples at or below each edge
+    lt = weights @ tc.lt
     n_w = weights @ tc.total  # (R,)
     out = np.empty((weights.shape[0], len(q)))
-    edges = tc.edges
     for i, qi in enumerate(q):
-        # 1-based rank of the linear-definition position h = (n - 1) q / 100.
-        k = (n_w - 1.0) * (qi / 100.0) + 1.0
-        b = np.minimum((counts < k[:, None]).sum(axis=1), edges.size - 1)
-        b0 = np.maximum(b - 1, 0)
-        rows = np.arange(counts.shape[0])
-        c0, c1 = counts[rows, b0], counts[rows, b]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            frac = np.where(c1 > c0, (k - c0) / (c1 - c0), 1.0)
-        v = edges[b0] + np.clip(frac, 0.0, 1.0) * (edges[b] - edges[b0])
-        out[:, i] = np.where(n_w > 0, np.where(b == 0, edges[0], v), np.nan)
+        h = np.maximum(n_w - 1.0, 0.0) * (qi / 100.0)  # 0-based fractional position
+        lo = np.floor(h)
+        x_lo = _order_statistic(tc.edges, le, lt, lo + 1.0)
+        x_hi = _order_statistic(tc.edges, le, lt, np.minimum(lo + 2.0, np.maximum(n_w, 1.0)))
+        out[:, i] = np.where(n_w > 0, x_lo + (h - lo) * (x_hi - x_lo), np.nan)
     return out
+
+
+def below_tail(tc: TailCounts, weights: np.ndarray, q: Sequence[float]) -> np.ndarray:
+    """Replicates whose lowest needed rank falls below the tail kept, shape (R,) bool."""
+    n_w = weights @ tc.total
+    below = weights @ tc.lt[:, 0]
+    h = np.maximum(n_w - 1.0, 0.0) * (min(q) / 100.0)
+    return (n_w > 0) & (np.floor(h) + 1.0 <= below)
 
 
 def bootstrap_percentile_intervals(
@@ -144,10 +180,18 @@ def bootstrap_percentile_intervals(
         samples or resampling is disabled (n_resamples == 0).
     """
     out = np.full((len(q), 2), np.nan)
-    tc = tail_counts(force, trial_local, n_trials, min(q))
-    if tc is None or n_resamples <= 0:
+    if force.size == 0 or n_resamples <= 0:
         return out
-    reps = replicate_percentiles(tc, resample_counts(rng, n_trials, n_resamples), q)
+    weights = resample_counts(rng, n_trials, n_resamples)
+    # A replicate that drew mostly low-force trials can need ranks below the tail: widen it
+    # (to the whole cell at worst) rather than clamp.
+    for factor in (_TAIL_FACTOR, 10 * _TAIL_FACTOR, np.inf):
+        tc = tail_counts(force, trial_local, n_trials, min(q), factor)
+        if tc is None or not below_tail(tc, weights, q).any():
+            break
+    if tc is None:
+        return out
+    reps = replicate_percentiles(tc, weights, q)
     for i in range(len(q)):
         out[i] = percentile_interval(reps[:, i], confidence)
     return out

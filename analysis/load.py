@@ -211,21 +211,31 @@ def read_grouped_forces(
             n_orphans += int(np.count_nonzero(rows < 0))
             counts = np.bincount(group, minlength=n_groups + 1)
             n_excluded += int(counts[0])
-            # A stable sort of 16-bit keys is a radix sort: linear in the batch size.
-            order = np.argsort(group, kind="stable")
-            bounds = np.cumsum(counts)
-            fs, ts = force[order], rows[order]
+            bounds = np.concatenate([[0], np.cumsum(counts)])
+            if np.count_nonzero(counts) == 1:  # one group (a writer's file): no sort needed
+                fs, ts = force, rows
+            else:
+                # A stable sort of 16-bit keys is a radix sort: linear in the batch size.
+                order = np.argsort(group, kind="stable")
+                fs, ts = force[order], rows[order]
             for g in np.flatnonzero(counts[1:]):
-                lo, hi = bounds[g], bounds[g + 1]
-                chunks_f[g].append(fs[lo:hi])
-                chunks_t[g].append(ts[lo:hi])
+                lo, hi = bounds[g + 1], bounds[g + 2]
+                # Copies, not views: a group's chunks can then be freed once joined.
+                chunks_f[g].append(fs[lo:hi].copy())
+                chunks_t[g].append(ts[lo:hi].copy())
         n_excluded -= n_orphans
-    return GroupedForces(
-        [np.concatenate(c) if c else np.empty(0, np.float32) for c in chunks_f],
-        [np.concatenate(c) if c else np.empty(0, np.int32) for c in chunks_t],
-        n_orphans,
-        n_excluded,
-    )
+    force_by_group, trial_by_group = [], []
+    for g in range(n_groups):  # join group by group, so peak memory is one group over
+        force_by_group.append(_join(chunks_f[g], np.float32))
+        trial_by_group.append(_join(chunks_t[g], np.int32))
+        chunks_f[g] = chunks_t[g] = []
+    return GroupedForces(force_by_group, trial_by_group, n_orphans, n_excluded)
+
+
+def _join(chunks: list[np.ndarray], dtype: type) -> np.ndarray:
+    if not chunks:
+        return np.empty(0, dtype)
+    return chunks[0] if len(chunks) == 1 else np.concatenate(chunks)
 
 
 def _read_prediction(root: Path) -> pd.DataFrame | None:

@@ -26,6 +26,7 @@ __all__ = [
     "PREDICTION_SCHEMA",
     "complete_trials",
     "write_dataset",
+    "write_forces_part",
     "synthetic_campaign",
     "synthetic_prediction",
 ]
@@ -111,6 +112,13 @@ def _forces_table(keys: Sequence[str], samples: Sequence[np.ndarray]) -> pa.Tabl
     keys_arr = pa.DictionaryArray.from_arrays(pa.array(indices, pa.int32()),
                                               pa.array(list(keys), _STR))
     return pa.Table.from_arrays([keys_arr, pa.array(force, pa.float32())], schema=FORCES_SCHEMA)
+
+
+def write_forces_part(root: str | Path, name: str, keys: Sequence[str],
+                      samples: Sequence[np.ndarray]) -> Path:
+    """Write one forces part file (samples per trial_key [N]) into ``root/forces``."""
+    _write(_forces_table(keys, samples), Path(root) / FORCES_DIR, name)
+    return Path(root) / FORCES_DIR / name
 
 
 def write_dataset(

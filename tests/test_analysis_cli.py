@@ -1,0 +1,61 @@
+"""``python -m analysis`` run as a subprocess: one run that writes every file, one that
+fails on purpose."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from synthetic_dataset import DYN, QS, samples, write_tiny
+
+from analysis.synthetic import synthetic_prediction
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _run(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "analysis", *args], cwd=cwd,
+                          capture_output=True, text=True, timeout=120)
+
+
+@pytest.mark.slow
+def test_cli_writes_the_whole_report(tmp_path: Path) -> None:
+    root = write_tiny(tmp_path / "ds", prediction=synthetic_prediction(n_predictions=20))
+    out = tmp_path / "rep"
+    proc = _run([f"store.path={root}", f"report.out={out}", "report.n_resamples=100"],
+                tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "report:" in proc.stdout
+    for name in ("report.md", "table1.md", "table1.csv", "table1.tex", "significance.md",
+                 "significance.csv", "significance.tex", "speedup.md", "speedup.csv",
+                 "speedup.tex", "fig12_exceedance.png", "fig12_exceedance.csv",
+                 "success_rate.png", "time_to_complete.png", "prediction_accuracy.png",
+                 "prediction_accuracy.csv"):
+        assert (out / name).is_file() and (out / name).stat().st_size > 0, name
+    md = (out / "table1.md").read_text()
+    block = md.split("**20 objects, 5 N**")[1].split("**80 objects")[0]
+    assert "100.0 %" in block and "(3/3)" in block and "75.0 %" in block and "(3/4)" in block
+    assert f"{np.percentile(samples(20, 5.0, DYN), 99):.1f}" in block
+    assert f"{np.percentile(samples(20, 5.0, QS), 99.9):.1f}" in block
+    assert "12.00" in block and "25.00" in block and "(n=2)" in block
+    assert f"{25 / 12:.2f}" in (out / "speedup.md").read_text()
+    report = (out / "report.md").read_text()
+    assert "![" in report and "fig12_exceedance.png" in report and "Prediction accuracy" in report
+    assert not (tmp_path / "outputs").exists()  # Hydra writes no run folder
+
+
+def test_cli_fails_clearly_on_a_nonexistent_store(tmp_path: Path) -> None:
+    proc = _run([f"store.path={tmp_path / 'missing'}"], tmp_path)
+    assert proc.returncode == 2
+    assert "dataset error" in proc.stderr and "no such dataset directory" in proc.stderr
+    assert str(tmp_path / "missing") in proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_cli_requires_store_path(tmp_path: Path) -> None:
+    proc = _run([], tmp_path)
+    assert proc.returncode == 2
+    assert "store.path" in proc.stderr and "required" in proc.stderr

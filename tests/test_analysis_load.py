@@ -1,0 +1,88 @@
+"""Reading datasets: clear errors for what is missing, in-flight files skipped, forces
+grouped by trial whatever their encoding."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+from synthetic_dataset import tiny_frames, write_tiny
+
+from analysis.cells import build_cells
+from analysis.load import load_dataset, read_grouped_forces
+from analysis.synthetic import write_dataset
+from clutterbench.errors import DatasetError
+
+
+def test_missing_directory(tmp_path: Path) -> None:
+    with pytest.raises(DatasetError, match="no such dataset directory"):
+        load_dataset(tmp_path / "nope")
+
+
+def test_missing_trial_column_names_column_and_file(tmp_path: Path) -> None:
+    root = write_tiny(tmp_path / "ds", n_parts=1, orphan=False)
+    f = next((root / "trials").glob("*.parquet"))
+    pq.write_table(pq.read_table(f).drop_columns(["layout_seed"]), f)
+    with pytest.raises(DatasetError, match=r"part-synthetic-00000\.parquet.*layout_seed"):
+        load_dataset(root)
+
+
+def test_missing_force_column(tmp_path: Path) -> None:
+    root = write_tiny(tmp_path / "ds", n_parts=1, orphan=False)
+    f = next((root / "forces").glob("*.parquet"))
+    pq.write_table(pq.read_table(f).rename_columns(["trial_key", "f"]), f)
+    with pytest.raises(DatasetError, match="missing column.*force"):
+        load_dataset(root)
+
+
+def test_missing_forces_table(tmp_path: Path) -> None:
+    root = write_tiny(tmp_path / "ds", n_parts=1, orphan=False)
+    for f in (root / "forces").iterdir():
+        f.unlink()
+    (root / "forces").rmdir()
+    with pytest.raises(DatasetError, match="forces/"):
+        load_dataset(root)
+
+
+def test_no_trial_files(tmp_path: Path) -> None:
+    (tmp_path / "ds" / "trials").mkdir(parents=True)
+    with pytest.raises(DatasetError, match="no trial files"):
+        load_dataset(tmp_path / "ds")
+
+
+def test_duplicated_trial_key(tmp_path: Path) -> None:
+    trials, forces = tiny_frames()
+    trials.loc[1, "trial_key"] = trials.loc[0, "trial_key"]
+    root = write_dataset(tmp_path / "ds", trials, {})
+    with pytest.raises(DatasetError, match="duplicated trial_key"):
+        load_dataset(root)
+
+
+def test_in_flight_temporary_files_are_skipped(tmp_path: Path) -> None:
+    root = write_tiny(tmp_path / "ds", orphan=False)
+    (root / "trials" / ".tmp-part-x-00001.parquet").write_bytes(b"half a file")
+    assert len(load_dataset(root).trials) == 16
+
+
+def test_forces_grouped_by_cell_plain_or_dictionary_keys(tmp_path: Path) -> None:
+    trials, forces = tiny_frames()
+    root = write_dataset(tmp_path / "ds", trials, forces, n_parts=3)
+    # One more file with plain (not dictionary) string keys, for an existing trial.
+    key = trials.loc[0, "trial_key"]
+    pq.write_table(pa.table({"trial_key": pa.array([key, "orphan"]),
+                             "force": pa.array([9.5, 1.0], pa.float32())}),
+                   root / "forces" / "part-plain-00000.parquet")
+    ds = load_dataset(root)
+    cells = build_cells(ds.trials, ds.setting_columns)
+    group = np.where(cells.valid, cells.trial_cell, -1)
+    got = read_grouped_forces(ds, group, cells.n_cells, batch_size=3)  # many small batches
+    assert got.n_orphans == 1 and got.n_excluded == 1  # the error trial's one sample
+    for c in range(cells.n_cells):
+        rows = np.flatnonzero(group == c)
+        want = np.concatenate([forces[ds.trials.at[r, "trial_key"]] for r in rows]
+                              + ([np.array([9.5], np.float32)] if 0 in rows else []))
+        np.testing.assert_array_equal(np.sort(got.force[c]), np.sort(want))
+        assert set(got.trial[c]) <= set(rows)
