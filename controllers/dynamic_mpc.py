@@ -202,6 +202,12 @@ class DynamicMPC(Controller):
         k, j = np.meshgrid(np.arange(N), np.arange(nu), indexing="ij")
         self._phi_idx = np.clip(k - j, 0, None)
         self._phi_mask = (j <= k)[:, :, None, None]
+        m = arm.m
+        self._col_step = np.arange(nu * m) // m  # horizon step of each entry of u
+        self._mask_A = self._col_step[None, :] <= np.tile(np.repeat(np.arange(N), m), 2)[:, None]
+        self._mask_H: dict[int, np.ndarray] = {}
+        self._mu_I = 2.0 * p.mu * np.eye(nu * m)
+        self._u_max = np.full(nu * m, p.dq_max)
         self.last_prediction: Prediction | None = None
         self.n_failures = 0
 
@@ -216,17 +222,17 @@ class DynamicMPC(Controller):
         q_eq[k+1] = q_eq[0] + Σ_{j≤k} Δq_eq[j]."""
         m, N = lm.m, self.N
         B_q = lm.B_d[:, :m]
-        w = B_q @ q_eq + lm.drift()
-        x_free = np.empty((N + 1, 2 * m))
-        x_free[0] = lm.x0
-        Phi = np.empty((N, 2 * m, m))  # Φ_i = Σ_{l≤i} A_d^l B_q
-        Phi[0] = B_q
-        for i in range(N):
-            x_free[i + 1] = lm.A_d @ x_free[i] + w
-            if i:
-                Phi[i] = lm.A_d @ Phi[i - 1] + B_q
-        Gam = Phi[self._phi_idx] * self._phi_mask  # (N, nu, 2m, m)
-        return x_free, Gam.transpose(0, 2, 1, 3).reshape(N, 2 * m, self.nu * m)
+        # Y_k = [x_free[k], Φ_{k−1}] obeys Y_{k+1} = A_d Y_k + [w, B_q], Y_0 = [x0, 0], where
+        # Φ_i = Σ_{l≤i} A_d^l B_q is the response to a unit step of q_eq held from step 0.
+        drive = np.empty((2 * m, 1 + m))
+        drive[:, 0] = B_q @ q_eq + lm.drift()
+        drive[:, 1:] = B_q
+        Y = np.empty((N + 1, 2 * m, 1 + m))
+        Y[0, :, 0], Y[0, :, 1:] = lm.x0, 0.0
+        for k in range(N):
+            Y[k + 1] = lm.A_d @ Y[k] + drive
+        Gam = Y[1:, :, 1:][self._phi_idx] * self._phi_mask  # (N, nu, 2m, m)
+        return Y[:, :, 0], Gam.transpose(0, 2, 1, 3).reshape(N, 2 * m, self.nu * m)
 
     # ------------------------------------------------------------------ step
     def build(self, obs: Observation) -> tuple[HingeQP, LinearModel, np.ndarray, np.ndarray]:
@@ -249,7 +255,7 @@ class DynamicMPC(Controller):
         # Eqs. 26 + 29: α‖e_x − T u‖² + μ‖u‖² with T = J_ee Γ_q[N−1], as ½uᵀPu + cᵀu.
         T = lm.J_ee @ G_q[-1]
         e_x = self.waypoint(obs.x_ee, obs.goal, p.waypoint) - lm.J_ee @ (q_f[-1] - q0)
-        P = 2.0 * p.alpha * (T.T @ T) + 2.0 * p.mu * np.eye(nU)
+        P = 2.0 * p.alpha * (T.T @ T) + self._mu_I
         c = -2.0 * p.alpha * (T.T @ e_x)
 
         # Eqs. 32-33 and 35 for k = 0..N−1: rows on q[k+1] and 2 M q̇[k+1].
@@ -270,14 +276,17 @@ class DynamicMPC(Controller):
         b = np.concatenate([f_free - self.f_threshold, df_free - p.df_rate, -df_free - p.df_rate])
         w = np.concatenate([np.full(nu * n, p.beta), np.full(2 * nu * n, p.zeta)])
 
-        # Structural zeros: Δq_eq[j] reaches the states from step j on.
-        step_A = np.tile(np.repeat(np.arange(N), m), 2)
-        step_H = np.tile(np.repeat(np.arange(nu), n), 3)
-        col = np.arange(nU) // m
-        qp = HingeQP(P=P, c=c, A=A, lo=lo, hi=hi, H=H, b=b, w=w,
-                     u_max=np.full(nU, p.dq_max), mask_A=col[None, :] <= step_A[:, None],
-                     mask_H=col[None, :] <= step_H[:, None])
+        qp = HingeQP(P=P, c=c, A=A, lo=lo, hi=hi, H=H, b=b, w=w, u_max=self._u_max,
+                     mask_A=self._mask_A, mask_H=self._causal(n))
         return qp, lm, x_free, Gam
+
+    def _causal(self, n: int) -> np.ndarray:
+        """Structural non-zeros of the hinge rows for n contacts: Δq_eq[j] reaches the
+        states from step j on (cached per n)."""
+        if n not in self._mask_H:
+            step = np.tile(np.repeat(np.arange(self.nu), n), 3)
+            self._mask_H[n] = self._col_step[None, :] <= step[:, None]
+        return self._mask_H[n]
 
     def step(self, obs: Observation) -> Command:
         t0 = time.perf_counter()

@@ -76,15 +76,16 @@ def continuous_model(
     Jn = np.einsum("na,nam->nm", normals, J_c)  # n̂ᵢᵀ J_ci, (n, m) [m/rad]
     K_sum = k_c * Jn.T @ Jn  # Σ J_ciᵀ (k_c n̂ᵢ n̂ᵢᵀ) J_ci
     tau_c0 = -Jn.T @ forces  # Σ J_ciᵀ (-f_i n̂ᵢ)
-    M_inv = np.linalg.inv(M)
+    # One solve gives M⁻¹ times every block: [K_d + C, K_p + K_Σ | K_p, I, K_Σ].
+    rhs = np.empty((m, 5 * m))
+    rhs[:, :m], rhs[:, m : 2 * m] = K_d + C, K_p + K_sum
+    rhs[:, 2 * m : 3 * m], rhs[:, 3 * m : 4 * m], rhs[:, 4 * m :] = K_p, np.eye(m), K_sum
+    MiR = np.linalg.solve(M, rhs)
     A = np.zeros((2 * m, 2 * m))
-    A[:m, :m] = -M_inv @ (K_d + C)
-    A[:m, m:] = -M_inv @ (K_p + K_sum)
+    A[:m] = -MiR[:, : 2 * m]
     A[m:, :m] = np.eye(m)
     B = np.zeros((2 * m, 3 * m))
-    B[:m, :m] = M_inv @ K_p
-    B[:m, m : 2 * m] = M_inv
-    B[:m, 2 * m :] = M_inv @ K_sum
+    B[:m] = MiR[:, 2 * m :]
     return A, B, tau_c0, K_sum
 
 

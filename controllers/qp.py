@@ -41,8 +41,9 @@ import scipy.sparse as sp
 
 __all__ = ["HingeQP", "QPSolution", "solve_hinge_qp"]
 
-#: Above this many variables the sparse solver beats the dense one (measured, piqp 0.7).
-DENSE_MAX_VARS = 40
+#: Up to this many variables piqp's dense solver is faster than its sparse one (measured
+#: on the presolved MPC problems, piqp 0.7: equal near 35 variables, sparse 1.7× faster at 60).
+DENSE_MAX_VARS = 30
 
 
 @dataclass(frozen=True)
@@ -126,28 +127,28 @@ def solve_hinge_qp(qp: HingeQP, presolve: bool = True) -> QPSolution:
     sparse one above.
     """
     n_u = qp.c.size
-    c_u = qp.c.copy()
-    keep_A = np.ones(qp.lo.size, dtype=bool)
-    keep_H = np.ones(qp.b.size, dtype=bool)
+    c_u = qp.c
     if presolve:
         rho_A = np.abs(qp.A) @ qp.u_max
-        keep_A = (rho_A > qp.hi) | (-rho_A < qp.lo)
+        ia = np.flatnonzero((rho_A > qp.hi) | (rho_A > -qp.lo))
         rho_H = np.abs(qp.H) @ qp.u_max
-        linear = qp.b - rho_H >= 0.0
-        keep_H = (qp.b + rho_H > 0.0) & ~linear
-        c_u += qp.w[linear] @ qp.H[linear]
-    A, H = qp.A[keep_A], qp.H[keep_H]
-    n_s = H.shape[0]
-    n_x, n_r = n_u + n_s, A.shape[0] + n_s
+        linear = qp.b >= rho_H
+        ih = np.flatnonzero((qp.b > -rho_H) & ~linear)
+        if linear.any():
+            c_u = c_u + qp.w[linear] @ qp.H[linear]
+    else:
+        ia, ih = np.arange(qp.lo.size), np.arange(qp.b.size)
+    n_a, n_s = ia.size, ih.size
+    n_x, n_r = n_u + n_s, n_a + n_s
     G = np.zeros((n_r, n_x))
-    G[: A.shape[0], :n_u] = A
-    G[A.shape[0] :, :n_u] = H
-    G[A.shape[0] :, n_u:] = -np.eye(n_s)
-    h_l = np.concatenate([qp.lo[keep_A], np.full(n_s, -np.inf)])
-    h_u = np.concatenate([qp.hi[keep_A], -qp.b[keep_H]])
+    G[:n_a, :n_u] = qp.A[ia]
+    G[n_a:, :n_u] = qp.H[ih]
+    G.reshape(-1)[n_a * n_x + n_u :: n_x + 1] = -1.0  # −s_j in hinge row j
+    h_l = np.concatenate([qp.lo[ia], np.full(n_s, -np.inf)])
+    h_u = np.concatenate([qp.hi[ia], -qp.b[ih]])
     x_l = np.concatenate([-qp.u_max, np.zeros(n_s)])
     x_u = np.concatenate([qp.u_max, np.full(n_s, np.inf)])
-    c = np.concatenate([c_u, qp.w[keep_H]])
+    c = np.concatenate([c_u, qp.w[ih]])
 
     t0 = time.perf_counter()
     if n_x <= DENSE_MAX_VARS:
@@ -157,10 +158,9 @@ def solve_hinge_qp(qp: HingeQP, presolve: bool = True) -> QPSolution:
         _settings(solver)
         solver.setup(P, c, None, None, G, h_l, h_u, x_l, x_u)
     else:
-        mask = np.zeros((n_r, n_x), dtype=bool)
-        mask[: A.shape[0], :n_u] = True if qp.mask_A is None else qp.mask_A[keep_A]
-        mask[A.shape[0] :, :n_u] = True if qp.mask_H is None else qp.mask_H[keep_H]
-        mask[A.shape[0] + np.arange(n_s), n_u + np.arange(n_s)] = True
+        mask = G != 0.0
+        mask[:n_a, :n_u] = True if qp.mask_A is None else qp.mask_A[ia]
+        mask[n_a:, :n_u] = True if qp.mask_H is None else qp.mask_H[ih]
         P = _csc(np.triu(qp.P), np.triu(np.ones((n_u, n_u), dtype=bool)), n_x)
         solver = piqp.SparseSolver()
         _settings(solver)

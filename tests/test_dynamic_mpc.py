@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from scipy.optimize import minimize
+from scipy.optimize import Bounds, LinearConstraint, minimize
 
 from clutterbench.errors import ConfigError
 from controllers.base import Contacts, Observation
@@ -60,45 +60,67 @@ def reference_cost(ctl: DynamicMPC, obs: Observation, dq_seq: np.ndarray):
 
 
 def reference_solve(ctl: DynamicMPC, obs: Observation) -> np.ndarray:
-    """SLSQP on the smooth epigraph form of the same problem, states by forward simulation."""
-    p, nu, n = ctl.params, ctl.nu, len(obs.contacts)
+    """The same problem as an explicit QP in z = [u; s; t] solved by scipy's trust-constr.
+
+    Independent of the controller's condensing and presolve: the state map is measured by
+    forward-simulating Eq. 20 (already checked against integration) for each unit Δq_eq;
+    the hinges are epigraph slacks s ≥ f − f_thr, t ≥ ±Δf − Δf_rate."""
+    p, nu, N, n = ctl.params, ctl.nu, ctl.N, len(obs.contacts)
     nU, nh = 3 * nu, nu * n
+    lm = ctl.build(obs)[1]
 
-    def parts(z):
-        _, q, qd, f, lm = reference_cost(ctl, obs, z[:nU])
-        q_all = np.vstack([obs.q, q])
-        df = (q_all[1:] - q_all[:-1]) @ lm.f_rows.T
-        return q, qd, f[:nu].ravel(), df[:nu].ravel(), lm
+    def states(u):
+        full = np.zeros((N, 3))
+        full[:nu] = u.reshape(nu, 3)
+        return lm.simulate(obs.q_eq + np.cumsum(full, axis=0))
 
-    def objective(z):
-        _, q, _, _, lm = reference_cost(ctl, obs, z[:nU])
-        dx = ctl.waypoint(obs.x_ee, obs.goal, p.waypoint) - lm.J_ee @ (q[-1] - obs.q)
-        return (p.alpha * dx @ dx + p.mu * z[:nU] @ z[:nU] + p.beta * z[nU:nU + nh].sum()
-                + p.zeta * z[nU + nh:].sum())
-
-    def inequalities(z):  # all ≥ 0
-        q, qd, f, df, lm = parts(z)
-        s, t = z[nU:nU + nh], z[nU + nh:]
-        imp = (2.0 * qd @ lm.M.T).ravel()
-        return np.concatenate([(q - ARM.q_min).ravel(), (ARM.q_max - q).ravel(),
-                               ctl.impulse_max - imp, ctl.impulse_max + imp,
-                               s - (f - ctl.f_threshold), t - (np.abs(df) - p.df_rate)])
-
-    z0 = np.zeros(nU + 2 * nh)
-    z0[nU:] = 100.0  # a feasible start for the slacks
-    bounds = [(-p.dq_max, p.dq_max)] * nU + [(0, None)] * (2 * nh)
-    res = minimize(objective, z0, method="SLSQP", bounds=bounds,
-                   constraints=[{"type": "ineq", "fun": inequalities}],
-                   options={"ftol": 1e-13, "maxiter": 500})
+    X0 = states(np.zeros(nU))
+    S = np.stack([states(e) - X0 for e in np.eye(nU)], axis=-1)  # (N, 6, nU)
+    q0f, S_q = np.vstack([obs.q, X0[:, 3:]]), np.concatenate([np.zeros((1, 3, nU)), S[:, 3:]])
+    F = lm.f_rows
+    f0 = (lm.forces + (q0f[1:nu + 1] - obs.q) @ F.T).ravel()
+    S_f = np.einsum("im,kmj->kij", F, S_q[1:nu + 1]).reshape(nh, nU)
+    d0 = ((q0f[1:nu + 1] - q0f[:nu]) @ F.T).ravel()
+    S_d = np.einsum("im,kmj->kij", F, S_q[1:nu + 1] - S_q[:nu]).reshape(nh, nU)
+    T = lm.J_ee @ S_q[-1]
+    dx = ctl.waypoint(obs.x_ee, obs.goal, p.waypoint) - lm.J_ee @ (q0f[-1] - obs.q)
+    Hz = np.zeros((nU + 2 * nh, nU + 2 * nh))
+    Hz[:nU, :nU] = 2 * p.alpha * T.T @ T + 2 * p.mu * np.eye(nU)
+    g = np.concatenate([-2 * p.alpha * T.T @ dx, np.full(nh, p.beta), np.full(nh, p.zeta)])
+    O, I, pad = np.zeros((nh, nh)), np.eye(nh), np.zeros((3 * N, 2 * nh))
+    S_imp = np.einsum("ab,kbj->kaj", 2 * lm.M, S[:, :3]).reshape(-1, nU)
+    imp0 = (2 * X0[:, :3] @ lm.M.T).ravel()
+    inf = np.full(nh, np.inf)
+    rows = LinearConstraint(
+        np.block([[S_q[1:].reshape(-1, nU), pad], [S_imp, pad], [S_f, -I, O], [S_d, O, -I],
+                  [S_d, O, I]]),
+        np.concatenate([(ARM.q_min - q0f[1:]).ravel(), -ctl.impulse_max - imp0, -inf, -inf,
+                        -p.df_rate - d0]),
+        np.concatenate([(ARM.q_max - q0f[1:]).ravel(), ctl.impulse_max - imp0,
+                        ctl.f_threshold - f0, p.df_rate - d0, inf]))
+    box = Bounds(np.concatenate([np.full(nU, -p.dq_max), np.zeros(2 * nh)]),
+                 np.concatenate([np.full(nU, p.dq_max), np.full(2 * nh, np.inf)]))
+    res = minimize(lambda z: 0.5 * z @ Hz @ z + g @ z, np.zeros(nU + 2 * nh),
+                   jac=lambda z: Hz @ z + g, hess=lambda z: Hz, method="trust-constr",
+                   constraints=[rows], bounds=box,
+                   options={"gtol": 1e-12, "xtol": 1e-14, "barrier_tol": 1e-12, "maxiter": 5000})
     return res.x[:nU]
 
 
-@pytest.mark.parametrize("seed", range(8))
+# Seeds 0-5: the original parameters; 6-9: a tight force rate (Eq. 28 active) and forces
+# around the threshold (Eq. 27 active), so that every term of the cost matters somewhere.
+@pytest.mark.parametrize("seed", range(10))
 def test_matches_independent_solve_and_constraints(seed: int) -> None:
     rng = np.random.default_rng(seed)
-    obs = random_observation(rng, n=seed % 6)
-    f_thr = [5.0, 25.0][seed % 2]
-    ctl = DynamicMPC(ARM, f_thr, 0.01)
+    obs = random_observation(rng, n=1 + seed % 5 if seed >= 6 else seed % 6)
+    f_thr = [5.0, 25.0][seed % 2] if seed < 6 else 5.0
+    params = DynamicMPCParams() if seed < 6 else DynamicMPCParams(df_rate=0.5, zeta=20.0)
+    if seed >= 6:
+        c = obs.contacts
+        obs = Observation(t=0.0, q=obs.q, qdot=obs.qdot, q_eq=obs.q_eq, x_ee=obs.x_ee,
+                          goal=obs.goal, contacts=Contacts(c.link, c.point, c.normal,
+                                                           rng.uniform(4.0, 5.5, len(c))))
+    ctl = DynamicMPC(ARM, f_thr, 0.01, params)
     cmd = ctl.step(obs)
     assert cmd.solved, cmd.status
     pred = ctl.last_prediction
@@ -107,8 +129,8 @@ def test_matches_independent_solve_and_constraints(seed: int) -> None:
     c_piqp, q, qd, f, lm = reference_cost(ctl, obs, u)
     c_ref = reference_cost(ctl, obs, ref)[0]
     # The problem is strictly convex in u (μ > 0): same minimiser, piqp never worse.
-    assert c_piqp <= c_ref + 1e-7 * max(1.0, abs(c_ref))
-    np.testing.assert_allclose(u, ref, atol=2e-5)
+    assert c_piqp <= c_ref + 1e-8 * max(1.0, abs(c_ref))
+    np.testing.assert_allclose(u, ref, atol=1e-6)
     # Every constraint of Eqs. 32-35, on the forward-simulated trajectory.
     tol = 1e-6
     assert np.all(q >= ARM.q_min - tol) and np.all(q <= ARM.q_max + tol)
