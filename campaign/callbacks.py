@@ -11,8 +11,10 @@ import sys
 from typing import Any
 
 from hydra.experimental.callback import Callback
+from hydra.utils import to_absolute_path
 from omegaconf import DictConfig
 
+from campaign.store import ResultStore
 from campaign.summary import print_summary
 
 __all__ = ["SummaryCallback"]
@@ -29,7 +31,15 @@ class SummaryCallback(Callback):
             self.errors += int(value.get("errors", 0))
             self.stores[value["store"]] = value["campaign"]
 
-    def _finish(self) -> None:
+    def _finish(self, config: DictConfig) -> None:
+        if not self.stores:
+            # Jobs ran in other processes (e.g. the submitit launcher): their return values
+            # never reach this one, so read the dataset the config names instead.
+            store = to_absolute_path(config.store.path)
+            self.stores[store] = config.campaign.name
+            trials = ResultStore(store).read_trials(["campaign", "outcome"]).to_pandas()
+            mine = trials[trials["campaign"] == config.campaign.name]
+            self.errors = int((mine["outcome"] == "error").sum())
         for store, campaign in self.stores.items():
             print_summary(store, campaign)
         if self.errors:
@@ -38,7 +48,7 @@ class SummaryCallback(Callback):
             sys.exit(1)
 
     def on_run_end(self, config: DictConfig, **kwargs: Any) -> None:
-        self._finish()
+        self._finish(config)
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
-        self._finish()
+        self._finish(config)

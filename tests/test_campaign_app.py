@@ -82,3 +82,22 @@ def test_invalid_override_fails_before_any_trial_and_writes_nothing(tmp_path, ov
     assert res.returncode != 0
     assert key in res.stderr
     assert not (store / "trials").exists()
+
+
+def test_concurrent_jobs_share_one_dataset_without_clashing(tmp_path):
+    """Hydra's submitit launcher runs the four cells as four simultaneous processes (as
+    Slurm would), all writing into one store."""
+    store = tmp_path / "ds"
+    args = ["-m", "hydra/launcher=submitit_local", "controller=naive,quasistatic_mpc",
+            "world.n_objects=20", "task.f_threshold=5,25", "task.timeout=3",
+            "campaign.n_trials=3", "executor.n_jobs=1", "campaign.progress=false",
+            "store.flush_every=1"]
+    out = run_app(store, *args)
+    assert "Summary of" in out.stdout
+    trials, forces = stored(store)
+    assert len(trials) == 12 and trials["trial_key"].is_unique
+    writers = {p.name.rsplit("-", 1)[0] for p in (store / "trials").glob("part-*.parquet")}
+    assert len(writers) == 4  # four processes, each with its own part files
+    run_app(store, *args)  # everything already stored: nothing changes
+    again, forces2 = stored(store)
+    pd.testing.assert_frame_equal(trials, again)
