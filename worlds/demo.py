@@ -8,7 +8,9 @@ The smallest end-to-end check of an installation::
 from __future__ import annotations
 
 import argparse
+import sys
 
+from clutterbench.errors import ClutterbenchError
 from worlds.clutter import make_layout
 from worlds.params import TaskParams, WorldParams
 from worlds.picture import save_trial_picture
@@ -29,10 +31,15 @@ def main(argv: list[str] | None = None) -> int:
 
     world = WorldParams(n_objects=args.objects)
     task = TaskParams(f_threshold=args.threshold)
-    arm = world.validate()
-    task.validate()
-    layout = make_layout(world, arm, args.seed)
-    controller = make_controller(args.controller, {}, arm, task.f_threshold, world.control_dt)
+    try:
+        arm = world.validate()
+        task.validate()
+        layout = make_layout(world, arm, args.seed)
+        controller = make_controller(args.controller, {}, arm, task.f_threshold,
+                                     world.control_dt)
+    except ClutterbenchError as err:
+        print(f"clutter-trial: error: {err}", file=sys.stderr)
+        return 2
     rec = run_trial(world, task, layout, controller, arm=arm, log=True)
     print(
         f"{args.controller} | {args.objects} objects | seed {args.seed} | "

@@ -9,7 +9,7 @@ import matplotlib
 matplotlib.use("Agg")  # files only; never needs a display
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.patches import Circle  # noqa: E402
+from matplotlib.patches import Circle, Polygon  # noqa: E402
 
 from controllers.base import Contacts  # noqa: E402
 from worlds.arm import PlanarArm  # noqa: E402
@@ -20,6 +20,15 @@ from worlds.taxels import TaxelSkin  # noqa: E402
 __all__ = ["draw_world", "save_trial_picture"]
 
 _FORCE_SCALE = 0.01  # arrow length per newton [m/N]
+
+
+def _capsule(ax: plt.Axes, a: np.ndarray, b: np.ndarray, r: float, **kw) -> None:
+    """A link drawn to scale: a rectangle of half-width r between two discs."""
+    u = (b - a) / max(np.linalg.norm(b - a), 1e-12)
+    n = np.array([-u[1], u[0]]) * r
+    ax.add_patch(Polygon([a + n, b + n, b - n, a - n], lw=0, **kw))
+    for c in (a, b):
+        ax.add_patch(Circle(c, r, lw=0, **kw))
 
 
 def draw_world(
@@ -33,20 +42,24 @@ def draw_world(
     path: np.ndarray | None = None,
     obstacles: np.ndarray | None = None,
     alpha: float = 1.0,
+    color: str = "tab:blue",
+    label: str | None = None,
+    scenery: bool = True,
 ) -> None:
     """Draw obstacles (red), goal (cyan), the arm at ``q`` with its taxels (orange), the
     normal taxel forces as red arrows and the end-effector path (grey)."""
-    centers = layout.centers if obstacles is None else obstacles
-    for c in centers:
-        ax.add_patch(Circle(c, layout.radius, color="tab:red", alpha=0.8, lw=0))
-    ax.add_patch(Circle(layout.goal, 0.02, color="c", alpha=0.6, lw=0))
-    ax.plot(*layout.goal, "c*", ms=10)
+    if scenery:
+        centers = layout.centers if obstacles is None else obstacles
+        for c in centers:
+            ax.add_patch(Circle(c, layout.radius, color="tab:red", alpha=0.8, lw=0))
+        ax.add_patch(Circle(layout.goal, 0.02, color="c", alpha=0.5, lw=0))
+        ax.plot(*layout.goal, "c*", ms=10)
     if path is not None and len(path):
         ax.plot(path[:, 0], path[:, 1], color="0.5", lw=1, label="end-effector path")
     P = arm.joint_positions(q)
-    ax.plot(P[:, 0], P[:, 1], "-", color="tab:blue", lw=2 * 72 * arm.radius / 0.15,
-            solid_capstyle="round", alpha=0.35 * alpha)
-    ax.plot(P[:, 0], P[:, 1], "o-", color="tab:blue", lw=1.5, ms=4, alpha=alpha)
+    for a, b in zip(P[:-1], P[1:], strict=True):
+        _capsule(ax, a, b, arm.radius, color=color, alpha=0.25 * alpha)
+    ax.plot(P[:, 0], P[:, 1], "o-", color=color, lw=1.5, ms=3, alpha=alpha, label=label)
     if skin is not None:
         pos, _ = skin.frames(arm, q)
         ax.plot(pos[:, 0], pos[:, 1], ".", color="tab:orange", ms=1.5, alpha=alpha)
@@ -78,17 +91,20 @@ def save_trial_picture(
         raise ValueError("save_trial_picture needs a TrialRecord made with log=True")
     lg = record.log
     fig, ax = plt.subplots(figsize=(6, 6.2))
-    draw_world(ax, arm, layout, q0, alpha=0.3)
+    draw_world(ax, arm, layout, q0, alpha=0.4, color="0.5", label="start")
     k_end = len(lg.t) - 1
     forces = [c.force.max() if len(c) else 0.0 for c in lg.contacts]
     k_peak = int(np.argmax(forces)) if forces and max(forces) > 0 else k_end
-    draw_world(ax, arm, layout, lg.q[k_peak], contacts=lg.contacts[k_peak], skin=skin,
-               path=lg.x_ee)
     if k_end != k_peak:
-        draw_world(ax, arm, layout, lg.q[k_end], alpha=0.6)
+        draw_world(ax, arm, layout, lg.q[k_end], color="tab:green", label="end",
+                   scenery=False)
+    draw_world(ax, arm, layout, lg.q[k_peak], contacts=lg.contacts[k_peak], skin=skin,
+               path=lg.x_ee, scenery=False,
+               label=f"largest force (t = {lg.t[k_peak]:.2f} s)" if k_end != k_peak else "end")
+    ax.legend(loc="lower right", fontsize=8)
     ax.set_title(title or (
-        f"{record.outcome} after {record.duration:.2f} s; max force {record.max_force:.1f} N"
-        f" (arrows at t = {lg.t[k_peak]:.2f} s)"), fontsize=9)
+        f"{record.outcome} after {record.duration:.2f} s; max force {record.max_force:.1f} N; "
+        f"red arrows: normal taxel forces, {1 / _FORCE_SCALE / 100:.0f} cm per N"), fontsize=9)
     fig.tight_layout()
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
