@@ -225,10 +225,10 @@ def read_grouped_forces(
                 chunks_t[g].append(ts[lo:hi].copy())
         n_excluded -= n_orphans
     force_by_group, trial_by_group = [], []
-    for g in range(n_groups):  # join group by group, so peak memory is one group over
-        force_by_group.append(_join(chunks_f[g], np.float32))
-        trial_by_group.append(_join(chunks_t[g], np.int32))
-        chunks_f[g] = chunks_t[g] = []
+    for k in range(n_groups):  # join group by group, so peak memory is one group over
+        force_by_group.append(_join(chunks_f[k], np.float32))
+        trial_by_group.append(_join(chunks_t[k], np.int32))
+        chunks_f[k] = chunks_t[k] = []
     return GroupedForces(force_by_group, trial_by_group, n_orphans, n_excluded)
 
 

@@ -44,4 +44,9 @@ def summarise_prediction(prediction: pd.DataFrame) -> pd.DataFrame:
     per_joint["joint"] = per_joint["joint"].astype(str)
     cols = ["setting", "joint", "horizon_step", "n", "error_p25", "error_median", "error_p75",
             "actual_p25", "actual_median", "actual_p75"]
-    return pd.concat([pooled[cols], per_joint[cols]], ignore_index=True)
+    out = pd.concat([pooled[cols], per_joint[cols]], ignore_index=True)
+    # Free space first, as in the paper (Fig. 8 before Fig. 10); other settings after.
+    rank = out["setting"].map({"free": 0, "contact": 1}).fillna(2)
+    return out.assign(_rank=rank).sort_values(
+        ["_rank", "setting", "joint", "horizon_step"], kind="stable"
+    ).drop(columns="_rank").reset_index(drop=True)

@@ -90,7 +90,9 @@ def complete_trials(partial: pd.DataFrame | Mapping[str, Sequence]) -> pd.DataFr
     if "time_to_complete" not in df:
         df["time_to_complete"] = np.where(df["success"], df["duration"], np.nan)
     if "error" not in df:
-        df["error"] = np.where(df["outcome"] == "error", "RuntimeError: synthetic", None)
+        df["error"] = pd.Series("RuntimeError: synthetic", index=df.index).where(
+            df["outcome"] == "error", None
+        )
     if "trial_key" not in df:
         df["trial_key"] = [
             _key(*r) for r in df[["campaign", "n_objects", "movable", "f_threshold",

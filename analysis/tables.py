@@ -14,39 +14,47 @@ __all__ = ["NA", "Block", "DisplayTable", "fmt", "fmt_ci", "fmt_pct", "fmt_p", "
 NA = "n/a"
 
 
-def _missing(x: object) -> bool:
-    return x is None or (isinstance(x, float) and not math.isfinite(x))
+def _value(x: object) -> float | None:
+    """x as a float, or None when missing (None, NaN or infinite)."""
+    if x is None:
+        return None
+    v = float(x)  # type: ignore[arg-type]
+    return v if math.isfinite(v) else None
 
 
 def fmt(x: float | None, digits: int = 1) -> str:
     """A number with fixed decimals, or ``n/a``."""
-    return NA if _missing(x) else f"{x:.{digits}f}"
+    v = _value(x)
+    return NA if v is None else f"{v:.{digits}f}"
 
 
 def fmt_ci(x: float | None, lo: float | None, hi: float | None, digits: int = 1) -> str:
     """``x [lo, hi]``; the interval is left out when undefined."""
-    if _missing(x):
+    v, a, b = _value(x), _value(lo), _value(hi)
+    if v is None:
         return NA
-    if _missing(lo) or _missing(hi):
-        return fmt(x, digits)
-    return f"{x:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
+    if a is None or b is None:
+        return f"{v:.{digits}f}"
+    return f"{v:.{digits}f} [{a:.{digits}f}, {b:.{digits}f}]"
 
 
 def fmt_pct(x: float | None, lo: float | None = None, hi: float | None = None) -> str:
     """A proportion as a percentage with one decimal, and its interval."""
-    if _missing(x):
+    v, a, b = _value(x), _value(lo), _value(hi)
+    if v is None:
         return NA
-    s = f"{100 * x:.1f} %"
-    if not (_missing(lo) or _missing(hi)):
-        s += f" [{100 * lo:.1f}, {100 * hi:.1f}]"
+    s = f"{100 * v:.1f} %"
+    if a is not None and b is not None:
+        s += f" [{100 * a:.1f}, {100 * b:.1f}]"
     return s
 
 
 def fmt_p(p: float | None) -> str:
     """A p-value: three significant digits, ``<1e-6`` below that."""
-    if _missing(p):
+    v = _value(p)
+    if v is None:
         return NA
-    return "<1e-6" if p < 1e-6 else f"{p:.3g}"
+    return "<1e-6" if v < 1e-6 else f"{v:.3g}"
 
 
 @dataclass
@@ -125,6 +133,9 @@ _LATEX_SPECIAL = {
     "—": "---",
     "–": "--",
     "≤": "$\\leq$",
+    "≥": "$\\geq$",
+    "−": "$-$",
+    "±": "$\\pm$",
     "<": "$<$",
     ">": "$>$",
 }

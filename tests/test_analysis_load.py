@@ -86,3 +86,15 @@ def test_forces_grouped_by_cell_plain_or_dictionary_keys(tmp_path: Path) -> None
                               + ([np.array([9.5], np.float32)] if 0 in rows else []))
         np.testing.assert_array_equal(np.sort(got.force[c]), np.sort(want))
         assert set(got.trial[c]) <= set(rows)
+
+
+def test_analysis_reads_the_dataset_only() -> None:
+    """analysis/ never imports the testbed, the controllers or the campaign runner."""
+    import ast
+
+    forbidden = {"worlds", "controllers", "campaign"}
+    for path in (Path(__file__).resolve().parents[1] / "analysis").glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import)
+                     else [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
+            assert not {n.split(".")[0] for n in names} & forbidden, (path.name, names)

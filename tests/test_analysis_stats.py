@@ -163,3 +163,17 @@ def test_exceedance_percent_by_hand() -> None:
     grid = np.array([0.0, 2.0, 2.5, 10.0, 11.0])
     np.testing.assert_allclose(exceedance_percent(force, grid), [100, 80, 40, 20, 0])
     assert np.all(np.isnan(exceedance_percent(np.empty(0, np.float32), grid)))
+
+
+@settings(max_examples=40, deadline=None)
+@given(n=st.integers(1, 300), points=st.integers(2, 60), uniform=st.booleans(),
+       seed=st.integers(0, 2**32 - 1))
+def test_exceedance_percent_matches_brute_force(n, points, uniform, seed) -> None:
+    rng = np.random.default_rng(seed)
+    force = rng.gamma(2.0, 3.0, n).astype(np.float32)
+    top = float(force.max()) * rng.uniform(0.5, 1.2)
+    grid = (np.linspace(0.0, top, points) if uniform
+            else np.sort(rng.uniform(0.0, top, points)))
+    force[: n // 3] = grid[rng.integers(0, points, n // 3)].astype(np.float32)  # on the grid
+    want = [100.0 * np.mean(force.astype(np.float64) >= g) for g in grid]
+    np.testing.assert_allclose(exceedance_percent(force, grid), want, rtol=1e-12)
