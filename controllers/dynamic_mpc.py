@@ -276,8 +276,14 @@ class DynamicMPC(Controller):
         b = np.concatenate([f_free - self.f_threshold, df_free - p.df_rate, -df_free - p.df_rate])
         w = np.concatenate([np.full(nu * n, p.beta), np.full(2 * nu * n, p.zeta)])
 
+        # Every term of Eqs. 26-29 is ≥ 0 and μ‖u‖² is one of them, so when u = 0 is feasible
+        # the minimiser has μ‖u*‖² ≤ J(u*) ≤ J(0): a radius that tightens the presolve.
+        radius = np.inf
+        if np.all(lo <= 0.0) and np.all(hi >= 0.0):
+            J0 = p.alpha * (e_x @ e_x) + w @ np.maximum(b, 0.0)
+            radius = np.sqrt(J0 / p.mu) * (1.0 + 1e-9) + 1e-12
         qp = HingeQP(P=P, c=c, A=A, lo=lo, hi=hi, H=H, b=b, w=w, u_max=self._u_max,
-                     mask_A=self._mask_A, mask_H=self._causal(n))
+                     radius=radius, mask_A=self._mask_A, mask_H=self._causal(n))
         return qp, lm, x_free, Gam
 
     def _causal(self, n: int) -> np.ndarray:

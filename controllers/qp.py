@@ -17,8 +17,10 @@ H_j u − s_j ≤ −b_j and linear cost w_j s_j, and piqp solves
 
 reading only the upper triangle of P.
 
-Presolve: the box |u| ≤ u_max bounds every row, H_j u ∈ [−ρ_j, ρ_j] with ρ_j = Σ_i
-|H_ji| u_max,i. A hinge with b_j + ρ_j ≤ 0 is identically zero and is dropped; one with
+Presolve: the box |u| ≤ ū bounds every row, H_j u ∈ [−ρ_j, ρ_j] with ρ_j = Σ_i |H_ji| ū_i,
+where ū = min(u_max, r) also uses a radius r ≥ ‖u*‖₂ that the caller may know (adding the
+box |u| ≤ r, which the minimiser u* satisfies, does not change the problem's unique
+minimiser). A hinge with b_j + ρ_j ≤ 0 is identically zero and is dropped; one with
 b_j − ρ_j ≥ 0 is identically linear and moves into c; a constraint row that the box alone
 satisfies is dropped. These are exact (same optimum), and they shrink the MPC problems
 several-fold, which is what makes piqp fast here: its cost is set-up plus ~15 interior-point
@@ -56,6 +58,7 @@ class HingeQP:
         A: constraint rows, (r, n_u); lo, hi: their bounds, (r,) (±inf allowed).
         H: hinge rows, (h, n_u); b: hinge offsets, (h,); w: hinge weights ≥ 0, (h,).
         u_max: box bound on |u|, (n_u,), positive.
+        radius: a bound on ‖u*‖₂ of the minimiser, known to the caller (inf if none).
         mask_A, mask_H: structural non-zeros of A and H (None: all entries).
     """
 
@@ -68,6 +71,7 @@ class HingeQP:
     b: np.ndarray
     w: np.ndarray
     u_max: np.ndarray
+    radius: float = np.inf
     mask_A: np.ndarray | None = None  # noqa: N815 - named after the matrix A
     mask_H: np.ndarray | None = None  # noqa: N815 - named after the matrix H
 
@@ -127,11 +131,12 @@ def solve_hinge_qp(qp: HingeQP, presolve: bool = True) -> QPSolution:
     sparse one above.
     """
     n_u = qp.c.size
-    c_u = qp.c
+    c_u, u_box = qp.c, qp.u_max
     if presolve:
-        rho_A = np.abs(qp.A) @ qp.u_max
+        u_box = np.minimum(qp.u_max, qp.radius)
+        rho_A = np.abs(qp.A) @ u_box
         ia = np.flatnonzero((rho_A > qp.hi) | (rho_A > -qp.lo))
-        rho_H = np.abs(qp.H) @ qp.u_max
+        rho_H = np.abs(qp.H) @ u_box
         linear = qp.b >= rho_H
         ih = np.flatnonzero((qp.b > -rho_H) & ~linear)
         if linear.any():
@@ -146,8 +151,8 @@ def solve_hinge_qp(qp: HingeQP, presolve: bool = True) -> QPSolution:
     G.reshape(-1)[n_a * n_x + n_u :: n_x + 1] = -1.0  # −s_j in hinge row j
     h_l = np.concatenate([qp.lo[ia], np.full(n_s, -np.inf)])
     h_u = np.concatenate([qp.hi[ia], -qp.b[ih]])
-    x_l = np.concatenate([-qp.u_max, np.zeros(n_s)])
-    x_u = np.concatenate([qp.u_max, np.full(n_s, np.inf)])
+    x_l = np.concatenate([-u_box, np.zeros(n_s)])
+    x_u = np.concatenate([u_box, np.full(n_s, np.inf)])
     c = np.concatenate([c_u, qp.w[ih]])
 
     t0 = time.perf_counter()

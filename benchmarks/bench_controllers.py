@@ -1,0 +1,103 @@
+"""Time one controller step (model building + QP solve) on random realistic observations.
+
+    python benchmarks/bench_controllers.py                 # 300 steps per cell
+    python benchmarks/bench_controllers.py --solves 20000  # long run for the failure rate
+
+For each controller and contact count (0, 2, 5, 10, 20) it prints the median and 99th
+percentile of the step time, the median build and solve parts, and the solver failures by
+status. Observations: q uniform inside the joint limits, q̇ within 80 % of dynamic MPC's
+impulse bound (Eq. 35), contacts on random links at taxels of the 1 cm skin grid on either
+side of the link (normal perpendicular to the link), forces 0.5-30 N, and q_eq balancing the
+contact torques (the arm in quasistatic equilibrium plus a little noise).
+"""
+
+from __future__ import annotations
+
+import os
+
+# One core, as in a campaign worker: keep BLAS from spreading tiny products over threads.
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import collections  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from controllers.base import Contacts, Observation  # noqa: E402
+from controllers.registry import make_controller  # noqa: E402
+from worlds.arm import PlanarArm, paper_arm  # noqa: E402
+
+CONTACT_COUNTS = (0, 2, 5, 10, 20)
+K_P = np.array([30.0, 20.0, 15.0])
+
+
+def random_observation(arm: PlanarArm, n: int, impulse_max: float,
+                       rng: np.random.Generator) -> Observation:
+    """A random but physically plausible observation with n contacts (module docstring)."""
+    q = rng.uniform(arm.q_min + 0.05, arm.q_max - 0.05)
+    M = arm.mass_matrix(q)
+    qdot = np.linalg.solve(2.0 * M, rng.uniform(-0.8, 0.8, arm.m) * impulse_max)
+    p = arm.joint_positions(q)
+    link = rng.integers(0, arm.m, n)
+    seg = p[link + 1] - p[link]
+    length = np.linalg.norm(seg, axis=1, keepdims=True)
+    along = np.floor(rng.uniform(0, 1, (n, 1)) * length * 100.0) / 100.0  # 1 cm taxel grid
+    normal = np.stack([-seg[:, 1], seg[:, 0]], axis=1) / length
+    normal *= rng.choice([-1.0, 1.0], (n, 1))
+    point = p[link] + along * seg / length + arm.radius * normal
+    force = rng.uniform(0.5, 30.0, n)
+    J = arm.point_jacobians(q, link, point)
+    tau_c0 = -np.einsum("nam,na,n->m", J, normal, force)
+    q_eq = q - tau_c0 / K_P + rng.normal(0.0, 0.005, arm.m)
+    goal_r, goal_th = rng.uniform(0.5, 0.7), np.deg2rad(rng.uniform(-30.0, 30.0))
+    return Observation(t=0.0, q=q, qdot=qdot, q_eq=q_eq, x_ee=arm.fk(q),
+                       goal=goal_r * np.array([np.cos(goal_th), np.sin(goal_th)]),
+                       contacts=Contacts(link, point, normal, force))
+
+
+def bench(name: str, n: int, solves: int, f_threshold: float, seed: int) -> dict:
+    arm = paper_arm()
+    ctl = make_controller(name, {}, arm, f_threshold, 0.01)
+    dyn = make_controller("dynamic_mpc", {}, arm, f_threshold, 0.01)
+    rng = np.random.default_rng([seed, n])
+    obs = [random_observation(arm, n, dyn.impulse_max, rng) for _ in range(solves)]
+    for o in obs[: min(20, solves)]:  # warm caches and lazy imports
+        ctl.step(o)
+    total, build, solve = np.empty(solves), np.empty(solves), np.empty(solves)
+    failures: collections.Counter[str] = collections.Counter()
+    for i, o in enumerate(obs):
+        t0 = time.perf_counter()
+        cmd = ctl.step(o)
+        total[i] = time.perf_counter() - t0
+        build[i], solve[i] = cmd.build_time, cmd.solve_time
+        if not cmd.solved:
+            failures[cmd.status] += 1
+    return {"controller": name, "n": n, "median": np.median(total), "p99":
+            np.percentile(total, 99), "build": np.median(build), "solve": np.median(solve),
+            "failures": failures, "solves": solves}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--solves", type=int, default=300, help="steps per cell")
+    parser.add_argument("--f-threshold", type=float, default=5.0, help="f_thr [N]")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--controllers", nargs="+", default=["dynamic_mpc", "quasistatic_mpc"])
+    args = parser.parse_args()
+    print(f"f_thr = {args.f_threshold} N, {args.solves} steps per cell, times in ms")
+    print(f"{'controller':<16} {'contacts':>8} {'median':>8} {'p99':>8} {'build':>8} "
+          f"{'solve':>8}  failures")
+    for name in args.controllers:
+        for n in CONTACT_COUNTS:
+            r = bench(name, n, args.solves, args.f_threshold, args.seed)
+            fails = sum(r["failures"].values())
+            detail = ", ".join(f"{k}: {v}" for k, v in sorted(r["failures"].items()))
+            print(f"{name:<16} {n:>8} {r['median'] * 1e3:>8.3f} {r['p99'] * 1e3:>8.3f} "
+                  f"{r['build'] * 1e3:>8.3f} {r['solve'] * 1e3:>8.3f}  "
+                  f"{fails}/{r['solves']}" + (f" ({detail})" if detail else ""), flush=True)
+
+
+if __name__ == "__main__":
+    main()
