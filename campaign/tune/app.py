@@ -1,0 +1,163 @@
+"""``clutter-tune`` (also ``python -m campaign.tune``): simulated annealing of dynamic MPC.
+
+Tunes the nine parameters of SPEC §3 with ``scipy.optimize.dual_annealing`` (local search
+off: the cost comes from simulation) over the unit cube, on a training set of environments
+disjoint from every evaluation campaign, e.g.::
+
+    clutter-tune tune.name=paper anneal.maxfun=225 task.timeout=40
+
+Every evaluation is logged under ``output.path``; rerunning the same command continues from
+the log without repeating an evaluation (a larger ``anneal.maxfun`` extends the run). At
+the end it writes the Pareto front and the best parameters as ``controller=dynamic_mpc_tuned``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import shlex
+import sys
+from pathlib import Path
+from typing import Any
+
+import hydra
+import numpy as np
+from hydra.utils import to_absolute_path
+from omegaconf import DictConfig, OmegaConf
+from scipy.optimize import dual_annealing
+
+import conf as conf_package
+from campaign.execute import backend, clear_dead_markers
+from campaign.tune.config import TuneConfig, check_tune, register_tune_configs
+from campaign.tune.log import EvaluationLog
+from campaign.tune.objective import Objective, setting_key, training_trials
+from campaign.tune.report import tuned_config_text, write_pareto, write_text_atomic
+from campaign.tune.space import SearchSpace
+from clutterbench.errors import ClutterbenchError
+from controllers.dynamic_mpc import DynamicMPCParams
+
+__all__ = ["main", "run", "command_line"]
+
+register_tune_configs()
+
+
+def command_line() -> str:
+    """The command that started this process, for the tuned config's header."""
+    prog = "python -m campaign.tune" if sys.argv[0].endswith("__main__.py") else "clutter-tune"
+    return " ".join([prog, *map(shlex.quote, sys.argv[1:])])
+
+
+def _header(c: TuneConfig, command: str, best: dict[str, Any], start: dict[str, Any] | None,
+            space: SearchSpace, n_evals: int, n_workers: int) -> list[str]:
+    groups = " + ".join(f"{g.environments} × {g.n_objects} objects" for g in c.training.groups)
+    thr = ", ".join(f"{f:g}" for f in c.training.thresholds)
+    w = c.cost
+
+    def line(tag: str, r: dict[str, Any]) -> str:
+        return (f"{tag}: evaluation {int(r['eval_index'])}, cost {r['cost_total']:.1f} = "
+                f"time {r['cost_time']:.1f} + force samples {r['cost_force_samples']:.1f} + "
+                f"max force {r['cost_max_force']:.1f} + failures {r['cost_failure']:.0f}; "
+                f"{int(r['n_success'])}/{int(r['n_trials'])} reached the goal" +
+                (f", mean time {r['mean_time_to_complete']:.2f} s"
+                 if np.isfinite(r["mean_time_to_complete"]) else ""))
+
+    out = [
+        "Dynamic MPC tuned by simulated annealing (campaign/tune); written by clutter-tune, "
+        "do not edit: rerun the tuner.",
+        f"command: {command}",
+        f"budget: anneal.maxfun={c.anneal.maxfun} (dual_annealing, no local search, seed "
+        f"{c.anneal.seed}, initial_temp {c.anneal.initial_temp}); {n_evals} evaluations "
+        f"logged in {c.output.path}; {n_workers} workers",
+        f"training set: {groups} (seed {c.training.seed}, 'tune/' seed namespace) at "
+        f"{thr} N = {int(best['n_trials'])} trials per evaluation, task.timeout "
+        f"{c.task.timeout:g} s",
+        f"cost per trial: {w.time:g}·duration + {w.force_sample:g}·#(f ≥ f_thr) + "
+        f"{w.max_force:g}·max(0, f_max − f_thr) + {w.failure:g}·(goal not reached)",
+        line("best", best),
+    ]
+    if start is not None:
+        out.append(line("start (x0)", start))
+    out.append("searched (value: start → tuned, range, scale):")
+    for d in space.dims:
+        out.append(f"  {d.name}: {d.x0:g} → {best[d.name]:g}, [{d.lo:g}, {d.hi:g}], "
+                   f"{'log' if d.log else 'linear'}")
+    return out
+
+
+def run(cfg: DictConfig, command: str | None = None) -> dict[str, Any]:
+    """Tune; returns counts, the best evaluation, the Pareto front and the paths written.
+
+    Raises:
+        ConfigError: naming the first bad key; nothing has been run or written.
+    """
+    c: TuneConfig = OmegaConf.to_object(cfg)  # type: ignore[assignment]
+    check_tune(c)
+    c.task.validate()
+    for g in c.training.groups:
+        dataclasses.replace(c.world, n_objects=g.n_objects).validate()
+    space = SearchSpace(c.space, dict(c.controller.params),
+                        [*c.training.thresholds, *c.training.also_used_at])
+    trials = training_trials(c.training)
+    out = Path(to_absolute_path(c.output.path))
+    meta = {"config": OmegaConf.to_container(cfg, resolve=True)}
+    log = EvaluationLog(out, setting_key(c.world, c.task, trials, c.cost, space.base),
+                        space.names, metadata=meta)
+    inflight = out / ".inflight"
+    clear_dead_markers(inflight)
+    objective = Objective(space, trials, c.world, c.task, c.cost, log,
+                          campaign=f"tune/{c.tune.name}", inflight=inflight,
+                          energy_scale=c.anneal.energy_scale, progress=c.tune.progress)
+    a = c.anneal
+    with backend(c.executor) as n_workers:
+        if c.tune.progress:
+            print(f"clutter-tune: {len(trials)} trials per evaluation, budget {a.maxfun} "
+                  f"evaluations, {n_workers} workers, {len(log.frame)} already logged in "
+                  f"{out}", flush=True)
+        result = dual_annealing(objective, space.bounds, maxfun=a.maxfun, seed=a.seed,
+                                x0=space.x0_unit(), no_local_search=True,
+                                initial_temp=a.initial_temp, visit=a.visit, accept=a.accept,
+                                restart_temp_ratio=a.restart_temp_ratio)
+    evals = log.frame
+    best = evals.loc[evals["cost_total"].astype(float).idxmin()].to_dict()
+    x0_key = objective.eval_key(space.params(space.values(space.x0_unit())))
+    start_rows = evals[evals["eval_key"] == x0_key]
+    start = start_rows.iloc[0].to_dict() if len(start_rows) else None
+    front = write_pareto(evals, space.names, c.output.success_tolerance,
+                         int(best["eval_index"]), out)
+    stored = json.loads(best["params_json"])
+    params = {f.name: stored[f.name] for f in dataclasses.fields(DynamicMPCParams)}
+    text = tuned_config_text(c.output.tuned_name, params, _header(
+        c, command or command_line(), best, start, space, len(evals), n_workers))
+    dest = (Path(to_absolute_path(c.output.tuned_config)) if c.output.tuned_config
+            else Path(conf_package.__file__).parent / "controller" / f"{c.output.tuned_name}.yaml")
+    write_text_atomic(dest, text)
+    write_text_atomic(out / f"{c.output.tuned_name}.yaml", text)
+    report = {
+        "calls": objective.calls, "simulated": objective.simulated,
+        "replayed": objective.replayed, "trials_run": objective.trials_run,
+        "evaluations": len(evals), "best": best, "start": start, "front": front,
+        "tuned_config": dest, "output": out, "message": list(result.message),
+    }
+    if c.tune.progress:
+        print(f"clutter-tune: {objective.calls} calls ({objective.simulated} simulated, "
+              f"{objective.replayed} from the log); best evaluation {int(best['eval_index'])} "
+              f"cost {best['cost_total']:.1f}" + (f" (start {start['cost_total']:.1f})"
+                                                   if start else "")
+              + f", {int(best['n_success'])}/{int(best['n_trials'])} successes; Pareto front "
+              f"of {len(front)} in {out / 'pareto.md'}; tuned config {dest}", flush=True)
+    return report
+
+
+@hydra.main(version_base="1.3", config_path="../../conf", config_name="tune")
+def _hydra_main(cfg: DictConfig) -> None:
+    try:
+        run(cfg)
+    except ClutterbenchError as err:
+        print(f"clutter-tune: error: {err}", file=sys.stderr, flush=True)
+        sys.exit(2)
+
+
+def main() -> None:
+    """Console entry point (``clutter-tune``)."""
+    _hydra_main()
+

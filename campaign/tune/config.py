@@ -1,0 +1,197 @@
+"""Structured configs of ``clutter-tune`` (``conf/tune.yaml``), registered with Hydra.
+
+Every knob of the tuner is typed here, so a typo or a wrong type fails when Hydra composes
+the config, naming the key. Values Hydra's types cannot check (ranges, budgets, the
+training set) are checked by :func:`check_tune` and the search space by
+:class:`campaign.tune.space.SearchSpace`, both raising
+:class:`~clutterbench.errors.ConfigError` naming the key before any trial runs.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING
+
+from campaign.config import ControllerConf, ExecutorConf
+from clutterbench.errors import ConfigError
+from worlds.params import TaskParams, WorldParams
+
+__all__ = ["ParamRange", "EnvGroup", "TrainingConf", "CostConf", "AnnealConf", "OutputConf",
+           "TuneRunConf", "TuneConfig", "register_tune_configs", "check_tune"]
+
+
+@dataclass
+class ParamRange:
+    """One searched parameter: its range [lo, hi], its scale and its starting value.
+
+    ``log``: search log(value) uniformly instead of value (needs lo > 0).
+    ``x0``: starting value; ``null`` takes the base controller's value.
+    """
+
+    lo: float = MISSING
+    hi: float = MISSING
+    log: bool = False
+    x0: float | None = None
+
+
+@dataclass
+class EnvGroup:
+    """``environments`` training layouts with ``n_objects`` obstacles each."""
+
+    n_objects: int = MISSING
+    environments: int = MISSING
+
+
+@dataclass
+class TrainingConf:
+    """The environments every cost evaluation runs (paper §6: 5 × 20 + 10 × 80 objects,
+    at 5 N and 15 N: 30 trials).
+
+    ``seed``: training seed; layouts are hashed in the ``tune/`` namespace, so they never
+    coincide with an evaluation campaign's layouts (``layout/`` namespace).
+    ``also_used_at``: further force thresholds the tuned parameters are meant for (the
+    evaluation's 25 N); Δt_impact = a + b·f_thr must stay positive over the whole search box
+    at these and at the training thresholds.
+    """
+
+    seed: int = 0
+    groups: list[EnvGroup] = field(default_factory=lambda: [EnvGroup(20, 5), EnvGroup(80, 10)])
+    thresholds: list[float] = field(default_factory=lambda: [5.0, 15.0])
+    also_used_at: list[float] = field(default_factory=lambda: [25.0])
+
+
+@dataclass
+class CostConf:
+    """Per-trial cost (SPEC §3): ``time``·duration [1/s] + ``force_sample``·#(samples ≥
+    f_thr) + ``max_force``·max(0, f_max − f_thr) [1/N] + ``failure`` if the goal was not
+    reached. A trial that raised counts as a failure lasting the whole timeout."""
+
+    time: float = 10.0
+    force_sample: float = 0.1
+    max_force: float = 100.0
+    failure: float = 25000.0
+
+
+@dataclass
+class AnnealConf:
+    """``scipy.optimize.dual_annealing`` over the unit cube, local search off.
+
+    ``maxfun``: evaluation budget (calls of the cost; replayed ones count too).
+    ``seed``: annealer seed; with the same seed a rerun proposes the same points.
+    ``initial_temp``, ``visit``, ``accept``, ``restart_temp_ratio``: dual_annealing's.
+    ``energy_scale``: the annealer minimises cost / energy_scale; ``null`` uses the cost of
+    the starting point, which makes ``initial_temp`` mean the same for any training set.
+    """
+
+    maxfun: int = 100
+    seed: int = 0
+    initial_temp: float = 0.15
+    visit: float = 2.62
+    accept: float = -5.0
+    restart_temp_ratio: float = 2e-5
+    energy_scale: float | None = None
+
+
+@dataclass
+class OutputConf:
+    """Where results go (relative paths are from the directory the command was started in).
+
+    ``path``: evaluation log, Pareto table and picture, copy of the tuned config.
+    ``tuned_config``: the tuned controller config to write; ``null`` writes
+    ``conf/controller/<tuned_name>.yaml`` of this package, so ``controller=<tuned_name>``
+    selects it in clutter-campaign. ``success_tolerance``: the Pareto front compares
+    evaluations whose success count is within this many trials of the best.
+    """
+
+    path: str = "results/tune/${tune.name}"
+    tuned_config: str | None = None
+    tuned_name: str = "dynamic_mpc_tuned"
+    success_tolerance: int = 2
+
+
+@dataclass
+class TuneRunConf:
+    """``name``: label of the tuning run and default output folder name.
+    ``progress``: print one line per evaluation."""
+
+    name: str = "default"
+    progress: bool = True
+
+
+@dataclass
+class TuneConfig:
+    tune: TuneRunConf = field(default_factory=TuneRunConf)
+    space: dict[str, ParamRange] = field(default_factory=dict)
+    training: TrainingConf = field(default_factory=TrainingConf)
+    cost: CostConf = field(default_factory=CostConf)
+    anneal: AnnealConf = field(default_factory=AnnealConf)
+    output: OutputConf = field(default_factory=OutputConf)
+    executor: ExecutorConf = field(default_factory=ExecutorConf)
+    world: WorldParams = field(default_factory=WorldParams)
+    task: TaskParams = field(default_factory=TaskParams)
+    controller: ControllerConf = field(default_factory=ControllerConf)
+
+
+def register_tune_configs() -> None:
+    """Register the schema; ``conf/tune.yaml`` lists ``tune_schema`` first."""
+    ConfigStore.instance().store(name="tune_schema", node=TuneConfig)
+
+
+def _finite(key: str, value: float, lo: float = -math.inf, *, strict: bool = False) -> None:
+    bad = not math.isfinite(value) or (value <= lo if strict else value < lo)
+    if bad:
+        raise ConfigError(key, value, f"must be a finite number {'>' if strict else '≥'} {lo}")
+
+
+def check_tune(cfg: TuneConfig) -> None:
+    """Values Hydra's types cannot check; raises ConfigError naming the key."""
+    if not cfg.tune.name or "/" in cfg.tune.name:
+        raise ConfigError("tune.name", cfg.tune.name, "must be a non-empty folder name")
+    if not cfg.training.groups:
+        raise ConfigError("training.groups", [], "needs at least one group of environments")
+    for i, g in enumerate(cfg.training.groups):
+        if g.n_objects < 0:
+            raise ConfigError(f"training.groups.{i}.n_objects", g.n_objects, "must be ≥ 0")
+        if g.environments < 1:
+            raise ConfigError(f"training.groups.{i}.environments", g.environments,
+                              "must be at least 1")
+    if not cfg.training.thresholds:
+        raise ConfigError("training.thresholds", [], "needs at least one force threshold")
+    for key in ("thresholds", "also_used_at"):
+        for f in getattr(cfg.training, key):
+            _finite(f"training.{key}", f, 0.0, strict=True)
+            if f >= cfg.task.max_force:
+                raise ConfigError(f"training.{key}", f,
+                                  f"must be below task.max_force={cfg.task.max_force}")
+    for key in ("time", "force_sample", "max_force", "failure"):
+        _finite(f"cost.{key}", getattr(cfg.cost, key), 0.0)
+    a = cfg.anneal
+    if a.maxfun < 1:
+        raise ConfigError("anneal.maxfun", a.maxfun, "must be at least 1")
+    _finite("anneal.initial_temp", a.initial_temp, 0.01)  # dual_annealing's own range
+    if not 1.0 < a.visit <= 3.0:
+        raise ConfigError("anneal.visit", a.visit, "must be in (1, 3]")
+    if not -1e4 < a.accept <= -5.0:
+        raise ConfigError("anneal.accept", a.accept, "must be in (-1e4, -5]")
+    if not 0.0 < a.restart_temp_ratio < 1.0:
+        raise ConfigError("anneal.restart_temp_ratio", a.restart_temp_ratio,
+                          "must be in (0, 1)")
+    if a.energy_scale is not None:
+        _finite("anneal.energy_scale", a.energy_scale, 0.0, strict=True)
+    if cfg.output.success_tolerance < 0:
+        raise ConfigError("output.success_tolerance", cfg.output.success_tolerance,
+                          "must be ≥ 0")
+    if not cfg.output.tuned_name or "/" in cfg.output.tuned_name:
+        raise ConfigError("output.tuned_name", cfg.output.tuned_name,
+                          "must be a config name (no '/')")
+    if cfg.executor.kind not in ("local", "dask"):
+        raise ConfigError("executor.kind", cfg.executor.kind, "choose 'local' or 'dask'")
+    if cfg.executor.n_jobs == 0 or cfg.executor.n_jobs < -1:
+        raise ConfigError("executor.n_jobs", cfg.executor.n_jobs, "must be ≥ 1, or -1 for all")
+    if (cfg.controller.kind or cfg.controller.name) != "dynamic_mpc":
+        raise ConfigError("controller", cfg.controller.name,
+                          "the tuner tunes dynamic MPC: use controller=dynamic_mpc (or a "
+                          "config of kind dynamic_mpc) as the base")

@@ -1,0 +1,127 @@
+"""The evaluation log: one small Parquet file per cost evaluation, written atomically.
+
+``<output>/evaluations/eval-<index>.parquet`` holds one row: the evaluation's index, its key
+(hash of the training setting and the parameter values), the searched values (one column
+each), every cost term summed over the trials, the total, success and error counts, the
+per-trial outcomes (a list column, and JSON with each trial's details) and the wall time.
+Each file is written to a temporary name and renamed into place (``os.replace``), so a
+killed tuner leaves whole evaluations only. pandas reads the folder directly::
+
+    pd.read_parquet("results/tune/default/evaluations")
+
+The log is the tuner's memory: an evaluation whose key is in it is never run again.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from campaign.tune.cost import TERMS
+from clutterbench import __version__
+from clutterbench.errors import ConfigError, DatasetError
+
+__all__ = ["EvaluationLog", "log_schema"]
+
+
+def log_schema(names: list[str]) -> pa.Schema:
+    """Columns of the log for searched parameters ``names``."""
+    return pa.schema(
+        [("eval_index", pa.int64()), ("eval_key", pa.string()), ("setting_key", pa.string())]
+        + [(n, pa.float64()) for n in names]
+        + [("unit", pa.list_(pa.float64())), ("params_json", pa.string())]
+        + [(f"cost_{t}", pa.float64()) for t in TERMS]
+        + [("cost_total", pa.float64()), ("n_trials", pa.int64()), ("n_success", pa.int64()),
+           ("n_errors", pa.int64()), ("mean_time_to_complete", pa.float64()),
+           ("mean_duration", pa.float64()), ("force_cost", pa.float64()),
+           ("outcomes", pa.list_(pa.string())), ("trials_json", pa.string()),
+           ("wall_time", pa.float64()), ("finished_at", pa.string())]
+    )
+
+
+class EvaluationLog:
+    """The evaluations of one output folder, all of one training setting.
+
+    Args:
+        path: the output folder.
+        setting_key: hash of what makes costs comparable (world, task, training set,
+            cost weights, base parameters). A folder holding another setting is refused.
+        names: searched parameter names (columns of the log).
+        metadata: JSON-able run description stored in every file's schema metadata.
+
+    Raises:
+        ConfigError: ``output.path`` when the folder holds evaluations of another setting.
+    """
+
+    def __init__(self, path: str | Path, setting_key: str, names: list[str],
+                 metadata: dict[str, Any] | None = None) -> None:
+        self.path = Path(path)
+        self.dir = self.path / "evaluations"
+        self.setting_key = setting_key
+        self.schema = log_schema(names).with_metadata({"clutterbench": json.dumps(
+            {"kind": "tuning-log", "version": __version__, **(metadata or {})},
+            sort_keys=True, default=str)})
+        for tmp in self.dir.glob(".tmp-*") if self.dir.is_dir() else []:
+            tmp.unlink(missing_ok=True)  # a killed writer's unfinished file
+        self.frame = self.read()
+        other = set(self.frame["setting_key"]) - {setting_key} if len(self.frame) else set()
+        if other:
+            raise ConfigError(
+                "output.path", str(self.path),
+                "holds evaluations of a different training setting (world, task, training "
+                "set, cost weights or base parameters changed); choose another tune.name "
+                "or output.path, or delete the folder")
+
+    def files(self) -> list[Path]:
+        return sorted(self.dir.glob("eval-*.parquet")) if self.dir.is_dir() else []
+
+    def read(self) -> pd.DataFrame:
+        """Every logged evaluation, sorted by index (an empty frame if none)."""
+        files = self.files()
+        if not files:
+            return pd.DataFrame(columns=["eval_index", "eval_key", "setting_key", "cost_total"])
+        try:
+            frames = [pq.read_table(f).to_pandas() for f in files]
+        except (OSError, pa.ArrowInvalid) as err:
+            raise DatasetError(f"cannot read the tuning log {self.dir}: {err}") from err
+        df = pd.concat(frames, ignore_index=True)
+        return df.sort_values("eval_index", kind="stable").reset_index(drop=True)
+
+    def memo(self) -> dict[str, dict[str, Any]]:
+        """eval_key → logged record, for evaluations that may be reused (no error trials:
+        an evaluation hit by an error is never reused, it runs again)."""
+        ok = self.frame[self.frame["n_errors"] == 0] if len(self.frame) else self.frame
+        return {r["eval_key"]: r for r in ok.to_dict("records")}
+
+    def index_of(self, key: str) -> int | None:
+        """Index of the logged evaluation with ``key`` (None if not logged)."""
+        if not len(self.frame):
+            return None
+        hit = self.frame.loc[self.frame["eval_key"] == key, "eval_index"]
+        return int(hit.iloc[0]) if len(hit) else None
+
+    def next_index(self) -> int:
+        return int(self.frame["eval_index"].max()) + 1 if len(self.frame) else 0
+
+    def write(self, record: dict[str, Any]) -> Path:
+        """Write one evaluation atomically and add it to :attr:`frame`."""
+        dest = self.dir / f"eval-{int(record['eval_index']):06d}.parquet"
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        table = pa.Table.from_pylist([record], schema=self.schema)
+        tmp = dest.with_name(f".tmp-{dest.name}")
+        pq.write_table(table, tmp)
+        with open(tmp, "rb") as fh:  # data on disk before the name
+            os.fsync(fh.fileno())
+        os.replace(tmp, dest)
+        row = table.to_pandas()
+        keep = self.frame[self.frame["eval_index"] != record["eval_index"]] \
+            if len(self.frame) else None
+        self.frame = (pd.concat([keep, row], ignore_index=True) if keep is not None
+                      and len(keep) else row).sort_values("eval_index").reset_index(drop=True)
+        return dest

@@ -1,0 +1,176 @@
+"""The training set and the memoised cost function the annealer minimises.
+
+One *evaluation* runs every training trial with one parameter vector (in parallel, through
+:func:`campaign.execute.execute` under the configured joblib backend, so a Dask cluster
+speeds tuning up too) and sums the trial costs. Evaluations are keyed by a hash of the
+training setting and the full controller parameters: a key already in the
+:class:`~campaign.tune.log.EvaluationLog` is answered from the log without simulating.
+``dual_annealing`` with the same seed proposes the same points in the same order, so a
+killed tuner rerun with the same command replays its evaluations instantly and continues.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from campaign.execute import execute
+from campaign.identity import canonical_json, trial_key
+from campaign.tune.config import CostConf, TrainingConf
+from campaign.tune.cost import TrialCost, summarise, trial_cost
+from campaign.tune.log import EvaluationLog
+from campaign.tune.space import SearchSpace
+from campaign.worker import TrialResult, TrialSpec
+from worlds.params import TaskParams, WorldParams
+
+__all__ = ["tune_seed", "TrainingTrial", "training_trials", "setting_key", "Objective"]
+
+
+def _hash(text: str, nbytes: int) -> bytes:
+    return hashlib.blake2b(text.encode(), digest_size=nbytes).digest()
+
+
+def tune_seed(seed: int, n_objects: int, env: int) -> int:
+    """A 63-bit layout seed of training environment ``env`` at ``n_objects`` obstacles.
+
+    Hashed in the ``tune/`` namespace, where :func:`campaign.identity.layout_seed` hashes
+    ``layout/``: training environments are not any evaluation campaign's trials.
+    """
+    return int.from_bytes(_hash(f"tune/{seed}/{n_objects}/{env}", 8), "big") >> 1
+
+
+@dataclass(frozen=True)
+class TrainingTrial:
+    """One trial of every evaluation: environment ``env`` of its group, at one threshold."""
+
+    n_objects: int
+    env: int
+    layout_seed: int
+    f_threshold: float  # [N]
+
+
+def training_trials(training: TrainingConf) -> list[TrainingTrial]:
+    """Every group's environments at every threshold (paper: 15 × 2 = 30 trials)."""
+    return [TrainingTrial(g.n_objects, e, tune_seed(training.seed, g.n_objects, e), float(f))
+            for g in training.groups for e in range(g.environments)
+            for f in training.thresholds]
+
+
+def setting_key(world: WorldParams, task: TaskParams, trials: Sequence[TrainingTrial],
+                cost: CostConf, base: dict[str, Any]) -> str:
+    """Hash of everything that makes two evaluations' costs comparable."""
+    ident = {"world": dataclasses.asdict(world), "task": dataclasses.asdict(task),
+             "cost": dataclasses.asdict(cost), "base": base,
+             "trials": [dataclasses.asdict(t) for t in trials]}
+    return _hash(canonical_json(ident), 16).hex()
+
+
+def _num(x: Any) -> float | None:
+    """A float for JSON (None for NaN, which strict JSON readers refuse)."""
+    return float(x) if x is not None and np.isfinite(x) else None
+
+
+class Objective:
+    """``f(u)``: the training cost at unit point u, divided by the energy scale.
+
+    Counters: ``calls`` (every call), ``replayed`` (answered from the log), ``simulated``
+    (evaluations run), ``trials_run`` (trials simulated).
+    """
+
+    def __init__(self, space: SearchSpace, trials: Sequence[TrainingTrial], world: WorldParams,
+                 task: TaskParams, cost: CostConf, log: EvaluationLog, *, campaign: str,
+                 inflight: Path, energy_scale: float | None = None,
+                 progress: bool = True) -> None:
+        self.space, self.trials, self.world, self.task = space, list(trials), world, task
+        self.cost, self.log, self.campaign, self.inflight = cost, log, campaign, inflight
+        self.energy_scale, self.progress = energy_scale, progress
+        self.memo = log.memo()
+        self.calls = self.replayed = self.simulated = self.trials_run = 0
+        self.best: dict[str, Any] | None = None
+
+    def eval_key(self, params: dict[str, Any]) -> str:
+        return _hash(canonical_json({"setting": self.log.setting_key, "params": params}),
+                     16).hex()
+
+    def __call__(self, u: np.ndarray) -> float:
+        self.calls += 1
+        values = self.space.values(u)
+        params = self.space.params(values)
+        key = self.eval_key(params)
+        rec = self.memo.get(key)
+        if rec is None:
+            rec = self._evaluate(np.asarray(u, float), values, params, key)
+            self.memo[key] = rec
+            self.simulated += 1
+            tag = "ran"
+        else:
+            self.replayed += 1
+            tag = "log"
+        if self.best is None or rec["cost_total"] < self.best["cost_total"]:
+            self.best = rec
+        if self.energy_scale is None:  # the first call is x0: its cost sets the scale
+            self.energy_scale = max(float(rec["cost_total"]), 1e-9)
+        if self.progress:
+            print(f"eval {rec['eval_index']:4d} [{tag}] cost {rec['cost_total']:11.1f} "
+                  f"(best {self.best['cost_total']:.1f}), success {rec['n_success']}/"
+                  f"{rec['n_trials']}, {rec['wall_time']:.0f} s", flush=True)
+        return float(rec["cost_total"]) / self.energy_scale
+
+    # ------------------------------------------------------------------ one evaluation
+    def specs(self, params: dict[str, Any], key: str) -> list[TrialSpec]:
+        pj = canonical_json(params)
+        out = []
+        for i, t in enumerate(self.trials):
+            world = dataclasses.replace(self.world, n_objects=t.n_objects)
+            task = dataclasses.replace(self.task, f_threshold=t.f_threshold)
+            ident = {"world": canonical_json(world), "task": canonical_json(task),
+                     "controller_params": pj}
+            out.append(TrialSpec(
+                key=trial_key({"tune_eval": key, "trial": i, "layout_seed": t.layout_seed,
+                               "f_threshold": t.f_threshold}),
+                campaign=self.campaign, trial_index=t.env, layout_seed=t.layout_seed,
+                world=world, task=task, controller="dynamic_mpc_tuning",
+                controller_kind="dynamic_mpc", controller_params=params, identity_json=ident,
+                inflight_dir=str(self.inflight),
+            ))
+        return out
+
+    def _evaluate(self, u: np.ndarray, values: dict[str, float], params: dict[str, Any],
+                  key: str) -> dict[str, Any]:
+        t0 = time.perf_counter()
+        specs = self.specs(params, key)
+        results: dict[str, TrialResult] = {}
+        execute(specs, lambda r: results.__setitem__(r.row["trial_key"], r), self.inflight)
+        self.trials_run += len(specs)
+        costs: list[TrialCost] = []
+        details = []
+        for spec, t in zip(specs, self.trials, strict=True):
+            res = results[spec.key]
+            c = trial_cost(res.row, res.forces, t.f_threshold, self.task.timeout, self.cost)
+            costs.append(c)
+            details.append({**dataclasses.asdict(t), "outcome": res.row["outcome"],
+                            "duration": c.duration, "max_force": _num(res.row["max_force"]),
+                            "n_over": c.n_over, "cost": c.total,
+                            "error": (res.row["error"] or "")[:500] or None})
+        index = self.log.index_of(key)  # an errored evaluation run again keeps its index
+        rec = {
+            "eval_index": self.log.next_index() if index is None else index,
+            "eval_key": key, "setting_key": self.log.setting_key, **values,
+            "unit": [float(x) for x in u], "params_json": canonical_json(params),
+            **summarise(costs),
+            "outcomes": [d["outcome"] for d in details],
+            "trials_json": json.dumps(details, default=float),
+            "wall_time": time.perf_counter() - t0,
+            "finished_at": datetime.now(UTC).isoformat(timespec="seconds"),
+        }
+        self.log.write(rec)
+        return rec

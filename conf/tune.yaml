@@ -1,0 +1,87 @@
+# clutter-tune's primary config (python -m campaign.tune). Every key is typed by
+# campaign/tune/config.py: a typo or a wrong type fails at start-up, naming the key.
+# Simulated annealing of dynamic MPC's nine parameters (paper §6, SPEC §3).
+defaults:
+  - tune_schema
+  - controller: dynamic_mpc   # the base: parameters that are not searched, and x0
+  - executor: local
+  - _self_
+
+tune:
+  name: default
+  progress: true
+
+# The searched parameters: range [lo, hi], scale, start x0 (null: the base controller's
+# value, conf/controller/dynamic_mpc.yaml = the original values with dq_max 0.1 rad).
+# Ranges are the original ones (SPEC §3). The annealer works on [0, 1] per parameter;
+# log: true searches log(value) uniformly. Log scale for the parameters spanning two to four
+# decades whose effect is multiplicative: the weights ζ and μ (the QP's solution depends on
+# ratios of weights), Δf_rate, the waypoint step, and Δq_max (above ~0.1 rad per tick it no
+# longer binds: on a linear scale 99.9 % of its range would mean "no bound"). α and β stay
+# linear: their ranges start at 1, the original values sit in the upper third, and a linear
+# scale keeps the original "±20 % of the range" moves meaningful for them.
+space:
+  alpha:    {lo: 1.0,   hi: 350.0, log: false, x0: null}   # α [1/m²]            start 239
+  beta:     {lo: 1.0,   hi: 350.0, log: false, x0: null}   # β [1/N]             start 255
+  zeta:     {lo: 0.001, hi: 1.0,   log: true,  x0: null}   # ζ [1/N]             start 0.743
+  mu:       {lo: 0.1,   hi: 100.0, log: true,  x0: null}   # μ [1/rad²]          start 15
+  waypoint: {lo: 0.015, hi: 1.0,   log: true,  x0: null}   # waypoint [m]        start 0.015
+  dq_max:   {lo: 0.01,  hi: 100.0, log: true,  x0: null}   # Δq_max [rad]        start 0.1
+  df_rate:  {lo: 0.1,   hi: 100.0, log: true,  x0: null}   # Δf_rate [N]         start 35
+  # Δt_impact = a + b·f_thr [s] (Eq. 35). The box keeps it positive at every threshold in
+  # training.thresholds and training.also_used_at (checked at start-up): its minimum is
+  # a_lo + b_lo·f_thr = 0.7 − 0.027·25 = 0.025 s at 25 N, 0.565 s at 5 N. Original line:
+  # a = 0.825 s, b = −0.025 s/N (0.7 s at 5 N, 0.2 s at 25 N). Up to 3.5 s at 25 N.
+  impact_dt_a: {lo: 0.7,    hi: 2.5,  log: false, x0: null}  # a [s]            start 0.825
+  impact_dt_b: {lo: -0.027, hi: 0.04, log: false, x0: null}  # b [s/N]          start -0.025
+
+# The training set (paper §6): 5 environments with 20 objects and 10 with 80, each at 5 N
+# and 15 N: 30 trials per cost evaluation. Seeds are hashed in the "tune/" namespace,
+# disjoint from every campaign's "layout/" seeds.
+training:
+  seed: 0
+  groups:
+    - {n_objects: 20, environments: 5}
+    - {n_objects: 80, environments: 10}
+  thresholds: [5.0, 15.0]
+  also_used_at: [25.0]   # the evaluation's other threshold: Δt_impact checked there too
+
+# Per-trial cost (SPEC §3, the original): 10·duration [s] + 0.1·#(force samples ≥ f_thr)
+# + 100·max(0, max force − f_thr) + 25000 if the goal was not reached.
+cost:
+  time: 10.0
+  force_sample: 0.1
+  max_force: 100.0
+  failure: 25000.0
+
+# scipy.optimize.dual_annealing on the unit cube, local search off, started at x0.
+# It minimises cost / energy_scale (null: x0's cost), so initial_temp is relative: 0.15
+# makes the median first move about 0.1 of a range (the original moved ±20 % of a range)
+# with a heavy tail of long jumps, and accepts a point a few percent worse than the
+# current one; scipy's default 5230 would make every move a uniform random draw.
+anneal:
+  maxfun: 100          # evaluation budget (the original schedule was 15 × 15 = 225)
+  seed: 0
+  initial_temp: 0.15
+  visit: 2.62
+  accept: -5.0
+  restart_temp_ratio: 2.0e-5
+  energy_scale: null
+
+output:
+  path: results/tune/${tune.name}
+  tuned_config: null   # null: conf/controller/<tuned_name>.yaml (controller=dynamic_mpc_tuned)
+  tuned_name: dynamic_mpc_tuned
+  success_tolerance: 2 # Pareto front over evaluations within 2 successes of the best
+
+# The task of every training trial; f_threshold is set per trial from training.thresholds.
+# The paper stopped trials at 100 s; 30 s keeps an evaluation short (failures dominate its
+# wall time) while leaving room for slow successes in clutter (most take 10-20 s).
+task:
+  timeout: 30.0
+
+hydra:
+  job:
+    chdir: false
+  run:
+    dir: ${output.path}/hydra/${now:%Y-%m-%d_%H-%M-%S}

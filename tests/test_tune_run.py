@@ -1,0 +1,151 @@
+"""The tuner end to end on a tiny budget: log, resume without repeats, outputs, and a tuned
+config that the campaign app accepts. Simulations are counted (benchopt style)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import pandas as pd
+import pyarrow.parquet as pq
+import pytest
+import yaml
+from campaign_helpers import run_app, stored
+from hydra import compose, initialize_config_module
+
+import campaign.execute
+from campaign.tune.app import run
+from campaign.tune.cost import TERMS
+from clutterbench.errors import ConfigError
+from controllers.dynamic_mpc import DynamicMPCParams
+from controllers.registry import make_params
+
+pytestmark = pytest.mark.slow
+
+#: 3 evaluations × 2 short trials (one 20-object environment at 5 N and 15 N), in process.
+TINY = ["training.groups=[{n_objects: 20, environments: 1}]", "training.thresholds=[5.0,15.0]",
+        "task.timeout=2", "executor.n_jobs=1", "tune.progress=false",
+        "output.tuned_name=dynamic_mpc_tuned_pytest"]
+#: Not the committed dynamic_mpc_tuned: Hydra searches the package's conf/ before
+#: --config-dir, so the same name would load the committed file, not this test's.
+NAME = "dynamic_mpc_tuned_pytest"
+
+
+class Tuner:
+    """Runs the tuner in this process, counting the trials it simulates."""
+
+    def __init__(self, root: Path) -> None:
+        self.out = root / "out"
+        self.conf_dir = root / "confdir"
+        self.tuned = self.conf_dir / "controller" / f"{NAME}.yaml"
+        self.sims = 0
+
+    def __call__(self, *overrides: str) -> dict:
+        real = campaign.execute.run_spec
+
+        def counting(spec):
+            self.sims += 1
+            return real(spec)
+
+        with initialize_config_module("conf", version_base="1.3"):
+            cfg = compose("tune", overrides=[*TINY, f"output.path={self.out}",
+                                             f"output.tuned_config={self.tuned}", *overrides])
+        before = self.sims
+        with pytest.MonkeyPatch.context() as mp:  # n_jobs=1: joblib runs in this process
+            mp.setattr(campaign.execute, "run_spec", counting)
+            report = run(cfg, command="pytest tiny tuning run")
+        report["sims"] = self.sims - before
+        return report
+
+
+@pytest.fixture(scope="module")
+def tuned(tmp_path_factory) -> tuple[Tuner, dict]:
+    tuner = Tuner(tmp_path_factory.mktemp("tune"))
+    return tuner, tuner("anneal.maxfun=3")
+
+
+def test_every_evaluation_is_logged(tuned):
+    tuner, rep = tuned
+    assert rep["sims"] == 6 and rep["simulated"] == 3 and rep["calls"] == 3
+    files = sorted((tuner.out / "evaluations").glob("eval-*.parquet"))
+    assert [f.name for f in files] == [f"eval-{i:06d}.parquet" for i in range(3)]
+    log = pd.read_parquet(tuner.out / "evaluations")
+    assert list(log["eval_index"]) == [0, 1, 2] and log["eval_key"].is_unique
+    names = ["alpha", "beta", "zeta", "mu", "waypoint", "dq_max", "df_rate", "impact_dt_a",
+             "impact_dt_b"]
+    assert set(names) <= set(log.columns)
+    start = DynamicMPCParams()
+    assert all(log.loc[0, n] == getattr(start, n) for n in names)  # x0 first, exactly
+    for _, r in log.iterrows():
+        trials = json.loads(r["trials_json"])
+        assert len(trials) == len(r["outcomes"]) == r["n_trials"] == 2
+        assert {t["f_threshold"] for t in trials} == {5.0, 15.0}
+        assert sum(t["cost"] for t in trials) == pytest.approx(r["cost_total"])
+        assert sum(r[f"cost_{t}"] for t in TERMS) == pytest.approx(r["cost_total"])
+        assert r["n_success"] == sum(o == "success" for o in r["outcomes"])
+        assert r["wall_time"] > 0
+    meta = json.loads(pq.read_schema(files[0]).metadata[b"clutterbench"])
+    assert meta["kind"] == "tuning-log" and meta["config"]["anneal"]["maxfun"] == 3
+    assert not list((tuner.out / "evaluations").glob(".tmp-*"))
+
+
+def test_outputs_pareto_and_a_complete_tuned_config(tuned):
+    tuner, rep = tuned
+    for name in ("pareto.csv", "pareto.md", "pareto.png", f"{NAME}.yaml"):
+        assert (tuner.out / name).stat().st_size > 0
+    text = tuner.tuned.read_text()
+    assert text == (tuner.out / f"{NAME}.yaml").read_text()
+    header = [ln for ln in text.splitlines() if ln.startswith("#")]
+    assert any("command: pytest tiny tuning run" in ln for ln in header)
+    assert any("anneal.maxfun=3" in ln for ln in header)
+    assert any("training set: 1 × 20 objects" in ln and "2 trials" in ln for ln in header)
+    assert any(ln.startswith("# best: evaluation") for ln in header)
+    doc = yaml.safe_load(text)
+    assert doc["name"] == NAME and doc["kind"] == "dynamic_mpc"
+    fields = [f.name for f in dataclasses.fields(DynamicMPCParams)]
+    assert list(doc["params"]) == fields  # every parameter, in the dataclass's order
+    make_params("dynamic_mpc", doc["params"])
+    best = rep["best"]
+    assert doc["params"]["alpha"] == best["alpha"] and doc["params"]["mu"] == best["mu"]
+    log = pd.read_parquet(tuner.out / "evaluations")
+    assert best["cost_total"] == log["cost_total"].min()
+
+
+def test_resume_repeats_no_evaluation_and_extends_the_budget(tuned):
+    tuner, rep = tuned
+    again = tuner("anneal.maxfun=3")  # same command: everything from the log
+    assert again["sims"] == 0 and again["replayed"] == 3 and again["simulated"] == 0
+    assert again["best"]["eval_key"] == rep["best"]["eval_key"]
+    # A kill during evaluation 2 would have left its temporary file and no part: the rerun
+    # runs that evaluation only, then one more for the larger budget.
+    last = tuner.out / "evaluations" / "eval-000002.parquet"
+    key2 = pd.read_parquet(last)["eval_key"].iloc[0]
+    last.rename(last.with_name(".tmp-eval-000002.parquet"))
+    more = tuner("anneal.maxfun=4")
+    assert more["sims"] == 4 and more["simulated"] == 2 and more["replayed"] == 2
+    log = pd.read_parquet(tuner.out / "evaluations")
+    assert list(log["eval_index"]) == [0, 1, 2, 3]
+    assert log.loc[2, "eval_key"] == key2  # the same point was proposed again
+    assert not list((tuner.out / "evaluations").glob(".tmp-*"))
+
+
+def test_a_different_training_setting_is_refused(tuned):
+    tuner, _ = tuned
+    with pytest.raises(ConfigError) as err:
+        tuner("anneal.maxfun=3", "cost.failure=1000")
+    assert err.value.key == "output.path"
+
+
+def test_campaign_accepts_the_tuned_config(tuned, tmp_path):
+    tuner, _ = tuned
+    store = tmp_path / "ds"
+    run_app(store, f"--config-dir={tuner.conf_dir}", f"controller={NAME}",
+            "campaign.n_trials=1", "task.timeout=2", "world.n_objects=20",
+            "task.f_threshold=5", "campaign.progress=false", "executor.n_jobs=1")
+    trials, _ = stored(store)
+    assert list(trials["controller"]) == [NAME]
+    assert list(trials["controller_kind"]) == ["dynamic_mpc"]
+    assert trials["outcome"].iloc[0] != "error"
+    params = json.loads(trials["controller_params"].iloc[0])
+    assert params == yaml.safe_load(tuner.tuned.read_text())["params"]
