@@ -270,6 +270,10 @@ def load_dataset(
             "campaign's results (it holds trials/ and forces/)"
         )
     trials, settings, meta = _read_trials(root, setting_columns)
-    forces_files = _table_files(root, FORCES_DIR, required=True)
+    # A forces part counts only beside its trials twin: a writer renames forces first, so a
+    # lone one is what a crash between the two renames leaves (docs/dataset.md).
+    committed = {p.name for p in _table_files(root, TRIALS_DIR, required=True)}
+    forces_files = [f for f in _table_files(root, FORCES_DIR, required=True)
+                    if f.name in committed]
     _check_columns(forces_files, FORCE_COLUMNS)
     return Dataset(root, trials, forces_files, settings, _read_prediction(root), meta)

@@ -40,8 +40,8 @@ class SummaryCallback(Callback):
             trials = ResultStore(store).read_trials(["campaign", "outcome"]).to_pandas()
             mine = trials[trials["campaign"] == config.campaign.name]
             self.errors = int((mine["outcome"] == "error").sum())
-        for store, campaign in self.stores.items():
-            print_summary(store, campaign)
+        for store in self.stores:
+            print_summary(store)
         if self.errors:
             print(f"clutter-campaign: {self.errors} trial(s) ended in an error; see the "
                   "'error' column of the trials table", file=sys.stderr, flush=True)

@@ -23,6 +23,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pyarrow.parquet as pq
 import pandas as pd
 
 from analysis.synthetic import complete_trials, write_dataset, write_forces_part
@@ -80,4 +81,7 @@ def write_tiny(root: Path, n_parts: int = 2, orphan: bool = True, prediction=Non
     if orphan:
         write_forces_part(root, "part-orphan-00000.parquet", ["no-such-trial"],
                           [np.array([77.0], np.float32)])
+        # A forces part counts only beside its trials twin; this one holds no rows.
+        schema = pq.read_schema(next((root / "trials").glob("*.parquet")))
+        pq.write_table(schema.empty_table(), root / "trials" / "part-orphan-00000.parquet")
     return root

@@ -75,6 +75,9 @@ def test_forces_grouped_by_cell_plain_or_dictionary_keys(tmp_path: Path) -> None
     pq.write_table(pa.table({"trial_key": pa.array([key, "orphan"]),
                              "force": pa.array([9.5, 1.0], pa.float32())}),
                    root / "forces" / "part-plain-00000.parquet")
+    # Its trials twin (here with no rows) is what makes a forces part count.
+    schema = pq.read_schema(next((root / "trials").glob("*.parquet")))
+    pq.write_table(schema.empty_table(), root / "trials" / "part-plain-00000.parquet")
     ds = load_dataset(root)
     cells = build_cells(ds.trials, ds.setting_columns)
     group = np.where(cells.valid, cells.trial_cell, -1)
@@ -86,6 +89,20 @@ def test_forces_grouped_by_cell_plain_or_dictionary_keys(tmp_path: Path) -> None
                               + ([np.array([9.5], np.float32)] if 0 in rows else []))
         np.testing.assert_array_equal(np.sort(got.force[c]), np.sort(want))
         assert set(got.trial[c]) <= set(rows)
+
+
+def test_lone_forces_part_is_ignored(tmp_path: Path) -> None:
+    """A forces part without its trials twin (a crash between the writer's two renames)
+    must not be counted, even when its trials were stored later by a rerun."""
+    trials, forces = tiny_frames()
+    root = write_dataset(tmp_path / "ds", trials, forces)
+    before = load_dataset(root)
+    key = trials.loc[0, "trial_key"]
+    pq.write_table(pa.table({"trial_key": pa.array([key] * 3),
+                             "force": pa.array([50.0] * 3, pa.float32())}),
+                   root / "forces" / "part-crashed-00001.parquet")
+    after = load_dataset(root)
+    assert after.forces_files == before.forces_files
 
 
 def test_analysis_reads_the_dataset_only() -> None:

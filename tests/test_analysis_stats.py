@@ -122,7 +122,8 @@ def test_replicate_percentiles_are_numpys_on_pooled_samples(n, n_trials, decimal
         if pooled.size == 0:
             assert np.all(np.isnan(reps[r]))
         else:
-            np.testing.assert_allclose(reps[r], np.percentile(pooled, q), rtol=1e-9, atol=1e-9)
+            # np.percentile interpolates float32 samples in float32; we do it in float64.
+            np.testing.assert_allclose(reps[r], np.percentile(pooled, q), rtol=1e-6, atol=0)
 
 
 def test_bootstrap_widens_the_tail_instead_of_clamping() -> None:

@@ -19,7 +19,7 @@ def test_cell_runs_resumes_and_reads_back_everywhere(tmp_path):
     store = tmp_path / "ds"
     out = run_app(store, *FAST, "campaign.n_trials=3")
     assert "3 run, 0 already stored" in out.stdout
-    assert "Summary of" in out.stdout and "naive" in out.stdout
+    assert "Table 1 of" in out.stdout and "naive" in out.stdout
     again = run_app(store, *FAST, "campaign.n_trials=4")
     assert "1 run, 3 already stored" in again.stdout  # resume: only the new trial runs
     trials, forces = stored(store)
@@ -93,7 +93,7 @@ def test_concurrent_jobs_share_one_dataset_without_clashing(tmp_path):
             "campaign.n_trials=3", "executor.n_jobs=1", "campaign.progress=false",
             "store.flush_every=1"]
     out = run_app(store, *args)
-    assert "Summary of" in out.stdout
+    assert "Table 1 of" in out.stdout
     trials, forces = stored(store)
     assert len(trials) == 12 and trials["trial_key"].is_unique
     writers = {p.name.rsplit("-", 1)[0] for p in (store / "trials").glob("part-*.parquet")}
