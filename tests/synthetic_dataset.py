@@ -23,8 +23,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import pyarrow.parquet as pq
 import pandas as pd
+import pyarrow.parquet as pq
 
 from analysis.synthetic import complete_trials, write_dataset, write_forces_part
 
