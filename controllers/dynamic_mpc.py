@@ -14,10 +14,13 @@ with f_i[k] = f_i + k_c n̂ᵢᵀJ_ci(q[k] − q[0]) and subject to the linear m
 |2 M q̇[k+1]| ≤ d_impact f_thr Δt_impact for k = 0..N−1.
 
 The QP is *condensed*: the states are affine in u = [Δq_eq[0]; …; Δq_eq[H_u]],
-``x[k+1] = x_free[k+1] + Γ[k] u``, so its variables are u and the hinge slacks only
-(s for Eq. 27, t for Eq. 28, both ≥ 0 with linear cost β, ζ). With this sign convention
-(f_thr − f_i on the right-hand side) every slack is in newtons, the same scale as the
-force rows, which keeps piqp's equilibration well conditioned.
+``x[k+1] = x_free[k+1] + Γ[k] u``, so its variables are u (rad) and the hinge slacks only
+(newtons, ≥ 0, linear cost β or ζ), built by :func:`controllers.qp.solve_hinge_qp`. The
+|·| of Eq. 28 splits exactly into two one-sided hinges since Δf_rate ≥ 0. The presolve there
+drops every hinge and limit row that cannot bind inside the Δq_max box (most of them: far
+from the joint limits, and force rates that cannot reach Δf_rate in one step), which is what
+makes the solve fast. :attr:`DynamicMPC.last_prediction` keeps the predicted trajectory for
+the model-accuracy study of paper §5.
 """
 
 from __future__ import annotations
@@ -281,7 +284,8 @@ class DynamicMPC(Controller):
         radius = np.inf
         if np.all(lo <= 0.0) and np.all(hi >= 0.0):
             J0 = p.alpha * (e_x @ e_x) + w @ np.maximum(b, 0.0)
-            radius = np.sqrt(J0 / p.mu) * (1.0 + 1e-9) + 1e-12
+            # (floored: a box of nearly zero width would only slow the interior point down)
+            radius = max(np.sqrt(J0 / p.mu) * (1.0 + 1e-9), 1e-6)
         qp = HingeQP(P=P, c=c, A=A, lo=lo, hi=hi, H=H, b=b, w=w, u_max=self._u_max,
                      radius=radius, mask_A=self._mask_A, mask_H=self._causal(n))
         return qp, lm, x_free, Gam
@@ -309,7 +313,8 @@ class DynamicMPC(Controller):
         dq = np.zeros((N, m))
         dq[:nu] = sol.u.reshape(nu, m)
         self.last_prediction = Prediction(
-            q=x[:, m:], qdot=x[:, :m], dq_eq=dq, q_eq=obs.q_eq + np.cumsum(dq, axis=0),
+            q=x[:, m:], qdot=x[:, :m], dq_eq=dq,
+            q_eq=np.asarray(obs.q_eq, dtype=float) + np.cumsum(dq, axis=0),
             forces=lm.predicted_forces(x[:, m:]), model=lm,
         )
         return Command(dq_eq=dq[0].copy(), build_time=build_time, solve_time=sol.solve_time)

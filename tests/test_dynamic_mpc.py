@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from scipy import sparse
 from scipy.optimize import Bounds, LinearConstraint, minimize
 
 from clutterbench.errors import ConfigError
@@ -91,9 +92,11 @@ def reference_solve(ctl: DynamicMPC, obs: Observation) -> np.ndarray:
     S_imp = np.einsum("ab,kbj->kaj", 2 * lm.M, S[:, :3]).reshape(-1, nU)
     imp0 = (2 * X0[:, :3] @ lm.M.T).ravel()
     inf = np.full(nh, np.inf)
+    # Sparse matrices keep trust-constr on sparse factorisations: with dense ones it calls
+    # multithreaded BLAS, which crawls (×50) when other processes load the cores.
     rows = LinearConstraint(
-        np.block([[S_q[1:].reshape(-1, nU), pad], [S_imp, pad], [S_f, -I, O], [S_d, O, -I],
-                  [S_d, O, I]]),
+        sparse.csr_matrix(np.block([[S_q[1:].reshape(-1, nU), pad], [S_imp, pad],
+                                    [S_f, -I, O], [S_d, O, -I], [S_d, O, I]])),
         np.concatenate([(ARM.q_min - q0f[1:]).ravel(), -ctl.impulse_max - imp0, -inf, -inf,
                         -p.df_rate - d0]),
         np.concatenate([(ARM.q_max - q0f[1:]).ravel(), ctl.impulse_max - imp0,
@@ -101,7 +104,8 @@ def reference_solve(ctl: DynamicMPC, obs: Observation) -> np.ndarray:
     box = Bounds(np.concatenate([np.full(nU, -p.dq_max), np.zeros(2 * nh)]),
                  np.concatenate([np.full(nU, p.dq_max), np.full(2 * nh, np.inf)]))
     res = minimize(lambda z: 0.5 * z @ Hz @ z + g @ z, np.zeros(nU + 2 * nh),
-                   jac=lambda z: Hz @ z + g, hess=lambda z: Hz, method="trust-constr",
+                   jac=lambda z: Hz @ z + g, hess=lambda z: sparse.csr_matrix(Hz),
+                   method="trust-constr",
                    constraints=[rows], bounds=box,
                    options={"gtol": 1e-12, "xtol": 1e-14, "barrier_tol": 1e-12, "maxiter": 5000})
     return res.x[:nU]
