@@ -209,6 +209,10 @@ class DynamicMPC(Controller):
         self._col_step = np.arange(nu * m) // m  # horizon step of each entry of u
         self._mask_A = self._col_step[None, :] <= np.tile(np.repeat(np.arange(N), m), 2)[:, None]
         self._mask_H: dict[int, np.ndarray] = {}
+        self._hinge: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        L = self.impulse_max
+        self._lo = np.concatenate([np.tile(arm.q_min, N), np.full(N * m, -L)])
+        self._hi = np.concatenate([np.tile(arm.q_max, N), np.full(N * m, L)])
         self._mu_I = 2.0 * p.mu * np.eye(nu * m)
         self._u_max = np.full(nu * m, p.dq_max)
         self.last_prediction: Prediction | None = None
@@ -262,27 +266,29 @@ class DynamicMPC(Controller):
         c = -2.0 * p.alpha * (T.T @ e_x)
 
         # Eqs. 32-33 and 35 for k = 0..N−1: rows on q[k+1] and 2 M q̇[k+1].
-        imp_free = (2.0 * qd_f[1:] @ lm.M.T).ravel()
-        L = self.impulse_max
         A = np.concatenate([G_q.reshape(N * m, nU), (2.0 * lm.M @ G_v).reshape(N * m, nU)])
-        lo = np.concatenate([(arm.q_min - q_f[1:]).ravel(), -L - imp_free])
-        hi = np.concatenate([(arm.q_max - q_f[1:]).ravel(), L - imp_free])
+        free = np.concatenate([q_f[1:].ravel(), (2.0 * qd_f[1:] @ lm.M.T).ravel()])
+        lo, hi = self._lo - free, self._hi - free
 
         # Eq. 27: β max(f_i[k+1] − f_thr, 0); Eq. 28: ζ max(±(f_i[k+1] − f_i[k]) − Δf_rate, 0)
         # (with Δf_rate ≥ 0 the two signs never both bite, so |·| splits exactly), k = 0..H_u.
-        fG = (F @ G_q[:nu]).reshape(nu * n, nU)
-        dfG = (F @ (G_q[:nu] - np.concatenate([np.zeros((1, m, nU)), G_q[: nu - 1]])))
+        fG = F @ G_q[:nu]  # force change f_i[k+1] − f_i per unit u, (nu, n, nU)
+        dfG = fG.copy()
+        dfG[1:] -= fG[:-1]  # f_i[k+1] − f_i[k]
+        f_rel = (q_f[1 : nu + 1] - q0) @ F.T  # free response of f_i[k+1] − f_i, (nu, n)
+        df_free = f_rel.copy()
+        df_free[1:] -= f_rel[:-1]
         dfG = dfG.reshape(nu * n, nU)
-        f_free = (lm.forces + (q_f[1 : nu + 1] - q0) @ F.T).ravel()
-        df_free = ((q_f[1 : nu + 1] - q_f[:nu]) @ F.T).ravel()
-        H = np.concatenate([fG, dfG, -dfG])
-        b = np.concatenate([f_free - self.f_threshold, df_free - p.df_rate, -df_free - p.df_rate])
-        w = np.concatenate([np.full(nu * n, p.beta), np.full(2 * nu * n, p.zeta)])
+        H = np.concatenate([fG.reshape(nu * n, nU), dfG, -dfG])
+        df_free = df_free.ravel()
+        b = np.concatenate([(f_rel + lm.forces).ravel(), df_free, -df_free])
+        b -= self._hinge_const(n)[0]
+        w = self._hinge_const(n)[1]
 
         # Every term of Eqs. 26-29 is ≥ 0 and μ‖u‖² is one of them, so when u = 0 is feasible
         # the minimiser has μ‖u*‖² ≤ J(u*) ≤ J(0): a radius that tightens the presolve.
         radius = np.inf
-        if np.all(lo <= 0.0) and np.all(hi >= 0.0):
+        if lo.max() <= 0.0 <= hi.min():
             J0 = p.alpha * (e_x @ e_x) + w @ np.maximum(b, 0.0)
             # (floored: a box of nearly zero width would only slow the interior point down)
             radius = max(np.sqrt(J0 / p.mu) * (1.0 + 1e-9), 1e-6)
@@ -297,6 +303,16 @@ class DynamicMPC(Controller):
             step = np.tile(np.repeat(np.arange(self.nu), n), 3)
             self._mask_H[n] = self._col_step[None, :] <= step[:, None]
         return self._mask_H[n]
+
+    def _hinge_const(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Per-hinge constants for n contacts (cached): the offsets [f_thr; Δf_rate; Δf_rate]
+        [N] subtracted in b, and the weights [β; ζ; ζ]."""
+        if n not in self._hinge:
+            k = self.nu * n
+            p = self.params
+            self._hinge[n] = (np.repeat([self.f_threshold, p.df_rate, p.df_rate], k),
+                              np.repeat([p.beta, p.zeta, p.zeta], k))
+        return self._hinge[n]
 
     def step(self, obs: Observation) -> Command:
         t0 = time.perf_counter()

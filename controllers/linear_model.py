@@ -203,9 +203,7 @@ def linearise(
         points = np.vstack([np.reshape(contacts.point, (n, 2)), np.reshape(x_ee, (1, 2))])
         J_all = arm.point_jacobians(q, links, points)
         J_c, J_ee = J_all[:n], J_all[n]
-    A, B, tau_c0, _ = continuous_model(
-        M, C, K_p, K_d, J_c, contacts.normal, contacts.force, k_c
-    )
+    A, B, tau_c0, _ = continuous_model(M, C, K_p, K_d, J_c, contacts.normal, contacts.force, k_c)
     A_d, B_d = discretise(A, B, dt_d)
     return LinearModel(
         A_d=A_d,
