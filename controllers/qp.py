@@ -128,12 +128,11 @@ def solve_hinge_qp(qp: HingeQP, presolve: bool = True) -> QPSolution:
     """Presolve ``qp`` (module docstring) and solve it with piqp.
 
     The dense solver is used for problems of at most :data:`DENSE_MAX_VARS` variables, the
-    sparse one above.
+    sparse one above. The presolve needs a finite box; without one it is skipped.
     """
     n_u = qp.c.size
-    c_u, u_box = qp.c, qp.u_max
-    if presolve:
-        u_box = np.minimum(qp.u_max, qp.radius)
+    c_u, u_box = qp.c, np.minimum(qp.u_max, qp.radius)
+    if presolve and np.all(np.isfinite(u_box)):
         rho_A = np.abs(qp.A) @ u_box
         ia = np.flatnonzero((rho_A > qp.hi) | (rho_A > -qp.lo))
         rho_H = np.abs(qp.H) @ u_box
