@@ -166,3 +166,41 @@ def test_solver_failure_holds_q_eq(name: str, monkeypatch: pytest.MonkeyPatch) -
     cmd = ctl.step(random_observation(np.random.default_rng(0), n=2))
     assert not cmd.solved and cmd.status == "PIQP_MAX_ITER_REACHED"
     assert np.all(cmd.dq_eq == 0.0) and ctl.n_failures == 1
+
+
+def closed_loop(name: str, f_thr: float, seconds: float) -> tuple[float, int, float]:
+    """Run a controller at 100 Hz on the nonlinear arm (Eq. 2, impedance control Eq. 1,
+    semi-implicit Euler at 500 Hz) in free space from the paper's start toward (0.6, 0).
+
+    Returns the hand's progress toward the goal [m], the solver failures and the largest
+    |2 M q̇| met, relative to dynamic MPC's impulse bound (Eq. 35)."""
+    K_p, K_d = np.diag([30.0, 20.0, 15.0]), np.diag([15.0, 10.0, 8.0])
+    ctl = make_controller(name, {}, ARM, f_thr, 0.01)
+    bound = make_controller("dynamic_mpc", {}, ARM, f_thr, 0.01).impulse_max
+    q, qd = np.deg2rad([-50.0, 70.0, 145.0]), np.zeros(3)
+    q_eq, x0, fails, impulse = q.copy(), ARM.fk(q), 0, 0.0
+    for tick in range(int(seconds * 100)):
+        cmd = ctl.step(Observation(t=tick * 0.01, q=q, qdot=qd, q_eq=q_eq, x_ee=ARM.fk(q),
+                                   goal=GOAL))
+        fails += not cmd.solved
+        q_eq = q_eq + cmd.dq_eq
+        for _ in range(5):
+            M = ARM.mass_matrix(q)
+            tau = K_p @ (q_eq - q) - K_d @ qd - ARM.coriolis(q, qd) @ qd
+            qd = qd + np.linalg.solve(M, tau) * 2e-3
+            q = q + qd * 2e-3
+            impulse = max(impulse, np.abs(2.0 * M @ qd).max() / bound)
+    toward = (GOAL - x0) / np.linalg.norm(GOAL - x0)
+    return float((ARM.fk(q) - x0) @ toward), fails, impulse
+
+
+@pytest.mark.parametrize(("name", "f_thr", "progress"), [
+    ("dynamic_mpc", 5.0, 0.12), ("dynamic_mpc", 25.0, 0.13), ("quasistatic_mpc", 5.0, 0.06)])
+def test_closed_loop_free_space_progress(name: str, f_thr: float, progress: float) -> None:
+    """2 s of reaching (SPEC §7: the goal takes ≈11.9 s for dynamic MPC at 5 N, ≈13.1 s for
+    quasistatic MPC): steady progress, no failures, and dynamic MPC keeps the real arm's
+    |2 M q̇| at its bound (Eq. 35) within 1 %."""
+    moved, fails, impulse = closed_loop(name, f_thr, 2.0)
+    assert moved > progress and fails == 0
+    if name == "dynamic_mpc":
+        assert impulse <= 1.01
