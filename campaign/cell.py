@@ -156,7 +156,7 @@ def run_cell(plan: CellPlan) -> CellReport:
         bar.close()
     return CellReport(
         label=plan.label, total=len(plan.specs), skipped=len(plan.specs) - len(pending),
-        ran=len(pending), succeeded=counts["ok"], errors=counts["err"],
+        ran=len(pending), succeeded=int(counts["ok"]), errors=int(counts["err"]),
         worker_deaths=deaths, wall_time=time.perf_counter() - t0,
         trial_time=counts["trial"], write_time=counts["write"],
     )

@@ -102,12 +102,12 @@ def _isolated(spec: TrialSpec) -> TrialResult:
             return TrialResult(row, np.zeros(0, np.float32))
 
 
-class _WorkerDied(Exception):
+class _WorkerDiedError(Exception):
     """The parallel call broke: a worker process died."""
 
 
 def _until_broken(results: Iterator[TrialResult]) -> Iterator[TrialResult]:
-    """Results as they come; a failure of the machinery itself becomes _WorkerDied.
+    """Results as they come; a failure of the machinery itself becomes _WorkerDiedError.
 
     ``run_spec`` turns every trial's own exception into an error row, so whatever the
     iteration raises comes from the pool (TerminatedWorkerError, BrokenProcessPool, Dask's
@@ -116,7 +116,7 @@ def _until_broken(results: Iterator[TrialResult]) -> Iterator[TrialResult]:
     try:
         yield from results
     except Exception as err:
-        raise _WorkerDied(str(err)) from err
+        raise _WorkerDiedError(str(err)) from err
 
 
 def execute(
@@ -138,7 +138,7 @@ def execute(
             for res in _until_broken(results):
                 remaining.pop(res.row["trial_key"], None)
                 on_result(res)
-        except _WorkerDied:
+        except _WorkerDiedError:
             deaths += 1
             rounds += 1
             dead = _dead_markers(inflight)

@@ -25,7 +25,7 @@ from tqdm.auto import tqdm
 from campaign.store import ResultStore
 from controllers.base import Observation
 from controllers.dynamic_mpc import DynamicMPC
-from controllers.registry import make_controller
+from controllers.registry import make_params
 from worlds.arm import PlanarArm
 from worlds.clutter import Layout, sample_goal, segment_distances
 from worlds.params import TaskParams, WorldParams
@@ -40,7 +40,8 @@ def sample_setup(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Start configurations (n_starts, m), goals (n_goals, 2) and one set of obstacle
     centres (n_objects, 2) clear of every start pose and every goal."""
-    starts = []
+    starts: list[np.ndarray] = []
+    (x0, x1), (y0, y1) = world.region_x, world.region_y
     while len(starts) < n_starts:
         q = rng.uniform(arm.q_min, arm.q_max)
         P = arm.joint_positions(q)
@@ -52,7 +53,7 @@ def sample_setup(
     segs = [arm.joint_positions(q) for q in starts]
     centers: list[np.ndarray] = []
     while len(centers) < world.n_objects:
-        c = np.array([rng.uniform(*world.region_x), rng.uniform(*world.region_y)])
+        c = np.array([rng.uniform(x0, x1), rng.uniform(y0, y1)])
         if np.min(np.linalg.norm(goals - c, axis=1)) < clear:
             continue
         if min(segment_distances(c[None], P[:-1], P[1:]).min() for P in segs) < clear:
@@ -117,7 +118,7 @@ def run_experiment(out: Path, *, n_starts: int = 10, n_goals: int = 5, n_objects
     for s, g, setting in tqdm(runs, desc="prediction accuracy", unit="reach"):
         obst = centers if setting == "contact" else np.zeros((0, 2))
         layout = Layout(centers=obst, radius=world.obstacle_radius, goal=goals[g])
-        ctrl = make_controller("dynamic_mpc", {}, arm, task.f_threshold, world.control_dt)
+        ctrl = DynamicMPC(arm, task.f_threshold, world.control_dt, make_params("dynamic_mpc"))
         rows = predict_one(world, task, arm, layout, starts[s], ctrl, every=every,
                            max_ticks=max_ticks)
         if rows:

@@ -23,8 +23,15 @@ __all__ = ["ArmModel", "Contacts", "Observation", "Command", "Controller"]
 class ArmModel(Protocol):
     """What a controller may ask of the arm (see :class:`worlds.arm.PlanarArm`)."""
 
-    q_min: np.ndarray  # lower joint limits, (m,) [rad]
-    q_max: np.ndarray  # upper joint limits, (m,) [rad]
+    @property
+    def q_min(self) -> np.ndarray:
+        """Lower joint limits, (m,) [rad]."""
+        ...
+
+    @property
+    def q_max(self) -> np.ndarray:
+        """Upper joint limits, (m,) [rad]."""
+        ...
 
     @property
     def m(self) -> int: ...

@@ -8,6 +8,7 @@ controller class and its parameter dataclass. Every controller class takes
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from typing import Any
 
 from clutterbench.errors import ConfigError
@@ -19,7 +20,8 @@ from controllers.quasistatic_mpc import QuasistaticMPC, QuasistaticMPCParams
 __all__ = ["CONTROLLERS", "make_controller", "make_params"]
 
 #: name -> (controller class, parameter dataclass)
-CONTROLLERS: dict[str, tuple[type[Controller], type]] = {
+#: (Each class is called as ``cls(arm, f_threshold, dt, params)``.)
+CONTROLLERS: dict[str, tuple[Callable[..., Controller], type]] = {
     "dynamic_mpc": (DynamicMPC, DynamicMPCParams),
     "quasistatic_mpc": (QuasistaticMPC, QuasistaticMPCParams),
     "naive": (NaiveController, NaiveParams),

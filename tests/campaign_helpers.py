@@ -28,7 +28,8 @@ def run_app(store: Path, *overrides: str, check: bool = True, timeout: float = 3
     env = {**os.environ, "HYDRA_FULL_ERROR": "0"}
     res = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env, **kw)
     if check and res.returncode != 0:
-        raise AssertionError(f"exit {res.returncode}\nstdout:\n{res.stdout}\nstderr:\n{res.stderr}")
+        raise AssertionError(
+            f"exit {res.returncode}\nstdout:\n{res.stdout}\nstderr:\n{res.stderr}")
     return res
 
 

@@ -43,8 +43,9 @@ def segment_distances(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.nd
 
 def sample_goal(rng: np.random.Generator, params: WorldParams) -> np.ndarray:
     """A goal uniform in r ∈ goal_r and θ ∈ goal_theta_deg (around +x), shape (2,) [m]."""
-    r = rng.uniform(*params.goal_r)
-    th = np.deg2rad(rng.uniform(*params.goal_theta_deg))
+    (r0, r1), (t0, t1) = params.goal_r, params.goal_theta_deg
+    r = rng.uniform(r0, r1)
+    th = np.deg2rad(rng.uniform(t0, t1))
     return np.array([r * np.cos(th), r * np.sin(th)])
 
 
@@ -71,6 +72,7 @@ def sample_obstacles(
     placed = np.zeros((n, 2))
     count = draws = 0
     batch = max(64, 4 * n)
+    (x0, x1), (y0, y1) = params.region_x, params.region_y
     while count < n:
         if draws >= params.max_placement_draws:
             raise PlacementError(
@@ -79,7 +81,7 @@ def sample_obstacles(
                 "world.spacing_radii, or widen world.region_x/region_y",
             )
         cand = np.column_stack(
-            [rng.uniform(*params.region_x, size=batch), rng.uniform(*params.region_y, size=batch)]
+            [rng.uniform(x0, x1, size=batch), rng.uniform(y0, y1, size=batch)]
         )
         draws += batch
         ok = np.linalg.norm(cand - goal, axis=1) >= clear

@@ -28,7 +28,7 @@ def _capsule(ax: plt.Axes, a: np.ndarray, b: np.ndarray, r: float, **kw) -> None
     n = np.array([-u[1], u[0]]) * r
     ax.add_patch(Polygon([a + n, b + n, b - n, a - n], lw=0, **kw))
     for c in (a, b):
-        ax.add_patch(Circle(c, r, lw=0, **kw))
+        ax.add_patch(Circle((float(c[0]), float(c[1])), r, lw=0, **kw))
 
 
 def draw_world(
@@ -51,8 +51,10 @@ def draw_world(
     if scenery:
         centers = layout.centers if obstacles is None else obstacles
         for c in centers:
-            ax.add_patch(Circle(c, layout.radius, color="tab:red", alpha=0.8, lw=0))
-        ax.add_patch(Circle(layout.goal, 0.02, color="c", alpha=0.5, lw=0))
+            ax.add_patch(Circle((float(c[0]), float(c[1])), layout.radius, color="tab:red",
+                                alpha=0.8, lw=0))
+        ax.add_patch(Circle((float(layout.goal[0]), float(layout.goal[1])), 0.02, color="c",
+                            alpha=0.5, lw=0))
         ax.plot(*layout.goal, "c*", ms=10)
     if path is not None and len(path):
         ax.plot(path[:, 0], path[:, 1], color="0.5", lw=1, label="end-effector path")
