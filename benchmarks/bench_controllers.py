@@ -4,8 +4,11 @@
     python benchmarks/bench_controllers.py --solves 20000  # long run for the failure rate
 
 For each controller and contact count (0, 2, 5, 10, 20) it prints the median and 99th
-percentile of the step time, the median build and solve parts, and the solver failures by
-status. Observations: q uniform inside the joint limits, q̇ within 80 % of dynamic MPC's
+percentile of the step's wall time, the median build and solve parts (wall), the median CPU
+time of the step (thread CPU clock: what the step costs on an unshared core, when other jobs
+load the machine), and the solver failures by status.
+
+Observations: q uniform inside the joint limits, q̇ within 80 % of dynamic MPC's
 impulse bound (Eq. 35), contacts on random links at taxels of the 1 cm skin grid on either
 side of the link (normal perpendicular to the link), forces 0.5-30 N, and q_eq balancing the
 contact torques (the arm in quasistatic equilibrium plus a little noise).
@@ -66,17 +69,18 @@ def bench(name: str, n: int, solves: int, f_threshold: float, seed: int) -> dict
     for o in obs[: min(20, solves)]:  # warm caches and lazy imports
         ctl.step(o)
     total, build, solve = np.empty(solves), np.empty(solves), np.empty(solves)
+    cpu = np.empty(solves)
     failures: collections.Counter[str] = collections.Counter()
     for i, o in enumerate(obs):
-        t0 = time.perf_counter()
+        c0, t0 = time.thread_time(), time.perf_counter()
         cmd = ctl.step(o)
-        total[i] = time.perf_counter() - t0
+        total[i], cpu[i] = time.perf_counter() - t0, time.thread_time() - c0
         build[i], solve[i] = cmd.build_time, cmd.solve_time
         if not cmd.solved:
             failures[cmd.status] += 1
     return {"controller": name, "n": n, "median": np.median(total), "p99":
             np.percentile(total, 99), "build": np.median(build), "solve": np.median(solve),
-            "failures": failures, "solves": solves}
+            "cpu": np.median(cpu), "failures": failures, "solves": solves}
 
 
 def main() -> None:
@@ -88,14 +92,14 @@ def main() -> None:
     args = parser.parse_args()
     print(f"f_thr = {args.f_threshold} N, {args.solves} steps per cell, times in ms")
     print(f"{'controller':<16} {'contacts':>8} {'median':>8} {'p99':>8} {'build':>8} "
-          f"{'solve':>8}  failures")
+          f"{'solve':>8} {'cpu':>8}  failures")
     for name in args.controllers:
         for n in CONTACT_COUNTS:
             r = bench(name, n, args.solves, args.f_threshold, args.seed)
             fails = sum(r["failures"].values())
             detail = ", ".join(f"{k}: {v}" for k, v in sorted(r["failures"].items()))
             print(f"{name:<16} {n:>8} {r['median'] * 1e3:>8.3f} {r['p99'] * 1e3:>8.3f} "
-                  f"{r['build'] * 1e3:>8.3f} {r['solve'] * 1e3:>8.3f}  "
+                  f"{r['build'] * 1e3:>8.3f} {r['solve'] * 1e3:>8.3f} {r['cpu'] * 1e3:>8.3f}  "
                   f"{fails}/{r['solves']}" + (f" ({detail})" if detail else ""), flush=True)
 
 

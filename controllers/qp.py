@@ -43,9 +43,10 @@ import scipy.sparse as sp
 
 __all__ = ["HingeQP", "QPSolution", "solve_hinge_qp"]
 
-#: Up to this many variables piqp's dense solver is faster than its sparse one (measured
-#: on the presolved MPC problems, piqp 0.7: equal near 35 variables, sparse 1.7× faster at 60).
-DENSE_MAX_VARS = 30
+#: Up to this many variables piqp's dense solver is faster than its sparse one, CSC assembly
+#: included (measured on presolved dynamic-MPC problems, piqp 0.7: dense 2.5× faster at 20
+#: variables, 1.3× at 50, even near 65; sparse 2× faster at 80).
+DENSE_MAX_VARS = 64
 
 
 @dataclass(frozen=True)
@@ -90,7 +91,8 @@ class QPSolution:
         solved: True when piqp reported PIQP_SOLVED.
         status: piqp's status name, e.g. ``"PIQP_SOLVED"`` or ``"PIQP_PRIMAL_INFEASIBLE"``.
         iterations: interior-point iterations.
-        solve_time: wall time of piqp set-up + solve [s].
+        solve_time: wall time of piqp set-up + solve [s] (matrix assembly and presolve are
+            the caller's build time).
         n_vars, n_rows: size of the presolved problem handed to piqp.
     """
 
@@ -154,21 +156,21 @@ def solve_hinge_qp(qp: HingeQP, presolve: bool = True) -> QPSolution:
     x_u = np.concatenate([u_box, np.full(n_s, np.inf)])
     c = np.concatenate([c_u, qp.w[ih]])
 
-    t0 = time.perf_counter()
     if n_x <= DENSE_MAX_VARS:
         P = np.zeros((n_x, n_x))
         P[:n_u, :n_u] = qp.P
+        t0 = time.perf_counter()
         solver = piqp.DenseSolver()
-        _settings(solver)
-        solver.setup(P, c, None, None, G, h_l, h_u, x_l, x_u)
     else:
         mask = G != 0.0
         mask[:n_a, :n_u] = True if qp.mask_A is None else qp.mask_A[ia]
         mask[n_a:, :n_u] = True if qp.mask_H is None else qp.mask_H[ih]
         P = _csc(np.triu(qp.P), np.triu(np.ones((n_u, n_u), dtype=bool)), n_x)
+        G = _csc(G, mask)
+        t0 = time.perf_counter()
         solver = piqp.SparseSolver()
-        _settings(solver)
-        solver.setup(P, c, None, None, _csc(G, mask), h_l, h_u, x_l, x_u)
+    _settings(solver)
+    solver.setup(P, c, None, None, G, h_l, h_u, x_l, x_u)
     status = solver.solve()
     solve_time = time.perf_counter() - t0
     solved = status == piqp.PIQP_SOLVED
