@@ -2,6 +2,12 @@
 
 from __future__ import annotations
 
+import os
+
+# Single-threaded BLAS, as in campaign workers (see campaign/__init__.py); set before numpy.
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
 import numpy as np
 import pytest
 
