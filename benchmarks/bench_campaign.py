@@ -7,6 +7,8 @@ Each run goes through the real path (Hydra config → plan → joblib workers �
 into a fresh temporary store. Overhead per trial = (wall time × workers − Σ trial wall
 times) / trials: everything that is not a trial running in a worker (pool start-up,
 pickling, the store's writes, the progress bar, waiting at the end for the slowest trial).
+The worker pool is started before timing, as a campaign starts it once for all its cells;
+that start-up is printed on its own.
 """
 
 from __future__ import annotations
@@ -17,9 +19,23 @@ import tempfile
 import time
 
 from hydra import compose, initialize_config_module
+from joblib import Parallel, delayed, parallel_config
 
 from campaign.cell import plan_cell, run_cell
 from campaign.config import register_configs
+
+
+def warm_pool(n_jobs: int) -> float:
+    """Start the worker processes (and their imports) once, as a campaign does for its first
+    cell; returns how long that took [s]."""
+    t0 = time.perf_counter()
+    with parallel_config(backend="loky", n_jobs=n_jobs):
+        Parallel()(delayed(_import_worker)() for _ in range(2 * n_jobs))
+    return time.perf_counter() - t0
+
+
+def _import_worker() -> None:
+    import campaign.worker  # noqa: F401 - the imports a trial needs
 
 
 def run_once(n_jobs: int, args: argparse.Namespace, store: str) -> tuple[float, float, int]:
@@ -38,7 +54,7 @@ def run_once(n_jobs: int, args: argparse.Namespace, store: str) -> tuple[float, 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--trials", type=int, default=16)
+    ap.add_argument("--trials", type=int, default=24)
     ap.add_argument("--controller", default="dynamic_mpc")
     ap.add_argument("--objects", type=int, default=80)
     ap.add_argument("--threshold", type=float, default=5.0)
@@ -50,6 +66,9 @@ def main() -> None:
     print(f"cell: {args.controller}, {args.objects} objects, {args.threshold:g} N, "
           f"{args.trials} trials of at most {args.timeout:g} s")
     for n_jobs in (1, 2):
+        if n_jobs > 1:
+            print(f"  starting {n_jobs} worker processes (once per campaign): "
+                  f"{warm_pool(n_jobs):.2f} s")
         walls, overheads, trial_means = [], [], []
         for _ in range(args.repeats):
             with tempfile.TemporaryDirectory() as tmp:

@@ -131,7 +131,8 @@ def run_spec(spec: TrialSpec) -> TrialResult:
         controller = make_controller(spec.controller_kind, spec.controller_params, arm,
                                      spec.task.f_threshold, spec.world.control_dt)
         rec = run_trial(spec.world, spec.task, layout, controller, arm=arm)
-        result = TrialResult(_row(spec, rec, None, rec.wall_time), rec.force_samples)
+        # The trial's wall time includes its own set-up (layout, controller), not just the loop.
+        result = TrialResult(_row(spec, rec, None, time.perf_counter() - t0), rec.force_samples)
     except Exception as err:  # a failing trial must not end the campaign
         tb = traceback.format_exc(limit=8)
         result = TrialResult(
