@@ -18,6 +18,7 @@ import statistics
 import tempfile
 import time
 
+import pyarrow.compute as pc
 from hydra import compose, initialize_config_module
 from joblib import Parallel, delayed, parallel_config
 
@@ -38,7 +39,8 @@ def _import_worker() -> None:
     import campaign.worker  # noqa: F401 - the imports a trial needs
 
 
-def run_once(n_jobs: int, args: argparse.Namespace, store: str) -> tuple[float, float, int]:
+def run_once(n_jobs: int, args: argparse.Namespace, store: str
+             ) -> tuple[float, float, int, float]:
     with initialize_config_module(config_module="conf", version_base="1.3"):
         cfg = compose("config", overrides=[
             f"controller={args.controller}", f"world.n_objects={args.objects}",
@@ -49,7 +51,9 @@ def run_once(n_jobs: int, args: argparse.Namespace, store: str) -> tuple[float, 
     plan = plan_cell(cfg, store)
     t0 = time.perf_counter()
     rep = run_cell(plan)
-    return time.perf_counter() - t0, rep.trial_time, rep.ran
+    wall = time.perf_counter() - t0
+    simulated = float(pc.sum(plan.store.read_trials(["duration"])["duration"]).as_py())
+    return wall, rep.trial_time, rep.ran, simulated
 
 
 def main() -> None:
@@ -69,11 +73,12 @@ def main() -> None:
         if n_jobs > 1:
             print(f"  starting {n_jobs} worker processes (once per campaign): "
                   f"{warm_pool(n_jobs):.2f} s")
-        walls, overheads, trial_means = [], [], []
+        walls, overheads, trial_means, rtfs = [], [], [], []
         for _ in range(args.repeats):
             with tempfile.TemporaryDirectory() as tmp:
-                wall, trial_time, ran = run_once(n_jobs, args, tmp)
+                wall, trial_time, ran, simulated = run_once(n_jobs, args, tmp)
             walls.append(wall)
+            rtfs.append(simulated / trial_time)
             overheads.append((wall * n_jobs - trial_time) / ran)
             trial_means.append(trial_time / ran)
         wall = statistics.median(walls)
@@ -81,7 +86,8 @@ def main() -> None:
         print(f"  {n_jobs} worker(s): {rates[n_jobs]:.3f} trials/s (wall {wall:.1f} s); "
               f"trial {statistics.median(trial_means):.3f} s, runner overhead "
               f"{statistics.median(overheads) * 1e3:.1f} ms/trial "
-              f"({statistics.median(overheads) / statistics.median(trial_means):.1%})")
+              f"({statistics.median(overheads) / statistics.median(trial_means):.1%}); "
+              f"real-time factor per worker {statistics.median(rtfs):.1f}x")
     print(f"  speed-up with 2 workers: {rates[2] / rates[1]:.2f}x")
 
 
