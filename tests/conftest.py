@@ -11,6 +11,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 import numpy as np
 import pytest
 
+from controllers.base import Contacts
 from worlds.arm import PlanarArm, paper_arm
 from worlds.params import TaskParams, WorldParams
 
@@ -28,6 +29,19 @@ def world() -> WorldParams:
 @pytest.fixture
 def task() -> TaskParams:
     return TaskParams()
+
+
+def random_contacts(rng: np.random.Generator, arm: PlanarArm, q: np.ndarray, n: int,
+                    f_max: float) -> Contacts:
+    """n taxels at random points on the arm's surface (random link and side, normal
+    perpendicular to the link) pressed with forces uniform in [0.5, f_max] N."""
+    p = arm.joint_positions(q)
+    link = rng.integers(0, arm.m, n)
+    d = p[link + 1] - p[link]
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    normal = np.stack([-d[:, 1], d[:, 0]], axis=1) * rng.choice([-1.0, 1.0], (n, 1))
+    point = p[link] + rng.uniform(0, 1, (n, 1)) * (p[link + 1] - p[link]) + arm.radius * normal
+    return Contacts(link, point, normal, rng.uniform(0.5, f_max, n))
 
 
 def random_q(rng: np.random.Generator, arm: PlanarArm) -> np.ndarray:

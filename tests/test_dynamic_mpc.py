@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from conftest import random_contacts
 from scipy import sparse
 from scipy.optimize import Bounds, LinearConstraint, minimize
 
@@ -27,13 +28,7 @@ def random_observation(rng: np.random.Generator, n: int, qdot_scale: float = 0.0
                        ) -> Observation:
     """q inside the limits, small q̇ and q_eq offsets, n taxels on the arm surface."""
     q = rng.uniform(ARM.q_min + 0.15, ARM.q_max - 0.15)
-    p = ARM.joint_positions(q)
-    link = rng.integers(0, ARM.m, n)
-    d = p[link + 1] - p[link]
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
-    normal = np.stack([-d[:, 1], d[:, 0]], axis=1) * rng.choice([-1.0, 1.0], (n, 1))
-    point = p[link] + rng.uniform(0, 1, (n, 1)) * (p[link + 1] - p[link]) + ARM.radius * normal
-    contacts = Contacts(link, point, normal, rng.uniform(0.5, 12.0, n))
+    contacts = random_contacts(rng, ARM, q, n, 12.0)
     return Observation(t=0.0, q=q, qdot=rng.normal(0, qdot_scale, 3),
                        q_eq=q + rng.normal(0, 0.01, 3), x_ee=ARM.fk(q),
                        goal=GOAL + rng.normal(0, 0.05, 2), contacts=contacts)

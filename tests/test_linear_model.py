@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import random_contacts
 from scipy.integrate import solve_ivp
 
 from controllers.base import Contacts
@@ -20,13 +21,7 @@ def random_state(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarr
     """q inside the limits, a moderate q̇ and n taxels on the arm surface."""
     q = rng.uniform(ARM.q_min + 0.1, ARM.q_max - 0.1)
     qdot = rng.normal(0.0, 0.3, ARM.m)
-    p = ARM.joint_positions(q)
-    link = rng.integers(0, ARM.m, n)
-    d = p[link + 1] - p[link]
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
-    normal = np.stack([-d[:, 1], d[:, 0]], axis=1) * rng.choice([-1.0, 1.0], (n, 1))
-    point = p[link] + rng.uniform(0, 1, (n, 1)) * (p[link + 1] - p[link]) + ARM.radius * normal
-    return q, qdot, Contacts(link, point, normal, rng.uniform(0.5, 30.0, n))
+    return q, qdot, random_contacts(rng, ARM, q, n, 30.0)
 
 
 @pytest.mark.parametrize("n", [0, 1, 3, 5])

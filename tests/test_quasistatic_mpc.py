@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 import piqp
 import pytest
+from conftest import random_contacts
 from scipy.optimize import minimize
 
-from controllers.base import Contacts, Observation
+from controllers.base import Observation
 from controllers.quasistatic_mpc import QuasistaticMPC
 from controllers.registry import make_controller
 from worlds.arm import paper_arm
@@ -19,13 +20,7 @@ GOAL = np.array([0.6, 0.0])
 def random_observation(rng: np.random.Generator, n: int, f_max: float = 12.0) -> Observation:
     """q inside the limits, at rest, n taxels on the arm surface with forces 0.5-f_max N."""
     q = rng.uniform(ARM.q_min + 0.15, ARM.q_max - 0.15)
-    p = ARM.joint_positions(q)
-    link = rng.integers(0, ARM.m, n)
-    d = p[link + 1] - p[link]
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
-    normal = np.stack([-d[:, 1], d[:, 0]], axis=1) * rng.choice([-1.0, 1.0], (n, 1))
-    point = p[link] + rng.uniform(0, 1, (n, 1)) * (p[link + 1] - p[link]) + ARM.radius * normal
-    contacts = Contacts(link, point, normal, rng.uniform(0.5, f_max, n))
+    contacts = random_contacts(rng, ARM, q, n, f_max)
     return Observation(t=0.0, q=q, qdot=rng.normal(0, 0.02, 3), q_eq=q + rng.normal(0, 0.01, 3),
                        x_ee=ARM.fk(q), goal=GOAL + rng.normal(0, 0.05, 2), contacts=contacts)
 
