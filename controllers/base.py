@@ -48,6 +48,10 @@ class ArmModel(Protocol):
 
     def coriolis(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray: ...
 
+    def mass_and_coriolis(
+        self, q: np.ndarray, qdot: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]: ...
+
 
 @dataclass(frozen=True)
 class Contacts:

@@ -191,8 +191,7 @@ def linearise(
     """
     q = np.asarray(q, dtype=float)
     qdot = np.asarray(qdot, dtype=float)
-    M = arm.mass_matrix(q)
-    C = arm.coriolis(q, qdot)
+    M, C = arm.mass_and_coriolis(q, qdot)
     n = len(contacts)
     if x_ee is None:
         J_c = arm.point_jacobians(q, contacts.link, contacts.point)

@@ -57,6 +57,9 @@ class PlanarArm:
     radius: float = 0.015
     base_angle: float = -np.pi / 2
     _lower: np.ndarray = field(init=False, repr=False, compare=False)
+    _M_rot: np.ndarray = field(init=False, repr=False, compare=False)
+    _jk: np.ndarray = field(init=False, repr=False, compare=False)
+    _mask_ljk: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         arrays = {}
@@ -85,7 +88,11 @@ class PlanarArm:
         if not self.radius > 0:
             raise ConfigError("arm.radius", self.radius, "must be positive")
         # _lower[i, j] = 1 when joint j moves link i (j ≤ i): link angles are cumulative sums.
-        object.__setattr__(self, "_lower", np.tril(np.ones((m, m))))
+        lower = np.tril(np.ones((m, m)))
+        object.__setattr__(self, "_lower", lower)
+        object.__setattr__(self, "_M_rot", lower.T @ (arrays["inertia_zz"][:, None] * lower))
+        object.__setattr__(self, "_jk", np.maximum.outer(np.arange(m), np.arange(m)))
+        object.__setattr__(self, "_mask_ljk", (lower[:, :, None] * lower[:, None, :])[..., None])
 
     @property
     def m(self) -> int:
@@ -158,9 +165,8 @@ class PlanarArm:
     # ------------------------------------------------------------------ dynamics
     def _com_jacobians(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Centre-of-mass Jacobians (m, 2, m), joint positions (m+1, 2), CoMs (m, 2)."""
-        p = self.joint_positions(q)
-        th = self.link_angles(q)
-        c = p[:-1] + self.com[:, None] * np.stack([np.cos(th), np.sin(th)], axis=1)
+        p, U = self.link_frames(q)
+        c = p[:-1] + self.com[:, None] * U
         d = c[:, None, :] - p[None, :-1, :]  # (link, joint, 2): c_i - p_j
         Jv = _perp(d).transpose(0, 2, 1) * self._lower[:, None, :]
         return Jv, p, c
@@ -168,9 +174,11 @@ class PlanarArm:
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """M(q) = Σ_i m_i J_vi^T J_vi + I_i J_ωi^T J_ωi, shape (m, m) [kg·m²] (Eq. 2)."""
         Jv, _, _ = self._com_jacobians(q)
-        M = np.einsum("i,iaj,iak->jk", self.masses, Jv, Jv)
-        Jw = self._lower  # row i: which joints turn link i
-        return M + Jw.T @ (self.inertia_zz[:, None] * Jw)
+        return self._mass(Jv)
+
+    def _mass(self, Jv: np.ndarray) -> np.ndarray:
+        # The rotational part Σ I_i J_ωiᵀ J_ωi does not depend on q (planar joints).
+        return np.einsum("i,iaj,iak->jk", self.masses, Jv, Jv) + self._M_rot
 
     def mass_matrix_derivatives(self, q: np.ndarray) -> np.ndarray:
         """∂M/∂q_k for every k, shape (m, m, m) indexed [k, i, j].
@@ -178,13 +186,12 @@ class PlanarArm:
         Uses ∂(c_l - p_j)/∂q_k = ẑ × (c_l - p_max(j,k)) for j, k ≤ l, so that
         ∂J_vl[:, j]/∂q_k = -(c_l - p_max(j,k)).
         """
-        m = self.m
-        Jv, p, c = self._com_jacobians(q)
-        jk = np.maximum.outer(np.arange(m), np.arange(m))  # (j, k) -> max(j, k)
+        return self._mass_derivatives(*self._com_jacobians(q))
+
+    def _mass_derivatives(self, Jv: np.ndarray, p: np.ndarray, c: np.ndarray) -> np.ndarray:
         # dJ[l, k, :, j] = -(c_l - p_max(j,k)) for j, k ≤ l.
-        d = c[:, None, None, :] - p[jk][None, :, :, :]  # (l, j, k, 2)
-        mask = (self._lower[:, :, None] * self._lower[:, None, :])[..., None]  # (l, j, k, 1)
-        dJ = -(d * mask).transpose(0, 2, 3, 1)  # (l, k, 2, j)
+        d = c[:, None, None, :] - p[self._jk][None, :, :, :]  # (l, j, k, 2)
+        dJ = -(d * self._mask_ljk).transpose(0, 2, 3, 1)  # (l, k, 2, j)
         # ∂M_ij/∂q_k = Σ_l m_l (dJ_l[k]^T J_l + J_l^T dJ_l[k])_ij; the rotational part is constant.
         A = np.einsum("l,lkai,laj->kij", self.masses, dJ, Jv)
         return A + A.transpose(0, 2, 1)
@@ -195,12 +202,17 @@ class PlanarArm:
         .. math:: C_{ij} = \\sum_k \\tfrac12 (\\partial_k M_{ij} + \\partial_j M_{ik}
                   - \\partial_i M_{jk}) \\dot q_k
         """
-        dM = self.mass_matrix_derivatives(q)  # [k, i, j]
+        return self.mass_and_coriolis(q, qdot)[1]
+
+    def mass_and_coriolis(self, q: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """M(q) and C(q, q̇) together, sharing one pass over the link geometry."""
+        Jv, p, c = self._com_jacobians(q)
+        dM = self._mass_derivatives(Jv, p, c)  # [k, i, j], symmetric in (i, j)
         qdot = np.asarray(qdot, dtype=float)
-        term1 = np.einsum("kij,k->ij", dM, qdot)
-        term2 = np.einsum("jik,k->ij", dM, qdot)
-        term3 = np.einsum("ijk,k->ij", dM, qdot)
-        return 0.5 * (term1 + term2 - term3)
+        # X[a, b] = Σ_k ∂_a M_bk q̇_k, so Σ_k ∂_j M_ik q̇_k = X[j, i] and Σ_k ∂_i M_jk q̇_k = X[i, j].
+        X = dM @ qdot
+        C = 0.5 * (np.tensordot(qdot, dM, axes=1) + X.T - X)
+        return self._mass(Jv), C
 
     def kinetic_energy(self, q: np.ndarray, qdot: np.ndarray) -> float:
         """½ q̇ᵀ M(q) q̇ [J]."""
