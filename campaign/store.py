@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import os
 import socket
+import subprocess
 import time
 import uuid
 from pathlib import Path
@@ -69,6 +70,21 @@ FORCES_SCHEMA = pa.schema([("trial_key", pa.dictionary(pa.int32(), pa.string()))
 _ORPHAN_AGE = 120.0  # [s] a lone forces part younger than this may belong to a live writer
 
 
+def _source_revision() -> str | None:
+    """The git commit of the running code (with ``-dirty`` for local edits), if known.
+
+    Trial keys do not include it (a code change does not invalidate stored trials), so the
+    files record it: a reader can tell which code produced which part.
+    """
+    here = Path(__file__).resolve().parent
+    try:
+        out = subprocess.run(["git", "-C", str(here), "describe", "--always", "--dirty"],
+                             capture_output=True, text=True, timeout=5, check=True)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip() or None
+
+
 class ResultStore:
     """One dataset directory; any number of processes may write to it at once."""
 
@@ -81,7 +97,8 @@ class ResultStore:
         self._seq = 0
         self._meta = {
             "clutterbench": json.dumps(
-                {"schema_version": SCHEMA_VERSION, "version": __version__, **(metadata or {})},
+                {"schema_version": SCHEMA_VERSION, "version": __version__,
+                 "source": _source_revision(), **(metadata or {})},
                 sort_keys=True, default=str,
             )
         }

@@ -32,6 +32,7 @@ def test_cell_runs_resumes_and_reads_back_everywhere(tmp_path):
     assert pq.read_schema(fpart).remove_metadata() == FORCES_SCHEMA
     meta = json.loads(pq.read_schema(part).metadata[b"clutterbench"])
     assert meta["schema_version"] == 1 and meta["config"]["controller"]["name"] == "naive"
+    assert "source" in meta  # the git revision of the code, or None outside a checkout
     # ... pandas ...
     df = pd.read_parquet(store / "trials")
     assert set(TRIALS_SCHEMA.names) <= set(df.columns) and len(df) == 4
