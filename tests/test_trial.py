@@ -9,6 +9,7 @@ from controllers.naive import NaiveController
 from worlds.clutter import Layout, make_layout
 from worlds.params import TaskParams, WorldParams
 from worlds.record import Outcome
+from worlds.scene import Scene
 from worlds.trial import run_trial
 
 
@@ -76,3 +77,22 @@ def test_movable_obstacles_get_pushed_aside():
     rec = _run(world, TaskParams(), Layout(mid[None], 0.01, goal, movable=True))
     assert rec.max_force > world.noise_threshold  # it was touched
     assert rec.outcome != Outcome.ERROR
+
+
+def test_movable_obstacle_slides_when_pushed(arm):
+    """Pushed harder than its 2 N sliding friction, a movable obstacle moves away."""
+    world = WorldParams(n_objects=0, movable=True)
+    q0 = world.arm.q0
+    P = arm.joint_positions(q0)
+    u = (P[3] - P[2]) / arm.link_lengths[2]
+    v = np.array([-u[1], u[0]])
+    spot = P[2] + 0.5 * (P[3] - P[2])
+    c = spot + v * (arm.radius + 0.01 + 5e-4)
+    scene = Scene.build(world, arm, Layout(c[None], 0.01, np.array([0.6, 0.0]), movable=True))
+    scene.reset_arm(q0)
+    before = scene.obstacle_positions()
+    np.testing.assert_allclose(before, c[None], atol=1e-9)
+    dq = np.linalg.lstsq(arm.point_jacobian(q0, 2, spot), v * 0.05, rcond=None)[0]
+    scene.step(q0 + dq, 2000)  # 2 s of pushing sideways into it
+    moved = np.linalg.norm(scene.obstacle_positions() - before)
+    assert moved > 0.01, moved

@@ -16,7 +16,6 @@ class Outcome:
     FORCE_LIMIT = "force_limit"
     TIMEOUT = "timeout"
     ERROR = "error"  # the trial raised; set by the campaign runner, never by the testbed
-    ALL = (SUCCESS, FORCE_LIMIT, TIMEOUT, ERROR)
 
 
 @dataclass
