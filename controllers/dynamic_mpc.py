@@ -25,77 +25,17 @@ the model-accuracy study of paper §5.
 
 from __future__ import annotations
 
-import math
 import time
-from dataclasses import dataclass, field, fields
-from typing import Any
+from dataclasses import dataclass
 
 import numpy as np
 
-from clutterbench.errors import ConfigError
 from controllers.base import ArmModel, Command, Controller, Observation
 from controllers.linear_model import LinearModel, linearise
+from controllers.params import check_fields, gains, param
 from controllers.qp import HingeQP, solve_hinge_qp
 
-__all__ = ["DynamicMPC", "DynamicMPCParams", "Prediction", "check_fields", "gains", "param"]
-
-#: Dotted prefix of controller parameters in the configuration (conf/controller/*.yaml).
-PREFIX = "controller.params"
-
-
-# ---------------------------------------------------------------- parameter helpers
-# (shared with quasistatic_mpc and registry; they belong to no single controller)
-def param(default: Any, lo: float = -math.inf, hi: float = math.inf, *, lo_open: bool = False,
-          kind: type = float) -> Any:
-    """A dataclass field with its accepted range [lo, hi] (or (lo, hi] when ``lo_open``)
-    and kind (float, int, or list of floats), read by :func:`check_fields`."""
-    meta = {"lo": lo, "hi": hi, "lo_open": lo_open, "kind": kind}
-    if isinstance(default, list):
-        return field(default_factory=lambda: list(default), metadata=meta)
-    return field(default=default, metadata=meta)
-
-
-def _number(key: str, value: Any, kind: type) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.number):
-        raise ConfigError(key, value, f"must be a number ({kind.__name__})")
-    if kind is int and float(value) != int(value):
-        raise ConfigError(key, value, "must be an integer")
-    if not math.isfinite(float(value)):
-        raise ConfigError(key, value, "must be finite")
-    return int(value) if kind is int else float(value)
-
-
-def check_fields(params: Any, prefix: str = PREFIX) -> None:
-    """Coerce and range-check every field declared with :func:`param`, in place.
-
-    Raises:
-        ConfigError: naming ``<prefix>.<field>`` for a wrong type or an out-of-range value.
-    """
-    for f in fields(params):
-        if "kind" not in f.metadata:
-            continue
-        meta, key, value = f.metadata, f"{prefix}.{f.name}", getattr(params, f.name)
-        if meta["kind"] is list:
-            if isinstance(value, str | bytes) or not hasattr(value, "__len__"):
-                raise ConfigError(key, value, "must be a list of numbers, one per joint")
-            value = [_number(key, v, float) for v in value]
-        else:
-            value = _number(key, value, meta["kind"])
-        for v in value if isinstance(value, list) else [value]:
-            low_bad = v <= meta["lo"] if meta["lo_open"] else v < meta["lo"]
-            if low_bad or v > meta["hi"]:
-                op = ">" if meta["lo_open"] else "≥"
-                raise ConfigError(key, value, f"must be {op} {meta['lo']} and ≤ {meta['hi']}")
-        setattr(params, f.name, value)
-
-
-def gains(params: Any, m: int, prefix: str = PREFIX) -> tuple[np.ndarray, np.ndarray]:
-    """K_p = diag(params.Kp) [N·m/rad] and K_d = diag(params.Kd) [N·m·s/rad], (m, m)."""
-    for name in ("Kp", "Kd"):
-        if len(getattr(params, name)) != m:
-            raise ConfigError(f"{prefix}.{name}", getattr(params, name),
-                              f"needs {m} entries, one per joint of the arm")
-    return np.diag(np.asarray(params.Kp, float)), np.diag(np.asarray(params.Kd, float))
+__all__ = ["DynamicMPC", "DynamicMPCParams", "Prediction"]
 
 #: Smallest impact duration Δt_impact [s]: a + b·f_thr turns negative for large thresholds
 #: when b < 0, which would make Eq. 35 infeasible for any motion.

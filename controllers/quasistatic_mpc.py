@@ -38,8 +38,8 @@ import numpy as np
 
 from clutterbench.errors import ConfigError
 from controllers.base import ArmModel, Command, Controller, Observation
-from controllers.dynamic_mpc import check_fields, param
 from controllers.linear_model import contact_rows
+from controllers.params import check_fields, param
 from controllers.qp import HingeQP, solve_hinge_qp
 
 __all__ = ["QuasistaticMPC", "QuasistaticMPCParams"]

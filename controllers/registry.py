@@ -13,8 +13,9 @@ from typing import Any
 
 from clutterbench.errors import ConfigError
 from controllers.base import ArmModel, Controller
-from controllers.dynamic_mpc import PREFIX, DynamicMPC, DynamicMPCParams
+from controllers.dynamic_mpc import DynamicMPC, DynamicMPCParams
 from controllers.naive import NaiveController, NaiveParams
+from controllers.params import PREFIX
 from controllers.quasistatic_mpc import QuasistaticMPC, QuasistaticMPCParams
 
 __all__ = ["CONTROLLERS", "make_controller", "make_params"]
