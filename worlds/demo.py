@@ -11,6 +11,7 @@ import argparse
 import sys
 
 from clutterbench.errors import ClutterbenchError
+from controllers.registry import make_controller
 from worlds.clutter import make_layout
 from worlds.params import TaskParams, WorldParams
 from worlds.picture import save_trial_picture
@@ -26,8 +27,6 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--controller", default="naive", help="controller name")
     ap.add_argument("--out", default="trial.png", help="PNG to write")
     args = ap.parse_args(argv)
-
-    from controllers.registry import make_controller  # registry grows with the controllers
 
     world = WorldParams(n_objects=args.objects)
     task = TaskParams(f_threshold=args.threshold)

@@ -104,12 +104,11 @@ class Scene:
                                         physicsClientId=cid)
             p.stepSimulation(physicsClientId=cid)
             s = p.getJointStates(arm, joints, physicsClientId=cid)
-        return np.array([x[0] for x in s]), np.array([x[1] for x in s])
+        return _q_qdot(s)
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """Joint angles q (m,) [rad] and rates q̇ (m,) [rad/s]."""
-        s = p.getJointStates(self.arm_id, self.joints, physicsClientId=self.cid)
-        return np.array([x[0] for x in s]), np.array([x[1] for x in s])
+        return _q_qdot(p.getJointStates(self.arm_id, self.joints, physicsClientId=self.cid))
 
     def contact_forces(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Contact points of the last step between arm and clutter.
@@ -142,6 +141,11 @@ class Scene:
                 ls = p.getLinkState(body, 1, physicsClientId=self.cid)
                 out.append(ls[0][:2])
         return np.array(out).reshape(-1, 2)
+
+
+def _q_qdot(states: list) -> tuple[np.ndarray, np.ndarray]:
+    """q and q̇ (m,) from PyBullet's getJointStates tuples."""
+    return np.array([x[0] for x in states]), np.array([x[1] for x in states])
 
 
 def _build_arm(cid: int, arm: PlanarArm, params: WorldParams) -> int:
