@@ -20,7 +20,10 @@ The QP is *condensed*: the states are affine in u = [Δq_eq[0]; …; Δq_eq[H_u]
 drops every hinge and limit row that cannot bind inside the Δq_max box (most of them: far
 from the joint limits, and force rates that cannot reach Δf_rate in one step), which is what
 makes the solve fast. :attr:`DynamicMPC.last_prediction` keeps the predicted trajectory for
-the model-accuracy study of paper §5.
+the model-accuracy study of paper §5 (assembled only when asked for).
+
+Condensing and assembling the QP is one ``numba`` kernel, :func:`_condensed_qp`: written with
+numpy on these 3 × 15 blocks it cost ~0.2 ms per step, nearly all of it call overhead.
 """
 
 from __future__ import annotations
@@ -28,18 +31,114 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from controllers.base import ArmModel, Command, Controller, Observation
 from controllers.linear_model import LinearModel, linearise
 from controllers.params import check_fields, gains, param
 from controllers.qp import HingeQP, solve_hinge_qp
+from controllers.smallmat import matmul
 
 __all__ = ["DynamicMPC", "DynamicMPCParams", "Prediction"]
 
 #: Smallest impact duration Δt_impact [s]: a + b·f_thr turns negative for large thresholds
 #: when b < 0, which would make Eq. 35 infeasible for any motion.
 IMPACT_DT_MIN = 0.01
+
+
+@numba.njit(cache=True)
+def _condensed_qp(A_d: np.ndarray, B_tau_d: np.ndarray, K_p: np.ndarray, tau: np.ndarray,
+                  x0: np.ndarray, q_eq0: np.ndarray, M: np.ndarray, J_ee: np.ndarray,
+                  F: np.ndarray, f0: np.ndarray, dx_des: np.ndarray, q_min: np.ndarray,
+                  q_max: np.ndarray, impulse_max: float, N: int, nu: int,
+                  weights: np.ndarray) -> tuple:
+    """Unroll Eq. 30 over the horizon and assemble the hinge QP of Eqs. 26-35.
+
+    The input torque of step k is K_p q_eq[k+1] + τ with τ = τ_c0 + K_Σ q[0] and
+    q_eq[k+1] = q_eq[0] + Σ_{j ≤ min(k, H_u)} Δq_eq[j], so x[k+1] = x_free[k+1] + Γ[k] u with
+    block j of Γ[k] equal to Φ[k−j] = Σ_{l ≤ k−j} A_d^l B_q, B_q = B_tau_d K_p.
+
+    ``weights`` = [α, μ, f_thr, Δf_rate, β, ζ]. Returns x_free (N+1, 2m), Γ (N, 2m, nu·m),
+    P, c, the constraint rows A (2Nm, nu·m) with bounds lo, hi (q[k+1] limits first, then
+    2 M q̇[k+1]), the hinge rows H (3·nu·n, nu·m) with offsets b and weights w
+    ([f_i[k+1] − f_thr; f_i[k+1] − f_i[k] − Δf_rate; −(f_i[k+1] − f_i[k]) − Δf_rate], k-major
+    within each block) and J(0), the cost of u = 0 (inf when u = 0 violates a constraint).
+    """
+    alpha, mu, f_thr, df_rate, beta, zeta = (weights[0], weights[1], weights[2], weights[3],
+                                              weights[4], weights[5])
+    nx, m = B_tau_d.shape
+    n, nU = f0.size, nu * m
+    B_q = matmul(B_tau_d, K_p)
+    drive = B_tau_d @ tau + B_q @ q_eq0  # constant input of the free response
+    x_free = np.empty((N + 1, nx))
+    x_free[0] = x0
+    Phi = np.zeros((N, nx, m))
+    for k in range(N):
+        x_free[k + 1] = A_d @ x_free[k] + drive
+        Phi[k] = B_q if k == 0 else matmul(A_d, Phi[k - 1]) + B_q
+    Gam = np.zeros((N, nx, nU))
+    for k in range(N):
+        for j in range(min(k, nu - 1) + 1):
+            Gam[k, :, j * m:(j + 1) * m] = Phi[k - j]
+    q0 = x0[m:]
+
+    # Eqs. 26 + 29: α‖e_x − T u‖² + μ‖u‖² with T = J_ee Γ_q[N−1], as ½uᵀPu + cᵀu.
+    T = matmul(J_ee, Gam[N - 1, m:, :])
+    e_x = dx_des - J_ee @ (x_free[N, m:] - q0)
+    P = 2.0 * alpha * matmul(T.T, T)
+    c = -2.0 * alpha * (T.T @ e_x)
+    for i in range(nU):
+        P[i, i] += 2.0 * mu
+
+    # Eqs. 32-33 and 35 for k = 0..N−1: rows on q[k+1] and 2 M q̇[k+1].
+    A = np.empty((2 * N * m, nU))
+    lo = np.empty(2 * N * m)
+    hi = np.empty(2 * N * m)
+    M2 = 2.0 * M
+    for k in range(N):
+        A[k * m:(k + 1) * m] = Gam[k, m:, :]
+        A[(N + k) * m:(N + k + 1) * m] = matmul(M2, Gam[k, :m, :])
+        impulse = M2 @ x_free[k + 1, :m]
+        for i in range(m):
+            lo[k * m + i] = q_min[i] - x_free[k + 1, m + i]
+            hi[k * m + i] = q_max[i] - x_free[k + 1, m + i]
+            lo[(N + k) * m + i] = -impulse_max - impulse[i]
+            hi[(N + k) * m + i] = impulse_max - impulse[i]
+
+    # Eq. 27: β max(f_i[k+1] − f_thr, 0); Eq. 28: ζ max(±(f_i[k+1] − f_i[k]) − Δf_rate, 0)
+    # (with Δf_rate ≥ 0 the two signs never both bite, so |·| splits exactly), k = 0..H_u.
+    nh = nu * n
+    H = np.empty((3 * nh, nU))
+    b = np.empty(3 * nh)
+    w = np.empty(3 * nh)
+    for k in range(nu):
+        fG = matmul(F, Gam[k, m:, :])  # f_i[k+1] − f_i per unit u, (n, nU)
+        f_rel = F @ (x_free[k + 1, m:] - q0)         # free response of f_i[k+1] − f_i
+        for i in range(n):
+            r = k * n + i
+            H[r] = fG[i]
+            b[r] = f_rel[i] + f0[i] - f_thr
+            w[r] = beta
+            if k == 0:
+                H[nh + r] = fG[i]
+                b[nh + r] = f_rel[i]
+            else:
+                H[nh + r] = fG[i] - H[r - n]
+                b[nh + r] = f_rel[i] - (b[r - n] - f0[i] + f_thr)
+            H[2 * nh + r] = -H[nh + r]
+            b[2 * nh + r] = -b[nh + r] - df_rate
+            b[nh + r] -= df_rate
+            w[nh + r] = zeta
+            w[2 * nh + r] = zeta
+
+    J0 = np.inf
+    if np.all(lo <= 0.0) and np.all(hi >= 0.0):
+        J0 = alpha * (e_x @ e_x)
+        for r in range(3 * nh):
+            if b[r] > 0.0:
+                J0 += w[r] * b[r]
+    return x_free, Gam, P, c, A, lo, hi, H, b, w, J0
 
 
 @dataclass
@@ -140,46 +239,39 @@ class DynamicMPC(Controller):
         self.impulse_max = p.d_impact * self.f_threshold * self.impact_dt
         self.N = p.H_u + p.H_y + 1
         self.nu = p.H_u + 1
-        N, nu = self.N, self.nu
-        # Γ[k] block j is Φ[k−j] for j ≤ min(k, H_u): index arrays for one fancy gather.
-        k, j = np.meshgrid(np.arange(N), np.arange(nu), indexing="ij")
-        self._phi_idx = np.clip(k - j, 0, None)
-        self._phi_mask = (j <= k)[:, :, None, None]
-        m = arm.m
+        N, nu, m = self.N, self.nu, arm.m
         self._col_step = np.arange(nu * m) // m  # horizon step of each entry of u
         self._mask_A = self._col_step[None, :] <= np.tile(np.repeat(np.arange(N), m), 2)[:, None]
         self._mask_H: dict[int, np.ndarray] = {}
-        self._hinge: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-        L = self.impulse_max
-        self._lo = np.concatenate([np.tile(arm.q_min, N), np.full(N * m, -L)])
-        self._hi = np.concatenate([np.tile(arm.q_max, N), np.full(N * m, L)])
-        self._mu_I = 2.0 * p.mu * np.eye(nu * m)
+        self._q_min = np.ascontiguousarray(arm.q_min, dtype=float)
+        self._q_max = np.ascontiguousarray(arm.q_max, dtype=float)
+        self._weights = np.array([p.alpha, p.mu, self.f_threshold, p.df_rate, p.beta, p.zeta])
         self._u_max = np.full(nu * m, p.dq_max)
-        self.last_prediction: Prediction | None = None
+        self._last: tuple | None = None
+        self._prediction: Prediction | None = None
         self.n_failures = 0
 
     def reset(self) -> None:
-        self.last_prediction = None
+        self._last = self._prediction = None
         self.n_failures = 0
 
-    # ------------------------------------------------------------------ condensing
-    def _condense(self, lm: LinearModel, q_eq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Free response x_free[0..N] (N+1, 2m) and Γ (N, 2m, nu·m) with
-        x[k+1] = x_free[k+1] + Γ[k] u: Eq. 30 unrolled with inputs
-        q_eq[k+1] = q_eq[0] + Σ_{j≤k} Δq_eq[j]."""
-        m, N = lm.m, self.N
-        B_q = lm.B_d[:, :m]
-        # Y_k = [x_free[k], Φ_{k−1}] obeys Y_{k+1} = A_d Y_k + [w, B_q], Y_0 = [x0, 0], where
-        # Φ_i = Σ_{l≤i} A_d^l B_q is the response to a unit step of q_eq held from step 0.
-        drive = np.empty((2 * m, 1 + m))
-        drive[:, 0] = B_q @ q_eq + lm.drift()
-        drive[:, 1:] = B_q
-        Y = np.empty((N + 1, 2 * m, 1 + m))
-        Y[0, :, 0], Y[0, :, 1:] = lm.x0, 0.0
-        for k in range(N):
-            Y[k + 1] = lm.A_d @ Y[k] + drive
-        Gam = Y[1:, :, 1:][self._phi_idx] * self._phi_mask  # (N, nu, 2m, m)
-        return Y[:, :, 0], Gam.transpose(0, 2, 1, 3).reshape(N, 2 * m, self.nu * m)
+    @property
+    def last_prediction(self) -> Prediction | None:
+        """The predicted trajectory of the last step, None when it failed or none was made.
+
+        Built on first access: the trial loop never asks for it, the §5 study always does.
+        """
+        if self._prediction is None and self._last is not None:
+            lm, x_free, Gam, u, q_eq0 = self._last
+            m, N, nu = self.arm.m, self.N, self.nu
+            x = x_free[1:] + Gam @ u
+            dq = np.zeros((N, m))
+            dq[:nu] = u.reshape(nu, m)
+            self._prediction = Prediction(
+                q=x[:, m:], qdot=x[:, :m], dq_eq=dq, q_eq=q_eq0 + np.cumsum(dq, axis=0),
+                forces=lm.predicted_forces(x[:, m:]), model=lm,
+            )
+        return self._prediction
 
     # ------------------------------------------------------------------ step
     def build(self, obs: Observation) -> tuple[HingeQP, LinearModel, np.ndarray, np.ndarray]:
@@ -188,52 +280,22 @@ class DynamicMPC(Controller):
         Returns the problem, the linear model, the free response x_free (N+1, 2m) and
         Γ (N, 2m, nu·m) so that the predicted states are x[k+1] = x_free[k+1] + Γ[k] u.
         """
-        p, arm = self.params, self.arm
-        m, N, nu = arm.m, self.N, self.nu
+        p = self.params
         q0 = np.asarray(obs.q, dtype=float)
-        lm = linearise(arm, q0, obs.qdot, obs.contacts, self.K_p, self.K_d, p.k_c, p.dt_d,
-                       x_ee=obs.x_ee)
-        n, nU = lm.forces.size, nu * m
-        x_free, Gam = self._condense(lm, np.asarray(obs.q_eq, dtype=float))
-        qd_f, q_f = x_free[:, :m], x_free[:, m:]
-        G_v, G_q = Gam[:, :m], Gam[:, m:]  # (N, m, nU)
-        F = lm.f_rows  # (n, m) [N/rad]
-
-        # Eqs. 26 + 29: α‖e_x − T u‖² + μ‖u‖² with T = J_ee Γ_q[N−1], as ½uᵀPu + cᵀu.
-        T = lm.J_ee @ G_q[-1]
-        e_x = self.waypoint(obs.x_ee, obs.goal, p.waypoint) - lm.J_ee @ (q_f[-1] - q0)
-        P = 2.0 * p.alpha * (T.T @ T) + self._mu_I
-        c = -2.0 * p.alpha * (T.T @ e_x)
-
-        # Eqs. 32-33 and 35 for k = 0..N−1: rows on q[k+1] and 2 M q̇[k+1].
-        A = np.concatenate([G_q.reshape(N * m, nU), (2.0 * lm.M @ G_v).reshape(N * m, nU)])
-        free = np.concatenate([q_f[1:].ravel(), (2.0 * qd_f[1:] @ lm.M.T).ravel()])
-        lo, hi = self._lo - free, self._hi - free
-
-        # Eq. 27: β max(f_i[k+1] − f_thr, 0); Eq. 28: ζ max(±(f_i[k+1] − f_i[k]) − Δf_rate, 0)
-        # (with Δf_rate ≥ 0 the two signs never both bite, so |·| splits exactly), k = 0..H_u.
-        fG = F @ G_q[:nu]  # force change f_i[k+1] − f_i per unit u, (nu, n, nU)
-        dfG = fG.copy()
-        dfG[1:] -= fG[:-1]  # f_i[k+1] − f_i[k]
-        f_rel = (q_f[1 : nu + 1] - q0) @ F.T  # free response of f_i[k+1] − f_i, (nu, n)
-        df_free = f_rel.copy()
-        df_free[1:] -= f_rel[:-1]
-        dfG = dfG.reshape(nu * n, nU)
-        H = np.concatenate([fG.reshape(nu * n, nU), dfG, -dfG])
-        df_free = df_free.ravel()
-        b = np.concatenate([(f_rel + lm.forces).ravel(), df_free, -df_free])
-        b -= self._hinge_const(n)[0]
-        w = self._hinge_const(n)[1]
-
+        lm = linearise(self.arm, q0, obs.qdot, obs.contacts, self.K_p, self.K_d, p.k_c,
+                       p.dt_d, x_ee=obs.x_ee)
+        tau = lm.tau_c0 + lm.K_sum @ q0
+        dx_des = self.waypoint(obs.x_ee, obs.goal, p.waypoint)
+        x_free, Gam, P, c, A, lo, hi, H, b, w, J0 = _condensed_qp(
+            lm.A_d, lm.B_tau_d, lm.K_p, tau, lm.x0, np.ascontiguousarray(obs.q_eq, dtype=float),
+            lm.M, lm.J_ee, lm.f_rows, lm.forces, dx_des, self._q_min, self._q_max,
+            self.impulse_max, self.N, self.nu, self._weights)
         # Every term of Eqs. 26-29 is ≥ 0 and μ‖u‖² is one of them, so when u = 0 is feasible
-        # the minimiser has μ‖u*‖² ≤ J(u*) ≤ J(0): a radius that tightens the presolve.
-        radius = np.inf
-        if lo.max() <= 0.0 <= hi.min():
-            J0 = p.alpha * (e_x @ e_x) + w @ np.maximum(b, 0.0)
-            # (floored: a box of nearly zero width would only slow the interior point down)
-            radius = max(np.sqrt(J0 / p.mu) * (1.0 + 1e-9), 1e-6)
+        # the minimiser has μ‖u*‖² ≤ J(u*) ≤ J(0): a radius that tightens the presolve
+        # (floored: a box of nearly zero width would only slow the interior point down).
+        radius = max(np.sqrt(J0 / p.mu) * (1.0 + 1e-9), 1e-6)
         qp = HingeQP(P=P, c=c, A=A, lo=lo, hi=hi, H=H, b=b, w=w, u_max=self._u_max,
-                     radius=radius, mask_A=self._mask_A, mask_H=self._causal(n))
+                     radius=radius, mask_A=self._mask_A, mask_H=self._causal(lm.forces.size))
         return qp, lm, x_free, Gam
 
     def _causal(self, n: int) -> np.ndarray:
@@ -244,33 +306,17 @@ class DynamicMPC(Controller):
             self._mask_H[n] = self._col_step[None, :] <= step[:, None]
         return self._mask_H[n]
 
-    def _hinge_const(self, n: int) -> tuple[np.ndarray, np.ndarray]:
-        """Per-hinge constants for n contacts (cached): the offsets [f_thr; Δf_rate; Δf_rate]
-        [N] subtracted in b, and the weights [β; ζ; ζ]."""
-        if n not in self._hinge:
-            k = self.nu * n
-            p = self.params
-            self._hinge[n] = (np.repeat([self.f_threshold, p.df_rate, p.df_rate], k),
-                              np.repeat([p.beta, p.zeta, p.zeta], k))
-        return self._hinge[n]
-
     def step(self, obs: Observation) -> Command:
         t0 = time.perf_counter()
-        m, N, nu = self.arm.m, self.N, self.nu
         qp, lm, x_free, Gam = self.build(obs)
         sol = solve_hinge_qp(qp)
         build_time = time.perf_counter() - t0 - sol.solve_time
+        self._prediction = None
         if not sol.solved:
             self.n_failures += 1
-            self.last_prediction = None
-            return Command(dq_eq=np.zeros(m), build_time=build_time,
+            self._last = None
+            return Command(dq_eq=np.zeros(self.arm.m), build_time=build_time,
                            solve_time=sol.solve_time, solved=False, status=sol.status)
-        x = x_free[1:] + Gam @ sol.u
-        dq = np.zeros((N, m))
-        dq[:nu] = sol.u.reshape(nu, m)
-        self.last_prediction = Prediction(
-            q=x[:, m:], qdot=x[:, :m], dq_eq=dq,
-            q_eq=np.asarray(obs.q_eq, dtype=float) + np.cumsum(dq, axis=0),
-            forces=lm.predicted_forces(x[:, m:]), model=lm,
-        )
-        return Command(dq_eq=dq[0].copy(), build_time=build_time, solve_time=sol.solve_time)
+        self._last = (lm, x_free, Gam, sol.u, np.asarray(obs.q_eq, dtype=float))
+        return Command(dq_eq=sol.u[: self.arm.m].copy(), build_time=build_time,
+                       solve_time=sol.solve_time)

@@ -22,18 +22,25 @@ arm is ``-f_i n̂ᵢ``, so pushing the arm along n̂ᵢ raises the normal force 
 ``k_c n̂ᵢᵀ J_ci Δq`` (Eq. 9 with the sign flipped to a magnitude).
 
 Zero-order-hold discretisation over Δt_d (Eqs. 18-19) uses one matrix exponential of the
-augmented matrix, exp([[A, B], [0, 0]] Δt_d) = [[A_d, B_d], [0, I]] (Van Loan's trick), which
-scipy evaluates with a Padé approximation as the paper did.
+augmented matrix, exp([[A, B], [0, 0]] Δt_d) = [[A_d, B_d], [0, I]] (Van Loan's trick),
+evaluated with a Padé approximation as the paper did (:func:`controllers.smallmat.expm`,
+scipy's algorithm). Every input enters through one joint torque, ``B w = [M⁻¹; 0] τ`` with
+τ = K_p q_eq + τ_c0 + K_Σ q[0], so the exponential is taken of the (3m)² matrix
+[[A, [M⁻¹; 0]], [0, 0]] and B_d follows by one product.
+
+The per-tick arithmetic on these 3×3 blocks is a ``numba`` kernel: numpy's and scipy's
+~1 µs overhead per call, not the flops, was what it cost (~0.1 ms per step).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
-from scipy.linalg import expm
 
 from controllers.base import ArmModel, Contacts
+from controllers.smallmat import expm
 
 __all__ = ["LinearModel", "contact_rows", "continuous_model", "discretise", "linearise"]
 
@@ -45,6 +52,43 @@ def contact_rows(J_c: np.ndarray, normals: np.ndarray, k_c: float) -> np.ndarray
     [N] (Eqs. 6, 9). ``J_c`` has shape (n, 2, m), ``normals`` (n, 2).
     """
     return k_c * np.einsum("na,nam->nm", normals, J_c)
+
+
+@numba.njit(cache=True)
+def _contact_model(M: np.ndarray, C: np.ndarray, K_p: np.ndarray, K_d: np.ndarray,
+                   J_c: np.ndarray, normals: np.ndarray, forces: np.ndarray,
+                   k_c: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                        np.ndarray]:
+    """A (2m, 2m), B_τ = [M⁻¹; 0] (2m, m), τ_c0 (m,), K_Σ (m, m) and n̂ᵢᵀJ_ci (n, m)."""
+    m, n = M.shape[0], forces.size
+    Jn = np.zeros((n, m))  # n̂ᵢᵀ J_ci [m/rad]
+    for i in range(n):
+        for j in range(m):
+            Jn[i, j] = normals[i, 0] * J_c[i, 0, j] + normals[i, 1] * J_c[i, 1, j]
+    K_sum = np.zeros((m, m))  # Σ J_ciᵀ (k_c n̂ᵢ n̂ᵢᵀ) J_ci
+    tau_c0 = np.zeros(m)      # Σ J_ciᵀ (−f_i n̂ᵢ)
+    for i in range(n):
+        for j in range(m):
+            tau_c0[j] -= Jn[i, j] * forces[i]
+            for k in range(m):
+                K_sum[j, k] += k_c * Jn[i, j] * Jn[i, k]
+    # One solve gives M⁻¹ times every block: [K_d + C | K_p + K_Σ | I].
+    rhs = np.zeros((m, 3 * m))
+    for j in range(m):
+        for k in range(m):
+            rhs[j, k] = K_d[j, k] + C[j, k]
+            rhs[j, m + k] = K_p[j, k] + K_sum[j, k]
+        rhs[j, 2 * m + j] = 1.0
+    X = np.linalg.solve(M, rhs)
+    A = np.zeros((2 * m, 2 * m))
+    B_tau = np.zeros((2 * m, m))
+    for j in range(m):
+        for k in range(m):
+            A[j, k] = -X[j, k]
+            A[j, m + k] = -X[j, m + k]
+            B_tau[j, k] = X[j, 2 * m + k]
+        A[m + j, j] = 1.0
+    return A, B_tau, tau_c0, K_sum, Jn
 
 
 def continuous_model(
@@ -72,34 +116,51 @@ def continuous_model(
     Returns:
         A (2m, 2m), B (2m, 3m), τ_c0 (m,) [N·m] and K_Σ = Σ J_ciᵀ K_ci J_ci (m, m) [N·m/rad].
     """
+    A, B_tau, tau_c0, K_sum, _ = _contact_model(*_model_args(M, C, K_p, K_d, J_c, normals,
+                                                             forces, k_c))
+    return A, B_tau @ _torque_map(K_p, K_sum), tau_c0, K_sum
+
+
+def _model_args(M: np.ndarray, C: np.ndarray, K_p: np.ndarray, K_d: np.ndarray,
+                J_c: np.ndarray, normals: np.ndarray, forces: np.ndarray,
+                k_c: float) -> tuple:
     m = M.shape[0]
-    Jn = np.einsum("na,nam->nm", normals, J_c)  # n̂ᵢᵀ J_ci, (n, m) [m/rad]
-    K_sum = k_c * Jn.T @ Jn  # Σ J_ciᵀ (k_c n̂ᵢ n̂ᵢᵀ) J_ci
-    tau_c0 = -Jn.T @ forces  # Σ J_ciᵀ (-f_i n̂ᵢ)
-    # One solve gives M⁻¹ times every block: [K_d + C, K_p + K_Σ | K_p, I, K_Σ].
-    rhs = np.empty((m, 5 * m))
-    rhs[:, :m], rhs[:, m : 2 * m] = K_d + C, K_p + K_sum
-    rhs[:, 2 * m : 3 * m], rhs[:, 3 * m : 4 * m], rhs[:, 4 * m :] = K_p, np.eye(m), K_sum
-    MiR = np.linalg.solve(M, rhs)
-    A = np.zeros((2 * m, 2 * m))
-    A[:m] = -MiR[:, : 2 * m]
-    A[m:, :m] = np.eye(m)
-    B = np.zeros((2 * m, 3 * m))
-    B[:m] = MiR[:, 2 * m :]
-    return A, B, tau_c0, K_sum
+    return (np.asarray(M, dtype=float), np.asarray(C, dtype=float),
+            np.asarray(K_p, dtype=float), np.asarray(K_d, dtype=float),
+            np.asarray(J_c, dtype=float).reshape(-1, 2, m),
+            np.asarray(normals, dtype=float).reshape(-1, 2),
+            np.asarray(forces, dtype=float).reshape(-1), float(k_c))
 
 
+def _torque_map(K_p: np.ndarray, K_sum: np.ndarray) -> np.ndarray:
+    """[K_p, I, K_Σ] (m, 3m): the joint torque τ = K_p q_eq + τ_c0 + K_Σ q[0] of an input
+    w = [q_eq; τ_c0; q[0]]."""
+    return np.hstack([K_p, np.eye(K_p.shape[0]), K_sum])
+
+
+@numba.njit(cache=True)
 def discretise(A: np.ndarray, B: np.ndarray, dt_d: float) -> tuple[np.ndarray, np.ndarray]:
     """Zero-order-hold A_d = e^{AΔt_d}, B_d = (∫₀^{Δt_d} e^{Aλ} dλ) B (Eqs. 18-19).
 
-    One expm of the augmented (2m+3m)² matrix; ``dt_d`` in [s].
+    One expm of the augmented (n_x + n_w)² matrix; ``dt_d`` in [s].
     """
     nx, nw = B.shape
     aug = np.zeros((nx + nw, nx + nw))
     aug[:nx, :nx] = A * dt_d
     aug[:nx, nx:] = B * dt_d
     E = expm(aug)
-    return E[:nx, :nx], E[:nx, nx:]
+    return np.ascontiguousarray(E[:nx, :nx]), np.ascontiguousarray(E[:nx, nx:])
+
+
+@numba.njit(cache=True)
+def _discrete_model(M: np.ndarray, C: np.ndarray, K_p: np.ndarray, K_d: np.ndarray,
+                    J_c: np.ndarray, normals: np.ndarray, forces: np.ndarray, k_c: float,
+                    dt_d: float) -> tuple:
+    """:func:`_contact_model` followed by :func:`discretise` of (A, B_τ): returns A, B_τ,
+    τ_c0, K_Σ, n̂ᵢᵀJ_ci, A_d and B_τ,d."""
+    A, B_tau, tau_c0, K_sum, Jn = _contact_model(M, C, K_p, K_d, J_c, normals, forces, k_c)
+    A_d, B_tau_d = discretise(A, B_tau, dt_d)
+    return A, B_tau, tau_c0, K_sum, Jn, A_d, B_tau_d
 
 
 @dataclass(frozen=True)
@@ -108,10 +169,13 @@ class LinearModel:
 
     Attributes:
         A_d: state transition, (2m, 2m); state x = [q̇ [rad/s]; q [rad]].
-        B_d: input matrix, (2m, 3m); input w = [q_eq [rad]; τ_c0 [N·m]; q[0] [rad]].
+        B_tau_d: response to a joint torque τ held over the step,
+            (∫₀^{Δt_d} e^{Aλ} dλ)[M⁻¹; 0], (2m, m); Eq. 19's B_d is B_tau_d [K_p, I, K_Σ].
         A: continuous A of Eq. 11, (2m, 2m).
-        B: continuous B of Eq. 14, (2m, 3m).
+        B_tau: continuous torque input [M⁻¹; 0], (2m, m); Eq. 14's B is B_tau [K_p, I, K_Σ].
         M: frozen mass matrix, (m, m) [kg·m²].
+        K_p: joint stiffness, (m, m) [N·m/rad].
+        K_sum: contact stiffness in joint space K_Σ = Σ J_ciᵀ K_ci J_ci, (m, m) [N·m/rad].
         J_ee: frozen end-effector Jacobian, (2, m) [m/rad].
         f_rows: contact force sensitivities k_c n̂ᵢᵀ J_ci, (n, m) [N/rad].
         forces: measured normal forces f_i, (n,) [N].
@@ -121,10 +185,12 @@ class LinearModel:
     """
 
     A_d: np.ndarray
-    B_d: np.ndarray
+    B_tau_d: np.ndarray
     A: np.ndarray
-    B: np.ndarray
+    B_tau: np.ndarray
     M: np.ndarray
+    K_p: np.ndarray
+    K_sum: np.ndarray
     J_ee: np.ndarray
     f_rows: np.ndarray
     forces: np.ndarray
@@ -136,10 +202,19 @@ class LinearModel:
     def m(self) -> int:
         return int(self.M.shape[0])
 
+    @property
+    def B(self) -> np.ndarray:
+        """Continuous input matrix of Eq. 14 for w = [q_eq; τ_c0; q[0]], (2m, 3m)."""
+        return self.B_tau @ _torque_map(self.K_p, self.K_sum)
+
+    @property
+    def B_d(self) -> np.ndarray:
+        """Discrete input matrix of Eq. 19 for w = [q_eq; τ_c0; q[0]], (2m, 3m)."""
+        return self.B_tau_d @ _torque_map(self.K_p, self.K_sum)
+
     def drift(self) -> np.ndarray:
         """Constant part of the input response, B_d[:, m:] [τ_c0; q[0]], shape (2m,)."""
-        m = self.m
-        return self.B_d[:, m:] @ np.concatenate([self.tau_c0, self.x0[m:]])
+        return self.B_tau_d @ (self.tau_c0 + self.K_sum @ self.x0[self.m :])
 
     def simulate(self, q_eq: np.ndarray) -> np.ndarray:
         """Predicted states x[1..H] for held inputs q_eq[k] (Eq. 20).
@@ -151,10 +226,9 @@ class LinearModel:
         Returns:
             states [q̇[k+1]; q[k+1]], shape (H, 2m).
         """
-        m = self.m
-        B_q = self.B_d[:, :m]
+        B_q = self.B_tau_d @ self.K_p
         e = self.drift()
-        out = np.empty((len(q_eq), 2 * m))
+        out = np.empty((len(q_eq), 2 * self.m))
         x = self.x0
         for k, u in enumerate(np.asarray(q_eq, dtype=float)):
             x = self.A_d @ x + B_q @ u + e
@@ -187,7 +261,7 @@ def linearise(
         k_c: contact stiffness of the model springs [N/m].
         dt_d: discretisation step Δt_d [s].
         x_ee: end-effector position fk(q) when the caller knows it, (2,) [m]; J_ee then comes
-            from the same (vectorised) ``point_jacobians`` call as the contact Jacobians.
+            from the same ``point_jacobians`` call as the contact Jacobians.
     """
     q = np.asarray(q, dtype=float)
     qdot = np.asarray(qdot, dtype=float)
@@ -198,22 +272,16 @@ def linearise(
         J_ee = arm.jacobian_ee(q)
     else:
         # The end effector is a point on the last link: one call serves it and the contacts.
-        links = np.append(np.asarray(contacts.link, dtype=int), arm.m - 1)
-        points = np.vstack([np.reshape(contacts.point, (n, 2)), np.reshape(x_ee, (1, 2))])
+        links = np.empty(n + 1, dtype=np.int64)
+        links[:n], links[n] = contacts.link, arm.m - 1
+        points = np.empty((n + 1, 2))
+        points[:n], points[n] = contacts.point, x_ee
         J_all = arm.point_jacobians(q, links, points)
         J_c, J_ee = J_all[:n], J_all[n]
-    A, B, tau_c0, _ = continuous_model(M, C, K_p, K_d, J_c, contacts.normal, contacts.force, k_c)
-    A_d, B_d = discretise(A, B, dt_d)
-    return LinearModel(
-        A_d=A_d,
-        B_d=B_d,
-        A=A,
-        B=B,
-        M=M,
-        J_ee=J_ee,
-        f_rows=contact_rows(J_c, contacts.normal, k_c),
-        forces=np.asarray(contacts.force, dtype=float),
-        tau_c0=tau_c0,
-        x0=np.concatenate([qdot, q]),
-        dt_d=float(dt_d),
-    )
+    forces = np.asarray(contacts.force, dtype=float)
+    K_p = np.asarray(K_p, dtype=float)
+    A, B_tau, tau_c0, K_sum, Jn, A_d, B_tau_d = _discrete_model(
+        *_model_args(M, C, K_p, K_d, J_c, contacts.normal, forces, k_c), float(dt_d))
+    return LinearModel(A_d=A_d, B_tau_d=B_tau_d, A=A, B_tau=B_tau, M=M, K_p=K_p, K_sum=K_sum,
+                       J_ee=J_ee, f_rows=k_c * Jn, forces=forces, tau_c0=tau_c0,
+                       x0=np.concatenate([qdot, q]), dt_d=float(dt_d))

@@ -37,6 +37,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 import piqp
 import scipy.sparse as sp
@@ -116,6 +117,58 @@ def _csc(M: np.ndarray, mask: np.ndarray, size: int | None = None) -> sp.csc_mat
     return sp.csc_matrix((M[rows, cols], rows, indptr), shape=shape)
 
 
+@numba.njit(cache=True)
+def _presolve(c: np.ndarray, A: np.ndarray, lo: np.ndarray, hi: np.ndarray, H: np.ndarray,
+              b: np.ndarray, w: np.ndarray, u_box: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rows of A that the box |u| ≤ u_box does not satisfy by itself, hinges that can change
+    sign inside it, and c with the hinges that are linear there folded in (module docstring).
+    """
+    n_u = u_box.size
+    ia = np.empty(lo.size, dtype=np.int64)
+    n_a = 0
+    for r in range(lo.size):
+        rho = 0.0  # max of |A_r u| over the box
+        for i in range(n_u):
+            rho += abs(A[r, i]) * u_box[i]
+        if rho > hi[r] or rho > -lo[r]:
+            ia[n_a] = r
+            n_a += 1
+    ih = np.empty(b.size, dtype=np.int64)
+    n_h = 0
+    c_u = c.copy()
+    for r in range(b.size):
+        rho = 0.0
+        for i in range(n_u):
+            rho += abs(H[r, i]) * u_box[i]
+        if b[r] >= rho:
+            for i in range(n_u):
+                c_u[i] += w[r] * H[r, i]
+        elif b[r] > -rho:
+            ih[n_h] = r
+            n_h += 1
+    return ia[:n_a], ih[:n_h], c_u
+
+
+@numba.njit(cache=True)
+def _slack_form(A: np.ndarray, lo: np.ndarray, hi: np.ndarray, H: np.ndarray, b: np.ndarray,
+                ia: np.ndarray, ih: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """G (n_a + n_s, n_u + n_s) and its bounds h_l, h_u: the kept rows of A, then one row
+    H_j u − s_j ≤ −b_j per kept hinge."""
+    n_u, n_a, n_s = A.shape[1], ia.size, ih.size
+    G = np.zeros((n_a + n_s, n_u + n_s))
+    h_l = np.empty(n_a + n_s)
+    h_u = np.empty(n_a + n_s)
+    for r in range(n_a):
+        G[r, :n_u] = A[ia[r]]
+        h_l[r], h_u[r] = lo[ia[r]], hi[ia[r]]
+    for r in range(n_s):
+        G[n_a + r, :n_u] = H[ih[r]]
+        G[n_a + r, n_u + r] = -1.0
+        h_l[n_a + r], h_u[n_a + r] = -np.inf, -b[ih[r]]
+    return G, h_l, h_u
+
+
 def _settings(solver: piqp.SparseSolver | piqp.DenseSolver) -> None:
     # 1e-7 is far below anything that matters for q_eq and costs fewer iterations than
     # piqp's defaults; the iteration cap bounds the worst-case step time.
@@ -133,25 +186,14 @@ def solve_hinge_qp(qp: HingeQP, presolve: bool = True) -> QPSolution:
     sparse one above. The presolve needs a finite box; without one it is skipped.
     """
     n_u = qp.c.size
-    c_u, u_box = qp.c, np.minimum(qp.u_max, qp.radius)
+    u_box = np.minimum(qp.u_max, qp.radius)
     if presolve and np.all(np.isfinite(u_box)):
-        rho_A = np.abs(qp.A) @ u_box
-        ia = np.flatnonzero((rho_A > qp.hi) | (rho_A > -qp.lo))
-        rho_H = np.abs(qp.H) @ u_box
-        linear = qp.b >= rho_H
-        ih = np.flatnonzero((qp.b > -rho_H) & ~linear)
-        if linear.any():
-            c_u = c_u + qp.w[linear] @ qp.H[linear]
+        ia, ih, c_u = _presolve(qp.c, qp.A, qp.lo, qp.hi, qp.H, qp.b, qp.w, u_box)
     else:
-        ia, ih = np.arange(qp.lo.size), np.arange(qp.b.size)
+        ia, ih, c_u = np.arange(qp.lo.size), np.arange(qp.b.size), qp.c
+    G, h_l, h_u = _slack_form(qp.A, qp.lo, qp.hi, qp.H, qp.b, ia, ih)
     n_a, n_s = ia.size, ih.size
     n_x, n_r = n_u + n_s, n_a + n_s
-    G = np.zeros((n_r, n_x))
-    G[:n_a, :n_u] = qp.A[ia]
-    G[n_a:, :n_u] = qp.H[ih]
-    G.reshape(-1)[n_a * n_x + n_u :: n_x + 1] = -1.0  # −s_j in hinge row j
-    h_l = np.concatenate([qp.lo[ia], np.full(n_s, -np.inf)])
-    h_u = np.concatenate([qp.hi[ia], -qp.b[ih]])
     x_l = np.concatenate([-u_box, np.zeros(n_s)])
     x_u = np.concatenate([u_box, np.full(n_s, np.inf)])
     c = np.concatenate([c_u, qp.w[ih]])

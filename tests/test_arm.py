@@ -98,6 +98,9 @@ def test_mass_matrix_derivative_and_skew_symmetry(arm):
             e[k] = h
             fd = (arm.mass_matrix(q + e) - arm.mass_matrix(q - e)) / (2 * h)
             np.testing.assert_allclose(dM[k], fd, atol=1e-8)
+        # C = Σ m J_vᵀ J̇_v (the fast kernel) is the Christoffel form, built from ∂M/∂q.
+        np.testing.assert_allclose(arm.coriolis(q, qd), arm.christoffel_coriolis(q, qd),
+                                   atol=1e-12)
         Mdot = np.einsum("kij,k->ij", dM, qd)
         S = Mdot - 2 * arm.coriolis(q, qd)
         np.testing.assert_allclose(S, -S.T, atol=1e-12)  # passivity property

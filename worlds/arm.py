@@ -15,17 +15,81 @@ Notation (paper, list of symbols and Eqs. 2-3):
 
 This module is deliberately free of PyBullet so that controllers can use the same model
 (through :class:`controllers.base.ArmModel`) and tests can compare it with PyBullet's.
+
+The quantities a controller asks for at every 100 Hz tick (M, C, point Jacobians) are
+computed by small ``numba`` kernels: on arrays of three joints numpy spends ~1 µs of call
+overhead per operation, which made the arm model alone cost ~60 µs per controller step; the
+kernels take ~2 µs. Set ``NUMBA_DISABLE_JIT=1`` to run them as plain Python.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
 from clutterbench.errors import ConfigError
 
 __all__ = ["PlanarArm", "paper_arm"]
+
+
+@numba.njit(cache=True)
+def _mass_and_coriolis_kernel(lengths: np.ndarray, com: np.ndarray, masses: np.ndarray,
+                              M_rot: np.ndarray, base_angle: float, q: np.ndarray,
+                              qdot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """M(q) and C(q, q̇) of a planar arm, positions as complex numbers x + iy.
+
+    With D_lj = c_l − p_j (CoM of link l relative to joint j ≤ l) the CoM Jacobian column is
+    ẑ × D_lj = i D_lj, so M_jk = Σ_l m_l Re(conj(D_lj) D_lk) + (Σ I_l J_ωᵀJ_ω)_jk and
+    C_jk = Σ_l m_l Re(conj(D_lj) Ḋ_lk), i.e. C = Σ_l m_l J_vlᵀ J̇_vl. For a serial arm whose
+    angular Jacobians are constant (planar joints) this is exactly the Christoffel form: with
+    ∂_k J_j = ∂_j J_k the symbols ½(∂_k M_ij + ∂_j M_ik − ∂_i M_jk) reduce to
+    Σ_l m_l J_i · ∂_k J_j.
+    """
+    m = q.size
+    p = np.zeros(m + 1, dtype=np.complex128)  # joint positions, end effector last
+    v = np.zeros(m + 1, dtype=np.complex128)  # their velocities
+    c = np.empty(m, dtype=np.complex128)      # link CoMs
+    cdot = np.empty(m, dtype=np.complex128)   # their velocities
+    theta, omega = base_angle, 0.0
+    for l in range(m):
+        theta += q[l]
+        omega += qdot[l]
+        e = np.exp(1j * theta)
+        c[l] = p[l] + com[l] * e
+        cdot[l] = v[l] + 1j * omega * com[l] * e
+        p[l + 1] = p[l] + lengths[l] * e
+        v[l + 1] = v[l] + 1j * omega * lengths[l] * e
+    M = M_rot.copy()
+    C = np.zeros((m, m))
+    for l in range(m):
+        for j in range(l + 1):
+            d_j = np.conj(c[l] - p[j]) * masses[l]
+            for k in range(l + 1):
+                M[j, k] += (d_j * (c[l] - p[k])).real
+                C[j, k] += (d_j * (cdot[l] - v[k])).real
+    return M, C
+
+
+@numba.njit(cache=True)
+def _point_jacobians_kernel(lengths: np.ndarray, base_angle: float, q: np.ndarray,
+                            links: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Jacobians (n, 2, m) of world points fixed on the given links: column j ≤ link is
+    ẑ × (x − p_j), the rest zero."""
+    m, n = q.size, links.size
+    px, py = np.zeros(m), np.zeros(m)  # joint positions p_0..p_{m-1}
+    theta = base_angle
+    for j in range(m - 1):
+        theta += q[j]
+        px[j + 1] = px[j] + lengths[j] * np.cos(theta)
+        py[j + 1] = py[j] + lengths[j] * np.sin(theta)
+    J = np.zeros((n, 2, m))
+    for i in range(n):
+        for j in range(links[i] + 1):
+            J[i, 0, j] = py[j] - points[i, 1]
+            J[i, 1, j] = points[i, 0] - px[j]
+    return J
 
 
 def _perp(v: np.ndarray) -> np.ndarray:
@@ -151,11 +215,11 @@ class PlanarArm:
     ) -> np.ndarray:
         """Stacked contact Jacobians of n points, shape (n, 2, m); vectorised
         :meth:`point_jacobian`. ``links`` has shape (n,), ``points`` (n, 2)."""
-        p = self.joint_positions(q)[:-1]  # (m, 2)
-        d = np.asarray(points, dtype=float)[:, None, :] - p[None, :, :]  # (n, m, 2)
-        J = _perp(d).transpose(0, 2, 1)  # (n, 2, m)
-        mask = np.arange(self.m)[None, :] <= np.asarray(links)[:, None]  # (n, m)
-        return J * mask[:, None, :]
+        return _point_jacobians_kernel(
+            self.link_lengths, self.base_angle, np.asarray(q, dtype=float),
+            np.asarray(links, dtype=np.int64).reshape(-1),
+            np.asarray(points, dtype=float).reshape(-1, 2),
+        )
 
     def jacobian_ee(self, q: np.ndarray) -> np.ndarray:
         """End-effector Jacobian J_ee, shape (2, m)."""
@@ -173,12 +237,7 @@ class PlanarArm:
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """M(q) = Σ_i m_i J_vi^T J_vi + I_i J_ωi^T J_ωi, shape (m, m) [kg·m²] (Eq. 2)."""
-        Jv, _, _ = self._com_jacobians(q)
-        return self._mass(Jv)
-
-    def _mass(self, Jv: np.ndarray) -> np.ndarray:
-        # The rotational part Σ I_i J_ωiᵀ J_ωi does not depend on q (planar joints).
-        return np.einsum("i,iaj,iak->jk", self.masses, Jv, Jv) + self._M_rot
+        return self.mass_and_coriolis(q, np.zeros(self.m))[0]
 
     def mass_matrix_derivatives(self, q: np.ndarray) -> np.ndarray:
         """∂M/∂q_k for every k, shape (m, m, m) indexed [k, i, j].
@@ -197,22 +256,30 @@ class PlanarArm:
         return A + A.transpose(0, 2, 1)
 
     def coriolis(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
-        """C(q, q̇) from the Christoffel symbols of M, shape (m, m) [kg·m²/s] (Eq. 2).
+        """C(q, q̇) in Christoffel form, shape (m, m) [kg·m²/s] (Eq. 2).
 
         .. math:: C_{ij} = \\sum_k \\tfrac12 (\\partial_k M_{ij} + \\partial_j M_{ik}
                   - \\partial_i M_{jk}) \\dot q_k
+
+        computed as Σ_l m_l J_vlᵀ J̇_vl, which equals it for this arm (see the kernel).
         """
         return self.mass_and_coriolis(q, qdot)[1]
 
-    def mass_and_coriolis(self, q: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """M(q) and C(q, q̇) together, sharing one pass over the link geometry."""
-        Jv, p, c = self._com_jacobians(q)
-        dM = self._mass_derivatives(Jv, p, c)  # [k, i, j], symmetric in (i, j)
+    def christoffel_coriolis(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+        """C(q, q̇) straight from the Christoffel symbols of :meth:`mass_matrix_derivatives`:
+        a slower second implementation of :meth:`coriolis`, kept for the tests."""
+        dM = self.mass_matrix_derivatives(q)  # [k, i, j], symmetric in (i, j)
         qdot = np.asarray(qdot, dtype=float)
         # X[a, b] = Σ_k ∂_a M_bk q̇_k, so Σ_k ∂_j M_ik q̇_k = X[j, i] and Σ_k ∂_i M_jk q̇_k = X[i, j].
         X = dM @ qdot
-        C = 0.5 * (np.tensordot(qdot, dM, axes=1) + X.T - X)
-        return self._mass(Jv), C
+        return 0.5 * (np.tensordot(qdot, dM, axes=1) + X.T - X)
+
+    def mass_and_coriolis(self, q: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """M(q) and C(q, q̇) together, from one pass over the link geometry."""
+        return _mass_and_coriolis_kernel(
+            self.link_lengths, self.com, self.masses, self._M_rot, self.base_angle,
+            np.asarray(q, dtype=float), np.asarray(qdot, dtype=float),
+        )
 
     def kinetic_energy(self, q: np.ndarray, qdot: np.ndarray) -> float:
         """½ q̇ᵀ M(q) q̇ [J]."""
