@@ -3,6 +3,9 @@
     python benchmarks/bench_controllers.py                 # 300 steps per cell
     python benchmarks/bench_controllers.py --solves 20000  # long run for the failure rate
 
+The contact counts are timed in interleaved rounds (``--rounds``), so that the slow spells
+of a shared machine spread over all of them.
+
 For each controller and contact count (0, 2, 5, 10, 20) it prints the median and 99th
 percentile of the step's wall time, the median build and solve parts (wall), the median CPU
 time of the step (thread CPU clock: what the step costs on an unshared core, when other jobs
@@ -60,27 +63,40 @@ def random_observation(arm: PlanarArm, n: int, impulse_max: float,
                        contacts=Contacts(link, point, normal, force))
 
 
-def bench(name: str, n: int, solves: int, f_threshold: float, seed: int) -> dict:
+def bench(name: str, solves: int, f_threshold: float, seed: int, rounds: int) -> list[dict]:
+    """Time ``solves`` steps per contact count. The counts are visited in ``rounds``
+    interleaved passes, so that a slow spell of a shared machine does not land on one
+    count only."""
     arm = paper_arm()
     ctl = make_controller(name, {}, arm, f_threshold, 0.01)
     dyn = make_controller("dynamic_mpc", {}, arm, f_threshold, 0.01)
-    rng = np.random.default_rng([seed, n])
-    obs = [random_observation(arm, n, dyn.impulse_max, rng) for _ in range(solves)]
-    for o in obs[: min(20, solves)]:  # warm caches and lazy imports
-        ctl.step(o)
-    total, build, solve = np.empty(solves), np.empty(solves), np.empty(solves)
-    cpu = np.empty(solves)
-    failures: collections.Counter[str] = collections.Counter()
-    for i, o in enumerate(obs):
-        c0, t0 = time.thread_time(), time.perf_counter()
-        cmd = ctl.step(o)
-        total[i], cpu[i] = time.perf_counter() - t0, time.thread_time() - c0
-        build[i], solve[i] = cmd.build_time, cmd.solve_time
-        if not cmd.solved:
-            failures[cmd.status] += 1
-    return {"controller": name, "n": n, "median": np.median(total), "p99":
-            np.percentile(total, 99), "build": np.median(build), "solve": np.median(solve),
-            "cpu": np.median(cpu), "failures": failures, "solves": solves}
+    obs = {}
+    for n in CONTACT_COUNTS:
+        rng = np.random.default_rng([seed, n])
+        obs[n] = [random_observation(arm, n, dyn.impulse_max, rng) for _ in range(solves)]
+        for o in obs[n][: min(20, solves)]:  # warm caches, lazy imports and the kernels
+            ctl.step(o)
+    times = {n: np.empty((solves, 4)) for n in CONTACT_COUNTS}  # total, build, solve, cpu
+    failures: dict[int, collections.Counter[str]] = {n: collections.Counter()
+                                                    for n in CONTACT_COUNTS}
+    chunks = np.array_split(np.arange(solves), rounds)
+    for chunk in chunks:
+        for n in CONTACT_COUNTS:
+            for i in chunk:
+                c0, t0 = time.thread_time(), time.perf_counter()
+                cmd = ctl.step(obs[n][i])
+                times[n][i] = (time.perf_counter() - t0, cmd.build_time, cmd.solve_time,
+                               time.thread_time() - c0)
+                if not cmd.solved:
+                    failures[n][cmd.status] += 1
+    out = []
+    for n in CONTACT_COUNTS:
+        t = times[n]
+        out.append({"controller": name, "n": n, "median": np.median(t[:, 0]),
+                    "p99": np.percentile(t[:, 0], 99), "build": np.median(t[:, 1]),
+                    "solve": np.median(t[:, 2]), "cpu": np.median(t[:, 3]),
+                    "failures": failures[n], "solves": solves})
+    return out
 
 
 def main() -> None:
@@ -88,14 +104,16 @@ def main() -> None:
     parser.add_argument("--solves", type=int, default=300, help="steps per cell")
     parser.add_argument("--f-threshold", type=float, default=5.0, help="f_thr [N]")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--rounds", type=int, default=10,
+                        help="interleaved passes over the contact counts")
     parser.add_argument("--controllers", nargs="+", default=["dynamic_mpc", "quasistatic_mpc"])
     args = parser.parse_args()
     print(f"f_thr = {args.f_threshold} N, {args.solves} steps per cell, times in ms")
     print(f"{'controller':<16} {'contacts':>8} {'median':>8} {'p99':>8} {'build':>8} "
           f"{'solve':>8} {'cpu':>8}  failures")
     for name in args.controllers:
-        for n in CONTACT_COUNTS:
-            r = bench(name, n, args.solves, args.f_threshold, args.seed)
+        for r in bench(name, args.solves, args.f_threshold, args.seed, args.rounds):
+            n = r["n"]
             fails = sum(r["failures"].values())
             detail = ", ".join(f"{k}: {v}" for k, v in sorted(r["failures"].items()))
             print(f"{name:<16} {n:>8} {r['median'] * 1e3:>8.3f} {r['p99'] * 1e3:>8.3f} "

@@ -15,9 +15,10 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import Protocol
 
+import numba
 import numpy as np
 
-__all__ = ["ArmModel", "Contacts", "Observation", "Command", "Controller"]
+__all__ = ["ArmModel", "Contacts", "Observation", "Command", "Controller", "waypoint_step"]
 
 
 class ArmModel(Protocol):
@@ -155,8 +156,15 @@ class Controller(ABC):
 
         The whole remaining vector when it is shorter than ``size`` (paper §3.4).
         """
-        err = np.asarray(goal, dtype=float) - np.asarray(x_ee, dtype=float)
-        dist = float(np.hypot(err[0], err[1]))
-        if dist <= size or dist == 0.0:
-            return err
-        return err * (size / dist)
+        return waypoint_step(np.asarray(x_ee, dtype=float), np.asarray(goal, dtype=float),
+                             float(size))
+
+
+@numba.njit(cache=True)
+def waypoint_step(x_ee: np.ndarray, goal: np.ndarray, size: float) -> np.ndarray:
+    """:meth:`Controller.waypoint` as a kernel, callable from the controllers' kernels."""
+    err = goal - x_ee
+    dist = np.hypot(err[0], err[1])
+    if dist <= size or dist == 0.0:
+        return err
+    return err * (size / dist)

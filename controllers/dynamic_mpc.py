@@ -24,6 +24,9 @@ the model-accuracy study of paper §5 (assembled only when asked for).
 
 Condensing and assembling the QP is one ``numba`` kernel, :func:`_condensed_qp`: written with
 numpy on these 3 × 15 blocks it cost ~0.2 ms per step, nearly all of it call overhead.
+:meth:`DynamicMPC.step` runs the linear model, the condensing and the presolve as a single
+kernel (:func:`_step_form`) straight to piqp's data; :meth:`DynamicMPC.build` composes the
+same kernels step by step and returns the intermediate objects for inspection and tests.
 """
 
 from __future__ import annotations
@@ -34,10 +37,10 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from controllers.base import ArmModel, Command, Controller, Observation
-from controllers.linear_model import LinearModel, linearise
+from controllers.base import ArmModel, Command, Controller, Observation, waypoint_step
+from controllers.linear_model import LinearModel, discrete_model, jacobians_with_ee, linearise
 from controllers.params import check_fields, gains, param
-from controllers.qp import HingeQP, solve_hinge_qp
+from controllers.qp import HingeQP, piqp_form, solve_piqp_form
 from controllers.smallmat import matmul
 
 __all__ = ["DynamicMPC", "DynamicMPCParams", "Prediction"]
@@ -48,29 +51,32 @@ IMPACT_DT_MIN = 0.01
 
 
 @numba.njit(cache=True)
-def _condensed_qp(A_d: np.ndarray, B_tau_d: np.ndarray, K_p: np.ndarray, tau: np.ndarray,
-                  x0: np.ndarray, q_eq0: np.ndarray, M: np.ndarray, J_ee: np.ndarray,
-                  F: np.ndarray, f0: np.ndarray, dx_des: np.ndarray, q_min: np.ndarray,
-                  q_max: np.ndarray, impulse_max: float, N: int, nu: int,
-                  weights: np.ndarray) -> tuple:
+def _condensed_qp(A_d: np.ndarray, B_tau_d: np.ndarray, K_p: np.ndarray, K_sum: np.ndarray,
+                  tau_c0: np.ndarray, x0: np.ndarray, q_eq0: np.ndarray, M: np.ndarray,
+                  J_ee: np.ndarray, F: np.ndarray, f0: np.ndarray, x_ee: np.ndarray,
+                  goal: np.ndarray, q_min: np.ndarray, q_max: np.ndarray, impulse_max: float,
+                  N: int, nu: int, weights: np.ndarray) -> tuple:
     """Unroll Eq. 30 over the horizon and assemble the hinge QP of Eqs. 26-35.
 
-    The input torque of step k is K_p q_eq[k+1] + τ with τ = τ_c0 + K_Σ q[0] and
+    The input torque of step k is K_p q_eq[k+1] + τ_c0 + K_Σ q[0] with
     q_eq[k+1] = q_eq[0] + Σ_{j ≤ min(k, H_u)} Δq_eq[j], so x[k+1] = x_free[k+1] + Γ[k] u with
     block j of Γ[k] equal to Φ[k−j] = Σ_{l ≤ k−j} A_d^l B_q, B_q = B_tau_d K_p.
 
-    ``weights`` = [α, μ, f_thr, Δf_rate, β, ζ]. Returns x_free (N+1, 2m), Γ (N, 2m, nu·m),
-    P, c, the constraint rows A (2Nm, nu·m) with bounds lo, hi (q[k+1] limits first, then
-    2 M q̇[k+1]), the hinge rows H (3·nu·n, nu·m) with offsets b and weights w
-    ([f_i[k+1] − f_thr; f_i[k+1] − f_i[k] − Δf_rate; −(f_i[k+1] − f_i[k]) − Δf_rate], k-major
-    within each block) and J(0), the cost of u = 0 (inf when u = 0 violates a constraint).
+    ``weights`` = [α, μ, f_thr, Δf_rate, β, ζ, waypoint size]. Returns x_free (N+1, 2m),
+    Γ (N, 2m, nu·m), P, c, the constraint rows A (2Nm, nu·m) with bounds lo, hi (q[k+1]
+    limits first, then 2 M q̇[k+1]), the hinge rows H (3·nu·n, nu·m) with offsets b and
+    weights w ([f_i[k+1] − f_thr; f_i[k+1] − f_i[k] − Δf_rate; −(f_i[k+1] − f_i[k]) − Δf_rate],
+    k-major within each block) and a radius r ≥ ‖u*‖₂ (inf when none is known).
     """
     alpha, mu, f_thr, df_rate, beta, zeta = (weights[0], weights[1], weights[2], weights[3],
                                               weights[4], weights[5])
     nx, m = B_tau_d.shape
     n, nU = f0.size, nu * m
+    q0 = x0[m:]
+    dx_des = waypoint_step(x_ee, goal, weights[6])
     B_q = matmul(B_tau_d, K_p)
-    drive = B_tau_d @ tau + B_q @ q_eq0  # constant input of the free response
+    # constant input of the free response
+    drive = B_tau_d @ (tau_c0 + K_sum @ q0) + B_q @ q_eq0
     x_free = np.empty((N + 1, nx))
     x_free[0] = x0
     Phi = np.zeros((N, nx, m))
@@ -81,7 +87,6 @@ def _condensed_qp(A_d: np.ndarray, B_tau_d: np.ndarray, K_p: np.ndarray, tau: np
     for k in range(N):
         for j in range(min(k, nu - 1) + 1):
             Gam[k, :, j * m:(j + 1) * m] = Phi[k - j]
-    q0 = x0[m:]
 
     # Eqs. 26 + 29: α‖e_x − T u‖² + μ‖u‖² with T = J_ee Γ_q[N−1], as ½uᵀPu + cᵀu.
     T = matmul(J_ee, Gam[N - 1, m:, :])
@@ -132,13 +137,37 @@ def _condensed_qp(A_d: np.ndarray, B_tau_d: np.ndarray, K_p: np.ndarray, tau: np
             w[nh + r] = zeta
             w[2 * nh + r] = zeta
 
-    J0 = np.inf
+    # Every term of Eqs. 26-29 is ≥ 0 and μ‖u‖² is one of them, so when u = 0 is feasible
+    # the minimiser has μ‖u*‖² ≤ J(u*) ≤ J(0): a radius that tightens the presolve
+    # (floored: a box of nearly zero width would only slow the interior point down).
+    radius = np.inf
     if np.all(lo <= 0.0) and np.all(hi >= 0.0):
         J0 = alpha * (e_x @ e_x)
         for r in range(3 * nh):
             if b[r] > 0.0:
                 J0 += w[r] * b[r]
-    return x_free, Gam, P, c, A, lo, hi, H, b, w, J0
+        radius = max(np.sqrt(J0 / mu) * (1.0 + 1e-9), 1e-6)
+    return x_free, Gam, P, c, A, lo, hi, H, b, w, radius
+
+
+@numba.njit(cache=True)
+def _step_form(M: np.ndarray, C: np.ndarray, J_all: np.ndarray, normals: np.ndarray,
+               forces: np.ndarray, q: np.ndarray, qdot: np.ndarray, q_eq0: np.ndarray,
+               x_ee: np.ndarray, goal: np.ndarray, K_p: np.ndarray, K_d: np.ndarray,
+               k_c: float, dt_d: float, q_min: np.ndarray, q_max: np.ndarray,
+               impulse_max: float, N: int, nu: int, weights: np.ndarray,
+               u_max: np.ndarray) -> tuple:
+    """One control tick from the arm model to piqp's data: :func:`discrete_model`, then
+    :func:`_condensed_qp`, then :func:`piqp_form` with the presolve. ``J_all`` holds the
+    contact Jacobians and, last, the end effector's (n + 1, 2, m)."""
+    n = forces.size
+    A, B_tau, tau_c0, K_sum, Jn, A_d, B_tau_d = discrete_model(
+        M, C, K_p, K_d, J_all[:n], normals, forces, k_c, dt_d)
+    x0 = np.concatenate((qdot, q))
+    x_free, Gam, P, c, A_c, lo, hi, H, b, w, radius = _condensed_qp(
+        A_d, B_tau_d, K_p, K_sum, tau_c0, x0, q_eq0, M, np.ascontiguousarray(J_all[n]),
+        k_c * Jn, forces, x_ee, goal, q_min, q_max, impulse_max, N, nu, weights)
+    return piqp_form(P, c, A_c, lo, hi, H, b, w, u_max, radius, True)
 
 
 @dataclass
@@ -245,7 +274,8 @@ class DynamicMPC(Controller):
         self._mask_H: dict[int, np.ndarray] = {}
         self._q_min = np.ascontiguousarray(arm.q_min, dtype=float)
         self._q_max = np.ascontiguousarray(arm.q_max, dtype=float)
-        self._weights = np.array([p.alpha, p.mu, self.f_threshold, p.df_rate, p.beta, p.zeta])
+        self._weights = np.array([p.alpha, p.mu, self.f_threshold, p.df_rate, p.beta, p.zeta,
+                                  p.waypoint])
         self._u_max = np.full(nu * m, p.dq_max)
         self._last: tuple | None = None
         self._prediction: Prediction | None = None
@@ -259,16 +289,19 @@ class DynamicMPC(Controller):
     def last_prediction(self) -> Prediction | None:
         """The predicted trajectory of the last step, None when it failed or none was made.
 
-        Built on first access: the trial loop never asks for it, the §5 study always does.
+        Built on first access from the same kernels (:meth:`build`): the trial loop never
+        asks for it, the §5 study does at every tick it samples.
         """
         if self._prediction is None and self._last is not None:
-            lm, x_free, Gam, u, q_eq0 = self._last
+            obs, u = self._last
+            _, lm, x_free, Gam = self.build(obs)
             m, N, nu = self.arm.m, self.N, self.nu
             x = x_free[1:] + Gam @ u
             dq = np.zeros((N, m))
             dq[:nu] = u.reshape(nu, m)
             self._prediction = Prediction(
-                q=x[:, m:], qdot=x[:, :m], dq_eq=dq, q_eq=q_eq0 + np.cumsum(dq, axis=0),
+                q=x[:, m:], qdot=x[:, :m], dq_eq=dq,
+                q_eq=np.asarray(obs.q_eq, dtype=float) + np.cumsum(dq, axis=0),
                 forces=lm.predicted_forces(x[:, m:]), model=lm,
             )
         return self._prediction
@@ -284,16 +317,12 @@ class DynamicMPC(Controller):
         q0 = np.asarray(obs.q, dtype=float)
         lm = linearise(self.arm, q0, obs.qdot, obs.contacts, self.K_p, self.K_d, p.k_c,
                        p.dt_d, x_ee=obs.x_ee)
-        tau = lm.tau_c0 + lm.K_sum @ q0
-        dx_des = self.waypoint(obs.x_ee, obs.goal, p.waypoint)
-        x_free, Gam, P, c, A, lo, hi, H, b, w, J0 = _condensed_qp(
-            lm.A_d, lm.B_tau_d, lm.K_p, tau, lm.x0, np.ascontiguousarray(obs.q_eq, dtype=float),
-            lm.M, lm.J_ee, lm.f_rows, lm.forces, dx_des, self._q_min, self._q_max,
-            self.impulse_max, self.N, self.nu, self._weights)
-        # Every term of Eqs. 26-29 is ≥ 0 and μ‖u‖² is one of them, so when u = 0 is feasible
-        # the minimiser has μ‖u*‖² ≤ J(u*) ≤ J(0): a radius that tightens the presolve
-        # (floored: a box of nearly zero width would only slow the interior point down).
-        radius = max(np.sqrt(J0 / p.mu) * (1.0 + 1e-9), 1e-6)
+        vec = np.ascontiguousarray
+        x_free, Gam, P, c, A, lo, hi, H, b, w, radius = _condensed_qp(
+            lm.A_d, lm.B_tau_d, lm.K_p, lm.K_sum, lm.tau_c0, lm.x0, vec(obs.q_eq, dtype=float),
+            lm.M, lm.J_ee, lm.f_rows, lm.forces, vec(obs.x_ee, dtype=float),
+            vec(obs.goal, dtype=float), self._q_min, self._q_max, self.impulse_max, self.N,
+            self.nu, self._weights)
         qp = HingeQP(P=P, c=c, A=A, lo=lo, hi=hi, H=H, b=b, w=w, u_max=self._u_max,
                      radius=radius, mask_A=self._mask_A, mask_H=self._causal(lm.forces.size))
         return qp, lm, x_free, Gam
@@ -308,15 +337,25 @@ class DynamicMPC(Controller):
 
     def step(self, obs: Observation) -> Command:
         t0 = time.perf_counter()
-        qp, lm, x_free, Gam = self.build(obs)
-        sol = solve_hinge_qp(qp)
+        arm, p, vec = self.arm, self.params, np.ascontiguousarray
+        q, qdot = vec(obs.q, dtype=float), vec(obs.qdot, dtype=float)
+        M, C = arm.mass_and_coriolis(q, qdot)
+        contacts, x_ee = obs.contacts, vec(obs.x_ee, dtype=float)
+        n = len(contacts)
+        form = _step_form(
+            M, C, jacobians_with_ee(arm, q, contacts, x_ee),
+            vec(contacts.normal, dtype=float).reshape(n, 2), vec(contacts.force, dtype=float),
+            q, qdot, vec(obs.q_eq, dtype=float), x_ee, vec(obs.goal, dtype=float), self.K_p,
+            self.K_d, p.k_c, p.dt_d, self._q_min, self._q_max, self.impulse_max, self.N,
+            self.nu, self._weights, self._u_max)
+        sol = solve_piqp_form(form, self.nu * arm.m, self._mask_A, self._causal(n))
         build_time = time.perf_counter() - t0 - sol.solve_time
         self._prediction = None
         if not sol.solved:
             self.n_failures += 1
             self._last = None
-            return Command(dq_eq=np.zeros(self.arm.m), build_time=build_time,
+            return Command(dq_eq=np.zeros(arm.m), build_time=build_time,
                            solve_time=sol.solve_time, solved=False, status=sol.status)
-        self._last = (lm, x_free, Gam, sol.u, np.asarray(obs.q_eq, dtype=float))
-        return Command(dq_eq=sol.u[: self.arm.m].copy(), build_time=build_time,
+        self._last = (obs, sol.u)
+        return Command(dq_eq=sol.u[: arm.m].copy(), build_time=build_time,
                        solve_time=sol.solve_time)

@@ -42,7 +42,8 @@ import numpy as np
 from controllers.base import ArmModel, Contacts
 from controllers.smallmat import expm
 
-__all__ = ["LinearModel", "contact_rows", "continuous_model", "discretise", "linearise"]
+__all__ = ["LinearModel", "contact_rows", "continuous_model", "discrete_model", "discretise",
+           "jacobians_with_ee", "linearise"]
 
 
 def contact_rows(J_c: np.ndarray, normals: np.ndarray, k_c: float) -> np.ndarray:
@@ -153,11 +154,12 @@ def discretise(A: np.ndarray, B: np.ndarray, dt_d: float) -> tuple[np.ndarray, n
 
 
 @numba.njit(cache=True)
-def _discrete_model(M: np.ndarray, C: np.ndarray, K_p: np.ndarray, K_d: np.ndarray,
+def discrete_model(M: np.ndarray, C: np.ndarray, K_p: np.ndarray, K_d: np.ndarray,
                     J_c: np.ndarray, normals: np.ndarray, forces: np.ndarray, k_c: float,
                     dt_d: float) -> tuple:
-    """:func:`_contact_model` followed by :func:`discretise` of (A, B_τ): returns A, B_τ,
-    τ_c0, K_Σ, n̂ᵢᵀJ_ci, A_d and B_τ,d."""
+    """The whole model as one kernel (callable from other kernels): :func:`_contact_model`
+    followed by :func:`discretise` of (A, B_τ). Arguments as :func:`continuous_model` plus
+    Δt_d; returns A, B_τ, τ_c0, K_Σ, n̂ᵢᵀJ_ci, A_d and B_τ,d (see :class:`LinearModel`)."""
     A, B_tau, tau_c0, K_sum, Jn = _contact_model(M, C, K_p, K_d, J_c, normals, forces, k_c)
     A_d, B_tau_d = discretise(A, B_tau, dt_d)
     return A, B_tau, tau_c0, K_sum, Jn, A_d, B_tau_d
@@ -240,6 +242,18 @@ class LinearModel:
         return self.forces + (np.asarray(q) - self.x0[self.m :]) @ self.f_rows.T
 
 
+def jacobians_with_ee(arm: ArmModel, q: np.ndarray, contacts: Contacts,
+                      x_ee: np.ndarray) -> np.ndarray:
+    """Jacobians of the n contact points and, last, of the end effector x_ee = fk(q):
+    (n + 1, 2, m). The end effector is a point on the last link, so one call serves all."""
+    n = len(contacts)
+    links = np.empty(n + 1, dtype=np.int64)
+    links[:n], links[n] = contacts.link, arm.m - 1
+    points = np.empty((n + 1, 2))
+    points[:n], points[n] = contacts.point, x_ee
+    return arm.point_jacobians(q, links, points)
+
+
 def linearise(
     arm: ArmModel,
     q: np.ndarray,
@@ -271,16 +285,11 @@ def linearise(
         J_c = arm.point_jacobians(q, contacts.link, contacts.point)
         J_ee = arm.jacobian_ee(q)
     else:
-        # The end effector is a point on the last link: one call serves it and the contacts.
-        links = np.empty(n + 1, dtype=np.int64)
-        links[:n], links[n] = contacts.link, arm.m - 1
-        points = np.empty((n + 1, 2))
-        points[:n], points[n] = contacts.point, x_ee
-        J_all = arm.point_jacobians(q, links, points)
+        J_all = jacobians_with_ee(arm, q, contacts, x_ee)
         J_c, J_ee = J_all[:n], J_all[n]
     forces = np.asarray(contacts.force, dtype=float)
     K_p = np.asarray(K_p, dtype=float)
-    A, B_tau, tau_c0, K_sum, Jn, A_d, B_tau_d = _discrete_model(
+    A, B_tau, tau_c0, K_sum, Jn, A_d, B_tau_d = discrete_model(
         *_model_args(M, C, K_p, K_d, J_c, contacts.normal, forces, k_c), float(dt_d))
     return LinearModel(A_d=A_d, B_tau_d=B_tau_d, A=A, B_tau=B_tau, M=M, K_p=K_p, K_sum=K_sum,
                        J_ee=J_ee, f_rows=k_c * Jn, forces=forces, tau_c0=tau_c0,

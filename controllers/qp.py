@@ -42,7 +42,7 @@ import numpy as np
 import piqp
 import scipy.sparse as sp
 
-__all__ = ["HingeQP", "QPSolution", "solve_hinge_qp"]
+__all__ = ["HingeQP", "QPSolution", "piqp_form", "solve_hinge_qp", "solve_piqp_form"]
 
 #: Up to this many variables piqp's dense solver is faster than its sparse one, CSC assembly
 #: included (measured on presolved dynamic-MPC problems, piqp 0.7: dense 2.5× faster at 20
@@ -106,15 +106,12 @@ class QPSolution:
     n_rows: int
 
 
-def _csc(M: np.ndarray, mask: np.ndarray, size: int | None = None) -> sp.csc_matrix:
-    """CSC matrix of the entries of M on ``mask`` (explicit zeros kept); with ``size`` the
-    square (size, size) matrix with M in its top-left corner."""
+def _csc(M: np.ndarray, mask: np.ndarray) -> sp.csc_matrix:
+    """CSC matrix of the entries of M on ``mask`` (explicit zeros kept)."""
     cols, rows = np.nonzero(mask.T)  # column-major order, rows ascending within a column
-    shape = M.shape if size is None else (size, size)
-    indptr = np.full(shape[1] + 1, rows.size, dtype=np.int32)
-    indptr[0] = 0
-    np.cumsum(np.bincount(cols, minlength=M.shape[1]), out=indptr[1 : M.shape[1] + 1])
-    return sp.csc_matrix((M[rows, cols], rows, indptr), shape=shape)
+    indptr = np.zeros(M.shape[1] + 1, dtype=np.int32)
+    np.cumsum(np.bincount(cols, minlength=M.shape[1]), out=indptr[1:])
+    return sp.csc_matrix((M[rows, cols], rows, indptr), shape=M.shape)
 
 
 @numba.njit(cache=True)
@@ -151,12 +148,29 @@ def _presolve(c: np.ndarray, A: np.ndarray, lo: np.ndarray, hi: np.ndarray, H: n
 
 
 @numba.njit(cache=True)
-def _slack_form(A: np.ndarray, lo: np.ndarray, hi: np.ndarray, H: np.ndarray, b: np.ndarray,
-                ia: np.ndarray, ih: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """G (n_a + n_s, n_u + n_s) and its bounds h_l, h_u: the kept rows of A, then one row
-    H_j u − s_j ≤ −b_j per kept hinge."""
-    n_u, n_a, n_s = A.shape[1], ia.size, ih.size
-    G = np.zeros((n_a + n_s, n_u + n_s))
+def piqp_form(P: np.ndarray, c: np.ndarray, A: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+               H: np.ndarray, b: np.ndarray, w: np.ndarray, u_max: np.ndarray, radius: float,
+               presolve: bool) -> tuple:
+    """piqp's data for x = [u; s]: P (n_x, n_x) padded with zeros, c, G (n_a + n_s, n_x)
+    with bounds h_l, h_u (kept rows of A, then H_j u − s_j ≤ −b_j per kept hinge), x_l, x_u;
+    and the kept row indices ia, ih. Without ``presolve`` (or a finite box) every row is kept.
+    """
+    n_u = c.size
+    u_box = np.minimum(u_max, radius)
+    if presolve and np.all(np.isfinite(u_box)):
+        ia, ih, c_u = _presolve(c, A, lo, hi, H, b, w, u_box)
+    else:
+        ia, ih, c_u = np.arange(lo.size), np.arange(b.size), c.copy()
+    n_a, n_s = ia.size, ih.size
+    n_x = n_u + n_s
+    P_x = np.zeros((n_x, n_x))
+    P_x[:n_u, :n_u] = P
+    c_x = np.zeros(n_x)
+    c_x[:n_u] = c_u
+    x_l = np.zeros(n_x)
+    x_u = np.full(n_x, np.inf)
+    x_l[:n_u], x_u[:n_u] = -u_box, u_box
+    G = np.zeros((n_a + n_s, n_x))
     h_l = np.empty(n_a + n_s)
     h_u = np.empty(n_a + n_s)
     for r in range(n_a):
@@ -166,7 +180,8 @@ def _slack_form(A: np.ndarray, lo: np.ndarray, hi: np.ndarray, H: np.ndarray, b:
         G[n_a + r, :n_u] = H[ih[r]]
         G[n_a + r, n_u + r] = -1.0
         h_l[n_a + r], h_u[n_a + r] = -np.inf, -b[ih[r]]
-    return G, h_l, h_u
+        c_x[n_u + r] = w[ih[r]]
+    return P_x, c_x, G, h_l, h_u, x_l, x_u, ia, ih
 
 
 def _settings(solver: piqp.SparseSolver | piqp.DenseSolver) -> None:
@@ -185,29 +200,28 @@ def solve_hinge_qp(qp: HingeQP, presolve: bool = True) -> QPSolution:
     The dense solver is used for problems of at most :data:`DENSE_MAX_VARS` variables, the
     sparse one above. The presolve needs a finite box; without one it is skipped.
     """
-    n_u = qp.c.size
-    u_box = np.minimum(qp.u_max, qp.radius)
-    if presolve and np.all(np.isfinite(u_box)):
-        ia, ih, c_u = _presolve(qp.c, qp.A, qp.lo, qp.hi, qp.H, qp.b, qp.w, u_box)
-    else:
-        ia, ih, c_u = np.arange(qp.lo.size), np.arange(qp.b.size), qp.c
-    G, h_l, h_u = _slack_form(qp.A, qp.lo, qp.hi, qp.H, qp.b, ia, ih)
-    n_a, n_s = ia.size, ih.size
-    n_x, n_r = n_u + n_s, n_a + n_s
-    x_l = np.concatenate([-u_box, np.zeros(n_s)])
-    x_u = np.concatenate([u_box, np.full(n_s, np.inf)])
-    c = np.concatenate([c_u, qp.w[ih]])
+    form = piqp_form(qp.P, qp.c, qp.A, qp.lo, qp.hi, qp.H, qp.b, qp.w, qp.u_max,
+                     float(qp.radius), presolve)
+    return solve_piqp_form(form, qp.c.size, qp.mask_A, qp.mask_H)
 
+
+def solve_piqp_form(form: tuple, n_u: int, mask_A: np.ndarray | None = None,
+                    mask_H: np.ndarray | None = None) -> QPSolution:
+    """Solve the output of :func:`piqp_form` with piqp; ``n_u`` is the number of original
+    variables, ``mask_A``, ``mask_H`` the structural non-zeros of A and H (:class:`HingeQP`),
+    used by the sparse solver."""
+    P, c, G, h_l, h_u, x_l, x_u, ia, ih = form
+    n_a, n_x = ia.size, c.size
     if n_x <= DENSE_MAX_VARS:
-        P = np.zeros((n_x, n_x))
-        P[:n_u, :n_u] = qp.P
         t0 = time.perf_counter()
         solver = piqp.DenseSolver()
     else:
         mask = G != 0.0
-        mask[:n_a, :n_u] = True if qp.mask_A is None else qp.mask_A[ia]
-        mask[n_a:, :n_u] = True if qp.mask_H is None else qp.mask_H[ih]
-        P = _csc(np.triu(qp.P), np.triu(np.ones((n_u, n_u), dtype=bool)), n_x)
+        mask[:n_a, :n_u] = True if mask_A is None else mask_A[ia]
+        mask[n_a:, :n_u] = True if mask_H is None else mask_H[ih]
+        upper = np.zeros((n_x, n_x), dtype=bool)  # piqp reads the upper triangle of P
+        upper[:n_u, :n_u] = np.triu(np.ones((n_u, n_u), dtype=bool))
+        P = _csc(P, upper)
         G = _csc(G, mask)
         t0 = time.perf_counter()
         solver = piqp.SparseSolver()
@@ -223,5 +237,5 @@ def solve_hinge_qp(qp: HingeQP, presolve: bool = True) -> QPSolution:
         iterations=int(solver.result.info.iter),
         solve_time=solve_time,
         n_vars=n_x,
-        n_rows=n_r,
+        n_rows=h_l.size,
     )

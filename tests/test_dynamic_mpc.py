@@ -156,6 +156,24 @@ def test_presolve_is_exact(seed: int) -> None:
     assert qp.cost(a.u) == pytest.approx(qp.cost(b.u), rel=1e-6, abs=1e-9)
 
 
+@pytest.mark.parametrize("n", [0, 1, 5, 20])
+def test_fused_step_equals_the_step_by_step_build(n: int) -> None:
+    """step() runs the kernels fused (_step_form); build() + solve_hinge_qp composes them one
+    by one. Same arithmetic, so the same Δq_eq to the last bit, for every contact count
+    (20 contacts takes piqp's sparse path)."""
+    rng = np.random.default_rng(200 + n)
+    ctl = DynamicMPC(ARM, 5.0, 0.01)
+    for _ in range(5):
+        obs = random_observation(rng, n, qdot_scale=0.2)
+        cmd = ctl.step(obs)
+        ref = solve_hinge_qp(ctl.build(obs)[0])
+        assert cmd.solved == ref.solved
+        np.testing.assert_array_equal(cmd.dq_eq, ref.u[:3])
+        if cmd.solved:
+            assert ctl.last_prediction is not None
+            np.testing.assert_array_equal(ctl.last_prediction.dq_eq[: ctl.nu].ravel(), ref.u)
+
+
 def at_rest(q_deg, contacts: Contacts | None = None) -> Observation:
     """At rest (q̇ = 0) and in equilibrium: q_eq = q − K_p⁻¹ τ_c0 balances the contacts."""
     q = np.deg2rad(q_deg)
