@@ -45,8 +45,8 @@ import scipy.sparse as sp
 __all__ = ["HingeQP", "QPSolution", "piqp_form", "solve_hinge_qp", "solve_piqp_form"]
 
 #: Up to this many variables piqp's dense solver is faster than its sparse one, CSC assembly
-#: included (measured on presolved dynamic-MPC problems, piqp 0.7: dense 2.5× faster at 20
-#: variables, 1.3× at 50, even near 65; sparse 2× faster at 80).
+#: included (whole dynamic-MPC steps, piqp 0.7, 2026-12-13: dense 2× faster at 0-2 contacts
+#: (15-25 variables), 1.25× at 5 (~33), even at 10 (~47); sparse 1.35× faster at 20 (~66+)).
 DENSE_MAX_VARS = 64
 
 
@@ -106,12 +106,41 @@ class QPSolution:
     n_rows: int
 
 
-def _csc(M: np.ndarray, mask: np.ndarray) -> sp.csc_matrix:
-    """CSC matrix of the entries of M on ``mask`` (explicit zeros kept)."""
-    cols, rows = np.nonzero(mask.T)  # column-major order, rows ascending within a column
-    indptr = np.zeros(M.shape[1] + 1, dtype=np.int32)
-    np.cumsum(np.bincount(cols, minlength=M.shape[1]), out=indptr[1:])
-    return sp.csc_matrix((M[rows, cols], rows, indptr), shape=M.shape)
+@numba.njit(cache=True)
+def _csc_parts(P: np.ndarray, G: np.ndarray, n_u: int, ia: np.ndarray, ih: np.ndarray,
+               mask_A: np.ndarray, mask_H: np.ndarray) -> tuple:
+    """(data, indices, indptr) of the upper triangle of P's u-block and of G for the data of
+    :func:`piqp_form`, on the structural non-zeros (explicit zeros kept): rows of A on
+    ``mask_A``, hinge rows on ``mask_H`` plus their −1 slack entry."""
+    n_x, n_a, n_s = G.shape[1], ia.size, ih.size
+    P_ptr = np.zeros(n_x + 1, dtype=np.int32)
+    P_idx = np.empty(n_u * (n_u + 1) // 2, dtype=np.int32)
+    P_val = np.empty(n_u * (n_u + 1) // 2)
+    nnz = 0
+    for j in range(n_x):
+        for i in range(min(j + 1, n_u) if j < n_u else 0):
+            P_idx[nnz], P_val[nnz] = i, P[i, j]
+            nnz += 1
+        P_ptr[j + 1] = nnz
+    G_ptr = np.zeros(n_x + 1, dtype=np.int32)
+    G_idx = np.empty((n_a + n_s) * n_u + n_s, dtype=np.int32)
+    G_val = np.empty((n_a + n_s) * n_u + n_s)
+    nnz = 0
+    for j in range(n_u):
+        for r in range(n_a):
+            if mask_A[ia[r], j]:
+                G_idx[nnz], G_val[nnz] = r, G[r, j]
+                nnz += 1
+        for t in range(n_s):
+            if mask_H[ih[t], j]:
+                G_idx[nnz], G_val[nnz] = n_a + t, G[n_a + t, j]
+                nnz += 1
+        G_ptr[j + 1] = nnz
+    for t in range(n_s):
+        G_idx[nnz], G_val[nnz] = n_a + t, -1.0
+        nnz += 1
+        G_ptr[n_u + t + 1] = nnz
+    return P_val, P_idx, P_ptr, G_val[:nnz], G_idx[:nnz], G_ptr
 
 
 @numba.njit(cache=True)
@@ -211,18 +240,18 @@ def solve_piqp_form(form: tuple, n_u: int, mask_A: np.ndarray | None = None,
     variables, ``mask_A``, ``mask_H`` the structural non-zeros of A and H (:class:`HingeQP`),
     used by the sparse solver."""
     P, c, G, h_l, h_u, x_l, x_u, ia, ih = form
-    n_a, n_x = ia.size, c.size
+    n_x = c.size
     if n_x <= DENSE_MAX_VARS:
         t0 = time.perf_counter()
         solver = piqp.DenseSolver()
     else:
-        mask = G != 0.0
-        mask[:n_a, :n_u] = True if mask_A is None else mask_A[ia]
-        mask[n_a:, :n_u] = True if mask_H is None else mask_H[ih]
-        upper = np.zeros((n_x, n_x), dtype=bool)  # piqp reads the upper triangle of P
-        upper[:n_u, :n_u] = np.triu(np.ones((n_u, n_u), dtype=bool))
-        P = _csc(P, upper)
-        G = _csc(G, mask)
+        # No mask: every entry of the kept rows is structural.
+        P_val, P_idx, P_ptr, G_val, G_idx, G_ptr = _csc_parts(
+            P, G, n_u, ia, ih,
+            np.ones((ia.max(initial=-1) + 1, n_u), dtype=np.bool_) if mask_A is None else mask_A,
+            np.ones((ih.max(initial=-1) + 1, n_u), dtype=np.bool_) if mask_H is None else mask_H)
+        P = sp.csc_matrix((P_val, P_idx, P_ptr), shape=P.shape)  # piqp reads the upper triangle
+        G = sp.csc_matrix((G_val, G_idx, G_ptr), shape=G.shape)
         t0 = time.perf_counter()
         solver = piqp.SparseSolver()
     _settings(solver)
