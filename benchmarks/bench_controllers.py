@@ -6,6 +6,11 @@
 The contact counts are timed in interleaved rounds (``--rounds``), so that the slow spells
 of a shared machine spread over all of them.
 
+Then, unless ``--closed-loop 0``, the same controllers run that many real trials in the
+PyBullet testbed (80 objects, campaign seed 0's layouts, 30 s cap) and their step times are
+reported by the number of contacts at the tick: what a step costs in a campaign, where
+forces sit near the threshold rather than anywhere up to 30 N.
+
 For each controller and contact count (0, 2, 5, 10, 20) it prints the median and 99th
 percentile of the step's wall time, the median build and solve parts (wall), the median CPU
 time of the step (thread CPU clock: what the step costs on an unshared core, when other jobs
@@ -34,6 +39,8 @@ import numpy as np  # noqa: E402
 from controllers.base import Contacts, Observation  # noqa: E402
 from controllers.registry import make_controller  # noqa: E402
 from worlds.arm import PlanarArm, paper_arm  # noqa: E402
+
+CONTACT_BINS = ((0, 0), (1, 2), (3, 5), (6, 10), (11, 20), (21, 10**6))
 
 CONTACT_COUNTS = (0, 2, 5, 10, 20)
 K_P = np.array([30.0, 20.0, 15.0])
@@ -99,6 +106,37 @@ def bench(name: str, solves: int, f_threshold: float, seed: int, rounds: int) ->
     return out
 
 
+def closed_loop(name: str, trials: int, f_threshold: float, seed: int) -> list[dict]:
+    """Step times of ``trials`` real trials (80 objects), binned by contact count."""
+    from campaign.identity import layout_seed
+    from worlds.clutter import make_layout
+    from worlds.params import TaskParams, WorldParams
+    from worlds.trial import run_trial
+
+    world, task = WorldParams(n_objects=80), TaskParams(f_threshold=f_threshold, timeout=30.0)
+    arm = world.validate()
+    times, counts, failures = [], [], 0
+    for i in range(trials):
+        layout = make_layout(world, arm, layout_seed(seed, world.n_objects, i))
+        ctl = make_controller(name, {}, arm, f_threshold, world.control_dt)
+        rec = run_trial(world, task, layout, ctl, arm=arm, log=True)
+        assert rec.log is not None
+        times.append(rec.step_times)
+        counts.append([len(c) for c in rec.log.contacts[: rec.n_steps]])
+        failures += rec.solver_failures
+    t, n = np.concatenate(times), np.concatenate(counts)
+    out = []
+    for lo, hi in CONTACT_BINS:
+        sel = t[(n >= lo) & (n <= hi)]
+        if sel.size:
+            label = f"{lo}" if lo == hi else f"{lo}-{hi}" if hi < 10**6 else f">{lo - 1}"
+            out.append({"bin": label, "steps": sel.size, "median": np.median(sel),
+                        "p99": np.percentile(sel, 99)})
+    out.append({"bin": "all", "steps": t.size, "median": np.median(t),
+                "p99": np.percentile(t, 99), "failures": failures})
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--solves", type=int, default=300, help="steps per cell")
@@ -107,6 +145,8 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=10,
                         help="interleaved passes over the contact counts")
     parser.add_argument("--controllers", nargs="+", default=["dynamic_mpc", "quasistatic_mpc"])
+    parser.add_argument("--closed-loop", type=int, default=6, metavar="TRIALS",
+                        help="real trials per controller for the closed-loop table (0: none)")
     args = parser.parse_args()
     print(f"f_thr = {args.f_threshold} N, {args.solves} steps per cell, times in ms")
     print(f"{'controller':<16} {'contacts':>8} {'median':>8} {'p99':>8} {'build':>8} "
@@ -119,6 +159,17 @@ def main() -> None:
             print(f"{name:<16} {n:>8} {r['median'] * 1e3:>8.3f} {r['p99'] * 1e3:>8.3f} "
                   f"{r['build'] * 1e3:>8.3f} {r['solve'] * 1e3:>8.3f} {r['cpu'] * 1e3:>8.3f}  "
                   f"{fails}/{r['solves']}" + (f" ({detail})" if detail else ""), flush=True)
+
+    if args.closed_loop <= 0:
+        return
+    print(f"\nclosed loop: {args.closed_loop} trials per controller, 80 objects, "
+          f"f_thr = {args.f_threshold} N; step times by contacts at the tick, in ms")
+    print(f"{'controller':<16} {'contacts':>8} {'steps':>7} {'median':>8} {'p99':>8}")
+    for name in args.controllers:
+        for r in closed_loop(name, args.closed_loop, args.f_threshold, args.seed):
+            extra = f"  solver failures {r['failures']}" if "failures" in r else ""
+            print(f"{name:<16} {r['bin']:>8} {r['steps']:>7} {r['median'] * 1e3:>8.3f} "
+                  f"{r['p99'] * 1e3:>8.3f}{extra}", flush=True)
 
 
 if __name__ == "__main__":
