@@ -162,7 +162,7 @@ def _step_form(M: np.ndarray, C: np.ndarray, J_all: np.ndarray, normals: np.ndar
     contact Jacobians and, last, the end effector's (n + 1, 2, m)."""
     n = forces.size
     A, B_tau, tau_c0, K_sum, Jn, A_d, B_tau_d = discrete_model(
-        M, C, K_p, K_d, J_all[:n], normals, forces, k_c, dt_d)
+        M, C, K_p, K_d, np.ascontiguousarray(J_all[:n]), normals, forces, k_c, dt_d)
     x0 = np.concatenate((qdot, q))
     x_free, Gam, P, c, A_c, lo, hi, H, b, w, radius = _condensed_qp(
         A_d, B_tau_d, K_p, K_sum, tau_c0, x0, q_eq0, M, np.ascontiguousarray(J_all[n]),

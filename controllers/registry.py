@@ -11,14 +11,17 @@ import dataclasses
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
+
 from clutterbench.errors import ConfigError
-from controllers.base import ArmModel, Controller
+from controllers.base import ArmModel, Contacts, Controller, Observation
 from controllers.dynamic_mpc import DynamicMPC, DynamicMPCParams
 from controllers.naive import NaiveController, NaiveParams
 from controllers.params import PREFIX
+from controllers.qp import solve_hinge_qp
 from controllers.quasistatic_mpc import QuasistaticMPC, QuasistaticMPCParams
 
-__all__ = ["CONTROLLERS", "make_controller", "make_params"]
+__all__ = ["CONTROLLERS", "compile_kernels", "make_controller", "make_params"]
 
 #: name -> (controller class, parameter dataclass)
 #: (Each class is called as ``cls(arm, f_threshold, dt, params)``.)
@@ -73,3 +76,28 @@ def make_controller(name: str, params: dict[str, Any] | None, arm: ArmModel,
         raise ConfigError("controller.dt", dt, "must be positive [s]")
     p = make_params(name, params)  # raises for unknown names first
     return CONTROLLERS[name][0](arm, f_threshold, dt, p)
+
+
+def compile_kernels(arm: ArmModel) -> None:
+    """Step every controller once with 0, 2 and 40 contacts (dense and sparse piqp paths),
+    so that every ``numba`` kernel is compiled, or loaded from numba's on-disk cache.
+
+    The first call on a machine compiles (~30 s, once); later processes load the cache in
+    well under a second. Call it in a parent process before starting many workers, so that
+    they do not all compile at once. The observations are synthetic: contacts on the end
+    effector, pushing along +y.
+    """
+    q = 0.5 * (np.asarray(arm.q_min) + np.asarray(arm.q_max))
+    x_ee = arm.fk(q)
+    for n in (0, 2, 40):
+        contacts = Contacts(link=np.full(n, arm.m - 1), point=np.tile(x_ee, (n, 1)),
+                            normal=np.tile([0.0, 1.0], (n, 1)), force=np.full(n, 10.0))
+        obs = Observation(t=0.0, q=q, qdot=np.zeros(arm.m), q_eq=q, x_ee=x_ee,
+                          goal=x_ee + 0.1, contacts=contacts)
+        for name in CONTROLLERS:
+            make_controller(name, None, arm, 5.0, 0.01).step(obs)
+    # Without the presolve the 40-contact problem is large enough for piqp's sparse path.
+    dyn = make_controller("dynamic_mpc", None, arm, 5.0, 0.01)
+    assert isinstance(dyn, DynamicMPC)
+    solve_hinge_qp(dyn.build(obs)[0], presolve=False)
+

@@ -12,8 +12,16 @@ import numpy as np
 import pytest
 
 from controllers.base import Contacts
+from controllers.registry import compile_kernels
 from worlds.arm import PlanarArm, paper_arm
 from worlds.params import TaskParams, WorldParams
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _compiled_kernels() -> None:
+    """Compile the numba kernels once, before any test: the campaign tests start worker
+    processes that would otherwise all compile them at the same time."""
+    compile_kernels(paper_arm())
 
 
 @pytest.fixture
