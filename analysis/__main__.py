@@ -48,6 +48,7 @@ class ReportConfig:
     )
     controllers: list[str] = field(default_factory=list)
     exceedance_points: int = 1000
+    testbed_revision: int | None = None
 
 
 @dataclass
@@ -91,6 +92,8 @@ def options_from_config(cfg: DictConfig) -> tuple[Path, ReportOptions]:
         controllers=tuple(str(c) for c in (r.controllers or ())),
         figures=bool(r.figures),
         exceedance_points=max(2, _positive_int(cfg, "report.exceedance_points")),
+        testbed_revision=(None if r.testbed_revision is None
+                          else _positive_int(cfg, "report.testbed_revision")),
     )
     return Path(str(cfg.store.path)), options
 

@@ -31,8 +31,10 @@ from .schema import (
     PREDICTION_COLUMNS,
     PREDICTION_DIR,
     REQUIRED_SETTING_COLUMNS,
+    REVISION_COLUMN,
     TRIAL_COLUMNS,
     TRIALS_DIR,
+    UNVERSIONED_REVISION,
 )
 
 __all__ = ["GroupedForces", "Dataset", "load_dataset", "read_grouped_forces", "part_files"]
@@ -72,6 +74,9 @@ class Dataset:
         prediction: the §5 prediction table, or None when the dataset has none.
         metadata: the distinct ``clutterbench`` JSON documents of the trial files' schemas,
             keyed by (schema_version, version), for the report's provenance note.
+        testbed_revision: the testbed revision of every trial in ``trials``.
+        other_revision_keys: keys of the stored trials of other revisions, left out (their
+            force samples are counted as excluded, not as orphans).
     """
 
     path: Path
@@ -80,6 +85,8 @@ class Dataset:
     setting_columns: tuple[str, ...]
     prediction: pd.DataFrame | None = None
     metadata: dict[tuple[str, str], dict[str, Any]] = field(default_factory=dict)
+    testbed_revision: int = 1
+    other_revision_keys: frozenset[str] = frozenset()
 
 
 def part_files(folder: Path) -> list[Path]:
@@ -138,7 +145,56 @@ def _metadata(schemas: Sequence[pa.Schema]) -> dict[tuple[str, str], dict[str, A
     return found
 
 
-def _read_trials(root: Path, setting_columns: Sequence[str]) -> tuple[pd.DataFrame, tuple, dict]:
+def _revisions(files: Sequence[Path], schemas: Sequence[pa.Schema]) -> pd.Series | None:
+    """Testbed revision of every trial row, or None when no file has the column.
+
+    Files written before the column existed hold revision-1 trials (docs/dataset.md).
+    """
+    if not any(REVISION_COLUMN in s.names for s in schemas):
+        return None
+    parts = []
+    for f, s in zip(files, schemas, strict=True):
+        if REVISION_COLUMN in s.names:
+            col = pq.read_table(f, columns=[REVISION_COLUMN]).column(0).to_numpy(
+                zero_copy_only=False)
+            parts.append(np.where(pd.isna(col), UNVERSIONED_REVISION, col).astype(np.int64))
+        else:
+            parts.append(np.full(pq.read_metadata(f).num_rows, UNVERSIONED_REVISION, np.int64))
+    return pd.Series(np.concatenate(parts) if parts else np.zeros(0, np.int64))
+
+
+def _select_revision(trials: pd.DataFrame, revisions: pd.Series | None, root: Path,
+                     wanted: int | None) -> tuple[pd.DataFrame, frozenset[str], int]:
+    """Keep one testbed revision's trials; refuse to pool several.
+
+    Returns the kept trials, the keys of the dropped ones and the revision reported.
+    """
+    rev = (pd.Series(UNVERSIONED_REVISION, index=trials.index) if revisions is None
+           else revisions.set_axis(trials.index))
+    counts = rev.value_counts().sort_index()
+    if wanted is None:
+        if len(counts) > 1:
+            listing = ", ".join(f"revision {r}: {n} trials" for r, n in counts.items())
+            raise DatasetError(
+                f"{root / TRIALS_DIR}: trials of different testbed revisions ({listing}); "
+                "results of different testbeds must not be pooled. Report one with "
+                f"report.testbed_revision={int(counts.index.max())} (worlds/revision.py "
+                "says what changed), or write the new campaign into a fresh store.path"
+            )
+        wanted = int(counts.index[0]) if len(counts) else UNVERSIONED_REVISION
+    keep = (rev == wanted).to_numpy()
+    if not keep.any():
+        have = ", ".join(str(int(r)) for r in counts.index)
+        raise DatasetError(
+            f"{root / TRIALS_DIR}: no trials of testbed revision {wanted} "
+            f"(the store holds revision {have}); check report.testbed_revision"
+        )
+    dropped = frozenset(trials.loc[~keep, "trial_key"].astype(str))
+    return trials.loc[keep].reset_index(drop=True), dropped, wanted
+
+
+def _read_trials(root: Path, setting_columns: Sequence[str], revision: int | None
+                 ) -> tuple[pd.DataFrame, tuple, dict, frozenset[str], int]:
     files = _table_files(root, TRIALS_DIR, required=True)
     if not files:
         raise DatasetError(
@@ -167,7 +223,9 @@ def _read_trials(root: Path, setting_columns: Sequence[str]) -> tuple[pd.DataFra
     trials["success"] = trials["success"].fillna(False).astype(bool)
     for c in ("time_to_complete", "max_force"):
         trials[c] = trials[c].astype("float64")
-    return trials.reset_index(drop=True), settings, _metadata(schemas)
+    trials, dropped, used = _select_revision(
+        trials.reset_index(drop=True), _revisions(files, schemas), root, revision)
+    return trials, settings, _metadata(schemas), dropped, used
 
 
 def read_grouped_forces(
@@ -189,9 +247,14 @@ def read_grouped_forces(
     chunks_t: list[list[np.ndarray]] = [[] for _ in range(n_groups)]
     n_orphans = n_excluded = 0
     if files:
-        keys_index = pd.Index(dataset.trials["trial_key"].astype(str).to_numpy(object))
+        other = sorted(dataset.other_revision_keys)
+        # Trials of other testbed revisions get rows past the kept ones, mapped to no group.
+        keys_index = pd.Index(np.concatenate([
+            dataset.trials["trial_key"].astype(str).to_numpy(object),
+            np.array(other, dtype=object)]))
         # Group id + 1, so that "orphan or excluded" (-1) becomes 0 and sorts first.
-        group_of_row = np.append(np.asarray(trial_group, np.int64) + 1, 0)
+        group_of_row = np.concatenate([np.asarray(trial_group, np.int64) + 1,
+                                       np.zeros(len(other) + 1, np.int64)])
         sort_dtype = np.int16 if n_groups < np.iinfo(np.int16).max else np.int32
         data = pads.dataset([str(f) for f in files], format="parquet")
         for batch in data.to_batches(columns=list(FORCE_COLUMNS), batch_size=batch_size):
@@ -250,7 +313,8 @@ def _read_prediction(root: Path) -> pd.DataFrame | None:
 
 
 def load_dataset(
-    path: str | Path, setting_columns: Sequence[str] = DEFAULT_SETTING_COLUMNS
+    path: str | Path, setting_columns: Sequence[str] = DEFAULT_SETTING_COLUMNS,
+    testbed_revision: int | None = None,
 ) -> Dataset:
     """Read the trials and (optional) prediction tables of a dataset directory, and check the
     forces table's columns (its samples are streamed later by :func:`read_grouped_forces`).
@@ -259,9 +323,12 @@ def load_dataset(
         path: the dataset directory (``store.path``), holding ``trials/`` and ``forces/``.
         setting_columns: trial columns that define a setting; optional ones missing from the
             dataset are skipped, the schema's (n_objects, movable, f_threshold) are required.
+        testbed_revision: report only this testbed revision's trials; None requires the
+            dataset to hold a single revision.
 
     Raises:
-        DatasetError: the directory, a table or a column is missing, or trial keys repeat.
+        DatasetError: the directory, a table or a column is missing, trial keys repeat, or
+            trials of several testbed revisions would be pooled.
     """
     root = Path(path)
     if not root.is_dir():
@@ -269,11 +336,13 @@ def load_dataset(
             f"{root}: no such dataset directory; pass store.path=<dir> pointing at a "
             "campaign's results (it holds trials/ and forces/)"
         )
-    trials, settings, meta = _read_trials(root, setting_columns)
+    trials, settings, meta, dropped, revision = _read_trials(root, setting_columns,
+                                                             testbed_revision)
     # A forces part counts only beside its trials twin: a writer renames forces first, so a
     # lone one is what a crash between the two renames leaves (docs/dataset.md).
     committed = {p.name for p in _table_files(root, TRIALS_DIR, required=True)}
     forces_files = [f for f in _table_files(root, FORCES_DIR, required=True)
                     if f.name in committed]
     _check_columns(forces_files, FORCE_COLUMNS)
-    return Dataset(root, trials, forces_files, settings, _read_prediction(root), meta)
+    return Dataset(root, trials, forces_files, settings, _read_prediction(root), meta,
+                   revision, dropped)

@@ -39,6 +39,7 @@ class ReportOptions:
         controllers: controllers to list first, in this order (the rest follow sorted).
         figures: write the PNG figures.
         exceedance_points: points of each Fig. 12 curve.
+        testbed_revision: report only this testbed revision; None requires one revision.
     """
 
     out: Path | None = None
@@ -47,6 +48,7 @@ class ReportOptions:
     controllers: tuple[str, ...] = ()
     figures: bool = True
     exceedance_points: int = 1000
+    testbed_revision: int | None = None
 
 
 @dataclass(frozen=True)
@@ -101,9 +103,13 @@ def _provenance(ds: Dataset, cells: Cells, forces: GroupedForces) -> list[str]:
     n_err = int((~cells.valid).sum())
     lines = [
         f"- Dataset: `{ds.path}`",
+        f"- Testbed revision: {ds.testbed_revision}"
+        + (f" ({len(ds.other_revision_keys):,} stored trials of other revisions left out)"
+           if ds.other_revision_keys else ""),
         f"- Trials: {len(t):,} ({n_err:,} error trials, excluded from every statistic)",
         f"- Force samples used: {forces.n_samples:,}"
-        + (f"; {forces.n_excluded:,} of error trials left out" if forces.n_excluded else "")
+        + (f"; {forces.n_excluded:,} of error or other-revision trials left out"
+           if forces.n_excluded else "")
         + (f"; {forces.n_orphans:,} without a trial row dropped" if forces.n_orphans else ""),
         f"- Controllers: {', '.join(cells.controllers)}",
         f"- Settings ({len(cells.settings)}): "
@@ -179,7 +185,7 @@ def build_report(store_path: str | Path, options: ReportOptions | None = None) -
     s = options.stats
     seconds: dict[str, float] = {}
     t0 = time.perf_counter()
-    ds = load_dataset(store_path, options.setting_columns)
+    ds = load_dataset(store_path, options.setting_columns, options.testbed_revision)
     cells = build_cells(ds.trials, ds.setting_columns, options.controllers)
     seconds["read trials"] = time.perf_counter() - t0
 

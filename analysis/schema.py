@@ -17,6 +17,8 @@ __all__ = [
     "REQUIRED_SETTING_COLUMNS",
     "ERROR_OUTCOME",
     "METADATA_KEY",
+    "REVISION_COLUMN",
+    "UNVERSIONED_REVISION",
 ]
 
 TRIALS_DIR = "trials"
@@ -25,6 +27,12 @@ PREDICTION_DIR = "prediction"
 
 #: Schema-metadata key of the JSON document (schema version, package version, config).
 METADATA_KEY = b"clutterbench"
+
+#: Trial column naming the testbed revision that ran the trial (worlds/revision.py).
+REVISION_COLUMN = "testbed_revision"
+
+#: Revision of trials stored before the column existed: the 16-obstacle testbed.
+UNVERSIONED_REVISION = 1
 
 #: ``outcome`` of a trial that raised: excluded from every rate, counted and reported.
 ERROR_OUTCOME = "error"

@@ -34,6 +34,7 @@ __all__ = [
 _F64, _I64, _STR = pa.float64(), pa.int64(), pa.string()
 TRIALS_SCHEMA = pa.schema([
     ("trial_key", _STR), ("campaign", _STR), ("trial_index", _I64), ("layout_seed", _I64),
+    ("goal_index", _I64), ("testbed_revision", _I64),
     ("n_objects", _I64), ("movable", pa.bool_()), ("f_threshold", _F64), ("controller", _STR),
     ("controller_kind", _STR), ("controller_params", _STR), ("world_params", _STR),
     ("task_params", _STR), ("outcome", _STR), ("success", pa.bool_()), ("duration", _F64),
@@ -74,7 +75,7 @@ def complete_trials(partial: pd.DataFrame | Mapping[str, Sequence]) -> pd.DataFr
         "n_force_samples": 0, "n_steps": 100, "solver_failures": 0,
         "step_time_median": 1e-3, "step_time_p99": 2e-3, "step_time_max": 3e-3,
         "build_time_median": 4e-4, "solve_time_median": 6e-4, "wall_time": 1.0,
-        "attempts": 1, "version": "0.1.0",
+        "attempts": 1, "version": "0.1.0", "goal_index": 0, "testbed_revision": 2,
     }
     for col, val in defaults.items():
         if col not in df:

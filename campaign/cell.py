@@ -23,6 +23,7 @@ from campaign.worker import TrialResult, TrialSpec
 from controllers.registry import make_params
 from worlds.params import TaskParams, WorldParams
 from worlds.record import Outcome
+from worlds.revision import TESTBED_REVISION
 
 __all__ = ["CellPlan", "CellReport", "plan_cell", "run_cell"]
 
@@ -89,12 +90,17 @@ def plan_cell(cfg: DictConfig | Any, store_path: str | Path) -> CellPlan:
     store = ResultStore(store_path, metadata={"config": OmegaConf.to_container(cfg)
                                               if isinstance(cfg, DictConfig) else None})
     specs = []
+    per_layout = world.goals_per_layout
     for i in range(campaign.first_trial, campaign.first_trial + campaign.n_trials):
-        seed = layout_seed(campaign.seed, world.n_objects, i)
-        key = trial_key({"trial_index": i, "layout_seed": seed, "controller": ctrl.name,
+        # Grid goals: consecutive trials share a layout (trial i: layout i // g, goal i % g).
+        layout_index, goal_index = divmod(i, per_layout)
+        seed = layout_seed(campaign.seed, world.n_objects, layout_index)
+        key = trial_key({"trial_index": i, "layout_seed": seed, "goal_index": goal_index,
+                         "testbed_revision": TESTBED_REVISION, "controller": ctrl.name,
                          "controller_kind": kind, **ident})
         specs.append(TrialSpec(
-            key=key, campaign=campaign.name, trial_index=i, layout_seed=seed, world=world,
+            key=key, campaign=campaign.name, trial_index=i, layout_seed=seed,
+            goal_index=goal_index, world=world,
             task=task, controller=ctrl.name, controller_kind=kind, controller_params=params,
             identity_json=ident, fault=faults.get(i, ""), inflight_dir=str(store.inflight_dir),
         ))

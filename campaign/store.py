@@ -34,6 +34,8 @@ TRIALS_SCHEMA = pa.schema(
         ("campaign", pa.string()),
         ("trial_index", pa.int64()),
         ("layout_seed", pa.int64()),
+        ("goal_index", pa.int64()),
+        ("testbed_revision", pa.int64()),
         ("n_objects", pa.int64()),
         ("movable", pa.bool_()),
         ("f_threshold", pa.float64()),

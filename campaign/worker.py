@@ -25,6 +25,7 @@ from controllers.registry import make_controller
 from worlds.clutter import make_layout
 from worlds.params import TaskParams, WorldParams
 from worlds.record import Outcome, TrialRecord
+from worlds.revision import TESTBED_REVISION
 from worlds.trial import run_trial
 
 __all__ = ["TrialSpec", "TrialResult", "run_spec", "marker_name"]
@@ -52,6 +53,7 @@ class TrialSpec:
     fault: str = ""  # "", "raise" or "kill" (see campaign.config.FaultConf)
     inflight_dir: str = ""  # where to leave the in-flight marker; "" for none
     attempt: int = 1
+    goal_index: int = 0  # which grid goal of the layout (world.goal_mode=grid), else 0
 
 
 @dataclass
@@ -71,6 +73,8 @@ def _row(spec: TrialSpec, rec: TrialRecord | None, error: str | None, wall: floa
         "campaign": spec.campaign,
         "trial_index": spec.trial_index,
         "layout_seed": spec.layout_seed,
+        "goal_index": spec.goal_index,
+        "testbed_revision": TESTBED_REVISION,
         "n_objects": spec.world.n_objects,
         "movable": spec.world.movable,
         "f_threshold": float(spec.task.f_threshold),
@@ -127,7 +131,7 @@ def run_spec(spec: TrialSpec) -> TrialResult:
         if spec.fault == "raise":
             raise RuntimeError(f"injected fault in trial {spec.trial_index}")
         arm = spec.world.validate()
-        layout = make_layout(spec.world, arm, spec.layout_seed)
+        layout = make_layout(spec.world, arm, spec.layout_seed, spec.goal_index)
         controller = make_controller(spec.controller_kind, spec.controller_params, arm,
                                      spec.task.f_threshold, spec.world.control_dt)
         rec = run_trial(spec.world, spec.task, layout, controller, arm=arm)

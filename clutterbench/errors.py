@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["ClutterbenchError", "ConfigError", "PlacementError", "DatasetError"]
+__all__ = ["ClutterbenchError", "ConfigError", "PlacementError", "DatasetError", "SceneError"]
 
 
 class ClutterbenchError(Exception):
@@ -49,3 +49,7 @@ class PlacementError(ClutterbenchError, RuntimeError):
 
 class DatasetError(ClutterbenchError):
     """A results dataset is missing, unreadable or inconsistent with the schema."""
+
+
+class SceneError(ClutterbenchError, RuntimeError):
+    """The simulator did not build the world it was asked for (e.g. dropped obstacles)."""

@@ -1,9 +1,11 @@
 """Random clutter and goals (SPEC §1, paper §6 and Jain et al. 2013).
 
 Obstacles are vertical cylinders of radius ``r`` whose centres are uniform in a rectangle,
-at least ``spacing_radii·r`` apart, clear of the goal and of the arm in its start pose.
-Goals are uniform in an annular sector around +x from joint 0. Placement is rejection
-sampling with a fixed budget of draws, so it never loops forever.
+at least ``spacing_radii·r`` apart, clear of the arm in its start pose and (unless
+``goal_clearance`` is off, as in the original campaign) of the goal. Goals are uniform in
+an annular sector around +x from joint 0, or, in ``grid`` mode, the original campaign's
+fixed goals, several trials per layout. Placement is rejection sampling with a fixed
+budget of draws, so it never loops forever.
 """
 
 from __future__ import annotations
@@ -16,7 +18,8 @@ from clutterbench.errors import PlacementError
 from worlds.arm import PlanarArm
 from worlds.params import WorldParams
 
-__all__ = ["Layout", "make_layout", "sample_goal", "sample_obstacles", "segment_distances"]
+__all__ = ["Layout", "make_layout", "grid_goals", "sample_goal", "sample_obstacles",
+           "segment_distances"]
 
 
 @dataclass(frozen=True)
@@ -49,17 +52,27 @@ def sample_goal(rng: np.random.Generator, params: WorldParams) -> np.ndarray:
     return np.array([r * np.cos(th), r * np.sin(th)])
 
 
+def grid_goals(params: WorldParams) -> np.ndarray:
+    """The grid goals ``world.goal_grid`` ([r, θ_deg] from joint 0) as points, (g, 2) [m]."""
+    g = np.asarray(params.goal_grid, dtype=float).reshape(-1, 2)
+    th = np.deg2rad(g[:, 1])
+    return np.column_stack([g[:, 0] * np.cos(th), g[:, 0] * np.sin(th)])
+
+
 def sample_obstacles(
     rng: np.random.Generator,
     params: WorldParams,
     arm: PlanarArm,
-    goal: np.ndarray,
+    goals: np.ndarray,
     q0: np.ndarray,
 ) -> np.ndarray:
     """Obstacle centres obeying every placement rule, shape (n_objects, 2) [m].
 
-    Draws candidates in batches (vectorised checks against the goal and the start pose),
+    Draws candidates in batches (vectorised checks against the goals and the start pose),
     then accepts them one by one against those already placed.
+
+    Args:
+        goals: the goals to keep clear when ``params.goal_clearance``, (g, 2) or (2,) [m].
 
     Raises:
         PlacementError: when ``max_placement_draws`` candidates did not yield ``n_objects``.
@@ -67,6 +80,7 @@ def sample_obstacles(
     n, r = params.n_objects, params.obstacle_radius
     clear = r + arm.radius  # obstacle surface must not touch the arm or cover the goal
     spacing = params.spacing_radii * r
+    goal_pts = np.asarray(goals, dtype=float).reshape(-1, 2)
     p = arm.joint_positions(q0)
     seg_a, seg_b = p[:-1], p[1:]
     placed = np.zeros((n, 2))
@@ -84,7 +98,10 @@ def sample_obstacles(
             [rng.uniform(x0, x1, size=batch), rng.uniform(y0, y1, size=batch)]
         )
         draws += batch
-        ok = np.linalg.norm(cand - goal, axis=1) >= clear
+        if params.goal_clearance:
+            ok = np.linalg.norm(cand[:, None] - goal_pts[None], axis=2).min(axis=1) >= clear
+        else:
+            ok = np.ones(len(cand), dtype=bool)
         ok &= segment_distances(cand, seg_a, seg_b).min(axis=1) >= clear
         for c in cand[ok]:
             if count and np.min(np.sum((placed[:count] - c) ** 2, axis=1)) < spacing**2:
@@ -96,10 +113,24 @@ def sample_obstacles(
     return placed
 
 
-def make_layout(params: WorldParams, arm: PlanarArm, seed: int) -> Layout:
-    """The environment of one trial: its goal, then its obstacles, from one seed."""
+def make_layout(params: WorldParams, arm: PlanarArm, seed: int, goal_index: int = 0) -> Layout:
+    """The environment of one trial from one seed.
+
+    ``uniform`` goal mode: the goal, then the obstacles, from the seed. ``grid`` mode: the
+    obstacles from the seed (clear of every grid goal when ``goal_clearance``), and grid
+    goal ``goal_index``; the same seed gives the same obstacles for every goal.
+    """
     rng = np.random.default_rng(seed)
-    goal = sample_goal(rng, params)
-    centers = sample_obstacles(rng, params, arm, goal, params.arm.q0)
+    if params.goal_mode == "grid":
+        goals = grid_goals(params)
+        if not 0 <= goal_index < len(goals):
+            raise IndexError(f"goal_index {goal_index} outside the {len(goals)} grid goals")
+        centers = sample_obstacles(rng, params, arm, goals, params.arm.q0)
+        goal = goals[goal_index]
+    else:
+        if goal_index != 0:
+            raise IndexError(f"goal_index {goal_index}: uniform goal mode has one goal")
+        goal = sample_goal(rng, params)
+        centers = sample_obstacles(rng, params, arm, goal, params.arm.q0)
     return Layout(centers=centers, radius=params.obstacle_radius, goal=goal,
                   movable=params.movable)

@@ -89,6 +89,19 @@ class WorldParams:
     movable_friction: float = 2.0  # sliding friction force of a movable obstacle [N]
     goal_r: list[float] = field(default_factory=lambda: [0.5, 0.7])  # from joint 0 [m]
     goal_theta_deg: list[float] = field(default_factory=lambda: [-30.0, 30.0])  # about +x
+    # "uniform": one goal per layout, uniform in goal_r x goal_theta_deg (SPEC §1).
+    # "grid": the original campaign's goals, len(goal_grid) trials per layout (trial i
+    # uses layout i // len(goal_grid) and goal i % len(goal_grid)).
+    goal_mode: str = "uniform"
+    # [r [m], theta [deg]] of each grid goal, from joint 0; the original campaign's eight
+    # (hrl-haptic-manip, branch mpc_dynamic_three_link_tests; see docs/campaign_rules.md).
+    goal_grid: list[list[float]] = field(default_factory=lambda: [
+        [0.5, -30.0], [0.5, 0.0], [0.5, 30.0], [0.6, -15.0], [0.6, 15.0],
+        [0.7, -30.0], [0.7, 0.0], [0.7, 30.0],
+    ])
+    # Keep obstacle surfaces clear of the goal (of every grid goal in grid mode) by the
+    # arm's radius; the original campaign did not.
+    goal_clearance: bool = True
     contact_stiffness: float = 48000.0  # effective arm-object stiffness [N/m]
     contact_damping: float = 20.0  # [N·s/m] (SPEC §7 prototype value; ODE's was ~1)
     friction: float = 0.4  # arm-object friction coefficient
@@ -116,6 +129,16 @@ class WorldParams:
         y0, y1 = _pair("world.region_y", self.region_y)
         r0, r1 = _pair("world.goal_r", self.goal_r)
         _pair("world.goal_theta_deg", self.goal_theta_deg)
+        if self.goal_mode not in ("uniform", "grid"):
+            raise ConfigError("world.goal_mode", self.goal_mode, "choose 'uniform' or 'grid'")
+        if self.goal_mode == "grid":
+            grid = [list(g) for g in self.goal_grid]
+            if not grid or any(
+                len(g) != 2 or not all(isinstance(v, int | float) and math.isfinite(v)
+                                       for v in g) for g in grid
+            ):
+                raise ConfigError("world.goal_grid", grid,
+                                  "needs one or more [r, theta_deg] pairs of finite numbers")
         ratio = self.control_dt / self.physics_dt
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise ConfigError(
@@ -130,6 +153,14 @@ class WorldParams:
                 "world.goal_r", list(self.goal_r),
                 f"goals up to {r1} m are outside the arm's reach of {arm.reach:.3f} m",
             )
+        if self.goal_mode == "grid":
+            for g in self.goal_grid:
+                if not 0 < g[0] < arm.reach - 1e-6:
+                    raise ConfigError(
+                        "world.goal_grid", [list(x) for x in self.goal_grid],
+                        f"goal radius {g[0]} m is not inside the arm's reach of "
+                        f"{arm.reach:.3f} m",
+                    )
         # Densest packing of discs of diameter s in the region (hexagonal, ~0.9069) bounds
         # how many obstacle centres can be s apart; past that, placement cannot succeed.
         s = self.spacing_radii * self.obstacle_radius
@@ -141,6 +172,11 @@ class WorldParams:
                 f"x∈{self.region_x}, y∈{self.region_y}",
             )
         return arm
+
+    @property
+    def goals_per_layout(self) -> int:
+        """Trials that share one obstacle layout: len(goal_grid) in grid mode, else 1."""
+        return len(self.goal_grid) if self.goal_mode == "grid" else 1
 
     @property
     def substeps(self) -> int:
@@ -156,10 +192,28 @@ class TaskParams:
     success_radius: float = 0.02  # success when the end effector is this close [m]
     max_force: float = 100.0  # failure when any taxel measures more [N]
     timeout: float = 100.0  # failure after this much simulated time [s]
+    # Stuck rule of the original campaign (off when stuck_window is 0): the trial fails as
+    # "stuck" when the mean end-effector position over the last stuck_average seconds has
+    # moved less than stuck_distance from the same mean stuck_window seconds earlier.
+    stuck_window: float = 0.0  # [s]; the original: 1000 samples at 100 Hz = 10 s
+    stuck_average: float = 0.5  # [s]; the original: 50 samples at 100 Hz
+    stuck_distance: float = 0.001  # [m]
 
     def validate(self) -> None:
         for key in ("f_threshold", "success_radius", "max_force", "timeout"):
             _positive(f"task.{key}", getattr(self, key))
+        if not (isinstance(self.stuck_window, int | float) and math.isfinite(self.stuck_window)
+                and self.stuck_window >= 0):
+            raise ConfigError("task.stuck_window", self.stuck_window,
+                              "must be a number ≥ 0 (0 turns the stuck rule off)")
+        if self.stuck_window > 0:
+            _positive("task.stuck_average", self.stuck_average)
+            _positive("task.stuck_distance", self.stuck_distance)
+            if self.stuck_average > self.stuck_window:
+                raise ConfigError(
+                    "task.stuck_average", self.stuck_average,
+                    f"must not exceed task.stuck_window={self.stuck_window}",
+                )
         if self.max_force <= self.f_threshold:
             raise ConfigError(
                 "task.max_force", self.max_force,

@@ -10,11 +10,13 @@ __all__ = ["Outcome", "TrialRecord", "StepLog"]
 
 
 class Outcome:
-    """Why a trial ended (paper §6: 2 cm success, 100 N failure, 100 s timeout)."""
+    """Why a trial ended (paper §6: 2 cm success, 100 N failure, 100 s timeout; the
+    original campaign's code also ended a trial whose end effector stopped moving)."""
 
     SUCCESS = "success"
     FORCE_LIMIT = "force_limit"
     TIMEOUT = "timeout"
+    STUCK = "stuck"  # the stuck rule (task.stuck_window > 0) ended it
     ERROR = "error"  # the trial raised; set by the campaign runner, never by the testbed
 
 

@@ -16,11 +16,12 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as p
 
+from clutterbench.errors import SceneError
 from worlds.arm import PlanarArm
 from worlds.clutter import Layout
 from worlds.params import WorldParams
 
-__all__ = ["client", "Scene"]
+__all__ = ["client", "Scene", "compound_groups", "obstacle_shape_count", "MAX_COMPOUND_SHAPES"]
 
 _CLIENT: int | None = None
 _OBSTACLE_HEIGHT = 0.2  # [m]; the arm moves in z = 0, so any height well above 2 r works
@@ -41,8 +42,8 @@ class Scene:
     Attributes:
         cid: PyBullet client id.
         arm_id: body id of the arm; its link j is joint j's child.
-        obstacle_ids: body id of the static compound (fixed clutter) or one per movable
-            obstacle.
+        obstacle_ids: body ids of the static compounds of ≤ 16 capsules (fixed clutter) or
+            one per movable obstacle.
         joints: joint indices of the arm, (m,).
     """
 
@@ -57,7 +58,11 @@ class Scene:
     def build(
         params: WorldParams, arm: PlanarArm, layout: Layout, cid: int | None = None
     ) -> Scene:
-        """Reset the client's world and build arm and clutter in it."""
+        """Reset the client's world and build arm and clutter in it.
+
+        Raises:
+            SceneError: when the simulator holds fewer obstacle shapes than the layout has.
+        """
         cid = client() if cid is None else cid
         p.resetSimulation(physicsClientId=cid)
         p.setGravity(0, 0, 0, physicsClientId=cid)  # horizontal plane: gravity does no work
@@ -69,11 +74,17 @@ class Scene:
                 _build_movable(cid, c, layout.radius, params) for c in layout.centers
             ]
         else:
-            obstacle_ids = [_build_fixed(cid, layout.centers, layout.radius)]
+            obstacle_ids = _build_fixed(cid, layout.centers, layout.radius)
+        built = obstacle_shape_count(cid, obstacle_ids)
+        if built != len(layout.centers):
+            raise SceneError(
+                f"the simulator holds {built} obstacle shapes, the layout has "
+                f"{len(layout.centers)}: PyBullet dropped obstacles"
+            )
         return Scene(
             cid=cid,
             arm_id=arm_id,
-            obstacle_ids=[i for i in obstacle_ids if i >= 0],
+            obstacle_ids=obstacle_ids,
             joints=list(range(arm.m)),
             Kp=list(map(float, params.arm.Kp)),
             Kd=list(map(float, params.arm.Kd)),
@@ -199,22 +210,63 @@ def _build_arm(cid: int, arm: PlanarArm, params: WorldParams) -> int:
     return body
 
 
-def _build_fixed(cid: int, centers: np.ndarray, radius: float) -> int:
-    """All fixed obstacles as one static compound body (≈2× faster than separate bodies)."""
-    if len(centers) == 0:
-        return -1
-    n = len(centers)
-    shape = p.createCollisionShapeArray(
-        shapeTypes=[p.GEOM_CAPSULE] * n,
-        radii=[radius] * n,
-        lengths=[_OBSTACLE_HEIGHT] * n,
-        collisionFramePositions=[[float(x), float(y), 0.0] for x, y in centers],
-        physicsClientId=cid,
-    )
-    body = p.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=shape, physicsClientId=cid)
-    # Friction combines as a product in Bullet: 1.0 here leaves the arm's coefficient.
-    p.changeDynamics(body, -1, lateralFriction=1.0, restitution=0.0, physicsClientId=cid)
-    return body
+#: PyBullet keeps only this many child shapes of a compound and drops the rest silently.
+MAX_COMPOUND_SHAPES = 16
+
+
+def compound_groups(centers: np.ndarray, size: int = MAX_COMPOUND_SHAPES) -> list[np.ndarray]:
+    """Obstacle indices split into groups of at most ``size``, neighbours together.
+
+    Groups are strips of consecutive x (stable sort), so each compound's bounding box
+    covers a slice of the region rather than all of it.
+
+    Args:
+        centers: obstacle centres, shape (n, 2) [m].
+
+    Returns:
+        index arrays, each of shape (≤ size,), covering 0..n-1 once.
+    """
+    order = np.argsort(centers[:, 0], kind="stable")
+    return [order[i:i + size] for i in range(0, len(order), size)]
+
+
+def _build_fixed(cid: int, centers: np.ndarray, radius: float) -> list[int]:
+    """Fixed obstacles as static compound bodies of at most 16 capsules each.
+
+    One compound for all obstacles would be cheapest, but a compound past 16 shapes loses
+    the rest without a word (every "80-object" trial before testbed revision 2 ran among
+    16 obstacles). Compounds of 16 cost about as much per step as one; one body per
+    obstacle costs about twice as much (``benchmarks/bench_testbed.py``).
+    """
+    bodies = []
+    for group in compound_groups(np.asarray(centers, dtype=float).reshape(-1, 2)):
+        n = len(group)
+        shape = p.createCollisionShapeArray(
+            shapeTypes=[p.GEOM_CAPSULE] * n,
+            radii=[radius] * n,
+            lengths=[_OBSTACLE_HEIGHT] * n,
+            collisionFramePositions=[[float(centers[i][0]), float(centers[i][1]), 0.0]
+                                     for i in group],
+            physicsClientId=cid,
+        )
+        body = p.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=shape,
+                                 physicsClientId=cid)
+        # Friction combines as a product in Bullet: 1.0 here leaves the arm's coefficient.
+        p.changeDynamics(body, -1, lateralFriction=1.0, restitution=0.0, physicsClientId=cid)
+        bodies.append(body)
+    return bodies
+
+
+def obstacle_shape_count(cid: int, bodies: list[int]) -> int:
+    """Collision shapes the simulator holds for ``bodies`` (base and every link).
+
+    Asked of PyBullet itself, so it counts what exists, not what was requested.
+    """
+    total = 0
+    for body in bodies:
+        for link in range(-1, p.getNumJoints(body, physicsClientId=cid)):
+            total += len(p.getCollisionShapeData(body, link, physicsClientId=cid))
+    return total
 
 
 def _build_movable(cid: int, center: np.ndarray, radius: float, params: WorldParams) -> int:

@@ -3,8 +3,9 @@
 At every control tick (``control_dt``, 100 Hz by default) the loop reads the joint state and
 the tactile skin, records every taxel force above the noise threshold, checks the ending
 rules (success within ``success_radius`` of the goal; failure when a taxel measures more
-than ``max_force``, or at ``timeout``), asks the controller for Δq_eq and advances the
-physics ``substeps`` steps with q_eq held.
+than ``max_force``, at ``timeout``, or, with the stuck rule on, when the end effector has
+stopped moving), asks the controller for Δq_eq and advances the physics ``substeps`` steps
+with q_eq held.
 """
 
 from __future__ import annotations
@@ -21,7 +22,40 @@ from worlds.record import Outcome, StepLog, TrialRecord
 from worlds.scene import Scene
 from worlds.taxels import TaxelSkin
 
-__all__ = ["run_trial"]
+__all__ = ["run_trial", "StuckRule"]
+
+
+class StuckRule:
+    """The original campaign's "end-effector not moving" rule (``task.stuck_*``).
+
+    At every tick the mean of the last ``A`` end-effector positions is kept; the trial is
+    stuck when the latest mean lies less than ``d`` from the mean ``W − 1`` ticks earlier,
+    with A = stuck_average / control_dt and W = stuck_window / control_dt. That is the
+    original code's comparison of the newest and the W-th newest entry of its buffer of
+    50-sample means (W = 1000, d = 1 mm; docs/campaign_rules.md); it first applies once W
+    means exist, A + W − 1 ticks into the trial.
+    """
+
+    def __init__(self, task: TaskParams, control_dt: float, n_max: int) -> None:
+        self.on = task.stuck_window > 0
+        self.A = max(1, int(round(task.stuck_average / control_dt)))
+        self.W = max(2, int(round(task.stuck_window / control_dt)))
+        self.d2 = task.stuck_distance**2
+        # Running sum of positions: csum[k + 1] = Σ_{j ≤ k} x_j, shape (n_max + 2, 2).
+        self._csum = np.zeros((n_max + 2, 2)) if self.on else np.zeros((0, 2))
+
+    def __call__(self, k: int, x_ee: np.ndarray) -> bool:
+        """Record tick ``k``'s end-effector position (2,) [m]; True when stuck."""
+        if not self.on:
+            return False
+        cs = self._csum
+        cs[k + 1] = cs[k] + x_ee
+        j = k - (self.W - 1)  # the tick whose mean is compared with tick k's
+        if j < self.A - 1:
+            return False
+        A = self.A
+        delta = (cs[k + 1] - cs[k + 1 - A]) - (cs[j + 1] - cs[j + 1 - A])
+        return float(delta @ delta) < self.d2 * A * A
 
 
 def run_trial(
@@ -61,6 +95,7 @@ def run_trial(
     x_prev = arm.fk(q_eq)
     logs: dict[str, list] = {k: [] for k in ("t", "q", "qdot", "q_eq", "x_ee", "dq_eq", "c")}
     outcome = Outcome.TIMEOUT
+    stuck = StuckRule(task, world.control_dt, n_max)
     k = 0
     max_force = 0.0
     while True:
@@ -79,6 +114,9 @@ def run_trial(
             outcome = Outcome.FORCE_LIMIT
             break
         if k >= n_max:
+            break
+        if stuck(k, x_ee):
+            outcome = Outcome.STUCK
             break
         obs = Observation(t=t, q=q, qdot=qdot, q_eq=q_eq.copy(), x_ee=x_ee, goal=goal,
                           contacts=contacts)

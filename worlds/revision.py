@@ -1,0 +1,20 @@
+"""The testbed's revision: part of every trial's identity.
+
+A change to the simulated world that changes what a trial measures bumps it, so results
+of different testbeds never mix: a campaign rerun into an old store makes new trials, and
+the report refuses to pool revisions (``report.testbed_revision`` picks one).
+
+History:
+    1: fixed clutter as one compound body; PyBullet kept only its first 16 obstacles, so
+       every fixed layout of more than 16 obstacles ran among 16 (void results).
+    2: fixed clutter as compounds of at most 16 obstacles, checked against the
+       simulator's shape count when the scene is built; the original campaign's rules
+       (stuck rule, goal grid, goal clearance switch) available as options.
+"""
+
+from __future__ import annotations
+
+__all__ = ["TESTBED_REVISION"]
+
+#: Revision of the testbed that this code builds (see the history above).
+TESTBED_REVISION = 2
