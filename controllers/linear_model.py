@@ -289,7 +289,7 @@ def linearise(
         J_c, J_ee = J_all[:n], J_all[n]
     forces = np.asarray(contacts.force, dtype=float)
     K_p = np.asarray(K_p, dtype=float)
-    A, B_tau, tau_c0, K_sum, Jn, A_d, B_tau_d = discrete_model(
+    A, B_tau, tau_c0, K_sum, Jn, A_d, B_tau_d = discrete_model(  # type: ignore[call-arg]
         *_model_args(M, C, K_p, K_d, J_c, contacts.normal, forces, k_c), float(dt_d))
     return LinearModel(A_d=A_d, B_tau_d=B_tau_d, A=A, B_tau=B_tau, M=M, K_p=K_p, K_sum=K_sum,
                        J_ee=J_ee, f_rows=k_c * Jn, forces=forces, tau_c0=tau_c0,

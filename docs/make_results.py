@@ -1,10 +1,12 @@
 """Assemble docs/results.md: our Table 1 beside the paper's, from a report folder.
 
     clutter-report store.path=results/paper report.out=results/paper/report
-    python docs/make_results.py results/paper/report docs/results.md docs/discussion.md
+    python docs/make_results.py results/paper/report docs/results.md docs/results_discussion.md \
+        results/paper
 
-The numbers come from the report's CSV files; the figures are copied next to the output.
-The discussion (prose, written by people) is read from a separate Markdown file.
+The numbers come from the report's CSV files and, for the outcome counts and the
+layout-clustered intervals, from the dataset itself (pandas); the figures are copied next to
+the output. The discussion (prose, written by people) is read from a separate Markdown file.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ import shutil
 import sys
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 # The paper's Table 1 (Killpack, Kapusta, Kemp 2016): (objects, threshold) -> values for
@@ -29,41 +32,120 @@ FIGURES = ["fig12_exceedance.png", "success_rate.png", "time_to_complete.png",
            "prediction_accuracy.png"]
 
 
-def side_by_side(t1: pd.DataFrame) -> str:
-    out = ["| setting / statistic | dynamic MPC (ours) | dynamic MPC (paper) | "
-           "quasistatic MPC (ours) | quasistatic MPC (paper) |",
-           "| --- | --- | --- | --- | --- |"]
+OUTCOMES = ["success", "force_limit", "stuck", "timeout", "error"]
+
+
+def cluster_interval(trials: pd.DataFrame, n_resamples: int = 4000, seed: int = 0
+                     ) -> tuple[float, float]:
+    """95 % bootstrap interval of a success rate, resampling whole layouts.
+
+    With grid goals eight trials share a layout and their outcomes are correlated, so the
+    Wilson interval (independent trials) is too narrow; resampling layouts is not.
+    """
+    by_layout = trials.groupby("layout_seed")["success"].agg(["sum", "count"]).to_numpy()
+    rng = np.random.default_rng(seed)
+    pick = rng.integers(0, len(by_layout), size=(n_resamples, len(by_layout)))
+    rates = by_layout[pick, 0].sum(axis=1) / by_layout[pick, 1].sum(axis=1)
+    lo, hi = np.quantile(rates, [0.025, 0.975])
+    return float(lo), float(hi)
+
+
+def side_by_side(t1: pd.DataFrame, trials: pd.DataFrame | None) -> str:
+    """Our Table 1 (value [95 % interval]) beside the paper's, and whether the paper's value
+    lies inside our interval."""
+    out = ["| setting / statistic | dynamic MPC (ours) | paper | inside? | "
+           "quasistatic MPC (ours) | paper | inside? |",
+           "| --- | --- | --- | --- | --- | --- | --- |"]
     for (n, thr), paper in PAPER.items():
         cell = {c: r for c, r in t1[(t1.n_objects == n) & (t1.f_threshold == thr)]
                 .set_index("controller").iterrows()}
         d, q = cell.get("dynamic_mpc"), cell.get("quasistatic_mpc")
+        if d is None or q is None:
+            continue
         out.append(f"| **{n} objects, {thr:g} N** (trials: {int(d.n_valid)} / "
-                   f"{int(q.n_valid)}; shared successes: {int(d.n_matched)}) | | | | |")
+                   f"{int(q.n_valid)}; shared successes: {int(d.n_matched)}) | | | | | | |")
 
-        def ours(r: pd.Series) -> list[str]:
-            return [f"{100 * r.success_rate:.1f}", f"{r.force_p99:.1f}", f"{r.force_p99_9:.1f}",
-                    f"{r.force_max:.1f}", f"{r.time_mean:.1f}"]
+        def ours(r: pd.Series, controller: str, n: int = n, thr: float = thr
+                 ) -> list[tuple[float, float, float, float]]:
+            """(value, low, high, scale) per row; NaN bounds where there is no interval."""
+            lo, hi = r.success_ci_low, r.success_ci_high
+            if trials is not None:  # layouts, not trials, are the independent units
+                sub = trials[(trials.n_objects == n) & (trials.f_threshold == thr)
+                             & (trials.controller == controller) & (trials.outcome != "error")]
+                c_lo, c_hi = cluster_interval(sub)
+                lo, hi = min(lo, c_lo), max(hi, c_hi)
+            nan = float("nan")
+            return [(r.success_rate, lo, hi, 100.0),
+                    (r.force_p99, r.force_p99_ci_low, r.force_p99_ci_high, 1.0),
+                    (r.force_p99_9, r.force_p99_9_ci_low, r.force_p99_9_ci_high, 1.0),
+                    (r.force_max, nan, nan, 1.0),
+                    (r.time_mean, r.time_ci_low, r.time_ci_high, 1.0)]
 
+        def fmt(v: tuple[float, float, float, float], ref: float) -> tuple[str, str]:
+            x, lo, hi, k = v
+            if np.isnan(x):
+                return "n/a", ""
+            if np.isnan(lo):
+                return f"{k * x:.1f}", "—"
+            inside = "yes" if k * lo - 0.05 <= ref <= k * hi + 0.05 else "no"
+            return f"{k * x:.1f} [{k * lo:.1f}, {k * hi:.1f}]", inside
+
+        od, oq = ours(d, "dynamic_mpc"), ours(q, "quasistatic_mpc")
         for i, name in enumerate(ROWS):
-            out.append(f"| {name} | {ours(d)[i]} | {paper[0][i]} | {ours(q)[i]} | {paper[1][i]} |")
+            dv, din = fmt(od[i], paper[0][i])
+            qv, qin = fmt(oq[i], paper[1][i])
+            out.append(f"| {name} | {dv} | {paper[0][i]} | {din} | {qv} | {paper[1][i]} | "
+                       f"{qin} |")
     return "\n".join(out)
 
 
-def main(report: str, dest: str, discussion: str) -> None:
+def outcome_table(trials: pd.DataFrame) -> str:
+    """How the trials of each cell ended, counts and shares."""
+    out = ["| setting | controller | trials | " + " | ".join(OUTCOMES) + " |",
+           "| --- | --- | --- | " + " | ".join("---" for _ in OUTCOMES) + " |"]
+    for (n, thr, c), g in trials.groupby(["n_objects", "f_threshold", "controller"]):
+        counts = g["outcome"].value_counts()
+        cells = [f"{int(counts.get(o, 0))} ({100 * counts.get(o, 0) / len(g):.1f} %)"
+                 for o in OUTCOMES]
+        out.append(f"| {n} objects, {thr:g} N | {c} | {len(g)} | " + " | ".join(cells) + " |")
+    return "\n".join(out)
+
+
+def main(report: str, dest: str, discussion: str, store: str | None = None) -> None:
     rep, out = Path(report), Path(dest)
     figs = out.parent / "results"
     figs.mkdir(parents=True, exist_ok=True)
     t1 = pd.read_csv(rep / "table1.csv")
+    trials = None
+    if store is not None:
+        trials = pd.read_parquet(Path(store) / "trials",
+                                 columns=["n_objects", "f_threshold", "controller", "outcome",
+                                          "success", "layout_seed", "testbed_revision"])
+        revisions = sorted(trials["testbed_revision"].unique())
+        if len(revisions) != 1:
+            raise SystemExit(f"{store}: testbed revisions {revisions}; report one at a time")
     text = [
         "# Reproduction of the paper's simulation study (§6, Table 1, Fig. 12, §5)", "",
         "Produced by:", "", "```bash",
-        "clutter-campaign +preset=paper campaign.n_trials=N   # grown N = 25, 50, 100, ...",
+        "clutter-campaign +preset=paper campaign.n_trials=N   # N = 400 (resumes and grows)",
         "python -m campaign.prediction --out results/prediction --every 10",
         "cp results/prediction/prediction/*.parquet results/paper/prediction/",
         "clutter-report store.path=results/paper report.out=results/paper/report",
-        f"python docs/make_results.py {report} {dest} {discussion}", "```", "",
-        "## Table 1, ours beside the paper's", "", side_by_side(t1), "",
-        "Ours: the report's `table1.md` (with 95 % intervals) is reproduced in full below.", "",
+        f"python docs/make_results.py {report} {dest} {discussion} {store or ''}".rstrip(),
+        "```", "",
+        "Every figure on this page was measured on **testbed revision "
+        f"{int(trials['testbed_revision'].iloc[0]) if trials is not None else '?'}** "
+        "(every obstacle present; `worlds/revision.py`), under the original campaign's rules "
+        "(`+preset=paper`: 1.5 cm success, 50 N force failure, stuck rule, 8 grid goals per "
+        "layout, no goal clearance, contact damping 1 N·s/m; docs/campaign_rules.md).", "",
+        "## Table 1, ours beside the paper's", "", side_by_side(t1, trials), "",
+        "Our values with 95 % intervals: Wilson for success rates widened to the "
+        "layout-clustered bootstrap where that is wider (eight trials share a layout), "
+        "percentile bootstrap over trials for force percentiles and mean times; the maximum "
+        "has none. *inside?*: whether the paper's value lies in our interval (to the shown "
+        "precision).", "",
+        *(["## How the trials ended", "", outcome_table(trials), ""] if trials is not None
+          else []),
         "## Significance of the success rates (two-proportion z-test)", "",
         (rep / "significance.md").read_text(), "",
         "## Speed-ups on matched trials", "", (rep / "speedup.md").read_text(), "",
@@ -79,4 +161,4 @@ def main(report: str, dest: str, discussion: str) -> None:
 
 
 if __name__ == "__main__":
-    main(*sys.argv[1:4])
+    main(*sys.argv[1:5])
