@@ -5,6 +5,8 @@
 - Success rate and mean time to complete per cell, with their intervals.
 - §5 prediction accuracy (Figs. 8 and 10): median |error| with 25th/75th percentile bars per
   horizon step, beside the median |actual change|, free space and contact.
+- Success rate against clutter density with the feasible share (the original lab's plots
+  of controllers beside their planner's "estimated optimal").
 """
 
 from __future__ import annotations
@@ -20,7 +22,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-__all__ = ["plot_exceedance", "plot_cell_metric", "plot_prediction"]
+from .stats import wilson_interval  # noqa: E402
+
+__all__ = ["plot_exceedance", "plot_cell_metric", "plot_prediction", "plot_density"]
 
 _DPI = 150
 
@@ -127,6 +131,50 @@ def plot_prediction(summary: pd.DataFrame, path: Path) -> Path:
             ax.set_xticks(h)
             ax.grid(True, axis="y", alpha=0.3)
     fig.suptitle("Linear prediction model accuracy (cf. paper Figs. 8 and 10)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=_DPI)
+    plt.close(fig)
+    return path
+
+
+def plot_density(frame: pd.DataFrame, settings: pd.DataFrame, controllers: list[str],
+                 path: Path) -> Path:
+    """Success rate against the number of obstacles, one panel per force threshold, each
+    controller with its Wilson interval, and the feasible share as the ceiling.
+
+    Args:
+        frame: :func:`analysis.feasibility.compute_feasibility` rows.
+        settings: the settings table (columns n_objects, f_threshold and label).
+    """
+    merged = frame.merge(settings[["label", "n_objects", "f_threshold"]],
+                         left_on="setting", right_on="label")
+    thresholds = sorted(merged["f_threshold"].unique())
+    fig, axes = plt.subplots(1, len(thresholds), figsize=(5.2 * len(thresholds), 3.8),
+                             squeeze=False, sharey=True)
+    for ax, thr in zip(axes[0], thresholds, strict=True):
+        sub = merged[merged["f_threshold"] == thr].sort_values("n_objects")
+        share = sub.groupby("n_objects")[["feasible_share", "feasible_ci_low",
+                                          "feasible_ci_high"]].first()
+        ax.fill_between(share.index, 100 * share["feasible_ci_low"],
+                        100 * share["feasible_ci_high"], color="0.85")
+        ax.plot(share.index, 100 * share["feasible_share"], "k--",
+                label="feasible (collision-free path exists)")
+        for i, c in enumerate(controllers):
+            g = sub[sub["controller"] == c]
+            if g.empty:
+                continue
+            n = g["n_valid"].to_numpy()
+            k = np.round(g["success_rate"].to_numpy() * n)
+            lo, hi = wilson_interval(k, n)
+            y = 100 * g["success_rate"].to_numpy()
+            ax.errorbar(g["n_objects"], y, yerr=[y - 100 * lo, 100 * hi - y], fmt="o-",
+                        capsize=3, color=_color(i), label=c)
+        ax.set_xlabel("fixed obstacles")
+        ax.set_title(f"threshold {thr:g} N")
+        ax.set_ylim(0, 102)
+        ax.grid(True, alpha=0.3)
+    axes[0][0].set_ylabel("success rate [%]")
+    axes[0][-1].legend(fontsize=8, loc="lower left")
     fig.tight_layout()
     fig.savefig(path, dpi=_DPI)
     plt.close(fig)

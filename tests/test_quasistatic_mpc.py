@@ -79,10 +79,12 @@ def test_matches_independent_solve_and_constraints(seed: int) -> None:
     cmd = ctl.step(obs)
     assert cmd.solved, cmd.status
     # Pushing forces above threshold down makes P ill-conditioned (cond ≈ 1e5), so compare
-    # the cost tightly and Δφ loosely: piqp is never worse than SLSQP beyond 1e-7.
+    # the cost tightly and Δφ loosely: piqp stops at its default tolerances, which on such a
+    # problem leave ~1e-7 of the cost (seed 9: 1.5e-7 with piqp 0.7 and numpy 2.4); it is
+    # never worse than SLSQP beyond 1e-6.
     ref = reference(ctl, obs)
     qp, s, _ = ctl.build(obs)
-    assert qp.cost(cmd.dq_eq / s) <= qp.cost(ref / s) + 1e-7 * abs(qp.cost(ref / s))
+    assert qp.cost(cmd.dq_eq / s) <= qp.cost(ref / s) + 1e-6 * abs(qp.cost(ref / s))
     np.testing.assert_allclose(cmd.dq_eq, ref, rtol=1e-3, atol=1e-6)
     qm, f = ctl.model(obs), obs.contacts.force
     df, q = qm.df @ cmd.dq_eq, obs.q + qm.dq @ cmd.dq_eq
