@@ -20,6 +20,7 @@ from controllers.naive import NaiveController, NaiveParams
 from controllers.params import PREFIX
 from controllers.qp import solve_hinge_qp
 from controllers.quasistatic_mpc import QuasistaticMPC, QuasistaticMPCParams
+from controllers.quasistatic_paper import QuasistaticMPCPaper, QuasistaticMPCPaperParams
 
 __all__ = ["CONTROLLERS", "compile_kernels", "make_controller", "make_params"]
 
@@ -28,6 +29,7 @@ __all__ = ["CONTROLLERS", "compile_kernels", "make_controller", "make_params"]
 CONTROLLERS: dict[str, tuple[Callable[..., Controller], type]] = {
     "dynamic_mpc": (DynamicMPC, DynamicMPCParams),
     "quasistatic_mpc": (QuasistaticMPC, QuasistaticMPCParams),
+    "quasistatic_mpc_paper": (QuasistaticMPCPaper, QuasistaticMPCPaperParams),
     "naive": (NaiveController, NaiveParams),
 }
 

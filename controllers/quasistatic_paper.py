@@ -1,0 +1,155 @@
+"""Quasistatic MPC as the lab ran it for Table 1 (docs/quasistatic_original.md).
+
+The QP of every step is the one of :mod:`controllers.quasistatic_mpc` (SPEC §2), built by an
+inner :class:`~controllers.quasistatic_mpc.QuasistaticMPC`; this controller only changes
+what the step is built on and when it is applied, as the lab's loop did:
+
+- **Equilibrium-echo lag** (``ep_lag_ticks`` = L). The lab built each command on the
+  simulator's echo of the equilibrium angles, which (most likely) still held the command
+  before the last one, so an increment was overwritten:
+
+  .. math:: q_{eq}[k+1] = q_{eq}[k-L] + Δφ_k
+
+  With L = 1 the equilibrium advances one 0.5 mm-worth step every other tick (2.5 cm/s net).
+- **State delay** (``obs_delay_ticks`` = d). Joint angles, skin and the echo reached the
+  controller in one publication, so the problem is built on the observation of d ticks ago.
+- **Control period** (``control_period_ticks`` = N), the other candidate explanation: a new
+  command every N ticks, held in between; the force-change bound uses the period
+  min(N, 2)·Δt (the lab capped its measured period at twice the nominal one), the hand step
+  keeps the nominal v_hand·Δt (the lab did not scale it).
+- **Equilibrium box** (``jep_box_scale`` = b): the lab's bounds on Δφ,
+  b (q_min − φ) ≤ Δφ ≤ b (q_max − φ) with φ the equilibrium the command is built on (b = 10
+  for its 3-link simulation, loose unless φ leaves the limits); b = 0 turns it off.
+
+With L = d = 0, N = 1 and b = 0 the commands are those of ``quasistatic_mpc``, bit for bit
+(tests/test_quasistatic_paper.py).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers.base import ArmModel, Command, Controller, Observation
+from controllers.params import check_fields, param
+from controllers.qp import solve_hinge_qp
+from controllers.quasistatic_mpc import QuasistaticMPC, QuasistaticMPCParams
+
+__all__ = ["QuasistaticMPCPaper", "QuasistaticMPCPaperParams"]
+
+#: The lab capped the measured controller period used in the force-rate bound at this many
+#: nominal time steps (epc_skin.py:578, ``max_t = ep_gen.time_step * 2``).
+PERIOD_CAP_TICKS = 2
+
+
+@dataclass
+class QuasistaticMPCPaperParams:
+    """Parameters of :class:`QuasistaticMPCPaper`; sources in
+    conf/controller/quasistatic_mpc_paper.yaml and docs/quasistatic_original.md.
+
+    Attributes:
+        k_c: model contact stiffness k_c, K_ci = k_c n̂ᵢn̂ᵢᵀ, fixed (no online estimate) [N/m].
+        w: weight of the joint-torque ("min jerk") term w‖K_j Δφ‖² [m²/(N·m)²].
+        delta: offset δ of the term Σ (Δf_i + δ)² − δ² for forces above f_thr [N].
+        force_rate: ḟ_max, force change bound |Δf_i| ≤ ḟ_max · period [N/s].
+        hand_speed: v_hand, hand step Δx_g = min(‖goal − x_ee‖, v_hand Δt) [m/s].
+        df_above_max: δf_max for a contact already above f_thr [N].
+        df_above_min: δf_min for a contact already above f_thr [N].
+        Kp: K_j = K_p diagonal, joint stiffness [N·m/rad].
+        ep_lag_ticks: L, age of the equilibrium the command is built on,
+            q_eq[k+1] = q_eq[k−L] + Δφ_k [ticks].
+        obs_delay_ticks: d, age of the observation the QP is built on [ticks].
+        control_period_ticks: N, a new command every N ticks, q_eq held between [ticks].
+        jep_box_scale: b, bounds b(q_min − φ) ≤ Δφ ≤ b(q_max − φ); 0 turns them off [-].
+    """
+
+    k_c: float = param(1000.0, lo=0.0)
+    w: float = param(1e-5, lo=0.0)
+    delta: float = param(0.2, lo=0.0)
+    force_rate: float = param(10.0, lo=0.0, lo_open=True)
+    hand_speed: float = param(0.05, lo=0.0, lo_open=True)
+    df_above_max: float = param(-0.01, hi=0.0)
+    df_above_min: float = param(-10.0, hi=0.0)
+    Kp: list[float] = param([30.0, 20.0, 15.0], lo=0.0, lo_open=True, kind=list)
+    ep_lag_ticks: int = param(1, lo=0, hi=100, kind=int)
+    obs_delay_ticks: int = param(1, lo=0, hi=100, kind=int)
+    control_period_ticks: int = param(1, lo=1, hi=100, kind=int)
+    jep_box_scale: float = param(10.0, lo=0.0)
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+
+
+class QuasistaticMPCPaper(Controller):
+    """Quasistatic MPC with the lab's loop; see the module docstring.
+
+    Args:
+        arm: arm model (Jacobians, joint limits).
+        f_threshold: the task's force threshold f_thr [N].
+        dt: control period Δt of the testbed [s] (the lab's nominal time step, 0.01 s).
+        params: controller parameters; defaults are the lab's.
+    """
+
+    name = "quasistatic_mpc_paper"
+
+    def __init__(self, arm: ArmModel, f_threshold: float, dt: float,
+                 params: QuasistaticMPCPaperParams | None = None) -> None:
+        super().__init__(arm, f_threshold, dt)
+        p = self.params = params or QuasistaticMPCPaperParams()
+        # The inner QP multiplies force_rate by dt; the lab used the (capped) measured period.
+        period = min(p.control_period_ticks, PERIOD_CAP_TICKS)
+        self.core = QuasistaticMPC(arm, f_threshold, dt, QuasistaticMPCParams(
+            k_c=p.k_c, w=p.w, delta=p.delta, force_rate=p.force_rate * period,
+            hand_speed=p.hand_speed, df_above_max=p.df_above_max,
+            df_above_min=p.df_above_min, Kp=list(p.Kp)))
+        self._history: deque[Observation] = deque(
+            maxlen=max(p.ep_lag_ticks, p.obs_delay_ticks) + 1)
+        self._tick = 0
+        self.n_failures = 0
+
+    def reset(self) -> None:
+        self.core.reset()
+        self._history.clear()
+        self._tick = 0
+        self.n_failures = 0
+
+    def _past(self, ticks: int) -> Observation:
+        """The observation of ``ticks`` ticks ago; the first one while the trial is younger
+        (the lab's echo and state before the first command are the start state)."""
+        h = self._history
+        return h[-1 - ticks] if len(h) > ticks else h[0]
+
+    def step(self, obs: Observation) -> Command:
+        t0 = time.perf_counter()
+        p, m = self.params, self.arm.m
+        # Copies: the history must not change if the caller reuses its arrays.
+        self._history.append(dataclasses.replace(
+            obs, q=np.array(obs.q, dtype=float), q_eq=np.array(obs.q_eq, dtype=float),
+            x_ee=np.array(obs.x_ee, dtype=float), goal=np.array(obs.goal, dtype=float)))
+        tick, self._tick = self._tick, self._tick + 1
+        if tick % p.control_period_ticks:
+            return Command(dq_eq=np.zeros(m), build_time=time.perf_counter() - t0,
+                           status="held (control period)")
+        snap = self._past(p.obs_delay_ticks)
+        phi = self._past(p.ep_lag_ticks).q_eq  # φ, the equilibrium the command builds on
+        qp, s, _ = self.core.build(snap)
+        if p.jep_box_scale > 0:
+            b = p.jep_box_scale
+            qp = dataclasses.replace(
+                qp, A=np.vstack([qp.A, np.eye(m) * s]),
+                lo=np.concatenate([qp.lo, b * (self.arm.q_min - phi)]),
+                hi=np.concatenate([qp.hi, b * (self.arm.q_max - phi)]))
+        sol = solve_hinge_qp(qp, presolve=False)
+        build_time = time.perf_counter() - t0 - sol.solve_time
+        if not sol.solved:
+            # The lab sent φ + 0 (the stale echo); the testbed's convention is to hold q_eq.
+            self.n_failures += 1
+            return Command(dq_eq=np.zeros(m), build_time=build_time,
+                           solve_time=sol.solve_time, solved=False, status=sol.status)
+        # (φ − q_eq) first: exactly 0 when L = 0, so the step is then bit for bit the core's.
+        dq_eq = (phi - obs.q_eq) + sol.u * s
+        return Command(dq_eq=dq_eq, build_time=build_time, solve_time=sol.solve_time)
