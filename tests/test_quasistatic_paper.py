@@ -213,3 +213,55 @@ def test_todays_quasistatic_mpc_is_still_registered_with_its_values() -> None:
     p = make_params("quasistatic_mpc", {})
     assert (p.k_c, p.w, p.delta, p.force_rate, p.hand_speed) == (1000.0, 1e-5, 0.2, 10.0, 0.05)
     assert not hasattr(p, "ep_lag_ticks")
+
+
+# ---------------------------------------------------------------- free space in PyBullet
+#: Lab's quasistatic hand speed, path length / duration over successful trials (DYN branch,
+#: sandbox_marc_darpa_m3/scripts/pdf_results/*_results.txt line 9): 0.0247-0.0255 m/s.
+LAB_SPEED = 0.025
+
+
+@pytest.fixture(scope="module")
+def free_space():
+    """Time and speed to the goal (0.6, 0) and the eight grid goals (r 0.5, 0.6, 0.7 m),
+    no obstacles, success radius 1.5 cm (the lab's stopping distance, SW:918)."""
+    from worlds.clutter import Layout, grid_goals
+    from worlds.params import TaskParams, WorldParams
+    from worlds.trial import run_trial
+
+    world, task = WorldParams(n_objects=0), TaskParams(success_radius=0.015)
+    arm = world.validate()
+    goals = [GOAL, *grid_goals(world)]
+    out = {}
+    for name in ("quasistatic_mpc", "quasistatic_mpc_paper"):
+        out[name] = [run_trial(world, task, Layout(centers=np.zeros((0, 2)),
+                                                   radius=world.obstacle_radius, goal=g),
+                               make_controller(name, {}, arm, 5.0, world.control_dt), arm=arm)
+                     for g in goals]
+    for name, recs in out.items():
+        figures = (f"{r.duration:.2f} s/{100 * r.path_length / r.duration:.2f} cm/s"
+                   for r in recs)
+        print(f"\n{name}: " + ", ".join(figures))
+    return out
+
+
+@pytest.mark.slow
+def test_free_space_reach_takes_twice_as_long_as_quasistatic_mpc(free_space) -> None:
+    """Half speed from the lost increments: the same path in 1.8-2.05× the time."""
+    for qs, paper in zip(free_space["quasistatic_mpc"], free_space["quasistatic_mpc_paper"],
+                         strict=True):
+        assert qs.success and paper.success
+        assert qs.solver_failures == 0 and paper.solver_failures == 0
+        assert paper.path_length == pytest.approx(qs.path_length, rel=0.02)
+        assert 1.8 < paper.duration / qs.duration < 2.05
+
+
+@pytest.mark.slow
+def test_free_space_hand_speed_is_near_the_labs(free_space) -> None:
+    """Mean path length / duration: within 15 % of the lab's 2.5 cm/s (measured here
+    2.2 cm/s; the lab's figure is over cluttered successes, see the doc), while today's
+    quasistatic_mpc runs at 4-5 cm/s (nominal 5 cm/s)."""
+    def speed(recs):
+        return float(np.mean([r.path_length / r.duration for r in recs]))
+    assert abs(speed(free_space["quasistatic_mpc_paper"]) / LAB_SPEED - 1) < 0.15
+    assert 0.04 < speed(free_space["quasistatic_mpc"]) < 0.05
