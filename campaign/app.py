@@ -9,11 +9,14 @@ overrides replace any of its sweeps, e.g.::
         controller=dynamic_mpc,quasistatic_mpc campaign.n_trials=1200
 
 All jobs write into one dataset (``store.path``), which the summary at the end reads.
+Exit status (:mod:`campaign.status`): 0 success, 1 some trials stored as error rows, 2
+invalid configuration (nothing written), 3 internal failure, 128 + signal when stopped.
 """
 
 from __future__ import annotations
 
 import sys
+import traceback
 from pathlib import Path
 
 import hydra
@@ -22,7 +25,9 @@ from omegaconf import DictConfig
 
 from campaign.cell import plan_cell, run_cell
 from campaign.config import register_configs
-from clutterbench.errors import ClutterbenchError
+from campaign.signals import StoppedError
+from campaign.status import BAD_CONFIG, INTERNAL, STATUS
+from clutterbench.errors import ConfigError, DatasetError
 
 __all__ = ["main", "run"]
 
@@ -38,24 +43,50 @@ def run(cfg: DictConfig) -> dict:
     """Run one cell; returns counts for the summary callback."""
     plan = plan_cell(cfg, store_path(cfg))
     rep = run_cell(plan)
+    busy = (f", {rep.busy} left to another live process running this cell (rerun after it "
+            "ends to check)" if rep.busy else "")
     print(
         f"{rep.label}: {rep.ran} run, {rep.skipped} already stored, {rep.succeeded} succeeded, "
-        f"{rep.errors} errors, {rep.worker_deaths} worker deaths, {rep.wall_time:.1f} s",
+        f"{rep.errors} errors, {rep.worker_deaths} worker deaths{busy}, "
+        f"{rep.wall_time:.1f} s",
         flush=True,
     )
     return {"errors": rep.errors, "store": str(plan.store.path), "campaign": plan.campaign.name}
+
+
+def _fail(code: int, message: str) -> None:
+    print(f"clutter-campaign: {message}", file=sys.stderr, flush=True)
+    sys.exit(STATUS.note(code))
 
 
 @hydra.main(version_base="1.3", config_path="../conf", config_name="config")
 def _hydra_main(cfg: DictConfig) -> dict:
     try:
         return run(cfg)
-    except ClutterbenchError as err:
+    except ConfigError as err:
         # A clean message naming the key, not a traceback; nothing was written.
-        print(f"clutter-campaign: error: {err}", file=sys.stderr, flush=True)
-        sys.exit(2)
+        _fail(BAD_CONFIG, f"error: {err}")
+    except DatasetError as err:
+        _fail(INTERNAL, f"store error: {err}")
+    except StoppedError as err:
+        print(f"clutter-campaign: {err}", file=sys.stderr, flush=True)
+        sys.exit(STATUS.note(err.exit_code))
+    except Exception:  # a bug: say so, with the traceback, and a distinct status
+        traceback.print_exc()
+        _fail(INTERNAL, "internal error (the traceback above); trials finished before it "
+              "are stored")
+    raise AssertionError("unreachable")
 
 
 def main() -> None:
-    """Console entry point."""
-    _hydra_main()
+    """Console entry point; exits with the status documented in :mod:`campaign.status`."""
+    try:
+        _hydra_main()
+        code = 0
+    except SystemExit as exc:
+        code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+    if code == 1 and STATUS.code is None:
+        code = BAD_CONFIG  # Hydra refused the command line or the config before any job ran
+    elif STATUS.code is not None:
+        code = STATUS.note(code)
+    sys.exit(code)

@@ -16,9 +16,10 @@ from omegaconf import DictConfig, OmegaConf
 from tqdm.auto import tqdm
 
 from campaign.config import CampaignConf, ControllerConf, ExecutorConf, StoreConf, check_campaign
-from campaign.execute import backend, clear_dead_markers, execute
+from campaign.execute import backend, clear_dead_markers, execute, stop_workers
 from campaign.identity import canonical_json, layout_seed, trial_key
-from campaign.store import ResultStore
+from campaign.signals import StoppedError, stop_on_signals
+from campaign.store import ResultStore, owner_tag
 from campaign.worker import TrialResult, TrialSpec
 from controllers.registry import make_params
 from worlds.params import TaskParams, WorldParams
@@ -51,6 +52,7 @@ class CellReport:
     succeeded: int
     errors: int
     worker_deaths: int
+    busy: int  # trials skipped because another live process has claimed them
     wall_time: float  # [s]
     trial_time: float  # sum of the trials' own wall times [s]
     write_time: float  # time spent writing batches [s]
@@ -89,6 +91,7 @@ def plan_cell(cfg: DictConfig | Any, store_path: str | Path) -> CellPlan:
     faults |= {i: "kill" for i in campaign.faults.kill_at}
     store = ResultStore(store_path, metadata={"config": OmegaConf.to_container(cfg)
                                               if isinstance(cfg, DictConfig) else None})
+    store.check_writable()
     specs = []
     per_layout = world.goals_per_layout
     for i in range(campaign.first_trial, campaign.first_trial + campaign.n_trials):
@@ -103,6 +106,7 @@ def plan_cell(cfg: DictConfig | Any, store_path: str | Path) -> CellPlan:
             goal_index=goal_index, world=world,
             task=task, controller=ctrl.name, controller_kind=kind, controller_params=params,
             identity_json=ident, fault=faults.get(i, ""), inflight_dir=str(store.inflight_dir),
+            parent=owner_tag(),
         ))
     label = (f"{ctrl.name} | {world.n_objects} obj{' movable' if world.movable else ''} | "
              f"{task.f_threshold:g} N")
@@ -110,29 +114,43 @@ def plan_cell(cfg: DictConfig | Any, store_path: str | Path) -> CellPlan:
 
 
 def run_cell(plan: CellPlan) -> CellReport:
-    """Run the trials of ``plan`` not yet stored; safe to interrupt at any moment."""
+    """Run the trials of ``plan`` not yet stored; safe to interrupt at any moment.
+
+    Trials are claimed in the store first, so another process running the same cell at the
+    same time never runs them too. SIGTERM and SIGINT stop the run: the finished trials are
+    written, the workers are stopped and :class:`campaign.signals.StoppedError` is raised.
+    """
     t0 = time.perf_counter()
     store = plan.store
     store.remove_orphans()
     clear_dead_markers(store.inflight_dir)
     stored = store.stored_outcomes()
-    retry = {s.key for s in plan.specs
-             if plan.campaign.retry_errors and stored.get(s.key) == Outcome.ERROR}
-    store.drop_keys(retry)
-    pending = [s for s in plan.specs if s.key not in stored or s.key in retry]
+    want = [s for s in plan.specs if s.key not in stored
+            or (plan.campaign.retry_errors and stored[s.key] == Outcome.ERROR)]
+    mine, busy = store.claim(s.key for s in want)
+    # Read again: a writer that finished a trial between our read and our claim has stored
+    # it before releasing its claim, so it shows up now and is not run twice.
+    stored = store.stored_outcomes() if mine else stored
+    retry = {s.key for s in want if s.key in mine
+             and plan.campaign.retry_errors and stored.get(s.key) == Outcome.ERROR}
+    pending = [s for s in want if s.key in mine and (s.key not in stored or s.key in retry)]
+    store.release(mine - {s.key for s in pending})
     rows: list[dict] = []
     forces: list = []
-    counts = {"ok": 0, "err": 0, "done": 0, "trial": 0.0, "write": 0.0}
+    counts = {"ok": 0, "err": 0, "done": 0, "kept": 0, "trial": 0.0, "write": 0.0}
     last_flush = time.monotonic()
 
     def flush() -> None:
         nonlocal last_flush
         if rows:
             w0 = time.perf_counter()
-            store.write_batch(rows, forces)
+            with guard.critical():  # a signal now waits until the batch is whole
+                store.write_batch(rows, forces)
+                store.release(r["trial_key"] for r in rows)
+                counts["kept"] += len(rows)
+                rows.clear()
+                forces.clear()
             counts["write"] += time.perf_counter() - w0
-            rows.clear()
-            forces.clear()
         last_flush = time.monotonic()
 
     bar = tqdm(total=len(plan.specs), initial=len(plan.specs) - len(pending), desc=plan.label,
@@ -153,16 +171,31 @@ def run_cell(plan: CellPlan) -> CellReport:
             flush()
 
     deaths = 0
-    try:
-        if pending:
-            with backend(plan.executor):
-                deaths = execute(pending, on_result, store.inflight_dir)
-    finally:  # even on Ctrl-C: keep what has finished
-        flush()
-        bar.close()
+    with stop_on_signals() as guard:
+        try:
+            # Retried error rows are dropped only now that this process holds their claims.
+            store.drop_keys(retry)
+            if pending:
+                with backend(plan.executor):
+                    deaths = execute(pending, on_result, store.inflight_dir)
+        except KeyboardInterrupt as err:  # SIGINT, or SIGTERM turned into it
+            stop_workers()
+            with guard.critical(deliver=False):
+                flush()
+            raise StoppedError(getattr(err, "signum", 2), plan.label, counts["kept"],
+                               len(pending) - counts["kept"], str(store.path)) from None
+        finally:  # even on an unexpected error: keep what has finished
+            with guard.critical(deliver=False):
+                flush()
+                bar.close()
+                store.release(mine)
+    if guard.pending is not None:  # arrived while the last batch was written: all is stored
+        raise StoppedError(guard.pending, plan.label, counts["kept"],
+                           len(pending) - counts["kept"], str(store.path))
     return CellReport(
-        label=plan.label, total=len(plan.specs), skipped=len(plan.specs) - len(pending),
+        label=plan.label, total=len(plan.specs),
+        skipped=len(plan.specs) - len(pending) - len(busy),
         ran=len(pending), succeeded=int(counts["ok"]), errors=int(counts["err"]),
-        worker_deaths=deaths, wall_time=time.perf_counter() - t0,
+        worker_deaths=deaths, busy=len(busy), wall_time=time.perf_counter() - t0,
         trial_time=counts["trial"], write_time=counts["write"],
     )

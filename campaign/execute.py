@@ -27,7 +27,7 @@ from joblib import Parallel, delayed, parallel_config
 from campaign.config import ExecutorConf
 from campaign.worker import TrialResult, TrialSpec, _row, run_spec
 
-__all__ = ["backend", "execute", "clear_dead_markers"]
+__all__ = ["backend", "execute", "clear_dead_markers", "stop_workers"]
 
 _MAX_ROUNDS = 5  # resubmissions after worker deaths before every remaining trial is isolated
 
@@ -89,17 +89,34 @@ def clear_dead_markers(inflight: Path) -> None:
         f.unlink(missing_ok=True)
 
 
+def stop_workers() -> None:
+    """Kill joblib's local worker processes now (on SIGTERM or Ctrl-C), rather than letting
+    them finish trials whose results nobody will store."""
+    from joblib.externals.loky import reusable_executor
+
+    executor = reusable_executor._executor
+    if executor is not None:
+        with contextlib.suppress(Exception):
+            executor.shutdown(wait=False, kill_workers=True)
+
+
 def _isolated(spec: TrialSpec) -> TrialResult:
     """Run one trial alone in a fresh process; an error row if that process dies too."""
     spec = dataclasses.replace(spec, attempt=spec.attempt + 1, inflight_dir="")
     ctx = multiprocessing.get_context("spawn")  # never fork a process that holds threads
-    with ProcessPoolExecutor(max_workers=1, mp_context=ctx) as pool:
-        try:
-            return pool.submit(run_spec, spec).result()
-        except BrokenProcessPool:
-            row = _row(spec, None, "worker process died while running this trial "
-                       f"({spec.attempt} attempts)", 0.0)
-            return TrialResult(row, np.zeros(0, np.float32))
+    pool = ProcessPoolExecutor(max_workers=1, mp_context=ctx)
+    try:
+        return pool.submit(run_spec, spec).result()
+    except BrokenProcessPool:
+        row = _row(spec, None, "worker process died while running this trial "
+                   f"({spec.attempt} attempts)", 0.0)
+        return TrialResult(row, np.zeros(0, np.float32))
+    except BaseException:  # interrupted: do not wait for the trial to finish
+        for proc in list(getattr(pool, "_processes", {}).values()):
+            proc.kill()
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 class _WorkerDiedError(Exception):

@@ -12,6 +12,7 @@ from __future__ import annotations
 import os
 import signal
 import socket
+import threading
 import time
 import traceback
 from dataclasses import dataclass
@@ -20,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from campaign.store import owner_alive
 from clutterbench import __version__
 from controllers.registry import make_controller
 from worlds.clutter import make_layout
@@ -54,6 +56,7 @@ class TrialSpec:
     inflight_dir: str = ""  # where to leave the in-flight marker; "" for none
     attempt: int = 1
     goal_index: int = 0  # which grid goal of the layout (world.goal_mode=grid), else 0
+    parent: str = ""  # owner tag (campaign.store.owner_tag) of the campaign process
 
 
 @dataclass
@@ -118,8 +121,30 @@ def _row(spec: TrialSpec, rec: TrialRecord | None, error: str | None, wall: floa
     }
 
 
+_watching: set[str] = set()
+
+
+def _watch_parent(parent: str) -> None:
+    """Exit this worker soon after the campaign process that started it is gone (killed
+    with SIGKILL, say): nobody would store its results, and it would hold a core."""
+    if not parent or parent in _watching:
+        return
+    _watching.add(parent)
+
+    def loop() -> None:
+        while owner_alive(parent):
+            time.sleep(_WATCH_PERIOD)
+        os._exit(70)
+
+    threading.Thread(target=loop, name="clutterbench-parent-watch", daemon=True).start()
+
+
+_WATCH_PERIOD = 1.0  # [s]
+
+
 def run_spec(spec: TrialSpec) -> TrialResult:
     """Run one trial; never raises for a trial's own failure."""
+    _watch_parent(spec.parent)
     marker = Path(spec.inflight_dir) / marker_name() if spec.inflight_dir else None
     if marker is not None:
         marker.parent.mkdir(parents=True, exist_ok=True)
