@@ -9,6 +9,7 @@ dataclass by :func:`controllers.registry.make_params` before any trial runs.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -110,10 +111,16 @@ def check_campaign(campaign: CampaignConf, store: StoreConf, executor: ExecutorC
         raise ConfigError("campaign.n_trials", campaign.n_trials, "must be at least 1")
     if campaign.first_trial < 0:
         raise ConfigError("campaign.first_trial", campaign.first_trial, "must be ≥ 0")
-    if not campaign.name or "/" in campaign.name:
-        raise ConfigError("campaign.name", campaign.name, "must be a non-empty folder name")
+    if (not campaign.name or campaign.name in (".", "..")
+            or any(c in campaign.name for c in "/\\\0")):
+        # ".." would make results/.. (the current folder) the store
+        raise ConfigError("campaign.name", campaign.name,
+                          "must be a non-empty folder name (no '/', not '.' or '..')")
     if store.flush_every < 1:
         raise ConfigError("store.flush_every", store.flush_every, "must be at least 1")
+    if not (math.isfinite(store.flush_seconds) and store.flush_seconds >= 0):
+        raise ConfigError("store.flush_seconds", store.flush_seconds,
+                          "must be a finite number of seconds ≥ 0")
     if executor.kind not in ("local", "dask"):
         raise ConfigError("executor.kind", executor.kind, "choose 'local' or 'dask'")
     if executor.n_jobs == 0 or executor.n_jobs < -1:

@@ -80,7 +80,7 @@ def test_trials_are_matched_across_controllers_and_thresholds(tmp_path):
 def test_invalid_override_fails_before_any_trial_and_writes_nothing(tmp_path, override, key):
     store = tmp_path / "ds"
     res = run_app(store, *FAST, override, check=False)
-    assert res.returncode != 0
+    assert res.returncode == 2  # invalid configuration, whether we or Hydra found it
     assert key in res.stderr
     assert not (store / "trials").exists()
 

@@ -92,7 +92,8 @@ def sample_obstacles(
             raise PlacementError(
                 "world.n_objects", n, draws,
                 f"placed only {count} obstacles; lower world.n_objects or "
-                "world.spacing_radii, or widen world.region_x/region_y",
+                "world.spacing_radii, widen world.region_x/region_y, or raise "
+                "world.max_placement_draws",
             )
         cand = np.column_stack(
             [rng.uniform(x0, x1, size=batch), rng.uniform(y0, y1, size=batch)]

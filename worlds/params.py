@@ -19,9 +19,22 @@ from worlds.arm import PlanarArm
 __all__ = ["ArmParams", "WorldParams", "TaskParams"]
 
 
+def _is_number(v: object) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _finite_list(key: str, value: list[float]) -> None:
+    """Every entry a finite number: NaN or infinity would pass every later comparison and
+    make trials that run as ordinary (but meaningless) timeouts."""
+    if isinstance(value, str) or not all(_is_number(v) for v in value):
+        raise ConfigError(key, list(value) if not isinstance(value, str) else value,
+                          "needs finite numbers (no nan or inf)")
+
+
 def _pair(key: str, value: list[float]) -> tuple[float, float]:
+    _finite_list(key, value)
     if len(value) != 2 or not value[0] < value[1]:
-        raise ConfigError(key, list(value), "needs two increasing numbers [low, high]")
+        raise ConfigError(key, list(value), "needs two increasing finite numbers [low, high]")
     return float(value[0]), float(value[1])
 
 
@@ -47,6 +60,10 @@ class ArmParams:
 
     def build(self) -> PlanarArm:
         """The arm model; raises ConfigError for inconsistent values."""
+        for name in ("link_lengths", "masses", "com", "inertia_zz", "q_min_deg", "q_max_deg",
+                     "q0_deg", "Kp", "Kd"):
+            _finite_list(f"world.arm.{name}", getattr(self, name))
+        _positive("world.arm.radius", self.radius)
         m = len(self.link_lengths)
         for name in ("q0_deg", "Kp", "Kd"):
             v = getattr(self, name)
@@ -116,6 +133,11 @@ class WorldParams:
         """Check every value; returns the arm model built from ``arm``."""
         if not isinstance(self.n_objects, int) or self.n_objects < 0:
             raise ConfigError("world.n_objects", self.n_objects, "must be a whole number ≥ 0")
+        if (not isinstance(self.max_placement_draws, int)
+                or self.max_placement_draws < max(1, self.n_objects)):
+            raise ConfigError("world.max_placement_draws", self.max_placement_draws,
+                              f"must be a whole number ≥ world.n_objects={self.n_objects} "
+                              "(and ≥ 1: the goal needs a draw too)")
         for key in (
             "obstacle_radius", "contact_stiffness", "taxel_spacing", "physics_dt",
             "control_dt", "movable_mass", "spacing_radii",
