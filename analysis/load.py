@@ -9,7 +9,7 @@ int32 indices are mapped with one fancy-index.
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -18,7 +18,6 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.compute as pc
-import pyarrow.dataset as pads
 import pyarrow.parquet as pq
 
 from clutterbench.errors import DatasetError
@@ -77,6 +76,13 @@ class Dataset:
         testbed_revision: the testbed revision of every trial in ``trials``.
         other_revision_keys: keys of the stored trials of other revisions, left out (their
             force samples are counted as excluded, not as orphans).
+        trial_files: per trial row, the name of the part file holding it (its forces are
+            in the ``forces`` part of the same name).
+        expected_samples: per trial row, its ``n_force_samples``; the forces read are
+            checked against it. None for datasets without the column.
+        duplicates: (part file name, trial_key) of the repeated rows dropped: the same
+            deterministic trial stored twice (by concurrent writers of an older version);
+            their force samples are left out too.
     """
 
     path: Path
@@ -87,6 +93,9 @@ class Dataset:
     metadata: dict[tuple[str, str], dict[str, Any]] = field(default_factory=dict)
     testbed_revision: int = 1
     other_revision_keys: frozenset[str] = frozenset()
+    trial_files: tuple[str, ...] = ()
+    expected_samples: np.ndarray | None = None
+    duplicates: frozenset[tuple[str, str]] = frozenset()
 
 
 def part_files(folder: Path) -> list[Path]:
@@ -97,6 +106,34 @@ def part_files(folder: Path) -> list[Path]:
     return sorted(
         p for p in folder.glob("*.parquet") if not p.name.startswith((".", "_")) and p.is_file()
     )
+
+
+#: Trial columns that may differ between two runs of the same (deterministic) trial: wall
+#: times, the attempt count, the package version that ran it.
+_RUN_DEPENDENT = ("wall_time", "step_time_median", "step_time_p99", "step_time_max",
+                  "build_time_median", "solve_time_median", "attempts", "version")
+
+#: The optional trial column checked against the forces table.
+_SAMPLES_COLUMN = "n_force_samples"
+
+
+def _damaged(f: Path, exc: Exception) -> DatasetError:
+    """The error for a part that cannot be read, saying what to do about it."""
+    twin = "forces" if f.parent.name == TRIALS_DIR else TRIALS_DIR
+    return DatasetError(
+        f"{f}: damaged or unreadable Parquet part ({exc}). Move it, and {twin}/{f.name} if "
+        "present, out of the store: the report then reads the rest, and rerunning the "
+        "campaign runs those trials again")
+
+
+def _read_part(f: Path, columns: Sequence[str] | None = None) -> pa.Table:
+    """One part file, its page checksums verified (parts written by clutterbench carry
+    them; older ones without are read unchecked)."""
+    try:
+        return pq.read_table(f, columns=None if columns is None else list(columns),
+                             page_checksum_verification=True)
+    except (OSError, pa.ArrowException) as exc:
+        raise _damaged(f, exc) from exc
 
 
 def _check_columns(files: Sequence[Path], needed: Sequence[str]) -> list[pa.Schema]:
@@ -110,7 +147,7 @@ def _check_columns(files: Sequence[Path], needed: Sequence[str]) -> list[pa.Sche
         try:
             schema = pq.read_schema(f)
         except (OSError, pa.ArrowException) as exc:
-            raise DatasetError(f"{f}: not a readable Parquet file ({exc})") from exc
+            raise _damaged(f, exc) from exc
         missing = [c for c in needed if c not in schema.names]
         if missing:
             raise DatasetError(
@@ -155,8 +192,7 @@ def _revisions(files: Sequence[Path], schemas: Sequence[pa.Schema]) -> pd.Series
     parts = []
     for f, s in zip(files, schemas, strict=True):
         if REVISION_COLUMN in s.names:
-            col = pq.read_table(f, columns=[REVISION_COLUMN]).column(0).to_numpy(
-                zero_copy_only=False)
+            col = _read_part(f, [REVISION_COLUMN]).column(0).to_numpy(zero_copy_only=False)
             parts.append(np.where(pd.isna(col), UNVERSIONED_REVISION, col).astype(np.int64))
         else:
             parts.append(np.full(pq.read_metadata(f).num_rows, UNVERSIONED_REVISION, np.int64))
@@ -193,8 +229,44 @@ def _select_revision(trials: pd.DataFrame, revisions: pd.Series | None, root: Pa
     return trials.loc[keep].reset_index(drop=True), dropped, wanted
 
 
+def _drop_exact_duplicates(trials: pd.DataFrame, files: pd.Series, root: Path,
+                           schemas: Sequence[pa.Schema], paths: Sequence[Path]
+                           ) -> tuple[np.ndarray, frozenset[tuple[str, str]]]:
+    """Rows to keep, and the (file, key) of repeats dropped.
+
+    A trial is deterministic, so the same trial stored twice (two writers of the same cell,
+    before claims existed) has equal rows but for wall times: the first is kept and the
+    repeat reported. Repeats that differ otherwise are refused.
+    """
+    dup = trials["trial_key"].duplicated(keep=False).to_numpy()
+    keep = np.ones(len(trials), bool)
+    if not dup.any():
+        return keep, frozenset()
+    names = [c for c in schemas[0].names if all(c in s.names for s in schemas)
+             and c not in _RUN_DEPENDENT]
+    by_name = {p.name: p for p in paths}
+    needed = sorted(set(files[dup]))
+    full = pd.concat([_read_part(by_name[n], names).to_pandas().assign(_file=n)
+                      for n in needed], ignore_index=True)
+    full = full[full["trial_key"].isin(set(trials.loc[dup, "trial_key"]))]
+    for key, rows in full.groupby("trial_key", sort=False):
+        body = rows.drop(columns=["_file"]).astype(str)  # NaN == NaN as text
+        if len(body.drop_duplicates()) > 1:
+            diff = [c for c in body.columns if body[c].nunique() > 1]
+            raise DatasetError(
+                f"{root / TRIALS_DIR}: duplicated trial_key {key!r}, stored {len(rows)} times "
+                f"with different {', '.join(diff)} (in {', '.join(sorted(set(rows['_file'])))}); "
+                "trial_key must name one result. Move the parts of the run you do not want "
+                "out of the store")
+    first = ~trials["trial_key"].duplicated(keep="first").to_numpy()
+    keep = first
+    dropped = frozenset(zip(files[~first], trials.loc[~first, "trial_key"], strict=True))
+    return keep, dropped
+
+
 def _read_trials(root: Path, setting_columns: Sequence[str], revision: int | None
-                 ) -> tuple[pd.DataFrame, tuple, dict, frozenset[str], int]:
+                 ) -> tuple[pd.DataFrame, tuple, dict, frozenset[str], int, pd.Series,
+                            frozenset[tuple[str, str]]]:
     files = _table_files(root, TRIALS_DIR, required=True)
     if not files:
         raise DatasetError(
@@ -208,24 +280,30 @@ def _read_trials(root: Path, setting_columns: Sequence[str], revision: int | Non
     for c in REQUIRED_SETTING_COLUMNS:
         if c not in settings:
             settings = (*settings, c)
-    columns = list(dict.fromkeys((*TRIAL_COLUMNS, *settings)))
-    table = pads.dataset([str(f) for f in files], format="parquet").to_table(columns=columns)
-    trials = table.to_pandas()
+    samples = all(_SAMPLES_COLUMN in s.names for s in schemas)
+    columns = list(dict.fromkeys((*TRIAL_COLUMNS, *settings,
+                                  *((_SAMPLES_COLUMN,) if samples else ()))))
+    # File by file, so that a damaged part is named (a dataset scan would not say which).
+    tables = [_read_part(f, columns) for f in files]
+    trials = pa.concat_tables(tables, promote_options="permissive").to_pandas()
+    part_of = pd.Series(np.repeat([f.name for f in files], [t.num_rows for t in tables]))
     for c in ("trial_key", "controller", "outcome", *settings):
         if trials[c].isna().any():
             raise DatasetError(f"{root / TRIALS_DIR}: column {c} has null values")
-    dup = trials["trial_key"].duplicated()
-    if dup.any():
-        raise DatasetError(
-            f"{root / TRIALS_DIR}: {int(dup.sum())} duplicated trial_key(s), e.g. "
-            f"{trials.loc[dup, 'trial_key'].iloc[0]!r}; trial_key must be unique in a dataset"
-        )
+    revisions = _revisions(files, schemas)
+    keep, repeats = _drop_exact_duplicates(trials, part_of, root, schemas, files)
+    if not keep.all():
+        trials = trials.loc[keep].reset_index(drop=True)
+        part_of = part_of[keep].reset_index(drop=True)
+        revisions = None if revisions is None else revisions[keep].reset_index(drop=True)
     trials["success"] = trials["success"].fillna(False).astype(bool)
     for c in ("time_to_complete", "max_force"):
         trials[c] = trials[c].astype("float64")
-    trials, dropped, used = _select_revision(
-        trials.reset_index(drop=True), _revisions(files, schemas), root, revision)
-    return trials, settings, _metadata(schemas), dropped, used
+    before = trials["trial_key"].to_numpy()
+    trials, dropped, used = _select_revision(trials.reset_index(drop=True), revisions, root,
+                                             revision)
+    part_of = part_of[np.isin(before, trials["trial_key"].to_numpy())].reset_index(drop=True)
+    return trials, settings, _metadata(schemas), dropped, used, part_of, repeats
 
 
 def read_grouped_forces(
@@ -246,53 +324,100 @@ def read_grouped_forces(
     chunks_f: list[list[np.ndarray]] = [[] for _ in range(n_groups)]
     chunks_t: list[list[np.ndarray]] = [[] for _ in range(n_groups)]
     n_orphans = n_excluded = 0
+    n_trials = len(dataset.trials)
+    found = np.zeros(n_trials, np.int64)  # samples read per trial row
     if files:
         other = sorted(dataset.other_revision_keys)
-        # Trials of other testbed revisions get rows past the kept ones, mapped to no group.
+        # Trials of other testbed revisions get rows past the kept ones, mapped to no group;
+        # so does one more row, for the samples of dropped repeated trials.
         keys_index = pd.Index(np.concatenate([
             dataset.trials["trial_key"].astype(str).to_numpy(object),
             np.array(other, dtype=object)]))
+        repeat_row = len(keys_index)
         # Group id + 1, so that "orphan or excluded" (-1) becomes 0 and sorts first.
         group_of_row = np.concatenate([np.asarray(trial_group, np.int64) + 1,
-                                       np.zeros(len(other) + 1, np.int64)])
+                                       np.zeros(len(other) + 2, np.int64)])
         sort_dtype = np.int16 if n_groups < np.iinfo(np.int16).max else np.int32
-        data = pads.dataset([str(f) for f in files], format="parquet")
-        for batch in data.to_batches(columns=list(FORCE_COLUMNS), batch_size=batch_size):
-            keys = batch.column("trial_key")
-            if not pa.types.is_dictionary(keys.type):
-                keys = pc.dictionary_encode(keys)
-            # Dictionary (a few hundred strings) -> trial row, then indices -> rows by gather.
-            lookup = keys_index.get_indexer(keys.dictionary.to_pylist())
-            lookup = np.append(lookup, -1).astype(np.int32)  # index -1 (null key) -> orphan
-            idx = keys.indices.fill_null(-1).to_numpy(zero_copy_only=False)
-            rows = lookup[idx]
-            values = batch.column("force")
-            if values.null_count:
-                raise DatasetError(f"{dataset.path / FORCES_DIR}: column force has null values")
-            force = values.to_numpy(zero_copy_only=False).astype(np.float32, copy=False)
-            group = group_of_row[rows].astype(sort_dtype)  # rows == -1 picks the appended 0
-            n_orphans += int(np.count_nonzero(rows < 0))
-            counts = np.bincount(group, minlength=n_groups + 1)
-            n_excluded += int(counts[0])
-            bounds = np.concatenate([[0], np.cumsum(counts)])
-            if np.count_nonzero(counts) == 1:  # one group (a writer's file): no sort needed
-                fs, ts = force, rows
-            else:
-                # A stable sort of 16-bit keys is a radix sort: linear in the batch size.
-                order = np.argsort(group, kind="stable")
-                fs, ts = force[order], rows[order]
-            for g in np.flatnonzero(counts[1:]):
-                lo, hi = bounds[g + 1], bounds[g + 2]
-                # Copies, not views: a group's chunks can then be freed once joined.
-                chunks_f[g].append(fs[lo:hi].copy())
-                chunks_t[g].append(ts[lo:hi].copy())
+        repeats: dict[str, set[str]] = {}
+        for name, key in dataset.duplicates:
+            repeats.setdefault(name, set()).add(key)
+        for f in files:
+            for batch in _part_batches(f, batch_size):
+                keys = batch.column("trial_key")
+                if not pa.types.is_dictionary(keys.type):
+                    keys = pc.dictionary_encode(keys)
+                # Dictionary (a few hundred strings) -> trial row, then indices -> rows.
+                words = keys.dictionary.to_pylist()
+                lookup = keys_index.get_indexer(words)
+                if f.name in repeats:  # this file's copy of a repeated trial: left out
+                    lookup[np.isin(np.asarray(words, object), list(repeats[f.name]))] = (
+                        repeat_row)
+                lookup = np.append(lookup, -1).astype(np.int32)  # index -1 (null) -> orphan
+                idx = keys.indices.fill_null(-1).to_numpy(zero_copy_only=False)
+                rows = lookup[idx]
+                values = batch.column("force")
+                if values.null_count:
+                    raise DatasetError(f"{f}: column force has null values")
+                force = values.to_numpy(zero_copy_only=False).astype(np.float32, copy=False)
+                group = group_of_row[rows].astype(sort_dtype)  # -1 picks the appended 0
+                n_orphans += int(np.count_nonzero(rows < 0))
+                mine = rows[(rows >= 0) & (rows < n_trials)]
+                found += np.bincount(mine, minlength=n_trials)
+                counts = np.bincount(group, minlength=n_groups + 1)
+                n_excluded += int(counts[0])
+                bounds = np.concatenate([[0], np.cumsum(counts)])
+                if np.count_nonzero(counts) == 1:  # one group (a writer's file): no sort
+                    fs, ts = force, rows
+                else:
+                    # A stable sort of 16-bit keys is a radix sort: linear in the batch.
+                    order = np.argsort(group, kind="stable")
+                    fs, ts = force[order], rows[order]
+                for g in np.flatnonzero(counts[1:]):
+                    lo, hi = bounds[g + 1], bounds[g + 2]
+                    # Copies, not views: a group's chunks can then be freed once joined.
+                    chunks_f[g].append(fs[lo:hi].copy())
+                    chunks_t[g].append(ts[lo:hi].copy())
         n_excluded -= n_orphans
+    _check_sample_counts(dataset, found)
     force_by_group, trial_by_group = [], []
     for k in range(n_groups):  # join group by group, so peak memory is one group over
         force_by_group.append(_join(chunks_f[k], np.float32))
         trial_by_group.append(_join(chunks_t[k], np.int32))
         chunks_f[k] = chunks_t[k] = []
     return GroupedForces(force_by_group, trial_by_group, n_orphans, n_excluded)
+
+
+def _part_batches(f: Path, batch_size: int) -> Iterator[pa.RecordBatch]:
+    """The record batches of one forces part, page checksums verified; a damaged part is
+    named with what to do."""
+    try:
+        pf = pq.ParquetFile(f, page_checksum_verification=True)
+        yield from pf.iter_batches(batch_size=batch_size, columns=list(FORCE_COLUMNS))
+    except (OSError, pa.ArrowException) as exc:
+        raise _damaged(f, exc) from exc
+
+
+def _check_sample_counts(dataset: Dataset, found: np.ndarray) -> None:
+    """Every trial's samples must all be there: a lost or truncated forces part would
+    otherwise shift every force percentile of its cells without a sign."""
+    expected = dataset.expected_samples
+    if expected is None:
+        return
+    bad = np.flatnonzero(found != expected)
+    if not bad.size:
+        return
+    i = int(bad[0])
+    t = dataset.trials.iloc[i]
+    part = dataset.trial_files[i] if dataset.trial_files else "?"
+    forces = dataset.path / FORCES_DIR / part
+    raise DatasetError(
+        f"{forces}: trial {t['trial_key']} (trial_index {t['trial_index']}, controller "
+        f"{t['controller']}) has {int(found[i]):,} force samples, its row in "
+        f"{TRIALS_DIR}/{part} says {int(expected[i]):,}"
+        + (f"; {bad.size - 1} more trial(s) disagree too" if bad.size > 1 else "")
+        + (" (the forces part is missing)" if not forces.exists() else "")
+        + f". Its force samples are lost: move {TRIALS_DIR}/{part} (and {FORCES_DIR}/{part} "
+        "if present) out of the store and rerun the campaign, which runs those trials again")
 
 
 def _join(chunks: list[np.ndarray], dtype: type) -> np.ndarray:
@@ -306,10 +431,7 @@ def _read_prediction(root: Path) -> pd.DataFrame | None:
     if not files:
         return None
     _check_columns(files, PREDICTION_COLUMNS)
-    table = pads.dataset([str(f) for f in files], format="parquet").to_table(
-        columns=list(PREDICTION_COLUMNS)
-    )
-    return table.to_pandas()
+    return pa.concat_tables([_read_part(f, PREDICTION_COLUMNS) for f in files]).to_pandas()
 
 
 def load_dataset(
@@ -336,13 +458,15 @@ def load_dataset(
             f"{root}: no such dataset directory; pass store.path=<dir> pointing at a "
             "campaign's results (it holds trials/ and forces/)"
         )
-    trials, settings, meta, dropped, revision = _read_trials(root, setting_columns,
-                                                             testbed_revision)
+    trials, settings, meta, dropped, revision, part_of, repeats = _read_trials(
+        root, setting_columns, testbed_revision)
     # A forces part counts only beside its trials twin: a writer renames forces first, so a
     # lone one is what a crash between the two renames leaves (docs/dataset.md).
     committed = {p.name for p in _table_files(root, TRIALS_DIR, required=True)}
     forces_files = [f for f in _table_files(root, FORCES_DIR, required=True)
                     if f.name in committed]
     _check_columns(forces_files, FORCE_COLUMNS)
+    expected = (trials[_SAMPLES_COLUMN].fillna(0).to_numpy(np.int64)
+                if _SAMPLES_COLUMN in trials else None)
     return Dataset(root, trials, forces_files, settings, _read_prediction(root), meta,
-                   revision, dropped)
+                   revision, dropped, tuple(part_of), expected, repeats)

@@ -78,6 +78,13 @@ def test_forces_grouped_by_cell_plain_or_dictionary_keys(tmp_path: Path) -> None
     # Its trials twin (here with no rows) is what makes a forces part count.
     schema = pq.read_schema(next((root / "trials").glob("*.parquet")))
     pq.write_table(schema.empty_table(), root / "trials" / "part-plain-00000.parquet")
+    # Trial 0's row counts the extra sample, or the report would refuse the store.
+    own = next(p for p in (root / "trials").glob("part-synthetic-*.parquet")
+               if key in pq.read_table(p, columns=["trial_key"])["trial_key"].to_pylist())
+    t = pq.read_table(own).to_pandas()
+    t.loc[t["trial_key"] == key, "n_force_samples"] += 1
+    pq.write_table(pa.Table.from_pandas(t, schema=pq.read_schema(own), preserve_index=False),
+                   own)
     ds = load_dataset(root)
     cells = build_cells(ds.trials, ds.setting_columns)
     group = np.where(cells.valid, cells.trial_cell, -1)

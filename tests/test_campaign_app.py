@@ -46,8 +46,12 @@ def test_cell_runs_resumes_and_reads_back_everywhere(tmp_path):
 def test_changed_parameter_is_a_new_trial_not_a_mix(tmp_path):
     store = tmp_path / "ds"
     run_app(store, *FAST, "campaign.n_trials=2")
-    out = run_app(store, *FAST, "campaign.n_trials=2", "controller.params.speed=0.04")
+    out = run_app(store, *FAST, "campaign.n_trials=2", "controller.params.speed=0.04",
+                  check=False)
     assert "2 run, 0 already stored" in out.stdout
+    # Both parameter sets are stored, and the summary refuses to pool them in one cell;
+    # that failure shows in the exit status (3), not only as a warning.
+    assert out.returncode == 3 and "several trials with trial_index=0" in out.stderr
     trials, _ = stored(store)
     assert len(trials) == 4
     assert trials.groupby("trial_index")["layout_seed"].nunique().max() == 1  # same worlds
