@@ -7,6 +7,9 @@ pairwise tests and speed-ups, the figures, and ``report.md`` putting them togeth
 
 from __future__ import annotations
 
+import os
+import shutil
+import tempfile
 import time
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
@@ -14,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+
+from clutterbench.errors import DatasetError
 
 from .cells import Cells, build_cells
 from .comparisons import compute_comparisons, significance_display, speedup_display
@@ -106,7 +111,9 @@ def _provenance(ds: Dataset, cells: Cells, forces: GroupedForces) -> list[str]:
         f"- Testbed revision: {ds.testbed_revision}"
         + (f" ({len(ds.other_revision_keys):,} stored trials of other revisions left out)"
            if ds.other_revision_keys else ""),
-        f"- Trials: {len(t):,} ({n_err:,} error trials, excluded from every statistic)",
+        f"- Trials: {len(t):,} ({n_err:,} error trials, excluded from every statistic)"
+        + (f"; {len(ds.duplicates):,} repeated row(s) of the same trials (stored twice by "
+           "concurrent writers) counted once" if ds.duplicates else ""),
         f"- Force samples used: {forces.n_samples:,}"
         + (f"; {forces.n_excluded:,} of error or other-revision trials left out"
            if forces.n_excluded else "")
@@ -212,8 +219,47 @@ def build_report(store_path: str | Path, options: ReportOptions | None = None) -
     seconds["statistics"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    out = Path(options.out) if options.out is not None else ds.path / "report"
-    out.mkdir(parents=True, exist_ok=True)
+    final = Path(options.out) if options.out is not None else ds.path / "report"
+    if final.exists() and not final.is_dir():
+        raise DatasetError(f"{final}: the report folder is a file; move it or pass "
+                           "report.out=<folder>")
+    final.parent.mkdir(parents=True, exist_ok=True)
+    # Written in a temporary folder beside the final one and moved into place when whole,
+    # so an interrupted report never leaves old and new files mixed.
+    out = Path(tempfile.mkdtemp(prefix=f".tmp-{final.name}-", dir=final.parent))
+    umask = os.umask(0)
+    os.umask(umask)
+    out.chmod(0o777 & ~umask)  # mkdtemp makes it private; a report folder is not
+    try:
+        files, figures, md = _write_all(out, ds, cells, forces, table1, comparisons, curves,
+                                        pred, options)
+        _replace_folder(out, final)
+    except BaseException:
+        shutil.rmtree(out, ignore_errors=True)
+        raise
+    seconds["write"] = time.perf_counter() - t0
+    files = {k: final / v.name for k, v in files.items()}
+    return ReportResult(final, files, table1, comparisons, seconds)
+
+
+def _replace_folder(new: Path, final: Path) -> None:
+    """Put the folder ``new`` at ``final``; an old report there is moved aside first and
+    deleted once the new one is in place (two renames: a reader sees the old or the new)."""
+    old = None
+    if final.exists():
+        old = final.with_name(f".old-{final.name}-{os.getpid()}")
+        shutil.rmtree(old, ignore_errors=True)
+        os.replace(final, old)
+    os.replace(new, final)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def _write_all(out: Path, ds: Dataset, cells: Cells, forces: GroupedForces,
+               table1: pd.DataFrame, comparisons: pd.DataFrame, curves: pd.DataFrame,
+               pred: pd.DataFrame | None, options: ReportOptions
+               ) -> tuple[dict[str, Path], dict[str, str], str]:
+    s = options.stats
     files: dict[str, Path] = {}
     t1 = table1_display(table1, cells, s)
     _write_table(t1, table1, out, "table1", files)
@@ -253,12 +299,11 @@ def build_report(store_path: str | Path, options: ReportOptions | None = None) -
         for p in made:
             files[p.name] = p
             figures[p.name] = p.name
-    seconds["write"] = time.perf_counter() - t0
 
     md = _report_md(ds, cells, forces, {"table1": t1.to_markdown(),
                                         "significance": sig.to_markdown(),
                                         "speedup": spd.to_markdown()}, figures, pred, options)
     (out / "report.md").write_text(md, encoding="utf-8")
     files["report.md"] = out / "report.md"
-    return ReportResult(out, files, table1, comparisons, seconds)
+    return files, figures, md
 
