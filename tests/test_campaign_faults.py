@@ -87,3 +87,106 @@ def test_sigkill_mid_campaign_then_rerun_completes_exactly_once(tmp_path, refere
     out = run_app(store, *CELL)
     assert f"{6 - n_before} run, {n_before} already stored" in out.stdout
     _same(stored(store), reference)
+
+
+def _children(pid: int) -> set[int]:
+    """Every descendant process of ``pid`` (from /proc)."""
+    kids: dict[int, list[int]] = {}
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                ppid = int(open(f"/proc/{d}/stat").read().rpartition(")")[2].split()[1])
+            except OSError:
+                continue
+            kids.setdefault(ppid, []).append(int(d))
+    out, todo = set(), [pid]
+    while todo:
+        for c in kids.get(todo.pop(), []):
+            out.add(c)
+            todo.append(c)
+    return out
+
+
+def _alive(pids: set[int]) -> set[int]:
+    left = set()
+    for p in pids:
+        try:
+            state = open(f"/proc/{p}/stat").read().rpartition(")")[2].split()[0]
+        except OSError:
+            continue
+        if state != "Z":
+            left.add(p)
+    return left
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_signal_keeps_finished_trials_stops_workers_and_says_how_to_resume(tmp_path, sig):
+    store = tmp_path / "ds"
+    cmd = [sys.executable, "-m", "campaign", f"store.path={store}", *CELL,
+           "campaign.n_trials=12", "store.flush_every=100", "store.flush_seconds=1000"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 300
+    seen: set[str] = set()  # trials started, from the workers' in-flight markers
+    while time.time() < deadline and len(seen) < 4:  # 2 workers: at least 2 have finished
+        for m in (store / ".inflight").glob("*") if (store / ".inflight").is_dir() else []:
+            try:
+                seen.add(m.read_text())
+            except OSError:
+                pass
+        time.sleep(0.05)
+    workers = _children(proc.pid)
+    proc.send_signal(sig)  # only the parent, as a scheduler would
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 128 + sig, err
+    lines = [ln for ln in err.splitlines() if ln.startswith("clutter-campaign:")]
+    assert len(lines) == 1 and "kept in" in lines[0] and "to resume" in lines[0]
+    assert "Traceback" not in err
+    kept = int(lines[0].split(" finished trial(s)")[0].rsplit(" ", 1)[-1])
+    n = len(stored(store)[0])
+    assert n == kept and 1 <= n < 12  # the unflushed finished trials were written
+    time.sleep(3)
+    assert not _alive(workers), "a worker outlived its campaign"
+    assert not [p for p in (store / ".claims").iterdir() if p.name != ".lock"]
+    res = run_app(store, *CELL, "campaign.n_trials=12")
+    assert f"{12 - n} run, {n} already stored" in res.stdout
+
+
+def test_workers_exit_when_the_campaign_is_killed(tmp_path):
+    store = tmp_path / "ds"
+    cmd = [sys.executable, "-m", "campaign", f"store.path={store}", *CELL,
+           "campaign.n_trials=12"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 300
+    while time.time() < deadline and not (store / ".inflight").is_dir():
+        time.sleep(0.1)
+    time.sleep(3)
+    workers = _children(proc.pid)
+    assert workers
+    proc.kill()  # SIGKILL of the parent only: no handler runs
+    proc.wait()
+    deadline = time.time() + 20
+    while time.time() < deadline and _alive(workers):
+        time.sleep(0.5)
+    assert not _alive(workers), "workers outlived their campaign"
+
+
+def test_orphan_clean_up_touches_only_the_stores_own_files(tmp_path):
+    from campaign.store import ResultStore
+
+    store = tmp_path / "ds"
+    run_app(store, *FAST, "campaign.n_trials=1")
+    forces = store / "forces"
+    part = next(forces.glob("part-*.parquet"))
+    lone = forces / part.name.replace("-00001.", "-00009.")
+    tmp = store / "trials" / f".tmp-{part.name}"
+    user = [forces / "README.txt", forces / "notes.parquet", forces / "part-mine.parquet"]
+    for f in [lone, tmp, *user]:
+        f.write_bytes(part.read_bytes())
+    (forces / "sub").mkdir()
+    old = time.time() - 1000
+    for f in [lone, tmp, *user, forces / "sub"]:
+        os.utime(f, (old, old))
+    removed = ResultStore(store).remove_orphans()
+    assert sorted(removed) == sorted([lone, tmp])
+    assert all(f.exists() for f in user) and (forces / "sub").is_dir() and part.exists()
+    run_app(store, *FAST, "campaign.n_trials=2")  # a run with a sub-folder there works

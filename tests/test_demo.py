@@ -26,3 +26,17 @@ def test_demo_rejects_unknown_controller(tmp_path):
                          timeout=120)
     assert res.returncode != 0 and "nope" in res.stderr
     assert not (tmp_path / "x.png").exists()
+
+
+@pytest.mark.parametrize("bad", ["seed", "out_under_file", "out_folder"])
+def test_demo_refuses_bad_arguments_before_the_trial(tmp_path, bad):
+    regular = tmp_path / "file"
+    regular.write_text("x")
+    args = {"seed": ["--seed", "-1", "--out", str(tmp_path / "x.png")],
+            "out_under_file": ["--out", str(regular / "x.png")],
+            "out_folder": ["--out", str(tmp_path)]}[bad]
+    res = subprocess.run([sys.executable, "-m", "worlds.demo", *args], capture_output=True,
+                         text=True, timeout=120)
+    assert res.returncode == 2, res.stderr
+    assert ("--seed" if bad == "seed" else "--out") in res.stderr
+    assert "Traceback" not in res.stderr and res.stdout == ""  # no trial was run

@@ -8,15 +8,34 @@ The smallest end-to-end check of an installation::
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+from pathlib import Path
 
-from clutterbench.errors import ClutterbenchError
+from clutterbench.errors import ClutterbenchError, ConfigError
 from controllers.registry import make_controller
 from worlds.clutter import make_layout
 from worlds.params import TaskParams, WorldParams
 from worlds.picture import save_trial_picture
 from worlds.taxels import TaxelSkin
 from worlds.trial import run_trial
+
+
+def _check_args(args: argparse.Namespace) -> None:
+    """What would otherwise fail after the whole trial, or deep inside numpy."""
+    if not 0 <= args.seed < 2**63:
+        raise ConfigError("--seed", args.seed, "must be a whole number in [0, 2**63)")
+    out = Path(args.out)
+    folder = out.parent if str(out.parent) else Path(".")
+    probe = folder
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir():
+        raise ConfigError("--out", args.out, f"{probe} is a file, not a folder")
+    if out.is_dir():
+        raise ConfigError("--out", args.out, "is a folder; give a .png file name")
+    if not os.access(probe, os.W_OK):
+        raise ConfigError("--out", args.out, f"{probe} is not writable")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -31,6 +50,7 @@ def main(argv: list[str] | None = None) -> int:
     world = WorldParams(n_objects=args.objects)
     task = TaskParams(f_threshold=args.threshold)
     try:
+        _check_args(args)
         arm = world.validate()
         task.validate()
         layout = make_layout(world, arm, args.seed)
