@@ -24,6 +24,8 @@ from clutterbench.errors import DatasetError
 
 from .schema import (
     DEFAULT_SETTING_COLUMNS,
+    FEASIBILITY_COLUMNS,
+    FEASIBILITY_DIR,
     FORCE_COLUMNS,
     FORCES_DIR,
     METADATA_KEY,
@@ -83,6 +85,9 @@ class Dataset:
         duplicates: (part file name, trial_key) of the repeated rows dropped: the same
             deterministic trial stored twice (by concurrent writers of an older version);
             their force samples are left out too.
+        feasible: per trial row, the feasibility reference's answer (True/False, NaN where
+            the trial has none), or None when the dataset has no feasibility table.
+        feasibility_method: method and resolution of those answers, for the notes.
     """
 
     path: Path
@@ -96,6 +101,8 @@ class Dataset:
     trial_files: tuple[str, ...] = ()
     expected_samples: np.ndarray | None = None
     duplicates: frozenset[tuple[str, str]] = frozenset()
+    feasible: pd.Series | None = None
+    feasibility_method: str = ""
 
 
 def part_files(folder: Path) -> list[Path]:
@@ -434,6 +441,21 @@ def _read_prediction(root: Path) -> pd.DataFrame | None:
     return pa.concat_tables([_read_part(f, PREDICTION_COLUMNS) for f in files]).to_pandas()
 
 
+def _read_feasibility(root: Path, trials: pd.DataFrame) -> tuple[pd.Series | None, str]:
+    """The feasibility answers aligned with the trial rows, and how they were found."""
+    files = _table_files(root, FEASIBILITY_DIR, required=False)
+    if not files:
+        return None, ""
+    _check_columns(files, FEASIBILITY_COLUMNS)
+    table = pa.concat_tables([_read_part(f, FEASIBILITY_COLUMNS) for f in files]).to_pandas()
+    # Answers are deterministic: a trial answered twice (a rerun) has the same answer.
+    answers = table.drop_duplicates("trial_key").set_index("trial_key")
+    feasible = trials["trial_key"].map(answers["feasible"]).astype("object")
+    methods = sorted({f"{m} at {r:g}°" for m, r in
+                      answers[["method", "resolution_deg"]].itertuples(index=False)})
+    return feasible.reset_index(drop=True), "; ".join(methods)
+
+
 def load_dataset(
     path: str | Path, setting_columns: Sequence[str] = DEFAULT_SETTING_COLUMNS,
     testbed_revision: int | None = None,
@@ -468,5 +490,6 @@ def load_dataset(
     _check_columns(forces_files, FORCE_COLUMNS)
     expected = (trials[_SAMPLES_COLUMN].fillna(0).to_numpy(np.int64)
                 if _SAMPLES_COLUMN in trials else None)
+    feasible, method = _read_feasibility(root, trials)
     return Dataset(root, trials, forces_files, settings, _read_prediction(root), meta,
-                   revision, dropped, tuple(part_of), expected, repeats)
+                   revision, dropped, tuple(part_of), expected, repeats, feasible, method)

@@ -22,6 +22,7 @@ from clutterbench.errors import DatasetError
 
 from .cells import Cells, build_cells
 from .comparisons import compute_comparisons, significance_display, speedup_display
+from .feasibility import compute_feasibility, feasibility_display
 from .forces import exceedance_percent
 from .load import Dataset, GroupedForces, load_dataset, read_grouped_forces
 from .matched import MatchedTimes, intersection_times, matched_success_times
@@ -139,7 +140,12 @@ def _report_md(ds: Dataset, cells: Cells, forces: GroupedForces, tables: dict[st
     parts += ["## Table 1", "", tables["table1"], ""]
     parts += ["## Success rates: two-proportion tests", "", tables["significance"], ""]
     parts += ["## Time to complete: speed-ups and paired tests", "", tables["speedup"], ""]
+    if "feasibility" in tables:
+        parts += ["## Which failures were avoidable (feasibility reference)", "",
+                  tables["feasibility"], ""]
     captions = {
+        "feasibility_density.png": "Success rate against clutter density, with the share of "
+                                   "problems a collision-free path solves",
         "fig12_exceedance.png": "Fig. 12: percent of contact-force samples at or above x",
         "success_rate.png": "Success rate per cell (Wilson interval)",
         "time_to_complete.png": "Mean time to complete on matched trials (bootstrap interval)",
@@ -272,6 +278,12 @@ def _write_all(out: Path, ds: Dataset, cells: Cells, forces: GroupedForces,
                  "significant"}]
     _write_table(sig, comparisons[sig_cols], out, "significance", files)
     _write_table(spd, comparisons[spd_cols], out, "speedup", files)
+    feas = feas_md = None
+    if ds.feasible is not None:
+        feas = compute_feasibility(ds.trials, cells, ds.feasible, s.confidence)
+        feas_display = feasibility_display(feas, ds.feasibility_method)
+        _write_table(feas_display, feas, out, "feasibility", files)
+        feas_md = feas_display.to_markdown()
     write_csv(curves, str(out / "fig12_exceedance.csv"))
     files["fig12_exceedance.csv"] = out / "fig12_exceedance.csv"
     if pred is not None:
@@ -296,13 +308,19 @@ def _write_all(out: Path, ds: Dataset, cells: Cells, forces: GroupedForces,
         ]
         if pred is not None:
             made.append(fig.plot_prediction(pred, out / "prediction_accuracy.png"))
+        if (feas is not None and "n_objects" in cells.settings
+                and cells.settings["n_objects"].nunique() > 1):
+            made.append(fig.plot_density(feas, cells.settings, ctrls,
+                                         out / "feasibility_density.png"))
         for p in made:
             files[p.name] = p
             figures[p.name] = p.name
 
-    md = _report_md(ds, cells, forces, {"table1": t1.to_markdown(),
-                                        "significance": sig.to_markdown(),
-                                        "speedup": spd.to_markdown()}, figures, pred, options)
+    tables = {"table1": t1.to_markdown(), "significance": sig.to_markdown(),
+              "speedup": spd.to_markdown()}
+    if feas_md is not None:
+        tables["feasibility"] = feas_md
+    md = _report_md(ds, cells, forces, tables, figures, pred, options)
     (out / "report.md").write_text(md, encoding="utf-8")
     files["report.md"] = out / "report.md"
     return files, figures, md

@@ -10,6 +10,8 @@ __all__ = [
     "TRIALS_DIR",
     "FORCES_DIR",
     "PREDICTION_DIR",
+    "FEASIBILITY_DIR",
+    "FEASIBILITY_COLUMNS",
     "TRIAL_COLUMNS",
     "FORCE_COLUMNS",
     "PREDICTION_COLUMNS",
@@ -24,6 +26,7 @@ __all__ = [
 TRIALS_DIR = "trials"
 FORCES_DIR = "forces"
 PREDICTION_DIR = "prediction"
+FEASIBILITY_DIR = "feasibility"
 
 #: Schema-metadata key of the JSON document (schema version, package version, config).
 METADATA_KEY = b"clutterbench"
@@ -57,6 +60,9 @@ REQUIRED_SETTING_COLUMNS: tuple[str, ...] = ("n_objects", "movable", "f_threshol
 DEFAULT_SETTING_COLUMNS: tuple[str, ...] = ("campaign", "n_objects", "movable", "f_threshold")
 
 FORCE_COLUMNS: tuple[str, ...] = ("trial_key", "force")
+
+#: The optional feasibility table (``clutter-feasibility``): one row per answered trial.
+FEASIBILITY_COLUMNS: tuple[str, ...] = ("trial_key", "feasible", "method", "resolution_deg")
 
 PREDICTION_COLUMNS: tuple[str, ...] = (
     "setting", "horizon_step", "joint", "actual_change", "error",

@@ -1,24 +1,47 @@
-"""The geometric feasibility reference (worlds/feasibility.py) for a campaign's own layouts.
+"""The geometric feasibility reference (worlds/feasibility.py) for a campaign's layouts.
 
-Layouts are made exactly as the trials make them (``campaign.identity.layout_seed`` and
-``worlds.clutter.make_layout``): in grid goal mode layout ``l`` carries trials
-``l·g .. l·g + g − 1`` (goal ``i % g``, see campaign/cell.py) and all its goals are
-answered by one shared search; in uniform mode trial ``l`` is layout ``l``.
-Not stored in the dataset (yet): this returns plain records.
+``clutter-feasibility --store results/paper`` answers every trial of a store: for each
+distinct layout among its trials (world parameters, layout seed, success radius) one
+joint-grid search answers every goal its trials use, and one row per trial goes into the
+dataset's ``feasibility/`` table (docs/dataset.md). Trials already answered are skipped,
+so rerunning after a campaign grew answers only the new ones; ``clutter-report`` then shows
+the feasible share beside every success rate.
+
+:func:`feasibility_for_campaign` answers layouts of a campaign that need not have run
+(benchmarks/bench_feasibility.py): layouts are made exactly as the trials make them
+(``campaign.identity.layout_seed`` and ``worlds.clutter.make_layout``): in grid goal mode
+layout ``l`` carries trials ``l·g .. l·g + g − 1`` (goal ``i % g``, see campaign/cell.py).
 """
 
 from __future__ import annotations
 
+import argparse
+import json
+import sys
+import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
+from joblib import Parallel, delayed
+from omegaconf import OmegaConf
+from tqdm.auto import tqdm
 
 from campaign.identity import layout_seed
+from campaign.store import ResultStore
+from clutterbench.errors import ClutterbenchError, ConfigError, DatasetError
 from worlds.clutter import grid_goals, make_layout
-from worlds.feasibility import FeasibilityResult, layout_feasibility
+from worlds.feasibility import (
+    METHOD,
+    FeasibilityResult,
+    check_feasibility_goals,
+    layout_feasibility,
+)
 from worlds.params import WorldParams
 
-__all__ = ["TrialFeasibility", "feasibility_for_campaign"]
+__all__ = ["TrialFeasibility", "feasibility_for_campaign", "feasible_share",
+           "FEASIBILITY_SCHEMA", "LayoutProblem", "solve_layout", "answer_store", "main"]
 
 
 @dataclass(frozen=True)
@@ -71,3 +94,117 @@ def feasibility_for_campaign(
 def feasible_share(records: list[TrialFeasibility]) -> float:
     """Share of the records whose problem is feasible."""
     return float(np.mean([r.result.feasible for r in records])) if records else float("nan")
+
+
+FEASIBILITY_SCHEMA = pa.schema([
+    ("trial_key", pa.string()),
+    ("feasible", pa.bool_()),
+    ("method", pa.string()),
+    ("resolution_deg", pa.float64()),
+    ("seconds", pa.float64()),  # of the layout's shared search [s]
+])
+
+
+@dataclass(frozen=True)
+class LayoutProblem:
+    """One layout and the trials that use it: their keys and goal indices."""
+
+    world_json: str
+    layout_seed: int
+    success_radius: float
+    keys: tuple[str, ...]
+    goal_indices: tuple[int, ...]
+
+
+def _world(world_json: str) -> WorldParams:
+    """The world parameters a trial stored, as the dataclass (nested arm included)."""
+    node = OmegaConf.merge(OmegaConf.structured(WorldParams), json.loads(world_json))
+    return OmegaConf.to_object(node)  # type: ignore[return-value]
+
+
+def solve_layout(problem: LayoutProblem, resolution_deg: float) -> list[dict]:
+    """The rows of one layout's trials."""
+    world = _world(problem.world_json)
+    arm = world.validate()
+    layout = make_layout(world, arm, problem.layout_seed, 0)
+    goals = (grid_goals(world)[list(problem.goal_indices)] if world.goal_mode == "grid"
+             else np.repeat(layout.goal[None], len(problem.keys), axis=0))
+    # Movable obstacles can be pushed aside: like the original lab's planner, ignore them.
+    centers = np.zeros((0, 2)) if world.movable else layout.centers
+    t0 = time.perf_counter()
+    results = check_feasibility_goals(arm, world.arm.q0, centers, world.obstacle_radius, goals,
+                                      problem.success_radius, resolution_deg=resolution_deg,
+                                      with_path=False)
+    seconds = time.perf_counter() - t0
+    return [{"trial_key": k, "feasible": r.feasible, "method": r.method,
+             "resolution_deg": r.resolution_deg, "seconds": seconds}
+            for k, r in zip(problem.keys, results, strict=True)]
+
+
+def _problems(store: ResultStore) -> tuple[list[LayoutProblem], int]:
+    """The layouts whose trials have no answer yet, and how many trials already have one."""
+    trials = store.read_trials(["trial_key", "world_params", "task_params", "layout_seed",
+                                "goal_index", "outcome"]).to_pandas()
+    done: set[str] = set()
+    answered = store.read_table("feasibility", ["trial_key"])
+    if answered is not None:
+        done.update(answered.column(0).to_pylist())
+    todo = trials[~trials["trial_key"].isin(done)].drop_duplicates("trial_key")
+    todo = todo.assign(success_radius=[float(json.loads(t)["success_radius"])
+                                       for t in todo["task_params"]])
+    problems = [
+        LayoutProblem(w, int(seed), float(r), tuple(g["trial_key"]),
+                      tuple(int(i) for i in g["goal_index"]))
+        for (w, seed, r), g in todo.groupby(["world_params", "layout_seed", "success_radius"],
+                                            sort=True)
+    ]
+    return problems, len(trials) - len(todo)
+
+
+def answer_store(path: str | Path, resolution_deg: float = 1.5, n_jobs: int = 2,
+                 progress: bool = True) -> tuple[int, int]:
+    """Answer every unanswered trial of a store; returns (trials answered, layouts searched).
+
+    Raises:
+        DatasetError: the store has no trials.
+        ConfigError: a bad resolution, or an arm the search does not handle.
+    """
+    if not (np.isfinite(resolution_deg) and 0 < resolution_deg <= 10):
+        raise ConfigError("--resolution", resolution_deg, "must be in (0, 10] degrees")
+    store = ResultStore(path)
+    if not store.parts("trials"):
+        raise DatasetError(f"{store.path}: no trials to answer (is --store a campaign's store?)")
+    problems, _ = _problems(store)
+    if not problems:
+        return 0, 0
+    _world(problems[0].world_json).validate()  # an unsupported arm fails before any work
+    bar = tqdm(total=len(problems), desc="feasibility", unit="layout", disable=not progress)
+    rows: list[dict] = []
+    batch = Parallel(n_jobs=n_jobs, return_as="generator")(
+        delayed(solve_layout)(pr, resolution_deg) for pr in problems)
+    for out in batch:
+        rows.extend(out)
+        bar.update(1)
+    bar.close()
+    store.write_table("feasibility", pa.Table.from_pylist(rows, schema=FEASIBILITY_SCHEMA))
+    return len(rows), len(problems)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Console-script entry point (``clutter-feasibility``)."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--store", required=True, help="the campaign's store.path")
+    ap.add_argument("--resolution", type=float, default=1.5, help="grid step [deg]")
+    ap.add_argument("--n-jobs", type=int, default=2)
+    args = ap.parse_args(argv)
+    try:
+        n, layouts = answer_store(args.store, args.resolution, args.n_jobs)
+    except ClutterbenchError as exc:
+        print(f"clutter-feasibility: {exc}", file=sys.stderr)
+        sys.exit(2)
+    print(f"clutter-feasibility: {n} trials answered from {layouts} layouts ({METHOD}, "
+          f"{args.resolution:g}°) in {args.store}/feasibility")
+
+
+if __name__ == "__main__":
+    main()

@@ -189,6 +189,12 @@ class ResultStore:
             return TRIALS_SCHEMA.empty_table().select(columns or TRIALS_SCHEMA.names)
         return pa.concat_tables([self._read(f, columns=columns) for f in files])
 
+    def read_table(self, table_name: str, columns: list[str] | None = None) -> pa.Table | None:
+        """All parts of a side table (``write_table``), or None when it has none."""
+        files = self.parts(table_name)
+        return pa.concat_tables([self._read(f, columns=columns) for f in files]) if files \
+            else None
+
     def stored_outcomes(self) -> dict[str, str]:
         """trial_key → outcome of every stored trial (the last row wins)."""
         t = self.read_trials(["trial_key", "outcome"])
@@ -224,6 +230,19 @@ class ResultStore:
         self._atomic_write(ftable, self.forces_dir / name)
         self._atomic_write(ttable, self.trials_dir / name)
         return self.trials_dir / name
+
+    def write_table(self, table_name: str, table: pa.Table) -> Path:
+        """Write one part of a side table (e.g. ``feasibility``) atomically; returns it.
+
+        Side tables hold rows keyed by ``trial_key`` that are computed after the trials
+        (docs/dataset.md); they are read by the report only beside stored trials.
+        """
+        if table_name in ("trials", "forces") or not table_name.isidentifier():
+            raise ValueError(f"{table_name!r} is not a side table name")
+        self._seq += 1
+        dest = self.path / table_name / f"part-{self._writer}-{self._seq:05d}.parquet"
+        self._atomic_write(table.replace_schema_metadata(self._meta), dest)
+        return dest
 
     @staticmethod
     def _atomic_write(table: pa.Table, dest: Path) -> None:
