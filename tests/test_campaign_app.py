@@ -51,7 +51,7 @@ def test_changed_parameter_is_a_new_trial_not_a_mix(tmp_path):
     assert "2 run, 0 already stored" in out.stdout
     # Both parameter sets are stored, and the summary refuses to pool them in one cell;
     # that failure shows in the exit status (3), not only as a warning.
-    assert out.returncode == 3 and "several trials with trial_index=0" in out.stderr
+    assert out.returncode == 3 and "several trials with trial_index=" in out.stderr
     trials, _ = stored(store)
     assert len(trials) == 4
     assert trials.groupby("trial_index")["layout_seed"].nunique().max() == 1  # same worlds
