@@ -1,6 +1,7 @@
 """Feasibility reference: seconds per layout and feasible share at 20 and 80 objects.
 
     python benchmarks/bench_feasibility.py [--layouts 30] [--resolution 1.5] [--seed 0]
+                                           [--objects 10,20,40,60,80,100] [--rules paper]
 
 Two rule sets: ``paper`` (+preset=paper: grid goals, 8 per layout, goal_clearance false,
 success_radius 0.015 m) and ``default`` (uniform goals, goal clearance, 0.02 m). Layouts
@@ -34,6 +35,9 @@ def main() -> None:
     ap.add_argument("--layouts", type=int, default=30)
     ap.add_argument("--resolution", type=float, default=1.5)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--objects", default="20,80",
+                    help="comma-separated obstacle counts, e.g. 10,20,40,60,80,100")
+    ap.add_argument("--rules", default="paper,default", help="paper, default or both")
     args = ap.parse_args()
     warm, r = _rules("default", 20)
     feasibility_for_campaign(warm, r, args.seed, 1, resolution_deg=args.resolution)
@@ -42,8 +46,8 @@ def main() -> None:
     print("| rules | objects | problems | feasible share | CPU s/layout (median, max) "
           "| wall s/layout (median) |")
     print("| --- | --- | --- | --- | --- | --- |")
-    for rules in ("paper", "default"):
-        for n in (20, 80):
+    for rules in args.rules.split(","):
+        for n in (int(x) for x in args.objects.split(",")):
             world, radius = _rules(rules, n)
             cpu, wall, feasible = [], [], []
             for layout in range(args.layouts):
