@@ -29,7 +29,7 @@ PAPER = {
 ROWS = ["Success rate [%]", "99th percentile force [N]", "99.9th percentile force [N]",
         "Maximum force [N]", "Avg. time to complete [s] (shared successes)"]
 FIGURES = ["fig12_exceedance.png", "success_rate.png", "time_to_complete.png",
-           "prediction_accuracy.png"]
+           "prediction_accuracy.png", "feasibility_density.png"]
 
 
 OUTCOMES = ["success", "force_limit", "stuck", "timeout", "error"]
@@ -130,6 +130,7 @@ def main(report: str, dest: str, discussion: str, store: str | None = None) -> N
         "clutter-campaign +preset=paper campaign.n_trials=N   # N = 400 (resumes and grows)",
         "python -m campaign.prediction --out results/prediction --every 10",
         "cp results/prediction/prediction/*.parquet results/paper/prediction/",
+        "clutter-feasibility --store results/paper",
         "clutter-report store.path=results/paper report.out=results/paper/report",
         f"python docs/make_results.py {report} {dest} {discussion} {store or ''}".rstrip(),
         "```", "",
@@ -146,6 +147,12 @@ def main(report: str, dest: str, discussion: str, store: str | None = None) -> N
         "precision).", "",
         *(["## How the trials ended", "", outcome_table(trials), ""] if trials is not None
           else []),
+        *(["## Which failures were avoidable (feasibility reference)", "",
+           "`clutter-feasibility --store results/paper`: for every trial, whether a "
+           "collision-free path exists from the start pose to the goal region among the "
+           "fixed obstacles (worlds/feasibility.py; a lower bound on the feasible share).", "",
+           (rep / "feasibility.md").read_text(), ""]
+          if (rep / "feasibility.md").exists() else []),
         "## Significance of the success rates (two-proportion z-test)", "",
         (rep / "significance.md").read_text(), "",
         "## Speed-ups on matched trials", "", (rep / "speedup.md").read_text(), "",
