@@ -88,8 +88,10 @@ def plot_cell_metric(table1: pd.DataFrame, settings: pd.DataFrame, controllers: 
                 a, b = sub.at[label, low] * scale, sub.at[label, high] * scale
                 x.append(j - 0.4 + width * (i + 0.5))
                 y.append(v)
-                lo.append(v - a if np.isfinite(a) else 0.0)
-                hi.append(b - v if np.isfinite(b) else 0.0)
+                # max(·, 0): an interval end can sit a rounding error on the wrong side of
+                # its value (Wilson's lower end at 0 successes), which matplotlib refuses.
+                lo.append(max(v - a, 0.0) if np.isfinite(a) else 0.0)
+                hi.append(max(b - v, 0.0) if np.isfinite(b) else 0.0)
         if x:
             ax.errorbar(x, y, yerr=[lo, hi], fmt="o", capsize=4, color=_color(i), label=c)
     ax.set_xticks(range(len(settings)), list(settings["label"]), rotation=15, ha="right")
@@ -167,7 +169,8 @@ def plot_density(frame: pd.DataFrame, settings: pd.DataFrame, controllers: list[
             k = np.round(g["success_rate"].to_numpy() * n)
             lo, hi = wilson_interval(k, n)
             y = 100 * g["success_rate"].to_numpy()
-            ax.errorbar(g["n_objects"], y, yerr=[y - 100 * lo, 100 * hi - y], fmt="o-",
+            yerr = np.maximum([y - 100 * lo, 100 * hi - y], 0.0)  # rounding, as above
+            ax.errorbar(g["n_objects"], y, yerr=yerr, fmt="o-",
                         capsize=3, color=_color(i), label=c)
         ax.set_xlabel("fixed obstacles")
         ax.set_title(f"threshold {thr:g} N")

@@ -47,8 +47,10 @@ def wilson_interval(
         denom = 1.0 + z * z / n
         center = (p + z * z / (2.0 * n)) / denom
         half = z / denom * np.sqrt(p * (1.0 - p) / n + z * z / (4.0 * n * n))
-        lo = np.where(n > 0, np.clip(center - half, 0.0, 1.0), np.nan)
-        hi = np.where(n > 0, np.clip(center + half, 0.0, 1.0), np.nan)
+        # At k = 0 (k = n) the lower (upper) end is exactly 0 (1); computed, it can land a
+        # rounding error inside, above the estimate itself.
+        lo = np.where(n > 0, np.where(k == 0, 0.0, np.clip(center - half, 0.0, 1.0)), np.nan)
+        hi = np.where(n > 0, np.where(k == n, 1.0, np.clip(center + half, 0.0, 1.0)), np.nan)
     return lo, hi
 
 

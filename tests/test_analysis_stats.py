@@ -178,3 +178,12 @@ def test_exceedance_percent_matches_brute_force(n, points, uniform, seed) -> Non
     force[: n // 3] = grid[rng.integers(0, points, n // 3)].astype(np.float32)  # on the grid
     want = [100.0 * np.mean(force.astype(np.float64) >= g) for g in grid]
     np.testing.assert_allclose(exceedance_percent(force, grid), want, rtol=1e-12)
+
+
+def test_wilson_ends_are_exact_at_no_and_all_successes() -> None:
+    """Computed, the lower end at 0 successes came out 2.8e-17 for n = 12, above the
+    estimate 0, which the report's error bars refused."""
+    n = np.arange(1, 200)
+    lo, _ = wilson_interval(np.zeros_like(n), n)
+    _, hi = wilson_interval(n, n)
+    assert (lo == 0.0).all() and (hi == 1.0).all()
