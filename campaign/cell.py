@@ -182,16 +182,18 @@ def run_cell(plan: CellPlan) -> CellReport:
             stop_workers()
             with guard.critical(deliver=False):
                 flush()
-            raise StoppedError(getattr(err, "signum", 2), plan.label, counts["kept"],
-                               len(pending) - counts["kept"], str(store.path)) from None
+            kept = int(counts["kept"])
+            raise StoppedError(getattr(err, "signum", 2), plan.label, kept,
+                               len(pending) - kept, str(store.path)) from None
         finally:  # even on an unexpected error: keep what has finished
             with guard.critical(deliver=False):
                 flush()
                 bar.close()
                 store.release(mine)
     if guard.pending is not None:  # arrived while the last batch was written: all is stored
-        raise StoppedError(guard.pending, plan.label, counts["kept"],
-                           len(pending) - counts["kept"], str(store.path))
+        kept = int(counts["kept"])
+        raise StoppedError(guard.pending, plan.label, kept, len(pending) - kept,
+                           str(store.path))
     return CellReport(
         label=plan.label, total=len(plan.specs),
         skipped=len(plan.specs) - len(pending) - len(busy),
