@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers.base import ArmModel, Command, Controller, Observation
-from controllers.params import check_fields, param
+from controllers.params import param
 from controllers.qp import solve_hinge_qp
 from controllers.quasistatic_mpc import QuasistaticMPC, QuasistaticMPCParams
 
@@ -47,19 +47,15 @@ PERIOD_CAP_TICKS = 2
 
 
 @dataclass
-class QuasistaticMPCPaperParams:
+class QuasistaticMPCPaperParams(QuasistaticMPCParams):
     """Parameters of :class:`QuasistaticMPCPaper`; sources in
     conf/controller/quasistatic_mpc_paper.yaml and docs/quasistatic_original.md.
 
     Attributes:
-        k_c: model contact stiffness k_c, K_ci = k_c n̂ᵢn̂ᵢᵀ, fixed (no online estimate) [N/m].
-        w: weight of the joint-torque ("min jerk") term w‖K_j Δφ‖² [m²/(N·m)²].
-        delta: offset δ of the term Σ (Δf_i + δ)² − δ² for forces above f_thr [N].
-        force_rate: ḟ_max, force change bound |Δf_i| ≤ ḟ_max · period [N/s].
-        hand_speed: v_hand, hand step Δx_g = min(‖goal − x_ee‖, v_hand Δt) [m/s].
-        df_above_max: δf_max for a contact already above f_thr [N].
-        df_above_min: δf_min for a contact already above f_thr [N].
-        Kp: K_j = K_p diagonal, joint stiffness [N·m/rad].
+        The QP's own parameters (k_c, w, delta, force_rate, hand_speed, df_above_max,
+        df_above_min, Kp) are :class:`QuasistaticMPCParams`'s, with the same defaults; the
+        loop adds:
+
         ep_lag_ticks: L, age of the equilibrium the command is built on,
             q_eq[k+1] = q_eq[k−L] + Δφ_k [ticks].
         obs_delay_ticks: d, age of the observation the QP is built on [ticks].
@@ -67,21 +63,10 @@ class QuasistaticMPCPaperParams:
         jep_box_scale: b, bounds b(q_min − φ) ≤ Δφ ≤ b(q_max − φ); 0 turns them off [-].
     """
 
-    k_c: float = param(1000.0, lo=0.0)
-    w: float = param(1e-5, lo=0.0)
-    delta: float = param(0.2, lo=0.0)
-    force_rate: float = param(10.0, lo=0.0, lo_open=True)
-    hand_speed: float = param(0.05, lo=0.0, lo_open=True)
-    df_above_max: float = param(-0.01, hi=0.0)
-    df_above_min: float = param(-10.0, hi=0.0)
-    Kp: list[float] = param([30.0, 20.0, 15.0], lo=0.0, lo_open=True, kind=list)
     ep_lag_ticks: int = param(1, lo=0, hi=100, kind=int)
     obs_delay_ticks: int = param(1, lo=0, hi=100, kind=int)
     control_period_ticks: int = param(1, lo=1, hi=100, kind=int)
     jep_box_scale: float = param(10.0, lo=0.0)
-
-    def __post_init__(self) -> None:
-        check_fields(self)
 
 
 class QuasistaticMPCPaper(Controller):
@@ -102,10 +87,9 @@ class QuasistaticMPCPaper(Controller):
         p = self.params = params or QuasistaticMPCPaperParams()
         # The inner QP multiplies force_rate by dt; the lab used the (capped) measured period.
         period = min(p.control_period_ticks, PERIOD_CAP_TICKS)
+        qp_params = {f.name: getattr(p, f.name) for f in dataclasses.fields(QuasistaticMPCParams)}
         self.core = QuasistaticMPC(arm, f_threshold, dt, QuasistaticMPCParams(
-            k_c=p.k_c, w=p.w, delta=p.delta, force_rate=p.force_rate * period,
-            hand_speed=p.hand_speed, df_above_max=p.df_above_max,
-            df_above_min=p.df_above_min, Kp=list(p.Kp)))
+            **qp_params | {"force_rate": p.force_rate * period, "Kp": list(p.Kp)}))
         self._history: deque[Observation] = deque(
             maxlen=max(p.ep_lag_ticks, p.obs_delay_ticks) + 1)
         self._tick = 0
