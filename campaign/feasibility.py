@@ -18,7 +18,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -131,13 +130,11 @@ def solve_layout(problem: LayoutProblem, resolution_deg: float) -> list[dict]:
              else np.repeat(layout.goal[None], len(problem.keys), axis=0))
     # Movable obstacles can be pushed aside: like the original lab's planner, ignore them.
     centers = np.zeros((0, 2)) if world.movable else layout.centers
-    t0 = time.perf_counter()
     results = check_feasibility_goals(arm, world.arm.q0, centers, world.obstacle_radius, goals,
                                       problem.success_radius, resolution_deg=resolution_deg,
                                       with_path=False)
-    seconds = time.perf_counter() - t0
     return [{"trial_key": k, "feasible": r.feasible, "method": r.method,
-             "resolution_deg": r.resolution_deg, "seconds": seconds}
+             "resolution_deg": r.resolution_deg, "seconds": r.seconds}
             for k, r in zip(problem.keys, results, strict=True)]
 
 
