@@ -11,7 +11,7 @@ report:
   seed: 0              # base seed of the bootstrap
   percentiles: [99.0, 99.9]
   setting_columns: [campaign, n_objects, movable, f_threshold]
-  controllers: [dynamic_mpc, quasistatic_mpc]   # listed first, in this order; others follow
+  controllers: [dynamic_mpc, quasistatic_mpc_paper, quasistatic_mpc]  # listed first, in this order; others follow
   exceedance_points: 1000
   testbed_revision: null   # report only this testbed revision; null: the store must hold one
 

@@ -118,6 +118,9 @@ class Command:
         solve_time: time spent in the solver [s].
         solved: False when the solver failed and the controller fell back to holding q_eq.
         status: solver status text, for the trial record.
+        issued: False on a tick where the controller sends no new command and holds its last
+            one (a controller slower than the tick); the stuck rule samples only issued
+            commands, as the original campaign's monitor did.
     """
 
     dq_eq: np.ndarray
@@ -125,6 +128,7 @@ class Command:
     solve_time: float = 0.0
     solved: bool = True
     status: str = "solved"
+    issued: bool = True
 
 
 class Controller(ABC):

@@ -117,7 +117,7 @@ class QuasistaticMPCPaper(Controller):
         tick, self._tick = self._tick, self._tick + 1
         if tick % p.control_period_ticks:
             return Command(dq_eq=np.zeros(m), build_time=time.perf_counter() - t0,
-                           status="held (control period)")
+                           status="held (control period)", issued=False)
         snap = self._past(p.obs_delay_ticks)
         phi = self._past(p.ep_lag_ticks).q_eq  # φ, the equilibrium the command builds on
         qp, s, _ = self.core.build(snap)

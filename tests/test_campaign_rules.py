@@ -89,6 +89,29 @@ def test_a_trial_that_never_moves_ends_stuck_at_10_48_s(arm):
     assert off.outcome == Outcome.TIMEOUT and off.duration == pytest.approx(12.0)
 
 
+class _HoldEveryOther(_Hold):
+    """Never moves q_eq, and sends a command only at every other tick (a 50 Hz loop)."""
+
+    def reset(self) -> None:
+        self.k = 0
+
+    def step(self, obs: Observation) -> Command:
+        self.k += 1
+        return Command(np.zeros(3), issued=self.k % 2 == 1)
+
+
+def test_the_stuck_rule_samples_once_per_issued_command(arm):
+    """The original monitor sampled once per command: at 50 Hz its 1000-sample window and
+    50-sample mean span twice the time, so a still arm ends stuck at sample 1048 = tick 2096
+    (20.96 s), not 10.48 s."""
+    world = WorldParams(n_objects=0)
+    lay = Layout(np.zeros((0, 2)), 0.01, np.array([0.6, 0.0]))
+    ctrl = _HoldEveryOther()
+    rec = run_trial(world, TaskParams(stuck_window=10.0), lay, ctrl, arm=arm)
+    assert rec.outcome == Outcome.STUCK
+    assert rec.duration == pytest.approx(20.96)
+
+
 @pytest.mark.parametrize(("key", "value"), [("stuck_window", -1.0), ("stuck_window", np.nan),
                                             ("stuck_average", 0.0), ("stuck_average", 11.0),
                                             ("stuck_distance", -0.001)])

@@ -91,8 +91,10 @@ def test_control_period_two_holds_every_other_tick() -> None:
                                  x_ee=ARM.fk(Q0), goal=GOAL))
         if k % 2:
             assert np.all(cmd.dq_eq == 0.0) and cmd.solved and "held" in cmd.status
+            assert not cmd.issued  # not a sample of the stuck rule's monitor
         else:
             np.testing.assert_allclose(cmd.dq_eq, d, rtol=1e-6, atol=1e-12)
+            assert cmd.issued
         q_eq = q_eq + cmd.dq_eq
 
 

@@ -28,12 +28,16 @@ __all__ = ["run_trial", "StuckRule"]
 class StuckRule:
     """The original campaign's "end-effector not moving" rule (``task.stuck_*``).
 
-    At every tick the mean of the last ``A`` end-effector positions is kept; the trial is
-    stuck when the latest mean lies less than ``d`` from the mean ``W − 1`` ticks earlier,
+    At every sample the mean of the last ``A`` end-effector positions is kept; the trial is
+    stuck when the latest mean lies less than ``d`` from the mean ``W − 1`` samples earlier,
     with A = stuck_average / control_dt and W = stuck_window / control_dt. That is the
     original code's comparison of the newest and the W-th newest entry of its buffer of
     50-sample means (W = 1000, d = 1 mm; docs/campaign_rules.md); it first applies once W
-    means exist, A + W − 1 ticks into the trial.
+    means exist, A + W − 1 samples into the trial. The trial loop takes one sample per
+    command the controller issues (every tick for a controller that commands at every tick,
+    so the window is then ``stuck_window`` seconds), as the original monitor did
+    (QS:sandbox_advait_darpa_m3/src/mid_level_control/log_and_monitor_node.py:477-479, 556,
+    570-575: a flag set by each command on /sim_arm/command/jep, polled at 100 Hz).
     """
 
     def __init__(self, task: TaskParams, control_dt: float, n_max: int) -> None:
@@ -45,12 +49,12 @@ class StuckRule:
         self._csum = np.zeros((n_max + 2, 2)) if self.on else np.zeros((0, 2))
 
     def __call__(self, k: int, x_ee: np.ndarray) -> bool:
-        """Record tick ``k``'s end-effector position (2,) [m]; True when stuck."""
+        """Record sample ``k``'s end-effector position (2,) [m]; True when stuck."""
         if not self.on:
             return False
         cs = self._csum
         cs[k + 1] = cs[k] + x_ee
-        j = k - (self.W - 1)  # the tick whose mean is compared with tick k's
+        j = k - (self.W - 1)  # the sample whose mean is compared with sample k's
         if j < self.A - 1:
             return False
         A = self.A
@@ -96,6 +100,7 @@ def run_trial(
     logs: dict[str, list] = {k: [] for k in ("t", "q", "qdot", "q_eq", "x_ee", "dq_eq", "c")}
     outcome = Outcome.TIMEOUT
     stuck = StuckRule(task, world.control_dt, n_max)
+    n_samples = 0  # the stuck rule's samples: one per issued command
     k = 0
     max_force = 0.0
     while True:
@@ -115,14 +120,18 @@ def run_trial(
             break
         if k >= n_max:
             break
-        if stuck(k, x_ee):
-            outcome = Outcome.STUCK
-            break
         obs = Observation(t=t, q=q, qdot=qdot, q_eq=q_eq.copy(), x_ee=x_ee, goal=goal,
                           contacts=contacts)
         c0 = time.perf_counter()
         cmd = controller.step(obs)
         step_t[k] = time.perf_counter() - c0
+        # The original monitor sampled the hand once per command it received (so a 50 Hz
+        # controller had a 20 s window of 1000 samples); held ticks are not samples.
+        if cmd.issued:
+            if stuck(n_samples, x_ee):
+                outcome = Outcome.STUCK
+                break
+            n_samples += 1
         build_t[k], solve_t[k] = cmd.build_time, cmd.solve_time
         if not cmd.solved:
             failures += 1

@@ -1,7 +1,9 @@
 # @package _global_
 # The paper's simulation campaign (section 6, Table 1): {20, 80} objects x {5, 25} N,
-# dynamic and quasistatic MPC, 1200 matched trials per cell, under the rules of the code
-# that produced the paper's numbers (docs/campaign_rules.md gives each rule's source):
+# dynamic MPC and the quasistatic baseline as the lab ran it (quasistatic_mpc_paper,
+# docs/quasistatic_original.md), 1200 matched trials per cell, under the rules of the code
+# that produced the paper's numbers (docs/campaign_rules.md gives each rule's source).
+# SPEC §2's single-step quasistatic_mpc is one override away (controller=...):
 #   clutter-campaign +preset=paper [campaign.n_trials=400]
 campaign:
   name: paper
@@ -20,6 +22,6 @@ task:
 hydra:
   sweeper:
     params:
-      controller: dynamic_mpc,quasistatic_mpc
+      controller: dynamic_mpc,quasistatic_mpc_paper
       world.n_objects: 20,80
       task.f_threshold: 5,25
