@@ -1,22 +1,29 @@
-"""Assemble docs/results.md: our Table 1 beside the paper's, from a report folder.
+"""Assemble docs/results.md: our Table 1 beside the paper's, from two report folders.
 
-    clutter-report store.path=results/paper report.out=results/paper/report
-    python docs/make_results.py results/paper/report docs/results.md docs/results_discussion.md \
-        results/paper
+    clutter-report store.path=results/paper report.out=results/paper/report \
+        report.only=[dynamic_mpc,quasistatic_mpc_paper]
+    clutter-report store.path=results/paper report.out=results/paper/report_single_step \
+        report.only=[dynamic_mpc,quasistatic_mpc]
+    python docs/make_results.py --store results/paper --report results/paper/report \
+        --single-step results/paper/report_single_step
 
-The numbers come from the report's CSV files and, for the outcome counts and the
+The numbers come from the reports' CSV files and, for the outcome counts and the
 layout-clustered intervals, from the dataset itself (pandas); the figures are copied next to
 the output. The discussion (prose, written by people) is read from a separate Markdown file.
 """
 
 from __future__ import annotations
 
+import argparse
 import shutil
-import sys
 from pathlib import Path
 
-import numpy as np
-import pandas as pd
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
 
 # The paper's Table 1 (Killpack, Kapusta, Kemp 2016): (objects, threshold) -> values for
 # (dynamic, quasistatic): success [%], p99 [N], p99.9 [N], max [N], mean time [s].
@@ -30,6 +37,11 @@ ROWS = ["Success rate [%]", "99th percentile force [N]", "99.9th percentile forc
         "Maximum force [N]", "Avg. time to complete [s] (shared successes)"]
 FIGURES = ["fig12_exceedance.png", "success_rate.png", "time_to_complete.png",
            "prediction_accuracy.png", "feasibility_density.png"]
+# The lab's "estimated optimal": problems of 1 200 its planner (OpenRAVE, movable obstacles
+# ignored) solved at 10-100 fixed obstacles, each layout also holding as many movable ones
+# (DYN:sandbox_marc_darpa_m3/scripts/compare_delta_t.py:768; docs/campaign_rules.md).
+LAB_PLANNER = {10: 1183, 20: 1133, 40: 983, 60: 783, 80: 555, 100: 446}
+BASELINE = "quasistatic_mpc_paper"
 
 
 OUTCOMES = ["success", "force_limit", "stuck", "timeout", "error"]
@@ -50,16 +62,18 @@ def cluster_interval(trials: pd.DataFrame, n_resamples: int = 4000, seed: int = 
     return float(lo), float(hi)
 
 
-def side_by_side(t1: pd.DataFrame, trials: pd.DataFrame | None) -> str:
+def side_by_side(t1: pd.DataFrame, trials: pd.DataFrame | None, baseline: str,
+                 label: str) -> str:
     """Our Table 1 (value [95 % interval]) beside the paper's, and whether the paper's value
-    lies inside our interval."""
+    lies inside our interval; ``baseline`` is our controller in the paper's quasistatic
+    column."""
     out = ["| setting / statistic | dynamic MPC (ours) | paper | inside? | "
-           "quasistatic MPC (ours) | paper | inside? |",
+           f"{label} (ours) | paper's quasistatic MPC | inside? |",
            "| --- | --- | --- | --- | --- | --- | --- |"]
     for (n, thr), paper in PAPER.items():
         cell = {c: r for c, r in t1[(t1.n_objects == n) & (t1.f_threshold == thr)]
                 .set_index("controller").iterrows()}
-        d, q = cell.get("dynamic_mpc"), cell.get("quasistatic_mpc")
+        d, q = cell.get("dynamic_mpc"), cell.get(baseline)
         if d is None or q is None:
             continue
         out.append(f"| **{n} objects, {thr:g} N** (trials: {int(d.n_valid)} / "
@@ -90,7 +104,7 @@ def side_by_side(t1: pd.DataFrame, trials: pd.DataFrame | None) -> str:
             inside = "yes" if k * lo - 0.05 <= ref <= k * hi + 0.05 else "no"
             return f"{k * x:.1f} [{k * lo:.1f}, {k * hi:.1f}]", inside
 
-        od, oq = ours(d, "dynamic_mpc"), ours(q, "quasistatic_mpc")
+        od, oq = ours(d, "dynamic_mpc"), ours(q, baseline)
         for i, name in enumerate(ROWS):
             dv, din = fmt(od[i], paper[0][i])
             qv, qin = fmt(oq[i], paper[1][i])
@@ -111,59 +125,171 @@ def outcome_table(trials: pd.DataFrame) -> str:
     return "\n".join(out)
 
 
-def main(report: str, dest: str, discussion: str, store: str | None = None) -> None:
-    rep, out = Path(report), Path(dest)
+def speedup_table(speedups: pd.DataFrame, baseline: str) -> str:
+    """Dynamic MPC's speed-up over ``baseline`` on shared successes, beside the paper's
+    (its Table 1 times: quasistatic ÷ dynamic)."""
+    out = ["| setting | shared successes | dynamic MPC [s] | baseline [s] | speed-up [95 % CI] | "
+           "Wilcoxon p | paper: dynamic / quasistatic [s] | paper's speed-up |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    sub = speedups[(speedups.controller_a == "dynamic_mpc") & (speedups.controller_b == baseline)]
+    for (n, thr), paper in PAPER.items():
+        r = sub[(sub.n_objects == n) & (sub.f_threshold == thr)]
+        if r.empty:
+            continue
+        r = r.iloc[0]
+        p_txt = "<1e-6" if r.wilcoxon_p < 1e-6 else f"{r.wilcoxon_p:.2g}"
+        out.append(f"| {n} objects, {thr:g} N | {int(r.n_matched)} | {r.time_a:.1f} | "
+                   f"{r.time_b:.1f} | {r.speedup:.2f} [{r.speedup_ci_low:.2f}, "
+                   f"{r.speedup_ci_high:.2f}] | {p_txt} | {paper[0][4]} / {paper[1][4]} | "
+                   f"{paper[1][4] / paper[0][4]:.2f} |")
+    return "\n".join(out)
+
+
+def density_table(feas: pd.DataFrame, t1: pd.DataFrame) -> str:
+    """Feasible share and success rates against clutter density, beside the lab's planner."""
+    f = feas.merge(t1[["setting", "controller", "n_objects", "f_threshold"]],
+                   on=["setting", "controller"])
+    out = ["| fixed obstacles | feasible share, ours [95 % CI] (problems) | lab's planner | "
+           "threshold | controller | success rate | success on feasible [95 % CI] |",
+           "| --- | --- | --- | --- | --- | --- | --- |"]
+    for (n, thr, c), r in f.sort_values(["n_objects", "f_threshold", "controller"]).groupby(
+            ["n_objects", "f_threshold", "controller"]):
+        r = r.iloc[0]
+        lab = LAB_PLANNER.get(int(n))
+        lab_txt = f"{100 * lab / 1200:.1f} % ({lab}/1200)" if lab else "—"
+        out.append(
+            f"| {n} | {100 * r.feasible_share:.1f} % [{100 * r.feasible_ci_low:.1f}, "
+            f"{100 * r.feasible_ci_high:.1f}] ({int(r.n_feasible)}/{int(r.n_known)}) | "
+            f"{lab_txt} | {thr:g} N | {c} | {100 * r.success_rate:.1f} % | "
+            f"{100 * r.success_feasible:.1f} % [{100 * r.success_feasible_ci_low:.1f}, "
+            f"{100 * r.success_feasible_ci_high:.1f}] |")
+    return "\n".join(out)
+
+
+def density_figure(feas: pd.DataFrame, t1: pd.DataFrame, path: Path) -> None:
+    """Success rate against fixed obstacles at 5 N, our feasible share and the lab's
+    planner's, in the manner of the lab's compare_vary_clutter plots."""
+    f = feas.merge(t1[["setting", "controller", "n_objects", "f_threshold"]],
+                   on=["setting", "controller"])
+    f = f[f.f_threshold == 5.0]
+    share = f.groupby("n_objects")[["feasible_share", "feasible_ci_low",
+                                    "feasible_ci_high"]].first()
+    fig, ax = plt.subplots(figsize=(6.0, 4.0))
+    ax.fill_between(share.index, 100 * share.feasible_ci_low, 100 * share.feasible_ci_high,
+                    color="0.85")
+    ax.plot(share.index, 100 * share.feasible_share, "k--o", ms=4,
+            label="feasible, ours (joint-grid search)")
+    lab = sorted(LAB_PLANNER.items())
+    ax.plot([n for n, _ in lab], [100 * k / 1200 for _, k in lab], "r-s", ms=4, mew=0,
+            label="lab's planner (\"estimated optimal\")")
+    for c, style in (("dynamic_mpc", "C0-o"), (BASELINE, "C1-^"), ("quasistatic_mpc", "C2-v")):
+        g = f[f.controller == c].sort_values("n_objects")
+        if g.empty:
+            continue
+        ax.plot(g.n_objects, 100 * g.success_rate, style, ms=5, label=f"{c} success")
+    ax.set_xlabel("fixed obstacles")
+    ax.set_ylabel("share of problems [%]")
+    ax.set_title("5 N threshold, +preset=paper")
+    ax.set_ylim(0, 102)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="lower left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--report", required=True,
+                    help="report of dynamic MPC and the quasistatic baseline")
+    ap.add_argument("--single-step", default=None,
+                    help="report of dynamic MPC and SPEC §2's single-step quasistatic_mpc")
+    ap.add_argument("--store", required=True, help="the dataset both reports read")
+    ap.add_argument("--out", default="docs/results.md")
+    ap.add_argument("--discussion", default="docs/results_discussion.md")
+    a = ap.parse_args(argv)
+    rep, out, store = Path(a.report), Path(a.out), Path(a.store)
     figs = out.parent / "results"
     figs.mkdir(parents=True, exist_ok=True)
     t1 = pd.read_csv(rep / "table1.csv")
-    trials = None
-    if store is not None:
-        trials = pd.read_parquet(Path(store) / "trials",
-                                 columns=["n_objects", "f_threshold", "controller", "outcome",
-                                          "success", "layout_seed", "testbed_revision"])
-        revisions = sorted(trials["testbed_revision"].unique())
-        if len(revisions) != 1:
-            raise SystemExit(f"{store}: testbed revisions {revisions}; report one at a time")
+    trials = pd.read_parquet(store / "trials",
+                             columns=["n_objects", "f_threshold", "controller", "outcome",
+                                      "success", "layout_seed", "testbed_revision"])
+    revisions = sorted(trials["testbed_revision"].unique())
+    if len(revisions) != 1:
+        raise SystemExit(f"{store}: testbed revisions {revisions}; report one at a time")
+    single = None
+    if a.single_step:
+        single = pd.read_csv(Path(a.single_step) / "table1.csv")
+    speedups = pd.read_csv(rep / "speedup.csv")
     text = [
         "# Reproduction of the paper's simulation study (§6, Table 1, Fig. 12, §5)", "",
         "Produced by:", "", "```bash",
-        "# the paper's eight cells, 400 matched trials each (two processes shared the cells;",
-        "# the quasistatic 20-object 25 N cell was cut to a finished step of 200 trials):",
+        "# the paper's eight cells (dynamic MPC and the lab's quasistatic loop), and SPEC §2's",
+        "# single-step quasistatic MPC on the same trials:",
         "clutter-campaign +preset=paper campaign.n_trials=400 store.path=results/paper",
         "clutter-campaign +preset=paper campaign.n_trials=400 controller=quasistatic_mpc \\",
-        "    world.n_objects=80 store.path=results/paper",
-        "clutter-campaign +preset=paper campaign.n_trials=200 controller=quasistatic_mpc \\",
-        "    world.n_objects=20 task.f_threshold=25 store.path=results/paper",
-        "# the lab's quasistatic loop on one setting (run as the four-cell sweep and stopped",
-        "# after its first cell; a store view without it keeps Table 1's shared successes",
-        "# over the two MPCs):",
-        "clutter-campaign +preset=paper campaign.n_trials=104 controller=quasistatic_mpc_paper \\",
-        "    world.n_objects=20 task.f_threshold=5 store.path=results/paper",
-        "python -m campaign.prediction --out results/prediction --every 10",
-        "cp results/prediction/prediction/*.parquet results/paper/prediction/",
+        "    store.path=results/paper",
+        "# the density sweep (issue 15):",
+        "clutter-campaign +preset=paper campaign.n_trials=200 controller=dynamic_mpc \\",
+        "    world.n_objects=10,40,60,100 task.f_threshold=5 store.path=results/paper",
+        "clutter-prediction store.path=results/paper",
         "clutter-feasibility --store results/paper",
-        f"clutter-report store.path=<the store without quasistatic_mpc_paper> report.out={report}",
-        f"python docs/make_results.py {report} {dest} {discussion} {store or ''}".rstrip(),
+        "clutter-report store.path=results/paper report.out=results/paper/report \\",
+        f"    report.only=[dynamic_mpc,{BASELINE}]",
+        "clutter-report store.path=results/paper report.out=results/paper/report_single_step \\",
+        "    report.only=[dynamic_mpc,quasistatic_mpc]",
+        "python docs/make_results.py --store results/paper --report results/paper/report \\",
+        "    --single-step results/paper/report_single_step",
         "```", "",
         "Every figure on this page was measured on **testbed revision "
-        f"{int(trials['testbed_revision'].iloc[0]) if trials is not None else '?'}** "
+        f"{int(revisions[0])}** "
         "(every obstacle present; `worlds/revision.py`), under the original campaign's rules "
         "(`+preset=paper`: 1.5 cm success, 50 N force failure, stuck rule, 8 grid goals per "
-        "layout, no goal clearance, contact damping 1 N·s/m; docs/campaign_rules.md).", "",
-        "## Table 1, ours beside the paper's", "", side_by_side(t1, trials), "",
+        "layout, no goal clearance, contact damping 1 N·s/m; docs/campaign_rules.md). "
+        f"The quasistatic baseline is `{BASELINE}`, the lab's loop "
+        "(docs/quasistatic_original.md).", "",
+        "## Table 1, ours beside the paper's", "",
+        side_by_side(t1, trials, BASELINE, "quasistatic baseline"), "",
         "Our values with 95 % intervals: Wilson for success rates widened to the "
         "layout-clustered bootstrap where that is wider (eight trials share a layout), "
         "percentile bootstrap over trials for force percentiles and mean times; the maximum "
         "has none. *inside?*: whether the paper's value lies in our interval (to the shown "
-        "precision).", "",
-        *(["## How the trials ended", "", outcome_table(trials), ""] if trials is not None
-          else []),
-        *(["## Which failures were avoidable (feasibility reference)", "",
-           "`clutter-feasibility --store results/paper`: for every trial, whether a "
-           "collision-free path exists from the start pose to the goal region among the "
-           "fixed obstacles (worlds/feasibility.py; a lower bound on the feasible share).", "",
-           (rep / "feasibility.md").read_text(), ""]
-          if (rep / "feasibility.md").exists() else []),
+        "precision). Times are on the trials both controllers completed.", "",
+        "## The paper's headline: dynamic MPC's speed-up over quasistatic MPC", "",
+        speedup_table(speedups, BASELINE), "",
+        "Speed-up: ratio of the mean times on the shared successes, with a paired bootstrap "
+        "interval; Wilcoxon signed-rank test on the paired times.", "",
+    ]
+    if single is not None:
+        text += [
+            "## SPEC §2's single-step quasistatic MPC on the same trials", "",
+            "`quasistatic_mpc`: one greedy QP step per 10 ms tick at the nominal 5 cm/s hand "
+            "speed, what SPEC §2 describes (times on the trials it and dynamic MPC both "
+            "completed).", "",
+            side_by_side(single, trials, "quasistatic_mpc", "single-step quasistatic MPC"), "",
+            "### Its speed-ups", "",
+            speedup_table(pd.read_csv(Path(a.single_step) / "speedup.csv"),
+                          "quasistatic_mpc"), "",
+        ]
+    text += ["## How the trials ended", "", outcome_table(trials), ""]
+    if (rep / "feasibility.md").exists():
+        feas = pd.read_csv(rep / "feasibility.csv")
+        density_figure(feas, t1, figs / "density_vs_lab.png")
+        text += [
+            "## Which failures were avoidable (feasibility reference)", "",
+            "`clutter-feasibility --store results/paper`: for every trial, whether a "
+            "collision-free path exists from the start pose to the goal region among the "
+            "fixed obstacles (worlds/feasibility.py; a lower bound on the feasible share).", "",
+            (rep / "feasibility.md").read_text(), "",
+            "## Success against clutter density, beside the lab's planner", "",
+            "Our layouts hold only fixed obstacles; the lab's planner counts are for layouts "
+            "with as many movable obstacles again, which its planner ignored "
+            "(docs/campaign_rules.md). Trials per density: see the table above.", "",
+            density_table(feas, t1), "",
+            "![density_vs_lab.png](results/density_vs_lab.png)", "",
+        ]
+    text += [
         "## Significance of the success rates (two-proportion z-test)", "",
         (rep / "significance.md").read_text(), "",
         "## Speed-ups on matched trials", "", (rep / "speedup.md").read_text(), "",
@@ -174,9 +300,9 @@ def main(report: str, dest: str, discussion: str, store: str | None = None) -> N
             shutil.copy(rep / f, figs / f)
             text += [f"![{f}](results/{f})", ""]
     text += ["## Full Table 1 with intervals", "", (rep / "table1.md").read_text(), "",
-             Path(discussion).read_text()]
+             Path(a.discussion).read_text()]
     out.write_text("\n".join(text))
 
 
 if __name__ == "__main__":
-    main(*sys.argv[1:5])
+    main()
