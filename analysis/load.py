@@ -8,8 +8,7 @@ int32 indices are mapped with one fancy-index.
 
 from __future__ import annotations
 
-import json
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -18,8 +17,8 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.compute as pc
-import pyarrow.parquet as pq
 
+from clutterbench import dataset as ds
 from clutterbench.errors import DatasetError
 
 from .schema import (
@@ -28,17 +27,17 @@ from .schema import (
     FEASIBILITY_DIR,
     FORCE_COLUMNS,
     FORCES_DIR,
-    METADATA_KEY,
     PREDICTION_COLUMNS,
     PREDICTION_DIR,
     REQUIRED_SETTING_COLUMNS,
     REVISION_COLUMN,
+    SAMPLES_COLUMN,
     TRIAL_COLUMNS,
     TRIALS_DIR,
     UNVERSIONED_REVISION,
 )
 
-__all__ = ["GroupedForces", "Dataset", "load_dataset", "read_grouped_forces", "part_files"]
+__all__ = ["GroupedForces", "Dataset", "load_dataset", "read_grouped_forces"]
 
 
 @dataclass(frozen=True)
@@ -105,43 +104,10 @@ class Dataset:
     feasibility_method: str = ""
 
 
-def part_files(folder: Path) -> list[Path]:
-    """The Parquet part files of one table, sorted; hidden (``.tmp-*``) files are in-flight
-    writes and are skipped, as are ``_``-prefixed side files."""
-    if not folder.is_dir():
-        return []
-    return sorted(
-        p for p in folder.glob("*.parquet") if not p.name.startswith((".", "_")) and p.is_file()
-    )
-
-
 #: Trial columns that may differ between two runs of the same (deterministic) trial: wall
 #: times, the attempt count, the package version that ran it.
 _RUN_DEPENDENT = ("wall_time", "step_time_median", "step_time_p99", "step_time_max",
                   "build_time_median", "solve_time_median", "attempts", "version")
-
-#: The optional trial column checked against the forces table.
-_SAMPLES_COLUMN = "n_force_samples"
-
-
-def _damaged(f: Path, exc: Exception) -> DatasetError:
-    """The error for a part that cannot be read, saying what to do about it."""
-    twin = "forces" if f.parent.name == TRIALS_DIR else TRIALS_DIR
-    return DatasetError(
-        f"{f}: damaged or unreadable Parquet part ({exc}). Move it, and {twin}/{f.name} if "
-        "present, out of the store: the report then reads the rest, and rerunning the "
-        "campaign runs those trials again")
-
-
-def _read_part(f: Path, columns: Sequence[str] | None = None) -> pa.Table:
-    """One part file, its page checksums verified (parts written by clutterbench carry
-    them; older ones without are read unchecked)."""
-    try:
-        return pq.read_table(f, columns=None if columns is None else list(columns),
-                             page_checksum_verification=True)
-    except (OSError, pa.ArrowException) as exc:
-        raise _damaged(f, exc) from exc
-
 
 def _check_columns(files: Sequence[Path], needed: Sequence[str]) -> list[pa.Schema]:
     """Read each file's schema (footer only) and raise on the first missing column.
@@ -151,10 +117,7 @@ def _check_columns(files: Sequence[Path], needed: Sequence[str]) -> list[pa.Sche
     """
     schemas = []
     for f in files:
-        try:
-            schema = pq.read_schema(f)
-        except (OSError, pa.ArrowException) as exc:
-            raise _damaged(f, exc) from exc
+        schema = ds.read_part_schema(f)
         missing = [c for c in needed if c not in schema.names]
         if missing:
             raise DatasetError(
@@ -167,7 +130,7 @@ def _check_columns(files: Sequence[Path], needed: Sequence[str]) -> list[pa.Sche
 
 def _table_files(root: Path, name: str, *, required: bool) -> list[Path]:
     folder = root / name
-    files = part_files(folder)
+    files = ds.list_parts(root, name)
     if required and not folder.is_dir():
         raise DatasetError(f"{folder}: missing table directory '{name}/' (see docs/dataset.md)")
     return files
@@ -176,34 +139,23 @@ def _table_files(root: Path, name: str, *, required: bool) -> list[Path]:
 def _metadata(schemas: Sequence[pa.Schema]) -> dict[tuple[str, str], dict[str, Any]]:
     found: dict[tuple[str, str], dict[str, Any]] = {}
     for s in schemas:
-        raw = (s.metadata or {}).get(METADATA_KEY)
-        if raw is None:
-            continue
-        try:
-            doc = json.loads(raw)
-        except ValueError:
-            continue  # provenance only: an unreadable note must not stop the report
-        if isinstance(doc, dict):
+        doc = ds.read_provenance(s)  # None also for an unreadable note: must not stop us
+        if doc is not None:
             key = (str(doc.get("schema_version", "?")), str(doc.get("version", "?")))
             found.setdefault(key, doc)
     return found
 
 
-def _revisions(files: Sequence[Path], schemas: Sequence[pa.Schema]) -> pd.Series | None:
+def _revisions(table: pa.Table, in_any_file: bool) -> pd.Series | None:
     """Testbed revision of every trial row, or None when no file has the column.
 
-    Files written before the column existed hold revision-1 trials (docs/dataset.md).
+    Rows of files written before the column existed (null after the permissive concat)
+    hold revision-1 trials (docs/dataset.md).
     """
-    if not any(REVISION_COLUMN in s.names for s in schemas):
+    if not in_any_file:
         return None
-    parts = []
-    for f, s in zip(files, schemas, strict=True):
-        if REVISION_COLUMN in s.names:
-            col = _read_part(f, [REVISION_COLUMN]).column(0).to_numpy(zero_copy_only=False)
-            parts.append(np.where(pd.isna(col), UNVERSIONED_REVISION, col).astype(np.int64))
-        else:
-            parts.append(np.full(pq.read_metadata(f).num_rows, UNVERSIONED_REVISION, np.int64))
-    return pd.Series(np.concatenate(parts) if parts else np.zeros(0, np.int64))
+    col = table.column(REVISION_COLUMN).to_numpy(zero_copy_only=False)
+    return pd.Series(np.where(pd.isna(col), UNVERSIONED_REVISION, col).astype(np.int64))
 
 
 def _select_revision(trials: pd.DataFrame, revisions: pd.Series | None, root: Path,
@@ -253,7 +205,7 @@ def _drop_exact_duplicates(trials: pd.DataFrame, files: pd.Series, root: Path,
              and c not in _RUN_DEPENDENT]
     by_name = {p.name: p for p in paths}
     needed = sorted(set(files[dup]))
-    full = pd.concat([_read_part(by_name[n], names).to_pandas().assign(_file=n)
+    full = pd.concat([ds.read_part(by_name[n], names).to_pandas().assign(_file=n)
                       for n in needed], ignore_index=True)
     full = full[full["trial_key"].isin(set(trials.loc[dup, "trial_key"]))]
     for key, rows in full.groupby("trial_key", sort=False):
@@ -287,17 +239,23 @@ def _read_trials(root: Path, setting_columns: Sequence[str], revision: int | Non
     for c in REQUIRED_SETTING_COLUMNS:
         if c not in settings:
             settings = (*settings, c)
-    samples = all(_SAMPLES_COLUMN in s.names for s in schemas)
+    samples = all(SAMPLES_COLUMN in s.names for s in schemas)
     columns = list(dict.fromkeys((*TRIAL_COLUMNS, *settings,
-                                  *((_SAMPLES_COLUMN,) if samples else ()))))
+                                  *((SAMPLES_COLUMN,) if samples else ()))))
+    # The revision column is read with the rest from the files that have it (one read of
+    # each file); the others' rows are filled with nulls by the permissive concat.
+    versioned = [REVISION_COLUMN in s.names for s in schemas]
+    extra = [] if REVISION_COLUMN in columns else [REVISION_COLUMN]
     # File by file, so that a damaged part is named (a dataset scan would not say which).
-    tables = [_read_part(f, columns) for f in files]
-    trials = pa.concat_tables(tables, promote_options="permissive").to_pandas()
+    tables = [ds.read_part(f, columns + (extra if v else []))
+              for f, v in zip(files, versioned, strict=True)]
+    table = pa.concat_tables(tables, promote_options="permissive")
+    revisions = _revisions(table, any(versioned))
+    trials = table.drop_columns([c for c in extra if c in table.column_names]).to_pandas()
     part_of = pd.Series(np.repeat([f.name for f in files], [t.num_rows for t in tables]))
     for c in ("trial_key", "controller", "outcome", *settings):
         if trials[c].isna().any():
             raise DatasetError(f"{root / TRIALS_DIR}: column {c} has null values")
-    revisions = _revisions(files, schemas)
     keep, repeats = _drop_exact_duplicates(trials, part_of, root, schemas, files)
     if not keep.all():
         trials = trials.loc[keep].reset_index(drop=True)
@@ -349,7 +307,7 @@ def read_grouped_forces(
         for name, key in dataset.duplicates:
             repeats.setdefault(name, set()).add(key)
         for f in files:
-            for batch in _part_batches(f, batch_size):
+            for batch in ds.iter_part_batches(f, FORCE_COLUMNS, batch_size):
                 keys = batch.column("trial_key")
                 if not pa.types.is_dictionary(keys.type):
                     keys = pc.dictionary_encode(keys)
@@ -394,16 +352,6 @@ def read_grouped_forces(
     return GroupedForces(force_by_group, trial_by_group, n_orphans, n_excluded)
 
 
-def _part_batches(f: Path, batch_size: int) -> Iterator[pa.RecordBatch]:
-    """The record batches of one forces part, page checksums verified; a damaged part is
-    named with what to do."""
-    try:
-        pf = pq.ParquetFile(f, page_checksum_verification=True)
-        yield from pf.iter_batches(batch_size=batch_size, columns=list(FORCE_COLUMNS))
-    except (OSError, pa.ArrowException) as exc:
-        raise _damaged(f, exc) from exc
-
-
 def _check_sample_counts(dataset: Dataset, found: np.ndarray) -> None:
     """Every trial's samples must all be there: a lost or truncated forces part would
     otherwise shift every force percentile of its cells without a sign."""
@@ -438,7 +386,9 @@ def _read_prediction(root: Path) -> pd.DataFrame | None:
     if not files:
         return None
     _check_columns(files, PREDICTION_COLUMNS)
-    return pa.concat_tables([_read_part(f, PREDICTION_COLUMNS) for f in files]).to_pandas()
+    # Permissive: the first prediction parts (written through pandas) hold large_string.
+    return pa.concat_tables([ds.read_part(f, PREDICTION_COLUMNS) for f in files],
+                            promote_options="permissive").to_pandas()
 
 
 def _read_feasibility(root: Path, trials: pd.DataFrame) -> tuple[pd.Series | None, str]:
@@ -447,7 +397,7 @@ def _read_feasibility(root: Path, trials: pd.DataFrame) -> tuple[pd.Series | Non
     if not files:
         return None, ""
     _check_columns(files, FEASIBILITY_COLUMNS)
-    table = pa.concat_tables([_read_part(f, FEASIBILITY_COLUMNS) for f in files]).to_pandas()
+    table = pa.concat_tables([ds.read_part(f, FEASIBILITY_COLUMNS) for f in files]).to_pandas()
     # Answers are deterministic: a trial answered twice (a rerun) has the same answer.
     answers = table.drop_duplicates("trial_key").set_index("trial_key")
     feasible = trials["trial_key"].map(answers["feasible"]).astype("object")
@@ -482,14 +432,12 @@ def load_dataset(
         )
     trials, settings, meta, dropped, revision, part_of, repeats = _read_trials(
         root, setting_columns, testbed_revision)
-    # A forces part counts only beside its trials twin: a writer renames forces first, so a
-    # lone one is what a crash between the two renames leaves (docs/dataset.md).
-    committed = {p.name for p in _table_files(root, TRIALS_DIR, required=True)}
-    forces_files = [f for f in _table_files(root, FORCES_DIR, required=True)
-                    if f.name in committed]
+    _table_files(root, FORCES_DIR, required=True)  # the folder must exist
+    # A forces part counts only beside its trials twin (docs/dataset.md).
+    forces_files = ds.committed_forces(root)
     _check_columns(forces_files, FORCE_COLUMNS)
-    expected = (trials[_SAMPLES_COLUMN].fillna(0).to_numpy(np.int64)
-                if _SAMPLES_COLUMN in trials else None)
+    expected = (trials[SAMPLES_COLUMN].fillna(0).to_numpy(np.int64)
+                if SAMPLES_COLUMN in trials else None)
     feasible, method = _read_feasibility(root, trials)
     return Dataset(root, trials, forces_files, settings, _read_prediction(root), meta,
                    revision, dropped, tuple(part_of), expected, repeats, feasible, method)

@@ -1,10 +1,13 @@
-"""The columns the report reads from a results dataset (``docs/dataset.md``).
+"""The columns the report reads from a results dataset: a subset of the dataset's schema
+(:mod:`clutterbench.dataset`, ``docs/dataset.md``), which owns the names and types.
 
 Only these columns are read (Parquet is columnar, so the rest of a file is never decoded).
 A missing table or column raises :class:`clutterbench.errors.DatasetError` naming it.
 """
 
 from __future__ import annotations
+
+from clutterbench import dataset
 
 __all__ = [
     "TRIALS_DIR",
@@ -18,27 +21,21 @@ __all__ = [
     "DEFAULT_SETTING_COLUMNS",
     "REQUIRED_SETTING_COLUMNS",
     "ERROR_OUTCOME",
-    "METADATA_KEY",
     "REVISION_COLUMN",
     "UNVERSIONED_REVISION",
+    "SAMPLES_COLUMN",
 ]
 
-TRIALS_DIR = "trials"
-FORCES_DIR = "forces"
-PREDICTION_DIR = "prediction"
-FEASIBILITY_DIR = "feasibility"
+TRIALS_DIR = dataset.TRIALS
+FORCES_DIR = dataset.FORCES
+PREDICTION_DIR = dataset.PREDICTION
+FEASIBILITY_DIR = dataset.FEASIBILITY
 
-#: Schema-metadata key of the JSON document (schema version, package version, config).
-METADATA_KEY = b"clutterbench"
-
-#: Trial column naming the testbed revision that ran the trial (worlds/revision.py).
-REVISION_COLUMN = "testbed_revision"
-
-#: Revision of trials stored before the column existed: the 16-obstacle testbed.
-UNVERSIONED_REVISION = 1
+REVISION_COLUMN = dataset.REVISION_COLUMN
+UNVERSIONED_REVISION = dataset.UNVERSIONED_REVISION
 
 #: ``outcome`` of a trial that raised: excluded from every rate, counted and reported.
-ERROR_OUTCOME = "error"
+ERROR_OUTCOME = dataset.Outcome.ERROR
 
 #: Trial columns the report needs besides the setting columns.
 TRIAL_COLUMNS: tuple[str, ...] = (
@@ -52,6 +49,9 @@ TRIAL_COLUMNS: tuple[str, ...] = (
     "max_force",
 )
 
+#: The optional trial column checked against the forces table (older datasets lack it).
+SAMPLES_COLUMN = "n_force_samples"
+
 #: Setting columns every dataset has (docs/dataset.md); a missing one is an error.
 REQUIRED_SETTING_COLUMNS: tuple[str, ...] = ("n_objects", "movable", "f_threshold")
 
@@ -59,11 +59,12 @@ REQUIRED_SETTING_COLUMNS: tuple[str, ...] = ("n_objects", "movable", "f_threshol
 #: Columns of this list that a dataset lacks are skipped, unless they are required.
 DEFAULT_SETTING_COLUMNS: tuple[str, ...] = ("campaign", "n_objects", "movable", "f_threshold")
 
-FORCE_COLUMNS: tuple[str, ...] = ("trial_key", "force")
+FORCE_COLUMNS: tuple[str, ...] = tuple(dataset.FORCES_SCHEMA.names)
 
 #: The optional feasibility table (``clutter-feasibility``): one row per answered trial.
 FEASIBILITY_COLUMNS: tuple[str, ...] = ("trial_key", "feasible", "method", "resolution_deg")
 
+#: The optional §5 prediction table (``clutter-prediction``).
 PREDICTION_COLUMNS: tuple[str, ...] = (
     "setting", "horizon_step", "joint", "actual_change", "error",
 )

@@ -9,21 +9,17 @@ the report's answers are known.
 from __future__ import annotations
 
 import hashlib
-import json
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pyarrow as pa
-import pyarrow.parquet as pq
 
-from .schema import FORCES_DIR, METADATA_KEY, PREDICTION_DIR, TRIALS_DIR
+from clutterbench import dataset
+from clutterbench.dataset import PREDICTION_SCHEMA, TRIALS_SCHEMA, forces_table
 
 __all__ = [
-    "TRIALS_SCHEMA",
-    "FORCES_SCHEMA",
-    "PREDICTION_SCHEMA",
     "complete_trials",
     "write_dataset",
     "write_forces_part",
@@ -31,29 +27,8 @@ __all__ = [
     "synthetic_prediction",
 ]
 
-_F64, _I64, _STR = pa.float64(), pa.int64(), pa.string()
-TRIALS_SCHEMA = pa.schema([
-    ("trial_key", _STR), ("campaign", _STR), ("trial_index", _I64), ("layout_seed", _I64),
-    ("goal_index", _I64), ("testbed_revision", _I64),
-    ("n_objects", _I64), ("movable", pa.bool_()), ("f_threshold", _F64), ("controller", _STR),
-    ("controller_kind", _STR), ("controller_params", _STR), ("world_params", _STR),
-    ("task_params", _STR), ("outcome", _STR), ("success", pa.bool_()), ("duration", _F64),
-    ("time_to_complete", _F64), ("path_length", _F64), ("final_distance", _F64),
-    ("max_force", _F64), ("n_force_samples", _I64), ("n_steps", _I64),
-    ("solver_failures", _I64), ("step_time_median", _F64), ("step_time_p99", _F64),
-    ("step_time_max", _F64), ("build_time_median", _F64), ("solve_time_median", _F64),
-    ("wall_time", _F64), ("error", _STR), ("attempts", _I64), ("version", _STR),
-])
-FORCES_SCHEMA = pa.schema([("trial_key", pa.dictionary(pa.int32(), _STR)),
-                           ("force", pa.float32())])
-PREDICTION_SCHEMA = pa.schema([
-    ("setting", _STR), ("start", _I64), ("goal", _I64), ("tick", _I64),
-    ("horizon_step", _I64), ("joint", _I64), ("predicted_change", _F64),
-    ("actual_change", _F64), ("error", _F64),
-])
-
-_META = {METADATA_KEY: json.dumps({"schema_version": 1, "version": "0.1.0",
-                                   "config": {"synthetic": True}}).encode()}
+_META = dataset.provenance({"schema_version": dataset.SCHEMA_VERSION,
+                            "config": {"synthetic": True}})
 
 
 def _key(*parts: object) -> str:
@@ -65,6 +40,7 @@ def complete_trials(partial: pd.DataFrame | Mapping[str, Sequence]) -> pd.DataFr
 
     ``partial`` needs at least ``controller`` and ``outcome``; ``trial_key``,
     ``trial_index``, ``layout_seed`` and the settings default to distinct / paper values.
+    A schema column with no default here is left null.
     """
     df = pd.DataFrame(partial).reset_index(drop=True)
     n = len(df)
@@ -99,29 +75,24 @@ def complete_trials(partial: pd.DataFrame | Mapping[str, Sequence]) -> pd.DataFr
             _key(*r) for r in df[["campaign", "n_objects", "movable", "f_threshold",
                                   "controller", "trial_index"]].itertuples(index=False)
         ]
+    for col in TRIALS_SCHEMA.names:
+        if col not in df:
+            df[col] = None
     return df[TRIALS_SCHEMA.names]
 
 
-def _write(table: pa.Table, folder: Path, name: str) -> None:
-    folder.mkdir(parents=True, exist_ok=True)
-    pq.write_table(table.replace_schema_metadata(_META), folder / name, compression="zstd")
-
-
-def _forces_table(keys: Sequence[str], samples: Sequence[np.ndarray]) -> pa.Table:
-    lengths = np.array([len(s) for s in samples], np.int64)
-    indices = np.repeat(np.arange(len(keys), dtype=np.int32), lengths)
-    force = (np.concatenate([np.asarray(s, np.float32) for s in samples]) if len(samples)
-             else np.empty(0, np.float32))
-    keys_arr = pa.DictionaryArray.from_arrays(pa.array(indices, pa.int32()),
-                                              pa.array(list(keys), _STR))
-    return pa.Table.from_arrays([keys_arr, pa.array(force, pa.float32())], schema=FORCES_SCHEMA)
+def _write(root: Path, table_name: str, name: str, frame: pd.DataFrame | pa.Table,
+           schema: pa.Schema | None = None) -> Path:
+    """One part through the dataset's writer (atomic, with checksums and provenance)."""
+    table = (frame if isinstance(frame, pa.Table)
+             else pa.Table.from_pandas(frame, schema=schema, preserve_index=False))
+    return dataset.write_part(root, table_name, name, table, _META)
 
 
 def write_forces_part(root: str | Path, name: str, keys: Sequence[str],
                       samples: Sequence[np.ndarray]) -> Path:
     """Write one forces part file (samples per trial_key [N]) into ``root/forces``."""
-    _write(_forces_table(keys, samples), Path(root) / FORCES_DIR, name)
-    return Path(root) / FORCES_DIR / name
+    return _write(Path(root), dataset.FORCES, name, forces_table(keys, samples))
 
 
 def write_dataset(
@@ -138,7 +109,7 @@ def write_dataset(
         trials: trial rows (see :func:`complete_trials` for the columns that may be left out).
         forces: force samples per ``trial_key`` [N]; ``n_force_samples`` and (when left at 0)
             ``max_force`` of the trials are set from them.
-        prediction: optional prediction rows in :data:`PREDICTION_SCHEMA`.
+        prediction: optional prediction rows in the dataset's ``PREDICTION_SCHEMA``.
         n_parts: split the trials (and their forces) over this many part files.
     """
     root = Path(root)
@@ -151,15 +122,13 @@ def write_dataset(
     df["max_force"] = np.where(df["max_force"] > 0, df["max_force"], fmax)
     for p, part in enumerate(np.array_split(np.arange(len(df)), max(n_parts, 1))):
         sub = df.iloc[part]
-        _write(pa.Table.from_pandas(sub, schema=TRIALS_SCHEMA, preserve_index=False),
-               root / TRIALS_DIR, f"part-synthetic-{p:05d}.parquet")
+        name = f"part-synthetic-{p:05d}.parquet"
+        _write(root, dataset.TRIALS, name, sub, TRIALS_SCHEMA)
         keys = [k for k in sub["trial_key"] if len(forces.get(k, ()))]
-        _write(_forces_table(keys, [forces[k] for k in keys]), root / FORCES_DIR,
-               f"part-synthetic-{p:05d}.parquet")
+        _write(root, dataset.FORCES, name, forces_table(keys, [forces[k] for k in keys]))
     if prediction is not None:
-        _write(pa.Table.from_pandas(pd.DataFrame(prediction), schema=PREDICTION_SCHEMA,
-                                    preserve_index=False),
-               root / PREDICTION_DIR, "part-synthetic-00000.parquet")
+        _write(root, dataset.PREDICTION, "part-synthetic-00000.parquet",
+               pd.DataFrame(prediction), PREDICTION_SCHEMA)
     return root
 
 
@@ -175,7 +144,8 @@ def synthetic_prediction(seed: int = 0, n_predictions: int = 200, horizon: int =
         predicted = actual + rng.normal(0.0, scale, n) * step
         frames.append(pd.DataFrame({
             "setting": setting, "start": np.repeat(np.arange(n_predictions), horizon * n_joints),
-            "goal": 0, "tick": 0, "horizon_step": step,
+            "goal": 0, "tick": 0, "contacts": 0 if setting == "free" else 2,
+            "horizon_step": step,
             "joint": np.tile(np.arange(n_joints), n_predictions * horizon),
             "predicted_change": predicted, "actual_change": actual,
             "error": np.abs(predicted - actual),
@@ -238,8 +208,7 @@ def synthetic_campaign(
                     sub["max_force"] = [float(s.max()) if s.size else 0.0 for s in splits]
                     full = complete_trials(sub)
                     name = f"part-synth-{n_obj}-{thr:g}-{ctrl}-{p:05d}.parquet"
-                    _write(pa.Table.from_pandas(full, schema=TRIALS_SCHEMA,
-                                                preserve_index=False), root / TRIALS_DIR, name)
+                    _write(root, dataset.TRIALS, name, full, TRIALS_SCHEMA)
                     ks = [keys[i] for i in part]
-                    _write(_forces_table(ks, splits), root / FORCES_DIR, name)
+                    _write(root, dataset.FORCES, name, forces_table(ks, splits))
     return root

@@ -22,13 +22,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pyarrow as pa
 from joblib import Parallel, delayed
 from omegaconf import OmegaConf
 from tqdm.auto import tqdm
 
 from campaign.identity import layout_seed
-from campaign.store import ResultStore
+from clutterbench import dataset
+from clutterbench.dataset import FeasibilityRow
 from clutterbench.errors import ClutterbenchError, ConfigError, DatasetError
 from worlds.clutter import grid_goals, make_layout
 from worlds.feasibility import (
@@ -40,7 +40,7 @@ from worlds.feasibility import (
 from worlds.params import WorldParams
 
 __all__ = ["TrialFeasibility", "feasibility_for_campaign", "feasible_share",
-           "FEASIBILITY_SCHEMA", "LayoutProblem", "solve_layout", "answer_store", "main"]
+           "LayoutProblem", "solve_layout", "answer_store", "main"]
 
 
 @dataclass(frozen=True)
@@ -95,15 +95,6 @@ def feasible_share(records: list[TrialFeasibility]) -> float:
     return float(np.mean([r.result.feasible for r in records])) if records else float("nan")
 
 
-FEASIBILITY_SCHEMA = pa.schema([
-    ("trial_key", pa.string()),
-    ("feasible", pa.bool_()),
-    ("method", pa.string()),
-    ("resolution_deg", pa.float64()),
-    ("seconds", pa.float64()),  # of the layout's shared search [s]
-])
-
-
 @dataclass(frozen=True)
 class LayoutProblem:
     """One layout and the trials that use it: their keys and goal indices."""
@@ -121,7 +112,7 @@ def _world(world_json: str) -> WorldParams:
     return OmegaConf.to_object(node)  # type: ignore[return-value]
 
 
-def solve_layout(problem: LayoutProblem, resolution_deg: float) -> list[dict]:
+def solve_layout(problem: LayoutProblem, resolution_deg: float) -> list[FeasibilityRow]:
     """The rows of one layout's trials."""
     world = _world(problem.world_json)
     arm = world.validate()
@@ -133,17 +124,17 @@ def solve_layout(problem: LayoutProblem, resolution_deg: float) -> list[dict]:
     results = check_feasibility_goals(arm, world.arm.q0, centers, world.obstacle_radius, goals,
                                       problem.success_radius, resolution_deg=resolution_deg,
                                       with_path=False)
-    return [{"trial_key": k, "feasible": r.feasible, "method": r.method,
-             "resolution_deg": r.resolution_deg, "seconds": r.seconds}
+    return [FeasibilityRow(trial_key=k, feasible=r.feasible, method=r.method,
+                           resolution_deg=r.resolution_deg, seconds=r.seconds)
             for k, r in zip(problem.keys, results, strict=True)]
 
 
-def _problems(store: ResultStore) -> tuple[list[LayoutProblem], int]:
+def _problems(root: Path) -> tuple[list[LayoutProblem], int]:
     """The layouts whose trials have no answer yet, and how many trials already have one."""
-    trials = store.read_trials(["trial_key", "world_params", "task_params", "layout_seed",
-                                "goal_index", "outcome"]).to_pandas()
+    trials = dataset.read_trials(root, ["trial_key", "world_params", "task_params",
+                                        "layout_seed", "goal_index", "outcome"]).to_pandas()
     done: set[str] = set()
-    answered = store.read_table("feasibility", ["trial_key"])
+    answered = dataset.read_parts(root, dataset.FEASIBILITY, ["trial_key"])
     if answered is not None:
         done.update(answered.column(0).to_pylist())
     todo = trials[~trials["trial_key"].isin(done)].drop_duplicates("trial_key")
@@ -168,22 +159,22 @@ def answer_store(path: str | Path, resolution_deg: float = 1.5, n_jobs: int = 2,
     """
     if not (np.isfinite(resolution_deg) and 0 < resolution_deg <= 10):
         raise ConfigError("--resolution", resolution_deg, "must be in (0, 10] degrees")
-    store = ResultStore(path)
-    if not store.parts("trials"):
-        raise DatasetError(f"{store.path}: no trials to answer (is --store a campaign's store?)")
-    problems, _ = _problems(store)
+    root = Path(path)
+    if not dataset.list_parts(root, dataset.TRIALS):
+        raise DatasetError(f"{root}: no trials to answer (is --store a campaign's store?)")
+    problems, _ = _problems(root)
     if not problems:
         return 0, 0
     _world(problems[0].world_json).validate()  # an unsupported arm fails before any work
     bar = tqdm(total=len(problems), desc="feasibility", unit="layout", disable=not progress)
-    rows: list[dict] = []
+    rows: list[FeasibilityRow] = []
     batch = Parallel(n_jobs=n_jobs, return_as="generator")(
         delayed(solve_layout)(pr, resolution_deg) for pr in problems)
     for out in batch:
         rows.extend(out)
         bar.update(1)
     bar.close()
-    store.write_table("feasibility", pa.Table.from_pylist(rows, schema=FEASIBILITY_SCHEMA))
+    dataset.PartWriter(root).write(dataset.FEASIBILITY, rows)
     return len(rows), len(problems)
 
 

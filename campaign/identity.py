@@ -13,10 +13,11 @@ import hashlib
 import json
 from typing import Any
 
-__all__ = ["layout_seed", "canonical_json", "trial_key", "SCHEMA_VERSION"]
+# Bumped (in the dataset's schema) whenever the meaning of a stored trial changes; part of
+# every key.
+from clutterbench.dataset import SCHEMA_VERSION
 
-#: Bumped whenever the meaning of a stored trial changes; part of every key.
-SCHEMA_VERSION = 1
+__all__ = ["layout_seed", "canonical_json", "trial_key", "SCHEMA_VERSION"]
 
 
 def _hash(text: str, nbytes: int = 16) -> bytes:

@@ -1,137 +1,186 @@
-"""The paper's §5 experiment: how well dynamic MPC's linear model predicts the arm.
+"""The paper's §5 experiment (``clutter-prediction``): how well dynamic MPC's linear model
+predicts the arm.
 
 Random start configurations × random goals, each reached once in free space and once among
-20 fixed objects. At every ``every``-th control tick the controller solves as usual; then
-the simulator's state is saved, the *whole* planned sequence of equilibrium angles is
-played open loop over the horizon, the actual joint angles are recorded beside the
-predicted ones, and the state is restored before only the first step is applied (§5.1).
-Rows go to ``<out>/prediction/`` (schema in ``docs/dataset.md``)::
+one set of fixed objects (the paper: 10 × 5, 20 objects). Each reach is an ordinary trial
+(:func:`worlds.trial.run_trial`: its ending rules, with the timeout set to ``max_ticks``)
+from the start configuration; the objects come from the clutter sampler
+(:func:`worlds.clutter.sample_obstacles`, clear of every start pose and every goal). At
+every ``every``-th control tick the controller solves as usual; then the *whole* planned
+sequence of equilibrium angles is played open loop over the horizon, the actual joint
+angles are recorded beside the predicted ones, and the state is restored before only the
+first step is applied (§5.1). The rows go into the store's ``prediction`` table
+(``docs/dataset.md``), where ``clutter-report`` finds them::
 
-    python -m campaign.prediction --out results/prediction --starts 10 --goals 5
+    clutter-prediction --store results/paper --every 10
 """
 
 from __future__ import annotations
 
 import argparse
-import uuid
+import sys
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import pyarrow as pa
-import pybullet as p
 from tqdm.auto import tqdm
 
-from campaign.store import ResultStore
-from controllers.base import Observation
+from clutterbench import dataset
+from clutterbench.dataset import PredictionRow
+from clutterbench.errors import ClutterbenchError, ConfigError, PlacementError
+from controllers.base import Command, Observation
 from controllers.dynamic_mpc import DynamicMPC
-from controllers.registry import make_params
+from controllers.registry import make_controller
 from worlds.arm import PlanarArm
-from worlds.clutter import Layout, sample_goal, segment_distances
+from worlds.clutter import Layout, sample_goal, sample_obstacles, segment_distances
 from worlds.params import TaskParams, WorldParams
 from worlds.scene import Scene
-from worlds.taxels import TaxelSkin
+from worlds.trial import run_trial
 
-__all__ = ["sample_setup", "predict_one", "run_experiment", "summarise"]
+__all__ = ["PredictionSetup", "sample_starts", "sample_setup", "predict_one",
+           "run_experiment", "summarise", "main"]
+
+SETTINGS = ("free", "contact")
 
 
-def sample_setup(
-    rng: np.random.Generator, world: WorldParams, arm: PlanarArm, n_starts: int, n_goals: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Start configurations (n_starts, m), goals (n_goals, 2) and one set of obstacle
-    centres (n_objects, 2) clear of every start pose and every goal."""
+@dataclass(frozen=True)
+class PredictionSetup:
+    """The experiment's parameters (stored in the part's provenance metadata).
+
+    Attributes:
+        n_starts, n_goals: random start configurations and goals (paper: 10 and 5).
+        n_objects: fixed objects of the ``contact`` setting (paper: 20).
+        seed: seed of the starts, goals and objects.
+        every: check the prediction every n-th control tick.
+        max_ticks: length of a reach at most [control ticks].
+        f_threshold: dynamic MPC's force threshold [N].
+    """
+
+    n_starts: int = 10
+    n_goals: int = 5
+    n_objects: int = 20
+    seed: int = 0
+    every: int = 5
+    max_ticks: int = 800
+    f_threshold: float = 5.0
+
+    def check(self) -> None:
+        """Raise ConfigError naming the first bad value."""
+        for key in ("n_starts", "n_goals", "every", "max_ticks"):
+            value = getattr(self, key)
+            if not (isinstance(value, int) and value >= 1):
+                raise ConfigError(f"--{key.replace('_', '-')}", value, "must be an integer ≥ 1")
+        if not (isinstance(self.n_objects, int) and self.n_objects >= 0):
+            raise ConfigError("--objects", self.n_objects, "must be an integer ≥ 0")
+
+
+def sample_starts(rng: np.random.Generator, world: WorldParams, arm: PlanarArm,
+                  n_starts: int) -> np.ndarray:
+    """Start configurations uniform within the joint limits whose forearm does not fold
+    back through the upper arm or torso, shape (n_starts, m) [rad].
+
+    Raises:
+        PlacementError: when ``world.max_placement_draws`` draws did not yield them.
+    """
     starts: list[np.ndarray] = []
-    (x0, x1), (y0, y1) = world.region_x, world.region_y
+    draws = 0
     while len(starts) < n_starts:
+        if draws >= world.max_placement_draws:
+            raise PlacementError("world.arm.q_max_deg", list(world.arm.q_max_deg), draws,
+                                 f"found only {len(starts)} unfolded start configurations "
+                                 "within the joint limits")
+        draws += 1
         q = rng.uniform(arm.q_min, arm.q_max)
         P = arm.joint_positions(q)
-        # Keep poses whose forearm does not fold back through the upper arm or torso.
         if segment_distances(P[-1][None], P[:2], P[1:3]).min() > 2 * arm.radius:
             starts.append(q)
-    goals = np.array([sample_goal(rng, world) for _ in range(n_goals)])
-    clear = world.obstacle_radius + arm.radius
-    segs = [arm.joint_positions(q) for q in starts]
-    centers: list[np.ndarray] = []
-    while len(centers) < world.n_objects:
-        c = np.array([rng.uniform(x0, x1), rng.uniform(y0, y1)])
-        if np.min(np.linalg.norm(goals - c, axis=1)) < clear:
-            continue
-        if min(segment_distances(c[None], P[:-1], P[1:]).min() for P in segs) < clear:
-            continue
-        if centers and np.min(np.linalg.norm(np.array(centers) - c, axis=1)) < (
-                world.spacing_radii * world.obstacle_radius):
-            continue
-        centers.append(c)
-    return np.array(starts), goals, np.array(centers).reshape(-1, 2)
+    return np.array(starts).reshape(n_starts, arm.m)
 
 
-def predict_one(
-    world: WorldParams, task: TaskParams, arm: PlanarArm, layout: Layout, q_start: np.ndarray,
-    controller: DynamicMPC, *, every: int, max_ticks: int,
-) -> list[dict]:
-    """One reach with open-loop checks of the prediction; rows of the prediction table."""
-    scene = Scene.build(world, arm, layout)
-    skin = TaxelSkin.build(arm, world.taxel_spacing, world.noise_threshold)
-    scene.reset_arm(q_start)
-    controller.reset()
-    q, qdot = scene.state()
-    q_eq = q_start.copy()
-    rows: list[dict] = []
-    for tick in range(max_ticks):
-        x_ee = arm.fk(q)
-        if np.hypot(*(x_ee - layout.goal)) < task.success_radius:
-            break
-        _, contacts = skin.measure(arm, q, *scene.contact_forces())
-        obs = Observation(t=tick * world.control_dt, q=q, qdot=qdot, q_eq=q_eq.copy(),
-                          x_ee=x_ee, goal=layout.goal, contacts=contacts)
-        cmd = controller.step(obs)
+def sample_setup(rng: np.random.Generator, world: WorldParams, arm: PlanarArm,
+                 n_starts: int, n_goals: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Start configurations (n_starts, m) [rad], goals (n_goals, 2) [m] and one set of
+    obstacle centres (n_objects, 2) [m] clear of every start pose and every goal."""
+    starts = sample_starts(rng, world, arm, n_starts)
+    goals = np.array([sample_goal(rng, world) for _ in range(n_goals)]).reshape(n_goals, 2)
+    centers = sample_obstacles(rng, world, arm, goals, starts)
+    return starts, goals, centers
+
+
+def predict_one(world: WorldParams, task: TaskParams, arm: PlanarArm, layout: Layout,
+                q_start: np.ndarray, controller: DynamicMPC, *, every: int,
+                setting: str, start: int, goal: int) -> list[PredictionRow]:
+    """One reach (a trial from ``q_start``) with an open-loop check of the prediction every
+    ``every``-th tick: one row per check, horizon step and joint; ``setting``, ``start``
+    and ``goal`` label the rows."""
+    rows: list[PredictionRow] = []
+
+    def check(tick: int, obs: Observation, cmd: Command, scene: Scene) -> None:
+        if tick % every or not cmd.solved:
+            return
         pred = controller.last_prediction
-        if tick % every == 0 and cmd.solved and pred is not None:
-            state = p.saveState(physicsClientId=scene.cid)
-            for k in range(len(pred.q)):
-                qk, _ = scene.step(pred.q_eq[k], world.substeps)
-                for j in range(arm.m):
-                    rows.append({"tick": tick, "contacts": len(contacts),
-                                 "horizon_step": k + 1, "joint": j,
-                                 "predicted_change": float(pred.q[k, j] - q[j]),
-                                 "actual_change": float(qk[j] - q[j])})
-            p.restoreState(state, physicsClientId=scene.cid)
-            p.removeState(state, physicsClientId=scene.cid)
-        if cmd.solved:
-            q_eq = q_eq + cmd.dq_eq
-        q, qdot = scene.step(q_eq, world.substeps)
+        if pred is None:
+            return
+        actual = scene.look_ahead(pred.q_eq, world.substeps)  # (H, m) [rad]
+        for k in range(len(pred.q)):
+            for j in range(arm.m):
+                predicted = float(pred.q[k, j] - obs.q[j])
+                moved = float(actual[k, j] - obs.q[j])
+                rows.append(PredictionRow(
+                    setting=setting, start=start, goal=goal, tick=tick,
+                    contacts=len(obs.contacts), horizon_step=k + 1, joint=j,
+                    predicted_change=predicted, actual_change=moved,
+                    error=abs(predicted - moved)))
+
+    run_trial(world, task, layout, controller, arm=arm, q_start=q_start, probe=check)
     return rows
 
 
-def run_experiment(out: Path, *, n_starts: int = 10, n_goals: int = 5, n_objects: int = 20,
-                   seed: int = 0, every: int = 5, max_ticks: int = 800,
-                   f_threshold: float = 5.0) -> pd.DataFrame:
-    """Run both settings and write the prediction table; returns it."""
-    world = WorldParams(n_objects=n_objects)
+def _existing(store: Path) -> list[Path]:
+    return dataset.list_parts(store, dataset.PREDICTION)
+
+
+def run_experiment(store: str | Path, setup: PredictionSetup | None = None, *,
+                   replace: bool = False, progress: bool = True) -> pd.DataFrame:
+    """Run both settings and write the prediction table into the store; returns it.
+
+    Raises:
+        ConfigError: ``--store`` when it already holds a prediction table and ``replace``
+            is off (two experiments' rows would be pooled by the report), or a bad setup.
+    """
+    setup = setup or PredictionSetup()
+    setup.check()
+    store = Path(store)
+    old = _existing(store)
+    if old and not replace:
+        raise ConfigError("--store", str(store), f"already holds a prediction table "
+                          f"({', '.join(p.name for p in old)}); pass --replace to replace it")
+    world = WorldParams(n_objects=setup.n_objects)
     arm = world.validate()
-    task = TaskParams(f_threshold=f_threshold)
-    starts, goals, centers = sample_setup(np.random.default_rng(seed), world, arm,
-                                          n_starts, n_goals)
-    frames = []
-    runs = [(s, g, setting) for setting in ("free", "contact")
-            for s in range(n_starts) for g in range(n_goals)]
-    for s, g, setting in tqdm(runs, desc="prediction accuracy", unit="reach"):
+    task = TaskParams(f_threshold=setup.f_threshold,
+                      timeout=setup.max_ticks * world.control_dt)
+    task.validate()
+    starts, goals, centers = sample_setup(np.random.default_rng(setup.seed), world, arm,
+                                          setup.n_starts, setup.n_goals)
+    runs = [(s, g, setting) for setting in SETTINGS
+            for s in range(setup.n_starts) for g in range(setup.n_goals)]
+    rows: list[PredictionRow] = []
+    for s, g, setting in tqdm(runs, desc="prediction accuracy", unit="reach",
+                              disable=not progress):
         obst = centers if setting == "contact" else np.zeros((0, 2))
         layout = Layout(centers=obst, radius=world.obstacle_radius, goal=goals[g])
-        ctrl = DynamicMPC(arm, task.f_threshold, world.control_dt, make_params("dynamic_mpc"))
-        rows = predict_one(world, task, arm, layout, starts[s], ctrl, every=every,
-                           max_ticks=max_ticks)
-        if rows:
-            df = pd.DataFrame(rows)
-            df.insert(0, "goal", g)
-            df.insert(0, "start", s)
-            df.insert(0, "setting", setting)
-            frames.append(df)
-    table = pd.concat(frames, ignore_index=True)
-    table["error"] = (table["predicted_change"] - table["actual_change"]).abs()
-    dest = Path(out) / "prediction" / f"part-{uuid.uuid4().hex[:8]}.parquet"
-    ResultStore._atomic_write(pa.Table.from_pandas(table, preserve_index=False), dest)
-    return table
+        ctrl = make_controller("dynamic_mpc", None, arm, task.f_threshold, world.control_dt)
+        if not isinstance(ctrl, DynamicMPC):  # only it exposes its prediction
+            raise TypeError(f"the registry's dynamic_mpc is a {type(ctrl).__name__}")
+        rows += predict_one(world, task, arm, layout, starts[s], ctrl, every=setup.every,
+                            setting=setting, start=s, goal=g)
+    writer = dataset.PartWriter(store, {"config": {"experiment": "prediction",
+                                                   **asdict(setup)}})
+    part = writer.write(dataset.PREDICTION, rows)
+    for p in old:  # replaced only once the new table is in place
+        p.unlink(missing_ok=True)
+    return dataset.read_part(part).to_pandas()
 
 
 def summarise(table: pd.DataFrame) -> pd.DataFrame:
@@ -148,19 +197,30 @@ def summarise(table: pd.DataFrame) -> pd.DataFrame:
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description="Paper §5: accuracy of the linear prediction.")
-    ap.add_argument("--out", default="results/prediction")
-    ap.add_argument("--starts", type=int, default=10)
-    ap.add_argument("--goals", type=int, default=5)
-    ap.add_argument("--objects", type=int, default=20)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--every", type=int, default=5, help="check every n-th control tick")
-    ap.add_argument("--max-ticks", type=int, default=800, help="length of a reach [ticks]")
+    """Console-script entry point (``clutter-prediction``)."""
+    d = PredictionSetup()
+    ap = argparse.ArgumentParser(description="Paper §5: accuracy of the linear prediction; "
+                                 "writes the store's prediction table.")
+    ap.add_argument("--store", required=True, help="the store.path to write into")
+    ap.add_argument("--starts", type=int, default=d.n_starts)
+    ap.add_argument("--goals", type=int, default=d.n_goals)
+    ap.add_argument("--objects", type=int, default=d.n_objects)
+    ap.add_argument("--seed", type=int, default=d.seed)
+    ap.add_argument("--every", type=int, default=d.every, help="check every n-th control tick")
+    ap.add_argument("--max-ticks", type=int, default=d.max_ticks,
+                    help="length of a reach at most [ticks]")
+    ap.add_argument("--replace", action="store_true",
+                    help="replace the store's prediction table if it has one")
     args = ap.parse_args(argv)
-    table = run_experiment(Path(args.out), n_starts=args.starts, n_goals=args.goals,
-                           n_objects=args.objects, seed=args.seed, every=args.every,
-                           max_ticks=args.max_ticks)
+    setup = PredictionSetup(n_starts=args.starts, n_goals=args.goals, n_objects=args.objects,
+                            seed=args.seed, every=args.every, max_ticks=args.max_ticks)
+    try:
+        table = run_experiment(args.store, setup, replace=args.replace)
+    except ClutterbenchError as exc:
+        print(f"clutter-prediction: {exc}", file=sys.stderr)
+        sys.exit(2)
     print(summarise(table).to_string(index=False, float_format=lambda x: f"{x:.5f}"))
+    print(f"clutter-prediction: {len(table)} rows in {Path(args.store) / dataset.PREDICTION}")
 
 
 if __name__ == "__main__":

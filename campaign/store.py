@@ -1,93 +1,38 @@
-"""The results dataset: Parquet part files, written atomically, read with pyarrow.
+"""The campaign's store: one results dataset directory that many processes write at once.
 
-Layout and schema: ``docs/dataset.md``. A batch is one ``forces`` part and one ``trials``
-part with the same name. Each is written to a hidden temporary file and renamed into
-place, forces first: a trial counts as stored once its ``trials`` part exists, so a crash
-loses at most the batch in flight. A forces part left without its trials twin by such a
-crash is removed by the next run (:meth:`ResultStore.remove_orphans`).
+The format (tables, part files, the atomic write, the forces-beside-trials rule) belongs to
+:mod:`clutterbench.dataset`; this module adds what a running campaign needs on top of it.
+A crash loses at most the batch in flight, and a forces part left without its trials twin
+by such a crash is removed by the next run (:meth:`ResultStore.remove_orphans`).
 
 Several processes may run the same cell at once (a re-launched sweep, a requeued Slurm
 job): before running a trial a writer *claims* it, creating ``.claims/<trial_key>`` with
 ``O_EXCL``, and releases the claim once the trial's batch is stored. A claim held by a live
 process makes every other writer skip that trial; a claim whose process is gone (same host,
 pid no longer running or reused) is taken over.
-
-Every part is written with Parquet page checksums, verified whenever it is read.
 """
 
 from __future__ import annotations
 
 import contextlib
 import fcntl
-import json
 import os
-import re
 import socket
 import stat
-import subprocess
 import time
-import uuid
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pyarrow as pa
-import pyarrow.parquet as pq
 
-from campaign.identity import SCHEMA_VERSION
-from clutterbench import __version__
-from clutterbench.errors import ConfigError, DatasetError
+from clutterbench import dataset
+from clutterbench.errors import ConfigError
 
-__all__ = ["TRIALS_SCHEMA", "FORCES_SCHEMA", "ResultStore"]
-
-TRIALS_SCHEMA = pa.schema(
-    [
-        ("trial_key", pa.string()),
-        ("campaign", pa.string()),
-        ("trial_index", pa.int64()),
-        ("layout_seed", pa.int64()),
-        ("goal_index", pa.int64()),
-        ("testbed_revision", pa.int64()),
-        ("n_objects", pa.int64()),
-        ("movable", pa.bool_()),
-        ("f_threshold", pa.float64()),
-        ("controller", pa.string()),
-        ("controller_kind", pa.string()),
-        ("controller_params", pa.string()),
-        ("world_params", pa.string()),
-        ("task_params", pa.string()),
-        ("outcome", pa.string()),
-        ("success", pa.bool_()),
-        ("duration", pa.float64()),
-        ("time_to_complete", pa.float64()),
-        ("path_length", pa.float64()),
-        ("final_distance", pa.float64()),
-        ("max_force", pa.float64()),
-        ("n_force_samples", pa.int64()),
-        ("n_steps", pa.int64()),
-        ("solver_failures", pa.int64()),
-        ("step_time_median", pa.float64()),
-        ("step_time_p99", pa.float64()),
-        ("step_time_max", pa.float64()),
-        ("build_time_median", pa.float64()),
-        ("solve_time_median", pa.float64()),
-        ("wall_time", pa.float64()),
-        ("error", pa.string()),
-        ("attempts", pa.int64()),
-        ("version", pa.string()),
-    ]
-)
-
-FORCES_SCHEMA = pa.schema([("trial_key", pa.dictionary(pa.int32(), pa.string())),
-                           ("force", pa.float32())])
+__all__ = ["ResultStore", "owner_tag", "owner_alive"]
 
 _ORPHAN_AGE = 120.0  # [s] a lone forces part younger than this may belong to a live writer
-
-#: Names of the files this store writes (parts, and their temporary names); the clean-up
-#: never touches anything else a user may have put in the folders.
-PART_RE = re.compile(r"part-[A-Za-z0-9_.-]+-[0-9]+-[0-9a-f]{6}-[0-9]{5,}\.parquet")
-_TMP_RE = re.compile(r"\.tmp-" + PART_RE.pattern)
 
 
 def _proc_start(pid: int) -> str | None:
@@ -130,70 +75,24 @@ def owner_alive(tag: str) -> bool:
     return start in ("?", "") or now is None or now == start
 
 
-def _source_revision() -> str | None:
-    """The git commit of the running code (with ``-dirty`` for local edits), if known.
-
-    Trial keys do not include it (a code change does not invalidate stored trials), so the
-    files record it: a reader can tell which code produced which part.
-    """
-    here = Path(__file__).resolve().parent
-    try:
-        out = subprocess.run(["git", "-C", str(here), "describe", "--always", "--dirty"],
-                             capture_output=True, text=True, timeout=5, check=True)
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return out.stdout.strip() or None
-
-
 class ResultStore:
     """One dataset directory; any number of processes may write to it at once."""
 
     def __init__(self, path: str | Path, metadata: dict[str, Any] | None = None) -> None:
         self.path = Path(path)
-        self.trials_dir = self.path / "trials"
-        self.forces_dir = self.path / "forces"
+        self.trials_dir = self.path / dataset.TRIALS
+        self.forces_dir = self.path / dataset.FORCES
         self.inflight_dir = self.path / ".inflight"
         self.claims_dir = self.path / ".claims"
-        self._writer = f"{socket.gethostname()}-{os.getpid()}-{uuid.uuid4().hex[:6]}"
-        self._seq = 0
-        self._meta = {
-            "clutterbench": json.dumps(
-                {"schema_version": SCHEMA_VERSION, "version": __version__,
-                 "source": _source_revision(), **(metadata or {})},
-                sort_keys=True, default=str,
-            )
-        }
+        self._parts = dataset.PartWriter(self.path, metadata)
 
     # ------------------------------------------------------------------ reading
-    def parts(self, table: str = "trials") -> list[Path]:
-        folder = self.path / table
-        if not folder.is_dir():
-            return []
-        return sorted(p for p in folder.glob("part-*.parquet") if p.is_file())
-
-    @staticmethod
-    def _read(f: Path, **kw: Any) -> pa.Table:
-        """One part, its page checksums verified; a damaged one is named with what to do."""
-        try:
-            return pq.read_table(f, page_checksum_verification=True, **kw)
-        except (OSError, pa.ArrowException) as err:
-            raise DatasetError(
-                f"{f}: damaged Parquet part ({err}). Move it and its twin of the same name "
-                f"in {'forces' if f.parent.name == 'trials' else 'trials'}/ out of the "
-                "store; the next run of the campaign runs its trials again") from err
+    def parts(self, table: str = dataset.TRIALS) -> list[Path]:
+        return dataset.list_parts(self.path, table)
 
     def read_trials(self, columns: list[str] | None = None) -> pa.Table:
         """All stored trial rows (only ``columns``, if given)."""
-        files = self.parts("trials")
-        if not files:
-            return TRIALS_SCHEMA.empty_table().select(columns or TRIALS_SCHEMA.names)
-        return pa.concat_tables([self._read(f, columns=columns) for f in files])
-
-    def read_table(self, table_name: str, columns: list[str] | None = None) -> pa.Table | None:
-        """All parts of a side table (``write_table``), or None when it has none."""
-        files = self.parts(table_name)
-        return pa.concat_tables([self._read(f, columns=columns) for f in files]) if files \
-            else None
+        return dataset.read_trials(self.path, columns)
 
     def stored_outcomes(self) -> dict[str, str]:
         """trial_key → outcome of every stored trial (the last row wins)."""
@@ -202,90 +101,48 @@ class ResultStore:
 
     def read_forces(self, keys: list[str] | None = None) -> pa.Table:
         """Force samples, only of committed trials; optionally only of ``keys``."""
-        committed = {p.name for p in self.parts("trials")}
-        files = [f for f in self.parts("forces") if f.name in committed]
-        if not files:
-            return FORCES_SCHEMA.empty_table()
-        filt = None if keys is None else pa.compute.field("trial_key").isin(keys)
-        return pa.concat_tables([self._read(f, filters=filt) for f in files])
+        return dataset.read_forces(self.path, keys)
 
     # ------------------------------------------------------------------ writing
-    def write_batch(self, rows: list[dict[str, Any]], forces: list[np.ndarray]) -> Path:
+    def write_batch(self, rows: Sequence[Mapping[str, Any]], forces: Sequence[np.ndarray]
+                    ) -> Path:
         """Write one batch of trials and their force samples; returns the trials part."""
-        if len(rows) != len(forces):
-            raise ValueError("one force array per row")
-        self._seq += 1
-        name = f"part-{self._writer}-{self._seq:05d}.parquet"
-        counts = np.array([f.size for f in forces], dtype=np.int64)
-        keys = pa.array([r["trial_key"] for r in rows], pa.string())
-        idx = np.repeat(np.arange(len(rows), dtype=np.int32), counts)
-        ftable = pa.table(
-            {"trial_key": pa.DictionaryArray.from_arrays(pa.array(idx, pa.int32()), keys),
-             "force": pa.array(np.concatenate(forces).astype(np.float32) if len(forces)
-                               else np.zeros(0, np.float32))},
-            schema=FORCES_SCHEMA,
-        ).replace_schema_metadata(self._meta)
-        ttable = pa.Table.from_pylist(rows, schema=TRIALS_SCHEMA).replace_schema_metadata(
-            self._meta)
-        self._atomic_write(ftable, self.forces_dir / name)
-        self._atomic_write(ttable, self.trials_dir / name)
-        return self.trials_dir / name
-
-    def write_table(self, table_name: str, table: pa.Table) -> Path:
-        """Write one part of a side table (e.g. ``feasibility``) atomically; returns it.
-
-        Side tables hold rows keyed by ``trial_key`` that are computed after the trials
-        (docs/dataset.md); they are read by the report only beside stored trials.
-        """
-        if table_name in ("trials", "forces") or not table_name.isidentifier():
-            raise ValueError(f"{table_name!r} is not a side table name")
-        self._seq += 1
-        dest = self.path / table_name / f"part-{self._writer}-{self._seq:05d}.parquet"
-        self._atomic_write(table.replace_schema_metadata(self._meta), dest)
-        return dest
-
-    @staticmethod
-    def _atomic_write(table: pa.Table, dest: Path) -> None:
-        dest.parent.mkdir(parents=True, exist_ok=True)
-        tmp = dest.with_name(f".tmp-{dest.name}")
-        pq.write_table(table, tmp, compression="zstd", write_page_checksum=True)
-        with open(tmp, "rb") as fh:  # the data must be on disk before the name is
-            os.fsync(fh.fileno())
-        os.replace(tmp, dest)
+        return self._parts.write_batch(rows, forces)
 
     def drop_keys(self, keys: set[str]) -> None:
         """Rewrite (atomically) every part holding one of ``keys`` without those trials,
         e.g. error rows about to be replaced by a retry."""
         if not keys:
             return
-        for tpart in self.parts("trials"):
-            t = self._read(tpart)
+        for tpart in self.parts(dataset.TRIALS):
+            t = dataset.read_part(tpart)
             keep = ~np.isin(np.asarray(t["trial_key"].to_pylist(), dtype=object), list(keys))
             if keep.all():
                 continue
             fpart = self.forces_dir / tpart.name
             if fpart.exists():
-                f = self._read(fpart)
+                f = dataset.read_part(fpart)
                 fkeep = ~np.isin(np.asarray(f["trial_key"].to_pylist(), dtype=object),
                                  list(keys))
-                self._atomic_write(f.filter(pa.array(fkeep)), fpart)
-            self._atomic_write(t.filter(pa.array(keep)), tpart)
+                dataset.write_parquet(f.filter(pa.array(fkeep)), fpart)
+            dataset.write_parquet(t.filter(pa.array(keep)), tpart)
 
     def remove_orphans(self, min_age: float = _ORPHAN_AGE) -> list[Path]:
         """Delete forces parts (and temporary files) that a crashed writer left behind.
 
-        Only regular files named as this store names its own (:data:`PART_RE`) are
-        candidates; anything else in the folders is left alone.
+        Only regular files named as this store names its own (:data:`dataset.PART_RE`)
+        are candidates; anything else in the folders is left alone.
         """
         removed = []
-        committed = {p.name for p in self.parts("trials")}
+        committed = {p.name for p in self.parts(dataset.TRIALS)}
         now = time.time()
         for folder in (self.forces_dir, self.trials_dir):
             if not folder.is_dir():
                 continue
             for f in folder.iterdir():
-                tmp = _TMP_RE.fullmatch(f.name) is not None
-                lone = (folder == self.forces_dir and PART_RE.fullmatch(f.name) is not None
+                tmp = dataset.TMP_RE.fullmatch(f.name) is not None
+                lone = (folder == self.forces_dir
+                        and dataset.PART_RE.fullmatch(f.name) is not None
                         and f.name not in committed)
                 if not (tmp or lone):
                     continue

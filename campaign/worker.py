@@ -23,10 +23,11 @@ import numpy as np
 
 from campaign.store import owner_alive
 from clutterbench import __version__
+from clutterbench.dataset import Outcome, TrialRow
 from controllers.registry import make_controller
 from worlds.clutter import make_layout
 from worlds.params import TaskParams, WorldParams
-from worlds.record import Outcome, TrialRecord
+from worlds.record import TrialRecord
 from worlds.revision import TESTBED_REVISION
 from worlds.trial import run_trial
 
@@ -67,58 +68,64 @@ class TrialResult:
     forces: np.ndarray
 
 
-def _row(spec: TrialSpec, rec: TrialRecord | None, error: str | None, wall: float) -> dict:
+def _error_record(wall: float) -> TrialRecord:
+    """What a trial that raised measured: nothing (NaN where a quantity is undefined, no
+    samples, no steps); its wall time until it raised [s]."""
+    nan, none = float("nan"), np.zeros(0)
+    return TrialRecord(outcome=Outcome.ERROR, duration=nan, time_to_complete=nan,
+                       path_length=nan, final_distance=nan,
+                       force_samples=np.zeros(0, np.float32), max_force=nan, n_steps=0,
+                       solver_failures=0, step_times=none, build_times=none, solve_times=none,
+                       wall_time=wall, physics_steps=0)
+
+
+def _row(spec: TrialSpec, rec: TrialRecord | None, error: str | None, wall: float
+         ) -> dict[str, Any]:
+    """The trials-table row of one trial: of its record, or (``rec`` None) of the error it
+    raised after ``wall`` seconds."""
     def q(x: np.ndarray, p: float) -> float:
         return float(np.percentile(x, p)) if x.size else float("nan")
 
-    base = {
-        "trial_key": spec.key,
-        "campaign": spec.campaign,
-        "trial_index": spec.trial_index,
-        "layout_seed": spec.layout_seed,
-        "goal_index": spec.goal_index,
-        "testbed_revision": TESTBED_REVISION,
-        "n_objects": spec.world.n_objects,
-        "movable": spec.world.movable,
-        "f_threshold": float(spec.task.f_threshold),
-        "controller": spec.controller,
-        "controller_kind": spec.controller_kind,
-        "controller_params": spec.identity_json["controller_params"],
-        "world_params": spec.identity_json["world"],
-        "task_params": spec.identity_json["task"],
-        "attempts": spec.attempt,
-        "version": __version__,
-    }
     if rec is None:
-        nan = float("nan")
-        return base | {
-            "outcome": Outcome.ERROR, "success": False, "duration": nan,
-            "time_to_complete": nan, "path_length": nan, "final_distance": nan,
-            "max_force": nan, "n_force_samples": 0, "n_steps": 0, "solver_failures": 0,
-            "step_time_median": nan, "step_time_p99": nan, "step_time_max": nan,
-            "build_time_median": nan, "solve_time_median": nan, "wall_time": wall,
-            "error": error,
-        }
+        rec = _error_record(wall)
+    else:
+        error = None
     st = rec.step_times
-    return base | {
-        "outcome": rec.outcome,
-        "success": rec.success,
-        "duration": rec.duration,
-        "time_to_complete": rec.time_to_complete,
-        "path_length": rec.path_length,
-        "final_distance": rec.final_distance,
-        "max_force": rec.max_force,
-        "n_force_samples": int(rec.force_samples.size),
-        "n_steps": rec.n_steps,
-        "solver_failures": rec.solver_failures,
-        "step_time_median": q(st, 50),
-        "step_time_p99": q(st, 99),
-        "step_time_max": float(st.max()) if st.size else float("nan"),
-        "build_time_median": q(rec.build_times, 50),
-        "solve_time_median": q(rec.solve_times, 50),
-        "wall_time": rec.wall_time,
-        "error": None,
-    }
+    return TrialRow(
+        trial_key=spec.key,
+        campaign=spec.campaign,
+        trial_index=spec.trial_index,
+        layout_seed=spec.layout_seed,
+        goal_index=spec.goal_index,
+        testbed_revision=TESTBED_REVISION,
+        n_objects=spec.world.n_objects,
+        movable=spec.world.movable,
+        f_threshold=float(spec.task.f_threshold),
+        controller=spec.controller,
+        controller_kind=spec.controller_kind,
+        controller_params=spec.identity_json["controller_params"],
+        world_params=spec.identity_json["world"],
+        task_params=spec.identity_json["task"],
+        outcome=rec.outcome,
+        success=rec.success,
+        duration=rec.duration,
+        time_to_complete=rec.time_to_complete,
+        path_length=rec.path_length,
+        final_distance=rec.final_distance,
+        max_force=rec.max_force,
+        n_force_samples=int(rec.force_samples.size),
+        n_steps=rec.n_steps,
+        solver_failures=rec.solver_failures,
+        step_time_median=q(st, 50),
+        step_time_p99=q(st, 99),
+        step_time_max=float(st.max()) if st.size else float("nan"),
+        build_time_median=q(rec.build_times, 50),
+        solve_time_median=q(rec.solve_times, 50),
+        wall_time=rec.wall_time,
+        error=error,
+        attempts=spec.attempt,
+        version=__version__,
+    ).as_dict()
 
 
 _watching: set[str] = set()

@@ -15,7 +15,7 @@ from analysis import ReportOptions, build_report
 from analysis.cells import build_cells
 from analysis.load import load_dataset, read_grouped_forces
 from analysis.synthetic import write_dataset
-from campaign.store import ResultStore
+from clutterbench import dataset
 from clutterbench.errors import DatasetError
 
 
@@ -109,11 +109,10 @@ def test_damaged_page_is_caught_by_its_checksum_and_the_part_named(tmp_path):
 
 
 def test_store_writes_page_checksums_and_verifies_them(tmp_path):
-    store = ResultStore(tmp_path / "ds")
     row_keys = [f"k{i:030d}" for i in range(50)]
     table = pa.table({"trial_key": row_keys, "x": np.arange(50.0)})
     dest = tmp_path / "ds" / "trials" / "part-h-1-abcdef-00001.parquet"
-    store._atomic_write(table, dest)
+    dataset.write_parquet(table, dest)
     chunk = pq.ParquetFile(dest).metadata.row_group(0).column(0)
     start = chunk.dictionary_page_offset or chunk.data_page_offset
     data = bytearray(dest.read_bytes())
@@ -122,7 +121,7 @@ def test_store_writes_page_checksums_and_verifies_them(tmp_path):
     with pytest.raises(OSError, match="(?i)checksum"):
         pq.read_table(dest, page_checksum_verification=True)
     with pytest.raises(DatasetError, match=dest.name):
-        store._read(dest)
+        dataset.read_part(dest)
 
 
 def test_report_is_replaced_whole(tmp_path):

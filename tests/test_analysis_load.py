@@ -113,12 +113,22 @@ def test_lone_forces_part_is_ignored(tmp_path: Path) -> None:
 
 
 def test_analysis_reads_the_dataset_only() -> None:
-    """analysis/ never imports the testbed, the controllers or the campaign runner."""
+    """analysis/ never imports the testbed, the controllers or the campaign runner; of the
+    shared base it imports only the dataset module and the errors."""
     import ast
 
     forbidden = {"worlds", "controllers", "campaign"}
+    allowed_base = {"clutterbench.dataset", "clutterbench.errors"}
     for path in (Path(__file__).resolve().parents[1] / "analysis").glob("*.py"):
         for node in ast.walk(ast.parse(path.read_text())):
-            names = ([a.name for a in node.names] if isinstance(node, ast.Import)
-                     else [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.level == 0:
+                names = [node.module or ""]
+                if node.module == "clutterbench":  # from clutterbench import dataset
+                    names = [f"clutterbench.{a.name}" for a in node.names]
+            else:
+                continue
             assert not {n.split(".")[0] for n in names} & forbidden, (path.name, names)
+            base = {".".join(n.split(".")[:2]) for n in names if n.startswith("clutterbench")}
+            assert base <= allowed_base, (path.name, names)

@@ -10,7 +10,7 @@ import pyarrow.parquet as pq
 import pytest
 from campaign_helpers import FAST, run_app, stored
 
-from campaign.store import FORCES_SCHEMA, TRIALS_SCHEMA
+from clutterbench.dataset import FORCES_SCHEMA, TRIALS_SCHEMA
 
 pytestmark = pytest.mark.slow
 

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from clutterbench.errors import ConfigError, PlacementError
-from worlds.clutter import make_layout, segment_distances
+from worlds.clutter import make_layout, sample_obstacles, segment_distances
 from worlds.params import ArmParams, TaskParams, WorldParams
 
 
@@ -105,3 +105,21 @@ def test_placement_gives_up_instead_of_looping_forever():
     with pytest.raises(PlacementError, match="world.n_objects") as err:
         make_layout(world, arm, 0)
     assert err.value.attempts >= 20000
+
+
+def test_obstacles_clear_several_start_poses_and_one_pose_is_the_campaigns():
+    """Several start poses (the §5 experiment) are all kept clear; one pose given as
+    (1, m) draws exactly the obstacles of the same pose given as (m,)."""
+    world = WorldParams(n_objects=40)
+    arm = world.validate()
+    goal = np.array([0.6, 0.1])
+    poses = np.deg2rad([[-50.0, 70.0, 145.0], [90.0, 0.0, 0.0], [60.0, 20.0, 10.0]])
+    several = sample_obstacles(np.random.default_rng(5), world, arm, goal, poses)
+    clear = world.obstacle_radius + arm.radius
+    for q in poses:
+        P = arm.joint_positions(q)
+        assert segment_distances(several, P[:-1], P[1:]).min() >= clear
+    one = sample_obstacles(np.random.default_rng(5), world, arm, goal, poses[0])
+    np.testing.assert_array_equal(
+        one, sample_obstacles(np.random.default_rng(5), world, arm, goal, poses[:1]))
+    assert not np.array_equal(one, several)  # the other poses did reject candidates

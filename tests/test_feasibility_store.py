@@ -19,6 +19,7 @@ from campaign.config import register_configs
 from campaign.feasibility import answer_store
 from campaign.store import ResultStore
 from campaign.worker import _row
+from clutterbench import dataset
 from clutterbench.errors import ConfigError
 from worlds.clutter import grid_goals, make_layout
 from worlds.feasibility import check_feasibility_goals
@@ -42,7 +43,7 @@ def test_answers_match_a_direct_search_of_each_trials_layout(tmp_path):
     store, specs = _store_of_unrun_trials(tmp_path)
     n, layouts = answer_store(store, n_jobs=1, progress=False)
     assert (n, layouts) == (16, 2)  # one search per layout answers its eight goals
-    table = ResultStore(store).read_table("feasibility").to_pandas().set_index("trial_key")
+    table = dataset.read_parts(store, dataset.FEASIBILITY).to_pandas().set_index("trial_key")
     world = specs[0].world
     arm = world.validate()
     for seed in sorted({s.layout_seed for s in specs}):
@@ -54,7 +55,7 @@ def test_answers_match_a_direct_search_of_each_trials_layout(tmp_path):
                 assert table.at[s.key, "feasible"] == direct[s.goal_index].feasible
     # A rerun answers nothing new and leaves the table as it was.
     assert answer_store(store, n_jobs=1, progress=False) == (0, 0)
-    assert len(ResultStore(store).parts("feasibility")) == 1
+    assert len(dataset.list_parts(store, dataset.FEASIBILITY)) == 1
 
 
 def test_report_shows_feasible_share_and_avoidable_failures(tmp_path):

@@ -1,18 +1,48 @@
-"""Paper §5: the linear model's prediction error is well below the actual motion."""
+"""Paper §5: the linear model's prediction error is well below the actual motion; the
+experiment writes straight into a store, where the report reads it."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
+import numpy as np
 import pytest
+from synthetic_dataset import write_tiny
 
-from campaign.prediction import run_experiment, summarise
+from analysis.load import load_dataset
+from campaign.prediction import PredictionSetup, run_experiment, sample_setup, summarise
+from clutterbench import dataset
+from clutterbench.errors import ConfigError
+from worlds.clutter import segment_distances
+from worlds.params import WorldParams
 
-pytestmark = pytest.mark.slow
+
+def test_setup_objects_clear_every_start_pose_and_goal():
+    world = WorldParams(n_objects=20)
+    arm = world.validate()
+    starts, goals, centers = sample_setup(np.random.default_rng(3), world, arm, 10, 5)
+    assert starts.shape == (10, 3) and goals.shape == (5, 2) and centers.shape == (20, 2)
+    clear = world.obstacle_radius + arm.radius
+    for q in starts:
+        P = arm.joint_positions(q)
+        assert segment_distances(centers, P[:-1], P[1:]).min() >= clear
+    assert np.linalg.norm(centers[:, None] - goals[None], axis=2).min() >= clear
 
 
+@pytest.mark.slow
 def test_prediction_error_is_well_below_actual_change(tmp_path):
-    table = run_experiment(tmp_path, n_starts=2, n_goals=1, n_objects=80, every=10,
-                           max_ticks=600, seed=1)
-    assert (tmp_path / "prediction").is_dir()
+    store = write_tiny(tmp_path / "ds")  # a store with trials: the report reads both
+    table = run_experiment(store, PredictionSetup(n_starts=2, n_goals=1, n_objects=80,
+                                                  every=10, max_ticks=600, seed=1),
+                           progress=False)
+    parts = dataset.list_parts(store, dataset.PREDICTION)
+    assert len(parts) == 1
+    meta = dataset.read_provenance(dataset.read_part_schema(parts[0]))
+    assert meta is not None and meta["config"]["every"] == 10
+    assert meta["schema_version"] == dataset.SCHEMA_VERSION
+    loaded = load_dataset(store).prediction
+    assert loaded is not None and len(loaded) == len(table)
     s = summarise(table)
     assert set(s["setting"]) == {"free", "contact"}
     contact = table[table["setting"] == "contact"]
@@ -26,3 +56,25 @@ def test_prediction_error_is_well_below_actual_change(tmp_path):
         assert (rows["error_median"] < 0.2 * rows["actual_change_median"]).all(), rows
         # Errors grow along the horizon, as the paper reports.
         assert rows["error_median"].iloc[-1] >= rows["error_median"].iloc[0]
+
+
+@pytest.mark.slow
+def test_a_second_experiment_replaces_the_first_only_when_asked(tmp_path):
+    tiny = PredictionSetup(n_starts=1, n_goals=1, n_objects=5, every=5, max_ticks=20)
+    first = run_experiment(tmp_path, tiny, progress=False)
+    (part,) = dataset.list_parts(tmp_path, dataset.PREDICTION)
+    with pytest.raises(ConfigError, match="--replace"):
+        run_experiment(tmp_path, tiny, progress=False)
+    assert dataset.list_parts(tmp_path, dataset.PREDICTION) == [part]
+    again = run_experiment(tmp_path, tiny, replace=True, progress=False)
+    (new,) = dataset.list_parts(tmp_path, dataset.PREDICTION)
+    assert new != part
+    assert again.equals(first)  # deterministic: the same setup gives the same rows
+
+
+def test_console_script_refuses_a_bad_value_naming_it(tmp_path):
+    res = subprocess.run([sys.executable, "-m", "campaign.prediction", "--store",
+                          str(tmp_path), "--every", "0"], capture_output=True, text=True,
+                         timeout=120)
+    assert res.returncode == 2 and "--every" in res.stderr
+    assert not (tmp_path / dataset.PREDICTION).exists()

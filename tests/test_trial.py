@@ -96,3 +96,29 @@ def test_movable_obstacle_slides_when_pushed(arm):
     scene.step(q0 + dq, 2000)  # 2 s of pushing sideways into it
     moved = np.linalg.norm(scene.obstacle_positions() - before)
     assert moved > 0.01, moved
+
+
+def test_a_probe_that_looks_ahead_leaves_the_trial_unchanged():
+    """The §5 probe plays plans open loop mid-trial: the scene must be restored exactly, so
+    the trial with the probe is the trial without it, tick for tick."""
+    world, task = WorldParams(n_objects=20), TaskParams(timeout=1.5)
+    arm = world.validate()
+    layout = make_layout(world, arm, 1)
+    q_start = np.deg2rad([-40.0, 60.0, 120.0])
+    looked: list[np.ndarray] = []
+
+    def probe(k, obs, cmd, scene):
+        if k % 10 == 0:
+            plan = np.repeat((obs.q_eq + cmd.dq_eq)[None], 4, axis=0)
+            looked.append(scene.look_ahead(plan, world.substeps))
+
+    plain = _run(world, task, layout, log=True, q_start=q_start)
+    probed = _run(world, task, layout, log=True, q_start=q_start, probe=probe)
+    assert len(looked) == -(-plain.n_steps // 10) and looked[0].shape == (4, 3)
+    np.testing.assert_allclose(plain.log.q[0], q_start, atol=1e-6)  # started there
+    assert not np.allclose(plain.log.q[0], world.arm.q0)
+    np.testing.assert_array_equal(probed.log.q, plain.log.q)
+    np.testing.assert_array_equal(probed.force_samples, plain.force_samples)
+    assert probed.outcome == plain.outcome
+    # The look-ahead moved the arm (it is not a no-op that trivially restores nothing).
+    assert np.abs(looked[1][-1] - looked[1][0]).max() > 1e-4

@@ -73,6 +73,8 @@ def sample_obstacles(
 
     Args:
         goals: the goals to keep clear when ``params.goal_clearance``, (g, 2) or (2,) [m].
+        q0: the start pose to keep clear, (m,) [rad]; or several, (s, m), all kept clear
+            (the §5 experiment's one layout for every start configuration).
 
     Raises:
         PlacementError: when ``max_placement_draws`` candidates did not yield ``n_objects``.
@@ -81,8 +83,9 @@ def sample_obstacles(
     clear = r + arm.radius  # obstacle surface must not touch the arm or cover the goal
     spacing = params.spacing_radii * r
     goal_pts = np.asarray(goals, dtype=float).reshape(-1, 2)
-    p = arm.joint_positions(q0)
-    seg_a, seg_b = p[:-1], p[1:]
+    poses = [arm.joint_positions(q) for q in np.atleast_2d(np.asarray(q0, dtype=float))]
+    seg_a = np.concatenate([p[:-1] for p in poses])
+    seg_b = np.concatenate([p[1:] for p in poses])
     placed = np.zeros((n, 2))
     count = draws = 0
     batch = max(64, 4 * n)

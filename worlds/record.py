@@ -6,18 +6,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+# The outcome values are the dataset's (its ``outcome`` column); re-exported here for the
+# testbed, which sets all of them but ``ERROR``.
+from clutterbench.dataset import Outcome
+
 __all__ = ["Outcome", "TrialRecord", "StepLog"]
-
-
-class Outcome:
-    """Why a trial ended (paper §6: 2 cm success, 100 N failure, 100 s timeout; the
-    original campaign's code also ended a trial whose end effector stopped moving)."""
-
-    SUCCESS = "success"
-    FORCE_LIMIT = "force_limit"
-    TIMEOUT = "timeout"
-    STUCK = "stuck"  # the stuck rule (task.stuck_window > 0) ended it
-    ERROR = "error"  # the trial raised; set by the campaign runner, never by the testbed
 
 
 @dataclass

@@ -117,6 +117,24 @@ class Scene:
             s = p.getJointStates(arm, joints, physicsClientId=cid)
         return _q_qdot(s)
 
+    def look_ahead(self, q_eq_plan: np.ndarray, n: int) -> np.ndarray:
+        """Play a plan of equilibrium angles open loop, then restore the present state.
+
+        Args:
+            q_eq_plan: q_eq for each of H control ticks, shape (H, m) [rad]; tick k holds
+                ``q_eq_plan[k]`` for ``n`` physics steps.
+
+        Returns:
+            the joint angles after each tick, shape (H, m) [rad].
+        """
+        saved = p.saveState(physicsClientId=self.cid)
+        try:
+            return np.array([self.step(q_eq, n)[0] for q_eq in q_eq_plan]).reshape(
+                len(q_eq_plan), len(self.joints))
+        finally:
+            p.restoreState(saved, physicsClientId=self.cid)
+            p.removeState(saved, physicsClientId=self.cid)
+
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """Joint angles q (m,) [rad] and rates q̇ (m,) [rad/s]."""
         return _q_qdot(p.getJointStates(self.arm_id, self.joints, physicsClientId=self.cid))

@@ -11,10 +11,11 @@ with q_eq held.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import numpy as np
 
-from controllers.base import Controller, Observation
+from controllers.base import Command, Controller, Observation
 from worlds.arm import PlanarArm
 from worlds.clutter import Layout
 from worlds.params import TaskParams, WorldParams
@@ -22,7 +23,13 @@ from worlds.record import Outcome, StepLog, TrialRecord
 from worlds.scene import Scene
 from worlds.taxels import TaxelSkin
 
-__all__ = ["run_trial", "StuckRule"]
+__all__ = ["run_trial", "StuckRule", "TickProbe"]
+
+#: Called at every control tick after the controller's step and before its command is
+#: applied, with the tick index, the observation, the command and the scene: the §5
+#: experiment looks ahead from there (:meth:`worlds.scene.Scene.look_ahead`). It must leave
+#: the scene's state as it found it.
+TickProbe = Callable[[int, Observation, Command, Scene], None]
 
 
 class StuckRule:
@@ -66,6 +73,8 @@ def run_trial(
     *,
     arm: PlanarArm | None = None,
     log: bool = False,
+    q_start: np.ndarray | None = None,
+    probe: TickProbe | None = None,
 ) -> TrialRecord:
     """Run one trial in this process's PyBullet client and return its record.
 
@@ -75,12 +84,14 @@ def run_trial(
         controller: any :class:`controllers.base.Controller`; it is reset first.
         arm: the arm model, when the caller already built it from ``world.arm``.
         log: keep a per-tick :class:`StepLog` in the record.
+        q_start: start pose (m,) [rad]; None: ``world.arm.q0``.
+        probe: called at every tick before the command is applied (:data:`TickProbe`).
     """
     wall0 = time.perf_counter()
     arm = world.arm.build() if arm is None else arm
     skin = TaxelSkin.build(arm, world.taxel_spacing, world.noise_threshold)
     scene = Scene.build(world, arm, layout)
-    q_eq = world.arm.q0.copy()
+    q_eq = (world.arm.q0 if q_start is None else np.asarray(q_start, dtype=float)).copy()
     scene.reset_arm(q_eq)
     q, qdot = scene.state()
     controller.reset()
@@ -124,6 +135,8 @@ def run_trial(
         cmd = controller.step(obs)
         step_t[k] = time.perf_counter() - c0
         build_t[k], solve_t[k] = cmd.build_time, cmd.solve_time
+        if probe is not None:
+            probe(k, obs, cmd, scene)
         if not cmd.solved:
             failures += 1
         else:

@@ -4,8 +4,9 @@
 (hash of the training setting and the parameter values), the searched values (one column
 each), every cost term summed over the trials, the total, success and error counts, the
 per-trial outcomes (a list column, and JSON with each trial's details) and the wall time.
-Each file is written to a temporary name and renamed into place (``os.replace``), so a
-killed tuner leaves whole evaluations only. pandas reads the folder directly::
+Each file is written with the dataset's atomic write (:func:`clutterbench.dataset.write_parquet`:
+a temporary name, flushed, renamed into place), so a killed tuner leaves whole evaluations
+only. pandas reads the folder directly::
 
     pd.read_parquet("results/tune/default/evaluations")
 
@@ -14,8 +15,6 @@ The log is the tuner's memory: an evaluation whose key is in it is never run aga
 
 from __future__ import annotations
 
-import json
-import os
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +23,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from campaign.tune.cost import TERMS
-from clutterbench import __version__
+from clutterbench import dataset
 from clutterbench.errors import ConfigError, DatasetError
 
 __all__ = ["EvaluationLog", "log_schema"]
@@ -64,9 +63,8 @@ class EvaluationLog:
         self.path = Path(path)
         self.dir = self.path / "evaluations"
         self.setting_key = setting_key
-        self.schema = log_schema(names).with_metadata({"clutterbench": json.dumps(
-            {"kind": "tuning-log", "version": __version__, **(metadata or {})},
-            sort_keys=True, default=str)})
+        self.schema = log_schema(names).with_metadata(
+            dataset.provenance({"kind": "tuning-log", **(metadata or {})}))
         for tmp in self.dir.glob(".tmp-*") if self.dir.is_dir() else []:
             tmp.unlink(missing_ok=True)  # a killed writer's unfinished file
         self.frame = self.read()
@@ -112,13 +110,8 @@ class EvaluationLog:
     def write(self, record: dict[str, Any]) -> Path:
         """Write one evaluation atomically and add it to :attr:`frame`."""
         dest = self.dir / f"eval-{int(record['eval_index']):06d}.parquet"
-        dest.parent.mkdir(parents=True, exist_ok=True)
         table = pa.Table.from_pylist([record], schema=self.schema)
-        tmp = dest.with_name(f".tmp-{dest.name}")
-        pq.write_table(table, tmp)
-        with open(tmp, "rb") as fh:  # data on disk before the name
-            os.fsync(fh.fileno())
-        os.replace(tmp, dest)
+        dataset.write_parquet(table, dest)
         row = table.to_pandas()
         keep = self.frame[self.frame["eval_index"] != record["eval_index"]] \
             if len(self.frame) else None

@@ -11,7 +11,6 @@ successful trials) and gentler (force cost per trial: the two force terms of the
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -19,6 +18,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import yaml
+
+from clutterbench.dataset import atomic_path, write_text
 
 __all__ = ["comparable", "pareto_mask", "pareto_table", "write_pareto", "markdown",
            "tuned_config_text", "write_text_atomic"]
@@ -65,10 +66,8 @@ def markdown(df: pd.DataFrame, digits: int = 4) -> str:
 
 
 def write_text_atomic(dest: Path, text: str) -> None:
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    tmp = dest.with_name(f".tmp-{dest.name}")
-    tmp.write_text(text)
-    os.replace(tmp, dest)
+    """Write ``text`` to ``dest`` atomically (the dataset's one atomic write)."""
+    write_text(dest, text)
 
 
 def _plot(evals: pd.DataFrame, cand: pd.DataFrame, front: pd.DataFrame, best: int,
@@ -95,10 +94,11 @@ def _plot(evals: pd.DataFrame, cand: pd.DataFrame, front: pd.DataFrame, best: in
     ax.set_title("Tuning evaluations: time against force")
     ax.legend(fontsize=8, loc="best")
     fig.tight_layout()
-    tmp = dest.with_name(f".tmp-{dest.name}")
-    fig.savefig(tmp, format="png")
-    plt.close(fig)
-    os.replace(tmp, dest)
+    try:
+        with atomic_path(dest) as tmp:
+            fig.savefig(tmp, format="png")
+    finally:
+        plt.close(fig)
 
 
 def write_pareto(evals: pd.DataFrame, names: Sequence[str], tolerance: int, best: int,
@@ -106,9 +106,8 @@ def write_pareto(evals: pd.DataFrame, names: Sequence[str], tolerance: int, best
     """Write ``pareto.csv``, ``pareto.md`` and ``pareto.png`` into ``out``; returns the front."""
     front = pareto_table(evals, names, tolerance)
     out.mkdir(parents=True, exist_ok=True)
-    tmp = out / ".tmp-pareto.csv"
-    front.to_csv(tmp, index=False)
-    os.replace(tmp, out / "pareto.csv")
+    with atomic_path(out / "pareto.csv") as tmp:
+        front.to_csv(tmp, index=False)
     top = int(evals["n_success"].max()) if len(evals) else 0
     write_text_atomic(out / "pareto.md", (
         f"Pareto front of {len(evals)} evaluations: mean time to complete [s] against force "

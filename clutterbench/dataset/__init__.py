@@ -1,0 +1,66 @@
+"""The results dataset: the one owner of its format (``docs/dataset.md``).
+
+A dataset is a directory of tables (``trials``, ``forces`` and the optional
+``feasibility`` and ``prediction``), each a folder of Parquet part files. :mod:`.schema`
+declares the tables' columns (as row dataclasses), the outcome values and the provenance
+metadata; :mod:`.parts` names, lists, reads and atomically writes the part files, and keeps
+the rule that a forces part counts only beside its trials twin. Every writer (the campaign's
+store, clutter-feasibility, clutter-prediction, the synthetic test datasets) and every
+reader (the campaign's resume, the report) goes through this package.
+
+    from clutterbench.dataset import PartWriter, TrialRow, read_trials
+    PartWriter("results/x", {"config": cfg}).write_batch([row], [forces])
+"""
+
+from .parts import (
+    PART_RE,
+    TMP_RE,
+    PartWriter,
+    atomic_path,
+    committed_forces,
+    forces_table,
+    iter_part_batches,
+    list_parts,
+    read_forces,
+    read_part,
+    read_part_schema,
+    read_parts,
+    read_trials,
+    write_parquet,
+    write_part,
+    write_text,
+)
+from .schema import (
+    FEASIBILITY,
+    FEASIBILITY_SCHEMA,
+    FORCES,
+    FORCES_SCHEMA,
+    META_KEY,
+    PREDICTION,
+    PREDICTION_SCHEMA,
+    REVISION_COLUMN,
+    SCHEMA_VERSION,
+    TRIALS,
+    TRIALS_SCHEMA,
+    UNVERSIONED_REVISION,
+    FeasibilityRow,
+    Outcome,
+    PredictionRow,
+    TrialRow,
+    dataset_provenance,
+    provenance,
+    read_provenance,
+    row_schema,
+    source_revision,
+)
+
+__all__ = [
+    "SCHEMA_VERSION", "META_KEY", "TRIALS", "FORCES", "FEASIBILITY", "PREDICTION",
+    "Outcome", "TrialRow", "FeasibilityRow", "PredictionRow", "TRIALS_SCHEMA",
+    "FORCES_SCHEMA", "FEASIBILITY_SCHEMA", "PREDICTION_SCHEMA", "REVISION_COLUMN",
+    "UNVERSIONED_REVISION", "row_schema", "provenance", "dataset_provenance",
+    "read_provenance", "source_revision",
+    "PART_RE", "TMP_RE", "list_parts", "committed_forces", "read_part", "read_part_schema",
+    "iter_part_batches", "read_parts", "read_trials", "read_forces", "atomic_path",
+    "write_parquet", "write_text", "forces_table", "write_part", "PartWriter",
+]

@@ -1,0 +1,264 @@
+"""The part files of a results dataset: how they are named, listed, read and written.
+
+A table is a folder of Parquet part files ``part-<writer>-<seq>.parquet``. Every part is
+written to a hidden temporary name beside its place, flushed to disk and renamed into place
+(:func:`atomic_path`), so a reader never sees half a file; every part carries Parquet page
+checksums, verified whenever it is read. A batch of trials is a ``forces`` part and a
+``trials`` part of the same name, renamed in that order: **a forces part counts only beside
+its trials twin** (:func:`committed_forces`); a lone one is what a crash between the two
+renames leaves.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import re
+import socket
+import uuid
+from collections.abc import Iterator, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
+
+from clutterbench.errors import DatasetError
+
+from .schema import (
+    FEASIBILITY,
+    FEASIBILITY_SCHEMA,
+    FORCES,
+    FORCES_SCHEMA,
+    PREDICTION,
+    PREDICTION_SCHEMA,
+    TRIALS,
+    TRIALS_SCHEMA,
+    FeasibilityRow,
+    PredictionRow,
+    TrialRow,
+    dataset_provenance,
+)
+
+__all__ = [
+    "PART_RE", "TMP_RE", "list_parts", "committed_forces", "read_part", "read_part_schema",
+    "iter_part_batches", "read_parts", "read_trials", "read_forces", "atomic_path",
+    "write_parquet", "write_text", "forces_table", "write_part", "PartWriter",
+]
+
+#: Names of the parts a :class:`PartWriter` writes (host, pid, 6 hex digits, sequence).
+PART_RE = re.compile(r"part-[A-Za-z0-9_.-]+-[0-9]+-[0-9a-f]{6}-[0-9]{5,}\.parquet")
+#: Their temporary names while being written.
+TMP_RE = re.compile(r"\.tmp-" + PART_RE.pattern)
+
+_SIDE_TABLES: dict[str, tuple[type, pa.Schema]] = {
+    FEASIBILITY: (FeasibilityRow, FEASIBILITY_SCHEMA),
+    PREDICTION: (PredictionRow, PREDICTION_SCHEMA),
+}
+
+_PART_GLOB = "part-*.parquet"  # what a reader lists; temporary files start with "."
+
+
+def list_parts(root: str | Path, table: str) -> list[Path]:
+    """The part files of one table of the dataset at ``root``, sorted by name: regular
+    files named ``part-*.parquet`` (in-flight ``.tmp-`` files and anything else a user put
+    in the folder are not parts). Empty when the table has no folder."""
+    folder = Path(root) / table
+    if not folder.is_dir():
+        return []
+    return sorted(p for p in folder.glob(_PART_GLOB) if p.is_file())
+
+
+def committed_forces(root: str | Path) -> list[Path]:
+    """The forces parts that count: those whose trials twin (same name) exists."""
+    committed = {p.name for p in list_parts(root, TRIALS)}
+    return [f for f in list_parts(root, FORCES) if f.name in committed]
+
+
+def _damaged(f: Path, err: Exception) -> DatasetError:
+    """The error for a part that cannot be read, saying what to do about it."""
+    table = f.parent.name
+    twin = (f" and {FORCES if table == TRIALS else TRIALS}/{f.name} if present,"
+            if table in (TRIALS, FORCES) else "")
+    return DatasetError(
+        f"{f}: damaged or unreadable Parquet part ({err}). Move it,{twin} out of the store: "
+        "readers then read the rest, and rerunning the campaign runs those trials again")
+
+
+def read_part(f: Path, columns: Sequence[str] | None = None,
+              filters: pc.Expression | None = None) -> pa.Table:
+    """One part file (only ``columns``, only rows matching ``filters``), its page checksums
+    verified (parts written before checksums existed are read unchecked).
+
+    Raises:
+        DatasetError: the part is damaged or unreadable, naming it and what to do.
+    """
+    try:
+        return pq.read_table(f, columns=None if columns is None else list(columns),
+                             filters=filters, page_checksum_verification=True)
+    except (OSError, pa.ArrowException) as err:
+        raise _damaged(f, err) from err
+
+
+def read_part_schema(f: Path) -> pa.Schema:
+    """The schema of one part (its footer only); a damaged part raises DatasetError."""
+    try:
+        return pq.read_schema(f)
+    except (OSError, pa.ArrowException) as err:
+        raise _damaged(f, err) from err
+
+
+def iter_part_batches(f: Path, columns: Sequence[str], batch_size: int
+                      ) -> Iterator[pa.RecordBatch]:
+    """The record batches of one part, page checksums verified (bounded memory for the
+    forces table's millions of rows); a damaged part raises DatasetError."""
+    try:
+        pf = pq.ParquetFile(f, page_checksum_verification=True)
+        yield from pf.iter_batches(batch_size=batch_size, columns=list(columns))
+    except (OSError, pa.ArrowException) as err:
+        raise _damaged(f, err) from err
+
+
+def read_parts(root: str | Path, table: str, columns: Sequence[str] | None = None
+               ) -> pa.Table | None:
+    """Every part of one table concatenated (only ``columns``), or None when it has none.
+
+    Types are unified across parts (the first prediction parts, written through pandas,
+    hold ``large_string`` where later ones hold ``string``)."""
+    files = list_parts(root, table)
+    if not files:
+        return None
+    return pa.concat_tables([read_part(f, columns) for f in files],
+                            promote_options="permissive")
+
+
+def read_trials(root: str | Path, columns: Sequence[str] | None = None) -> pa.Table:
+    """All stored trial rows (only ``columns``); an empty table of the schema when none."""
+    cols = list(columns or TRIALS_SCHEMA.names)
+    found = read_parts(root, TRIALS, columns)
+    return TRIALS_SCHEMA.empty_table().select(cols) if found is None else found
+
+
+def read_forces(root: str | Path, keys: Sequence[str] | None = None) -> pa.Table:
+    """Force samples of committed trials (:func:`committed_forces`), only of ``keys`` if
+    given."""
+    files = committed_forces(root)
+    if not files:
+        return FORCES_SCHEMA.empty_table()
+    filt = None if keys is None else pc.field("trial_key").isin(list(keys))
+    return pa.concat_tables([read_part(f, filters=filt) for f in files])
+
+
+@contextlib.contextmanager
+def atomic_path(dest: Path) -> Iterator[Path]:
+    """A hidden temporary path beside ``dest`` to write to; once the block ends without an
+    exception its data is flushed to disk and the file renamed to ``dest`` in one step (the
+    data must be on disk before the name is, or a power cut could leave a named empty file).
+    On an exception the temporary file is removed and ``dest`` left as it was."""
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    tmp = dest.with_name(f".tmp-{dest.name}")
+    try:
+        yield tmp
+        with open(tmp, "rb") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, dest)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def write_parquet(table: pa.Table, dest: Path) -> Path:
+    """Write ``table`` to ``dest`` atomically, zstd-compressed, with page checksums."""
+    with atomic_path(dest) as tmp:
+        pq.write_table(table, tmp, compression="zstd", write_page_checksum=True)
+    return dest
+
+
+def write_text(dest: Path, text: str) -> Path:
+    """Write ``text`` to ``dest`` atomically (see :func:`atomic_path`)."""
+    with atomic_path(dest) as tmp:
+        tmp.write_text(text)
+    return dest
+
+
+def forces_table(keys: Sequence[str], samples: Sequence[np.ndarray]) -> pa.Table:
+    """The forces table of some trials: ``samples[i]`` (n_i,) [N] belong to ``keys[i]``;
+    float32, in the given order, the key dictionary-encoded."""
+    if len(keys) != len(samples):
+        raise ValueError(f"{len(keys)} trial keys for {len(samples)} sample arrays")
+    counts = np.array([np.size(s) for s in samples], dtype=np.int64)
+    idx = np.repeat(np.arange(len(keys), dtype=np.int32), counts)
+    force = (np.concatenate([np.asarray(s, np.float32).ravel() for s in samples])
+             if len(samples) else np.zeros(0, np.float32))
+    return pa.table(
+        {"trial_key": pa.DictionaryArray.from_arrays(pa.array(idx, pa.int32()),
+                                                     pa.array(list(keys), pa.string())),
+         "force": pa.array(force, pa.float32())},
+        schema=FORCES_SCHEMA)
+
+
+def write_part(root: str | Path, table_name: str, name: str, table: pa.Table,
+               metadata: Mapping[str, str]) -> Path:
+    """Write one part ``<root>/<table_name>/<name>`` with schema ``metadata``; returns it."""
+    dest = Path(root) / table_name / name
+    return write_parquet(table.replace_schema_metadata(dict(metadata)), dest)
+
+
+def _trials_table(rows: Sequence[TrialRow | Mapping[str, Any]]) -> pa.Table:
+    """The trials table of ``rows``; a dict row must have exactly the schema's columns
+    (``pa.Table.from_pylist`` would silently drop an extra key and null a missing one)."""
+    dicts = [r.as_dict() if isinstance(r, TrialRow) else r for r in rows]
+    names = set(TRIALS_SCHEMA.names)
+    for r in dicts:
+        if r.keys() != names:
+            missing, extra = sorted(names - set(r)), sorted(set(r) - names)
+            raise DatasetError(f"trial row {r.get('trial_key')!r} does not match the trials "
+                               f"schema: missing {missing}, unknown {extra}")
+    return pa.Table.from_pylist(dicts, schema=TRIALS_SCHEMA)
+
+
+class PartWriter:
+    """Writes parts into one dataset directory under names unique to this process, so any
+    number of processes (and hosts) may write into the same dataset at once.
+
+    Args:
+        root: the dataset directory (``store.path``).
+        config: the run's description, stored in every part's provenance metadata.
+    """
+
+    def __init__(self, root: str | Path, config: Mapping[str, Any] | None = None) -> None:
+        self.root = Path(root)
+        self.writer = f"{socket.gethostname()}-{os.getpid()}-{uuid.uuid4().hex[:6]}"
+        self.metadata = dataset_provenance(dict(config or {}))
+        self._seq = 0
+
+    def _next_name(self) -> str:
+        self._seq += 1
+        return f"part-{self.writer}-{self._seq:05d}.parquet"
+
+    def write_batch(self, rows: Sequence[TrialRow | Mapping[str, Any]],
+                    forces: Sequence[np.ndarray]) -> Path:
+        """One batch of trials and their force samples (``forces[i]`` of ``rows[i]``, [N]):
+        the forces part first, then its trials twin; returns the trials part."""
+        if len(rows) != len(forces):
+            raise ValueError(f"{len(rows)} trial rows for {len(forces)} force arrays")
+        trials = _trials_table(rows)
+        ftable = forces_table(trials.column("trial_key").to_pylist(), forces)
+        name = self._next_name()
+        write_part(self.root, FORCES, name, ftable, self.metadata)
+        return write_part(self.root, TRIALS, name, trials, self.metadata)
+
+    def write(self, table_name: str, rows: Sequence[FeasibilityRow | PredictionRow]) -> Path:
+        """One part of an optional table (``feasibility``, ``prediction``) from rows of its
+        row class; returns it."""
+        if table_name not in _SIDE_TABLES:
+            raise ValueError(f"{table_name!r} is not an optional table; choose one of "
+                             f"{sorted(_SIDE_TABLES)} (trials and forces: write_batch)")
+        row_class, schema = _SIDE_TABLES[table_name]
+        wrong = [type(r).__name__ for r in rows if not isinstance(r, row_class)]
+        if wrong:
+            raise TypeError(f"{table_name} rows must be {row_class.__name__}, not {wrong[0]}")
+        table = pa.Table.from_pylist([r.as_dict() for r in rows], schema=schema)
+        return write_part(self.root, table_name, self._next_name(), table, self.metadata)

@@ -1,0 +1,209 @@
+"""The tables of a results dataset: their folders, columns and types (``docs/dataset.md``).
+
+Each table's columns are declared once, as the fields of a row dataclass, and its Arrow
+schema is derived from them: a writer builds rows of that class, so a column it forgets or
+invents fails when the row is built, and adding a column is a change here plus the line of
+its writer that fills it. Readers select columns by these names.
+
+Every part file's schema metadata carries one JSON document under :data:`META_KEY`: the
+schema version, the package version, the code's git revision and the run's configuration.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import subprocess
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pyarrow as pa
+
+from clutterbench import __version__
+
+__all__ = [
+    "SCHEMA_VERSION", "META_KEY", "TRIALS", "FORCES", "FEASIBILITY", "PREDICTION",
+    "Outcome", "TrialRow", "FeasibilityRow", "PredictionRow",
+    "TRIALS_SCHEMA", "FORCES_SCHEMA", "FEASIBILITY_SCHEMA", "PREDICTION_SCHEMA",
+    "REVISION_COLUMN", "UNVERSIONED_REVISION", "row_schema",
+    "provenance", "dataset_provenance", "read_provenance", "source_revision",
+]
+
+#: Version of the trials schema and of the trial identity hashed into ``trial_key``
+#: (campaign/identity.py): changing it changes every trial key.
+SCHEMA_VERSION = 1
+
+#: Schema-metadata key of the provenance document of every part file.
+META_KEY = "clutterbench"
+
+# The tables, each a folder of part files under the dataset directory.
+TRIALS = "trials"
+FORCES = "forces"
+FEASIBILITY = "feasibility"  # optional: clutter-feasibility's answers
+PREDICTION = "prediction"  # optional: the §5 experiment (clutter-prediction)
+
+#: Trial column naming the testbed revision that ran the trial (worlds/revision.py).
+REVISION_COLUMN = "testbed_revision"
+
+#: Revision of trials stored before :data:`REVISION_COLUMN` existed: the 16-obstacle testbed.
+UNVERSIONED_REVISION = 1
+
+
+class Outcome:
+    """The values of the trials' ``outcome`` column: why a trial ended (paper §6: 2 cm
+    success, 100 N failure, 100 s timeout; the original campaign's code also ended a trial
+    whose end effector stopped moving)."""
+
+    SUCCESS = "success"
+    FORCE_LIMIT = "force_limit"
+    TIMEOUT = "timeout"
+    STUCK = "stuck"  # the stuck rule (task.stuck_window > 0) ended it
+    ERROR = "error"  # the trial raised; set by the campaign runner, never by the testbed
+
+
+@dataclass(frozen=True)
+class TrialRow:
+    """One row of the ``trials`` table (meanings and units: docs/dataset.md)."""
+
+    trial_key: str
+    campaign: str
+    trial_index: int
+    layout_seed: int
+    goal_index: int
+    testbed_revision: int
+    n_objects: int
+    movable: bool
+    f_threshold: float  # [N]
+    controller: str
+    controller_kind: str
+    controller_params: str  # JSON, sorted keys
+    world_params: str  # JSON
+    task_params: str  # JSON
+    outcome: str  # one of Outcome
+    success: bool
+    duration: float  # [s]; NaN for errors
+    time_to_complete: float  # [s]; NaN unless a success
+    path_length: float  # [m]
+    final_distance: float  # [m]
+    max_force: float  # [N]
+    n_force_samples: int  # rows of this trial in the forces table
+    n_steps: int
+    solver_failures: int
+    step_time_median: float  # [s]
+    step_time_p99: float  # [s]
+    step_time_max: float  # [s]
+    build_time_median: float  # [s]
+    solve_time_median: float  # [s]
+    wall_time: float  # [s]
+    error: str | None  # the exception, for outcome == "error"
+    attempts: int
+    version: str  # clutterbench version that ran the trial
+
+    def as_dict(self) -> dict[str, Any]:
+        """The row as a plain dict, keys in column order."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+
+@dataclass(frozen=True)
+class FeasibilityRow:
+    """One row of the optional ``feasibility`` table (worlds/feasibility.py)."""
+
+    trial_key: str
+    feasible: bool
+    method: str
+    resolution_deg: float  # grid step on every joint [deg]
+    seconds: float  # wall time of the layout's shared search [s]
+
+    def as_dict(self) -> dict[str, Any]:
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+
+@dataclass(frozen=True)
+class PredictionRow:
+    """One row of the optional ``prediction`` table (paper §5): one joint at one horizon
+    step of one open-loop check."""
+
+    setting: str  # "free" or "contact"
+    start: int  # start-configuration index
+    goal: int  # goal index
+    tick: int  # control tick at which the prediction was made
+    contacts: int  # taxels in contact at that tick
+    horizon_step: int  # 1..H
+    joint: int
+    predicted_change: float  # predicted q[k] − q[0] [rad]
+    actual_change: float  # simulated q[k] − q[0] [rad]
+    error: float  # |predicted_change − actual_change| [rad]
+
+    def as_dict(self) -> dict[str, Any]:
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+
+#: Arrow type of each annotation a row field may have.
+_ARROW_TYPES: dict[str, pa.DataType] = {
+    "str": pa.string(), "str | None": pa.string(), "int": pa.int64(),
+    "float": pa.float64(), "bool": pa.bool_(),
+}
+
+
+def row_schema(row_class: type) -> pa.Schema:
+    """The Arrow schema of a row dataclass: its fields, in order, with their types."""
+    columns = []
+    for f in dataclasses.fields(row_class):
+        annotation = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", "")
+        if annotation not in _ARROW_TYPES:
+            raise TypeError(f"{row_class.__name__}.{f.name}: annotation {annotation!r} has no "
+                            f"Arrow type; use one of {sorted(_ARROW_TYPES)}")
+        columns.append((f.name, _ARROW_TYPES[annotation]))
+    return pa.schema(columns)
+
+
+TRIALS_SCHEMA = row_schema(TrialRow)
+FEASIBILITY_SCHEMA = row_schema(FeasibilityRow)
+PREDICTION_SCHEMA = row_schema(PredictionRow)
+
+#: One row per contact-force sample: the trial's key (dictionary-encoded: a part holds a
+#: few hundred keys for millions of samples) and one taxel's force at one tick [N].
+FORCES_SCHEMA = pa.schema([("trial_key", pa.dictionary(pa.int32(), pa.string())),
+                           ("force", pa.float32())])
+
+
+def source_revision() -> str | None:
+    """The git commit of the running code (with ``-dirty`` for local edits), if known.
+
+    Trial keys do not include it (a code change does not invalidate stored trials), so the
+    files record it: a reader can tell which code produced which part.
+    """
+    here = Path(__file__).resolve().parent
+    try:
+        out = subprocess.run(["git", "-C", str(here), "describe", "--always", "--dirty"],
+                             capture_output=True, text=True, timeout=5, check=True)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip() or None
+
+
+def provenance(doc: dict[str, Any]) -> dict[str, str]:
+    """Schema metadata carrying ``doc`` (with the package ``version`` unless it names one)
+    under :data:`META_KEY`, as JSON with sorted keys."""
+    return {META_KEY: json.dumps({"version": __version__} | doc, sort_keys=True, default=str)}
+
+
+def dataset_provenance(config: dict[str, Any] | None = None) -> dict[str, str]:
+    """The schema metadata of a dataset part: the schema version, the package version, the
+    code's git revision (``source``) and the run's description (e.g. ``config``)."""
+    return provenance({"schema_version": SCHEMA_VERSION, "source": source_revision(),
+                       **(config or {})})
+
+
+def read_provenance(schema: pa.Schema) -> dict[str, Any] | None:
+    """The provenance document of a part's schema, or None when it has none (or an
+    unreadable one: it is a note, and must not stop a reader)."""
+    raw = (schema.metadata or {}).get(META_KEY.encode())
+    if raw is None:
+        return None
+    try:
+        doc = json.loads(raw)
+    except ValueError:
+        return None
+    return doc if isinstance(doc, dict) else None
