@@ -38,12 +38,12 @@ import numpy as np  # noqa: E402
 
 from controllers.base import Contacts, Observation  # noqa: E402
 from controllers.registry import make_controller  # noqa: E402
-from worlds.arm import PlanarArm, paper_arm  # noqa: E402
+from worlds.arm import PlanarArm  # noqa: E402
+from worlds.params import paper_arm  # noqa: E402
 
 CONTACT_BINS = ((0, 0), (1, 2), (3, 5), (6, 10), (11, 20), (21, 10**6))
 
 CONTACT_COUNTS = (0, 2, 5, 10, 20)
-K_P = np.array([30.0, 20.0, 15.0])
 
 
 def random_observation(arm: PlanarArm, n: int, impulse_max: float,
@@ -63,7 +63,7 @@ def random_observation(arm: PlanarArm, n: int, impulse_max: float,
     force = rng.uniform(0.5, 30.0, n)
     J = arm.point_jacobians(q, link, point)
     tau_c0 = -np.einsum("nam,na,n->m", J, normal, force)
-    q_eq = q - tau_c0 / K_P + rng.normal(0.0, 0.005, arm.m)
+    q_eq = q - tau_c0 / arm.Kp + rng.normal(0.0, 0.005, arm.m)
     goal_r, goal_th = rng.uniform(0.5, 0.7), np.deg2rad(rng.uniform(-30.0, 30.0))
     return Observation(t=0.0, q=q, qdot=qdot, q_eq=q_eq, x_ee=arm.fk(q),
                        goal=goal_r * np.array([np.cos(goal_th), np.sin(goal_th)]),

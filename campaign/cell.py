@@ -21,7 +21,7 @@ from campaign.identity import canonical_json, layout_seed, trial_key
 from campaign.signals import StoppedError, stop_on_signals
 from campaign.store import ResultStore, owner_tag
 from campaign.worker import TrialResult, TrialSpec
-from controllers.registry import make_params
+from controllers.registry import make_controller, make_params
 from worlds.params import TaskParams, WorldParams
 from worlds.record import Outcome
 from worlds.revision import TESTBED_REVISION
@@ -78,10 +78,14 @@ def plan_cell(cfg: DictConfig | Any, store_path: str | Path) -> CellPlan:
     task: TaskParams = _as(TaskParams, cfg.task)
     ctrl: ControllerConf = _as(ControllerConf, cfg.controller)
     check_campaign(campaign, store_conf, executor)
-    world.validate()
+    arm = world.validate()
     task.validate()
     kind = ctrl.kind or ctrl.name
     params = dataclasses.asdict(make_params(kind, dict(ctrl.params)))  # all defaults filled
+    # Built once here, as every trial will build it, so that a controller that cannot run on
+    # this arm is refused before any work starts: above all modelled gains other than the
+    # simulated arm's (controller.params.Kp against world.arm.Kp, both named).
+    make_controller(kind, params, arm, task.f_threshold, world.control_dt)
     ident = {
         "world": canonical_json(world),
         "task": canonical_json(task),

@@ -37,6 +37,17 @@ class ArmModel(Protocol):
     @property
     def m(self) -> int: ...
 
+    @property
+    def Kp(self) -> np.ndarray | None:
+        """Diagonal of the joint stiffness K_p its impedance controller runs with (Eq. 1),
+        (m,) [N·m/rad]; None when the arm does not say."""
+        ...
+
+    @property
+    def Kd(self) -> np.ndarray | None:
+        """Diagonal of the joint damping K_d (Eq. 1), (m,) [N·m·s/rad]; None likewise."""
+        ...
+
     def fk(self, q: np.ndarray) -> np.ndarray: ...
 
     def jacobian_ee(self, q: np.ndarray) -> np.ndarray: ...

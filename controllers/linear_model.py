@@ -29,12 +29,14 @@ scipy's algorithm). Every input enters through one joint torque, ``B w = [M⁻¹
 [[A, [M⁻¹; 0]], [0, 0]] and B_d follows by one product.
 
 The per-tick arithmetic on these 3×3 blocks is a ``numba`` kernel: numpy's and scipy's
-~1 µs overhead per call, not the flops, was what it cost (~0.1 ms per step).
+~1 µs overhead per call, not the flops, was what it cost (~0.1 ms per step). Its inputs and
+outputs are named records (:class:`FrozenState` in, :class:`DiscreteModel` out).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -42,8 +44,63 @@ import numpy as np
 from controllers.base import ArmModel, Contacts
 from controllers.smallmat import expm
 
-__all__ = ["LinearModel", "contact_rows", "continuous_model", "discrete_model", "discretise",
-           "jacobians_with_ee", "linearise"]
+__all__ = ["DiscreteModel", "FrozenState", "LinearModel", "contact_rows", "continuous_model",
+           "discrete_model", "discretise", "jacobians_with_ee", "linearise"]
+
+
+class FrozenState(NamedTuple):
+    """The arm and its contacts at the current tick, frozen over the horizon (Eqs. 15-17).
+
+    Attributes:
+        M: mass matrix M(q[0]), (m, m) [kg·m²].
+        C: Coriolis matrix C(q[0], q̇[0]), (m, m) [kg·m²/s].
+        J_c: contact Jacobians J_ci at q[0], (n, 2, m) [m/rad]; n may be 0.
+        normals: unit normals n̂ᵢ out of the arm, (n, 2).
+        forces: measured normal force magnitudes f_i ≥ 0, (n,) [N].
+    """
+
+    M: np.ndarray
+    C: np.ndarray
+    J_c: np.ndarray
+    normals: np.ndarray
+    forces: np.ndarray
+
+
+class ContactModel(NamedTuple):
+    """The continuous model of Eqs. 10-14 (:func:`continuous_model`).
+
+    Attributes:
+        A: state matrix, (2m, 2m).
+        B_tau: torque input [M⁻¹; 0], (2m, m); Eq. 14's B is B_tau [K_p, I, K_Σ].
+        tau_c0: measured contact torque Σ J_ciᵀ(−f_i n̂ᵢ), (m,) [N·m].
+        K_sum: contact stiffness in joint space K_Σ = Σ J_ciᵀ K_ci J_ci, (m, m) [N·m/rad].
+        Jn: n̂ᵢᵀ J_ci of every contact, (n, m) [m/rad].
+    """
+
+    A: np.ndarray
+    B_tau: np.ndarray
+    tau_c0: np.ndarray
+    K_sum: np.ndarray
+    Jn: np.ndarray
+
+
+class DiscreteModel(NamedTuple):
+    """The continuous model and its zero-order hold over Δt_d (:func:`discrete_model`).
+
+    Attributes:
+        A, B_tau, tau_c0, K_sum, Jn: as :class:`ContactModel`.
+        A_d: state transition e^{AΔt_d}, (2m, 2m) (Eq. 18).
+        B_tau_d: response to a torque held over the step, (∫₀^{Δt_d} e^{Aλ} dλ) B_tau,
+            (2m, m) (Eq. 19).
+    """
+
+    A: np.ndarray
+    B_tau: np.ndarray
+    tau_c0: np.ndarray
+    K_sum: np.ndarray
+    Jn: np.ndarray
+    A_d: np.ndarray
+    B_tau_d: np.ndarray
 
 
 def contact_rows(J_c: np.ndarray, normals: np.ndarray, k_c: float) -> np.ndarray:
@@ -56,11 +113,10 @@ def contact_rows(J_c: np.ndarray, normals: np.ndarray, k_c: float) -> np.ndarray
 
 
 @numba.njit(cache=True)
-def _contact_model(M: np.ndarray, C: np.ndarray, K_p: np.ndarray, K_d: np.ndarray,
-                   J_c: np.ndarray, normals: np.ndarray, forces: np.ndarray,
-                   k_c: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
-                                        np.ndarray]:
+def _contact_model(state: FrozenState, K_p: np.ndarray, K_d: np.ndarray,
+                   k_c: float) -> ContactModel:
     """A (2m, 2m), B_τ = [M⁻¹; 0] (2m, m), τ_c0 (m,), K_Σ (m, m) and n̂ᵢᵀJ_ci (n, m)."""
+    M, C, J_c, normals, forces = state.M, state.C, state.J_c, state.normals, state.forces
     m, n = M.shape[0], forces.size
     Jn = np.zeros((n, m))  # n̂ᵢᵀ J_ci [m/rad]
     for i in range(n):
@@ -89,7 +145,7 @@ def _contact_model(M: np.ndarray, C: np.ndarray, K_p: np.ndarray, K_d: np.ndarra
             A[j, m + k] = -X[j, m + k]
             B_tau[j, k] = X[j, 2 * m + k]
         A[m + j, j] = 1.0
-    return A, B_tau, tau_c0, K_sum, Jn
+    return ContactModel(A, B_tau, tau_c0, K_sum, Jn)
 
 
 def continuous_model(
@@ -117,20 +173,20 @@ def continuous_model(
     Returns:
         A (2m, 2m), B (2m, 3m), τ_c0 (m,) [N·m] and K_Σ = Σ J_ciᵀ K_ci J_ci (m, m) [N·m/rad].
     """
-    A, B_tau, tau_c0, K_sum, _ = _contact_model(*_model_args(M, C, K_p, K_d, J_c, normals,
-                                                             forces, k_c))
-    return A, B_tau @ _torque_map(K_p, K_sum), tau_c0, K_sum
+    K_p = np.asarray(K_p, dtype=float)
+    cm = _contact_model(frozen_state(M, C, J_c, normals, forces), K_p,
+                        np.asarray(K_d, dtype=float), float(k_c))
+    return cm.A, cm.B_tau @ _torque_map(K_p, cm.K_sum), cm.tau_c0, cm.K_sum
 
 
-def _model_args(M: np.ndarray, C: np.ndarray, K_p: np.ndarray, K_d: np.ndarray,
-                J_c: np.ndarray, normals: np.ndarray, forces: np.ndarray,
-                k_c: float) -> tuple:
-    m = M.shape[0]
-    return (np.asarray(M, dtype=float), np.asarray(C, dtype=float),
-            np.asarray(K_p, dtype=float), np.asarray(K_d, dtype=float),
-            np.asarray(J_c, dtype=float).reshape(-1, 2, m),
-            np.asarray(normals, dtype=float).reshape(-1, 2),
-            np.asarray(forces, dtype=float).reshape(-1), float(k_c))
+def frozen_state(M: np.ndarray, C: np.ndarray, J_c: np.ndarray, normals: np.ndarray,
+                 forces: np.ndarray) -> FrozenState:
+    """A :class:`FrozenState` of float arrays in the kernels' shapes (any n, also 0)."""
+    m = np.shape(M)[0]
+    return FrozenState(M=np.asarray(M, dtype=float), C=np.asarray(C, dtype=float),
+                       J_c=np.asarray(J_c, dtype=float).reshape(-1, 2, m),
+                       normals=np.asarray(normals, dtype=float).reshape(-1, 2),
+                       forces=np.asarray(forces, dtype=float).reshape(-1))
 
 
 def _torque_map(K_p: np.ndarray, K_sum: np.ndarray) -> np.ndarray:
@@ -154,15 +210,20 @@ def discretise(A: np.ndarray, B: np.ndarray, dt_d: float) -> tuple[np.ndarray, n
 
 
 @numba.njit(cache=True)
-def discrete_model(M: np.ndarray, C: np.ndarray, K_p: np.ndarray, K_d: np.ndarray,
-                    J_c: np.ndarray, normals: np.ndarray, forces: np.ndarray, k_c: float,
-                    dt_d: float) -> tuple:
+def discrete_model(state: FrozenState, K_p: np.ndarray, K_d: np.ndarray, k_c: float,
+                   dt_d: float) -> DiscreteModel:
     """The whole model as one kernel (callable from other kernels): :func:`_contact_model`
-    followed by :func:`discretise` of (A, B_τ). Arguments as :func:`continuous_model` plus
-    Δt_d; returns A, B_τ, τ_c0, K_Σ, n̂ᵢᵀJ_ci, A_d and B_τ,d (see :class:`LinearModel`)."""
-    A, B_tau, tau_c0, K_sum, Jn = _contact_model(M, C, K_p, K_d, J_c, normals, forces, k_c)
-    A_d, B_tau_d = discretise(A, B_tau, dt_d)
-    return A, B_tau, tau_c0, K_sum, Jn, A_d, B_tau_d
+    followed by :func:`discretise` of (A, B_τ).
+
+    Args:
+        state: the arm and its contacts at q[0].
+        K_p, K_d: joint stiffness [N·m/rad] and damping [N·m·s/rad], (m, m).
+        k_c: contact stiffness of the model springs [N/m].
+        dt_d: discretisation step Δt_d [s].
+    """
+    cm = _contact_model(state, K_p, K_d, k_c)
+    A_d, B_tau_d = discretise(cm.A, cm.B_tau, dt_d)
+    return DiscreteModel(cm.A, cm.B_tau, cm.tau_c0, cm.K_sum, cm.Jn, A_d, B_tau_d)
 
 
 @dataclass(frozen=True)
@@ -199,6 +260,15 @@ class LinearModel:
     tau_c0: np.ndarray
     x0: np.ndarray
     dt_d: float
+
+    @classmethod
+    def of(cls, model: DiscreteModel, state: FrozenState, K_p: np.ndarray, J_ee: np.ndarray,
+           x0: np.ndarray, k_c: float, dt_d: float) -> LinearModel:
+        """The linear model of a :func:`discrete_model` result; ``state`` and the rest are
+        its inputs, J_ee (2, m), x0 = [q̇[0]; q[0]] (2m,)."""
+        return cls(A_d=model.A_d, B_tau_d=model.B_tau_d, A=model.A, B_tau=model.B_tau,
+                   M=state.M, K_p=K_p, K_sum=model.K_sum, J_ee=J_ee, f_rows=k_c * model.Jn,
+                   forces=state.forces, tau_c0=model.tau_c0, x0=x0, dt_d=float(dt_d))
 
     @property
     def m(self) -> int:
@@ -287,10 +357,7 @@ def linearise(
     else:
         J_all = jacobians_with_ee(arm, q, contacts, x_ee)
         J_c, J_ee = J_all[:n], J_all[n]
-    forces = np.asarray(contacts.force, dtype=float)
+    state = frozen_state(M, C, J_c, contacts.normal, contacts.force)
     K_p = np.asarray(K_p, dtype=float)
-    A, B_tau, tau_c0, K_sum, Jn, A_d, B_tau_d = discrete_model(  # type: ignore[call-arg]
-        *_model_args(M, C, K_p, K_d, J_c, contacts.normal, forces, k_c), float(dt_d))
-    return LinearModel(A_d=A_d, B_tau_d=B_tau_d, A=A, B_tau=B_tau, M=M, K_p=K_p, K_sum=K_sum,
-                       J_ee=J_ee, f_rows=k_c * Jn, forces=forces, tau_c0=tau_c0,
-                       x0=np.concatenate([qdot, q]), dt_d=float(dt_d))
+    model = discrete_model(state, K_p, np.asarray(K_d, dtype=float), float(k_c), float(dt_d))
+    return LinearModel.of(model, state, K_p, J_ee, np.concatenate([qdot, q]), k_c, dt_d)

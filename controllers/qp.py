@@ -26,6 +26,11 @@ satisfies is dropped. These are exact (same optimum), and they shrink the MPC pr
 several-fold, which is what makes piqp fast here: its cost is set-up plus ~15 interior-point
 iterations whose price grows with the number of rows and slacks.
 
+The kernels take and return named records (:class:`HingeQP`, :class:`PiqpForm`). A kernel
+called from Python takes the plain tuple of a record's fields instead (``tuple(qp)``):
+numba's dispatcher types a plain tuple argument in C but a NamedTuple in Python, which
+costs ~4 µs per call, a tenth of the dynamic MPC's whole build.
+
 piqp 0.7 facts (SPEC §4): ``update()`` breaks silently when the pattern changes, so since
 the presolved pattern changes every step we always set up afresh (cheap); CSC matrices
 are built from structural masks, never with ``csc_matrix(dense)`` (which drops zeros); the
@@ -36,13 +41,15 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba
 import numpy as np
 import piqp
 import scipy.sparse as sp
 
-__all__ = ["HingeQP", "QPSolution", "piqp_form", "solve_hinge_qp", "solve_piqp_form"]
+__all__ = ["HingeQP", "PiqpForm", "QPSolution", "piqp_form", "solve_hinge_qp",
+           "solve_piqp_form"]
 
 #: Up to this many variables piqp's dense solver is faster than its sparse one, CSC assembly
 #: included (whole dynamic-MPC steps, piqp 0.7, 2026-12-13: dense 2× faster at 0-2 contacts
@@ -50,9 +57,8 @@ __all__ = ["HingeQP", "QPSolution", "piqp_form", "solve_hinge_qp", "solve_piqp_f
 DENSE_MAX_VARS = 64
 
 
-@dataclass(frozen=True)
-class HingeQP:
-    """Data of the hinge-penalised QP in the module docstring.
+class HingeQP(NamedTuple):
+    """Data of the hinge-penalised QP in the module docstring (a record the kernels read).
 
     Attributes:
         P: Hessian, (n_u, n_u), symmetric positive definite.
@@ -61,7 +67,8 @@ class HingeQP:
         H: hinge rows, (h, n_u); b: hinge offsets, (h,); w: hinge weights ≥ 0, (h,).
         u_max: box bound on |u|, (n_u,), positive.
         radius: a bound on ‖u*‖₂ of the minimiser, known to the caller (inf if none).
-        mask_A, mask_H: structural non-zeros of A and H (None: all entries).
+        mask_A, mask_H: structural non-zeros of A and H (None: all entries), for the sparse
+            solver only; the kernels do not read them.
     """
 
     P: np.ndarray
@@ -81,6 +88,46 @@ class HingeQP:
         """The original (non-smooth) objective at u."""
         hinge = np.maximum(self.H @ u + self.b, 0.0)
         return float(0.5 * u @ self.P @ u + self.c @ u + self.w @ hinge)
+
+
+#: Fields of :class:`HingeQP` that the kernels read (all but the masks).
+_KERNEL_FIELDS = len(HingeQP._fields) - 2
+
+
+class PiqpForm(NamedTuple):
+    """piqp's data for x = [u; s] (:func:`piqp_form`).
+
+    Attributes:
+        P: Hessian padded with zeros for the slacks, (n_x, n_x); c: linear cost, (n_x,).
+        G: rows (n_a + n_s, n_x): the kept rows of A, then H_j u − s_j per kept hinge;
+            h_l, h_u: their bounds, (n_a + n_s,).
+        x_l, x_u: bounds on x, (n_x,): the box on u, s ≥ 0.
+        ia, ih: indices of the kept rows of A, (n_a,), and of the kept hinges, (n_s,).
+    """
+
+    P: np.ndarray
+    c: np.ndarray
+    G: np.ndarray
+    h_l: np.ndarray
+    h_u: np.ndarray
+    x_l: np.ndarray
+    x_u: np.ndarray
+    ia: np.ndarray
+    ih: np.ndarray
+
+
+class Csc(NamedTuple):
+    """A compressed-sparse-column matrix's arrays, as ``scipy.sparse.csc_matrix`` takes them."""
+
+    data: np.ndarray
+    indices: np.ndarray
+    indptr: np.ndarray
+
+
+class _Presolved(NamedTuple):
+    ia: np.ndarray  # kept rows of A
+    ih: np.ndarray  # hinges that can change sign inside the box
+    c: np.ndarray  # c with the hinges that are linear there folded in
 
 
 @dataclass(frozen=True)
@@ -107,11 +154,13 @@ class QPSolution:
 
 
 @numba.njit(cache=True)
-def _csc_parts(P: np.ndarray, G: np.ndarray, n_u: int, ia: np.ndarray, ih: np.ndarray,
-               mask_A: np.ndarray, mask_H: np.ndarray) -> tuple:
-    """(data, indices, indptr) of the upper triangle of P's u-block and of G for the data of
-    :func:`piqp_form`, on the structural non-zeros (explicit zeros kept): rows of A on
+def _csc_parts(form: tuple, n_u: int, mask_A: np.ndarray, mask_H: np.ndarray
+               ) -> tuple[Csc, Csc]:
+    """The upper triangle of P's u-block and G of a :class:`PiqpForm` (``form``, its plain
+    tuple) as CSC arrays, on the structural non-zeros (explicit zeros kept): rows of A on
     ``mask_A``, hinge rows on ``mask_H`` plus their −1 slack entry."""
+    f = PiqpForm(*form)
+    P, G, ia, ih = f.P, f.G, f.ia, f.ih
     n_x, n_a, n_s = G.shape[1], ia.size, ih.size
     P_ptr = np.zeros(n_x + 1, dtype=np.int32)
     P_idx = np.empty(n_u * (n_u + 1) // 2, dtype=np.int32)
@@ -140,16 +189,15 @@ def _csc_parts(P: np.ndarray, G: np.ndarray, n_u: int, ia: np.ndarray, ih: np.nd
         G_idx[nnz], G_val[nnz] = n_a + t, -1.0
         nnz += 1
         G_ptr[n_u + t + 1] = nnz
-    return P_val, P_idx, P_ptr, G_val[:nnz], G_idx[:nnz], G_ptr
+    return Csc(P_val, P_idx, P_ptr), Csc(G_val[:nnz], G_idx[:nnz], G_ptr)
 
 
 @numba.njit(cache=True)
-def _presolve(c: np.ndarray, A: np.ndarray, lo: np.ndarray, hi: np.ndarray, H: np.ndarray,
-              b: np.ndarray, w: np.ndarray, u_box: np.ndarray
-              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _presolve(qp: HingeQP, u_box: np.ndarray) -> _Presolved:
     """Rows of A that the box |u| ≤ u_box does not satisfy by itself, hinges that can change
     sign inside it, and c with the hinges that are linear there folded in (module docstring).
     """
+    A, lo, hi, H, b, w = qp.A, qp.lo, qp.hi, qp.H, qp.b, qp.w
     n_u = u_box.size
     ia = np.empty(lo.size, dtype=np.int64)
     n_a = 0
@@ -162,7 +210,7 @@ def _presolve(c: np.ndarray, A: np.ndarray, lo: np.ndarray, hi: np.ndarray, H: n
             n_a += 1
     ih = np.empty(b.size, dtype=np.int64)
     n_h = 0
-    c_u = c.copy()
+    c_u = qp.c.copy()
     for r in range(b.size):
         rho = 0.0
         for i in range(n_u):
@@ -173,27 +221,25 @@ def _presolve(c: np.ndarray, A: np.ndarray, lo: np.ndarray, hi: np.ndarray, H: n
         elif b[r] > -rho:
             ih[n_h] = r
             n_h += 1
-    return ia[:n_a], ih[:n_h], c_u
+    return _Presolved(ia[:n_a], ih[:n_h], c_u)
 
 
 @numba.njit(cache=True)
-def piqp_form(P: np.ndarray, c: np.ndarray, A: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-               H: np.ndarray, b: np.ndarray, w: np.ndarray, u_max: np.ndarray, radius: float,
-               presolve: bool) -> tuple:
-    """piqp's data for x = [u; s]: P (n_x, n_x) padded with zeros, c, G (n_a + n_s, n_x)
-    with bounds h_l, h_u (kept rows of A, then H_j u − s_j ≤ −b_j per kept hinge), x_l, x_u;
-    and the kept row indices ia, ih. Without ``presolve`` (or a finite box) every row is kept.
-    """
-    n_u = c.size
-    u_box = np.minimum(u_max, radius)
+def piqp_form(qp: HingeQP, presolve: bool) -> PiqpForm:
+    """piqp's data (:class:`PiqpForm`) for x = [u; s]: P padded with zeros, c, G with bounds
+    h_l, h_u (kept rows of A, then H_j u − s_j ≤ −b_j per kept hinge), x_l, x_u; and the kept
+    row indices. Without ``presolve`` (or a finite box) every row is kept."""
+    n_u = qp.c.size
+    u_box = np.minimum(qp.u_max, qp.radius)
     if presolve and np.all(np.isfinite(u_box)):
-        ia, ih, c_u = _presolve(c, A, lo, hi, H, b, w, u_box)
+        kept = _presolve(qp, u_box)
+        ia, ih, c_u = kept.ia, kept.ih, kept.c
     else:
-        ia, ih, c_u = np.arange(lo.size), np.arange(b.size), c.copy()
+        ia, ih, c_u = np.arange(qp.lo.size), np.arange(qp.b.size), qp.c.copy()
     n_a, n_s = ia.size, ih.size
     n_x = n_u + n_s
     P_x = np.zeros((n_x, n_x))
-    P_x[:n_u, :n_u] = P
+    P_x[:n_u, :n_u] = qp.P
     c_x = np.zeros(n_x)
     c_x[:n_u] = c_u
     x_l = np.zeros(n_x)
@@ -203,14 +249,21 @@ def piqp_form(P: np.ndarray, c: np.ndarray, A: np.ndarray, lo: np.ndarray, hi: n
     h_l = np.empty(n_a + n_s)
     h_u = np.empty(n_a + n_s)
     for r in range(n_a):
-        G[r, :n_u] = A[ia[r]]
-        h_l[r], h_u[r] = lo[ia[r]], hi[ia[r]]
+        G[r, :n_u] = qp.A[ia[r]]
+        h_l[r], h_u[r] = qp.lo[ia[r]], qp.hi[ia[r]]
     for r in range(n_s):
-        G[n_a + r, :n_u] = H[ih[r]]
+        G[n_a + r, :n_u] = qp.H[ih[r]]
         G[n_a + r, n_u + r] = -1.0
-        h_l[n_a + r], h_u[n_a + r] = -np.inf, -b[ih[r]]
-        c_x[n_u + r] = w[ih[r]]
-    return P_x, c_x, G, h_l, h_u, x_l, x_u, ia, ih
+        h_l[n_a + r], h_u[n_a + r] = -np.inf, -qp.b[ih[r]]
+        c_x[n_u + r] = qp.w[ih[r]]
+    return PiqpForm(P_x, c_x, G, h_l, h_u, x_l, x_u, ia, ih)
+
+
+@numba.njit(cache=True)
+def _piqp_form_from_python(qp: tuple, presolve: bool) -> PiqpForm:
+    """:func:`piqp_form` for a call from Python: ``qp`` is the plain tuple of a
+    :class:`HingeQP`'s kernel fields (P … radius; module docstring)."""
+    return piqp_form(HingeQP(*qp), presolve)
 
 
 def _settings(solver: piqp.SparseSolver | piqp.DenseSolver) -> None:
@@ -229,33 +282,34 @@ def solve_hinge_qp(qp: HingeQP, presolve: bool = True) -> QPSolution:
     The dense solver is used for problems of at most :data:`DENSE_MAX_VARS` variables, the
     sparse one above. The presolve needs a finite box; without one it is skipped.
     """
-    form = piqp_form(qp.P, qp.c, qp.A, qp.lo, qp.hi, qp.H, qp.b, qp.w, qp.u_max,
-                     float(qp.radius), presolve)
-    return solve_piqp_form(form, qp.c.size, qp.mask_A, qp.mask_H)
+    fields = qp._replace(radius=float(qp.radius))[:_KERNEL_FIELDS]
+    return solve_piqp_form(_piqp_form_from_python(fields, presolve), qp.c.size, qp.mask_A,
+                           qp.mask_H)
 
 
-def solve_piqp_form(form: tuple, n_u: int, mask_A: np.ndarray | None = None,
+def solve_piqp_form(form: PiqpForm, n_u: int, mask_A: np.ndarray | None = None,
                     mask_H: np.ndarray | None = None) -> QPSolution:
     """Solve the output of :func:`piqp_form` with piqp; ``n_u`` is the number of original
     variables, ``mask_A``, ``mask_H`` the structural non-zeros of A and H (:class:`HingeQP`),
     used by the sparse solver."""
-    P, c, G, h_l, h_u, x_l, x_u, ia, ih = form
+    P, c, G = form.P, form.c, form.G
     n_x = c.size
     if n_x <= DENSE_MAX_VARS:
         t0 = time.perf_counter()
         solver = piqp.DenseSolver()
     else:
         # No mask: every entry of the kept rows is structural.
-        P_val, P_idx, P_ptr, G_val, G_idx, G_ptr = _csc_parts(
-            P, G, n_u, ia, ih,
+        ia, ih = form.ia, form.ih
+        P_csc, G_csc = _csc_parts(
+            tuple(form), n_u,
             np.ones((ia.max(initial=-1) + 1, n_u), dtype=np.bool_) if mask_A is None else mask_A,
             np.ones((ih.max(initial=-1) + 1, n_u), dtype=np.bool_) if mask_H is None else mask_H)
-        P = sp.csc_matrix((P_val, P_idx, P_ptr), shape=P.shape)  # piqp reads the upper triangle
-        G = sp.csc_matrix((G_val, G_idx, G_ptr), shape=G.shape)
+        P = sp.csc_matrix(tuple(P_csc), shape=P.shape)  # piqp reads the upper triangle
+        G = sp.csc_matrix(tuple(G_csc), shape=G.shape)
         t0 = time.perf_counter()
         solver = piqp.SparseSolver()
     _settings(solver)
-    solver.setup(P, c, None, None, G, h_l, h_u, x_l, x_u)
+    solver.setup(P, c, None, None, G, form.h_l, form.h_u, form.x_l, form.x_u)
     status = solver.solve()
     solve_time = time.perf_counter() - t0
     solved = status == piqp.PIQP_SOLVED
@@ -266,5 +320,5 @@ def solve_piqp_form(form: tuple, n_u: int, mask_A: np.ndarray | None = None,
         iterations=int(solver.result.info.iter),
         solve_time=solve_time,
         n_vars=n_x,
-        n_rows=h_l.size,
+        n_rows=form.h_l.size,
     )

@@ -36,10 +36,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from clutterbench.errors import ConfigError
 from controllers.base import ArmModel, Command, Controller, Observation
 from controllers.linear_model import contact_rows
-from controllers.params import check_fields, param
+from controllers.params import check_fields, model_gain, param
 from controllers.qp import HingeQP, solve_hinge_qp
 
 __all__ = ["QuasistaticMPC", "QuasistaticMPCParams"]
@@ -57,7 +56,8 @@ class QuasistaticMPCParams:
         hand_speed: hand speed v_hand; the hand step is v_hand Δt [m/s].
         df_above_max: δf_max for a contact already above f_thr [N] (negative: must drop).
         df_above_min: δf_min for a contact already above f_thr [N].
-        Kp: joint stiffness diagonal, K_j = K_p [N·m/rad].
+        Kp: joint stiffness diagonal, K_j = K_p [N·m/rad]; None (the default) takes the
+            arm's own, and a given one must equal it (:func:`controllers.params.model_gain`).
     """
 
     k_c: float = param(1000.0, lo=0.0)
@@ -67,7 +67,7 @@ class QuasistaticMPCParams:
     hand_speed: float = param(0.05, lo=0.0, lo_open=True)
     df_above_max: float = param(-0.01, hi=0.0)
     df_above_min: float = param(-10.0, hi=0.0)
-    Kp: list[float] = param([30.0, 20.0, 15.0], lo=0.0, lo_open=True, kind=list)
+    Kp: list[float] | None = param(None, lo=0.0, lo_open=True, kind=list)
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -108,10 +108,7 @@ class QuasistaticMPC(Controller):
                  params: QuasistaticMPCParams | None = None) -> None:
         super().__init__(arm, f_threshold, dt)
         self.params = params or QuasistaticMPCParams()
-        if len(self.params.Kp) != arm.m:
-            raise ConfigError("controller.params.Kp", self.params.Kp,
-                              f"needs {arm.m} entries, one per joint of the arm")
-        self.K_j = np.diag(np.asarray(self.params.Kp, dtype=float))
+        self.K_j = np.diag(model_gain(self.params, arm, "Kp"))
         self.n_failures = 0
 
     def reset(self) -> None:

@@ -89,7 +89,8 @@ class QuasistaticMPCPaper(Controller):
         period = min(p.control_period_ticks, PERIOD_CAP_TICKS)
         qp_params = {f.name: getattr(p, f.name) for f in dataclasses.fields(QuasistaticMPCParams)}
         self.core = QuasistaticMPC(arm, f_threshold, dt, QuasistaticMPCParams(
-            **qp_params | {"force_rate": p.force_rate * period, "Kp": list(p.Kp)}))
+            **qp_params | {"force_rate": p.force_rate * period,
+                           "Kp": None if p.Kp is None else list(p.Kp)}))
         self._history: deque[Observation] = deque(
             maxlen=max(p.ep_lag_ticks, p.obs_delay_ticks) + 1)
         self._tick = 0
@@ -123,8 +124,8 @@ class QuasistaticMPCPaper(Controller):
         qp, s, _ = self.core.build(snap)
         if p.jep_box_scale > 0:
             b = p.jep_box_scale
-            qp = dataclasses.replace(
-                qp, A=np.vstack([qp.A, np.eye(m) * s]),
+            qp = qp._replace(
+                A=np.vstack([qp.A, np.eye(m) * s]),
                 lo=np.concatenate([qp.lo, b * (self.arm.q_min - phi)]),
                 hi=np.concatenate([qp.hi, b * (self.arm.q_max - phi)]))
         sol = solve_hinge_qp(qp, presolve=False)

@@ -8,13 +8,32 @@ import os
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
+from pathlib import Path
+from typing import Any
+
 import numpy as np
 import pytest
+from omegaconf import OmegaConf
 
 from controllers.base import Contacts
 from controllers.registry import compile_kernels
-from worlds.arm import PlanarArm, paper_arm
-from worlds.params import TaskParams, WorldParams
+from worlds.arm import PlanarArm
+from worlds.params import TaskParams, WorldParams, paper_arm
+
+#: The controller configs (``controller=<name>``).
+CONTROLLER_CONF = Path(__file__).resolve().parents[1] / "conf" / "controller"
+
+
+def controller_conf(name: str | Path, world: WorldParams | None = None) -> dict[str, Any]:
+    """conf/controller/<name>.yaml (or the controller config at a path) as a campaign
+    resolves it: its interpolations (the arm's gains, ``${world.arm.Kp}``) taken from
+    ``world`` (default: ``WorldParams()``)."""
+    path = name if isinstance(name, Path) else CONTROLLER_CONF / f"{name}.yaml"
+    root = OmegaConf.create({"world": OmegaConf.structured(world or WorldParams()),
+                             "controller": OmegaConf.load(path)})
+    resolved = OmegaConf.to_container(root, resolve=True)
+    assert isinstance(resolved, dict)
+    return resolved["controller"]
 
 
 @pytest.fixture(scope="session", autouse=True)

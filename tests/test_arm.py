@@ -6,6 +6,12 @@ import numpy as np
 import pybullet as p
 import pytest
 from conftest import random_q
+from reference_arm import (
+    christoffel_coriolis,
+    com_positions,
+    mass_matrix_derivatives,
+    point_jacobian,
+)
 
 from clutterbench.errors import ConfigError
 from worlds.arm import PlanarArm
@@ -32,7 +38,7 @@ def test_kinematics_and_mass_matrix_match_pybullet(arm, scene):
     for _ in range(20):
         q = random_q(rng, arm)
         scene.reset_arm(q)
-        com = arm.com_positions(q)
+        com = com_positions(arm, q)
         P = arm.joint_positions(q)
         for j in range(arm.m):
             ls = p.getLinkState(scene.arm_id, j, computeForwardKinematics=1,
@@ -65,11 +71,11 @@ def test_jacobians_match_pybullet(arm, scene):
             th = arm.link_angles(q)[j]
             u = np.array([np.cos(th), np.sin(th)])
             point = arm.joint_positions(q)[j] + s * u + off * np.array([-u[1], u[0]])
-            np.testing.assert_allclose(arm.point_jacobian(q, j, point),
+            np.testing.assert_allclose(point_jacobian(arm, q, j, point),
                                        _base_to_world(arm, jl), atol=1e-9)
             np.testing.assert_allclose(
                 arm.point_jacobians(q, np.array([j]), point[None])[0],
-                arm.point_jacobian(q, j, point), atol=1e-15,
+                point_jacobian(arm, q, j, point), atol=1e-15,
             )
         J_ee = arm.jacobian_ee(q)
         jl, _ = p.calculateJacobian(scene.arm_id, arm.m - 1,
@@ -92,14 +98,14 @@ def test_mass_matrix_derivative_and_skew_symmetry(arm):
     h = 1e-6
     for _ in range(10):
         q, qd = random_q(rng, arm), rng.normal(0, 2, arm.m)
-        dM = arm.mass_matrix_derivatives(q)
+        dM = mass_matrix_derivatives(arm, q)
         for k in range(arm.m):
             e = np.zeros(arm.m)
             e[k] = h
             fd = (arm.mass_matrix(q + e) - arm.mass_matrix(q - e)) / (2 * h)
             np.testing.assert_allclose(dM[k], fd, atol=1e-8)
         # C = Σ m J_vᵀ J̇_v (the fast kernel) is the Christoffel form, built from ∂M/∂q.
-        np.testing.assert_allclose(arm.coriolis(q, qd), arm.christoffel_coriolis(q, qd),
+        np.testing.assert_allclose(arm.coriolis(q, qd), christoffel_coriolis(arm, q, qd),
                                    atol=1e-12)
         Mdot = np.einsum("kij,k->ij", dM, qd)
         S = Mdot - 2 * arm.coriolis(q, qd)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from reference_arm import point_jacobian
 
 from worlds.clutter import Layout
 from worlds.params import WorldParams
@@ -24,7 +25,7 @@ def _press(arm, friction: float, side: float, link: int = 2, frac: float = 0.5):
     c = spot + side * v * (arm.radius + r_obs + 5e-4)
     sc = Scene.build(world, arm, Layout(c[None], r_obs, np.array([0.6, 0.0])))
     sc.reset_arm(q0)
-    dq = np.linalg.lstsq(arm.point_jacobian(q0, link, spot), side * v * 0.03, rcond=None)[0]
+    dq = np.linalg.lstsq(point_jacobian(arm, q0, link, spot), side * v * 0.03, rcond=None)[0]
     q_eq = q0 + dq
     q, qd = sc.step(q_eq, 3000)
     links, points, forces = sc.contact_forces()

@@ -3,21 +3,23 @@ the registry and the configuration files."""
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
-from conftest import random_contacts
+from conftest import controller_conf, random_contacts
 from scipy import sparse
 from scipy.optimize import Bounds, LinearConstraint, minimize
 
 from clutterbench.errors import ConfigError
 from controllers.base import Contacts, Observation
 from controllers.dynamic_mpc import DynamicMPC, DynamicMPCParams
+from controllers.params import MODEL_GAINS
 from controllers.qp import solve_hinge_qp
 from controllers.registry import CONTROLLERS, make_controller, make_params
-from worlds.arm import paper_arm
+from worlds.params import ArmParams, paper_arm
 
 ARM = paper_arm()
 GOAL = np.array([0.6, 0.0])
@@ -157,10 +159,11 @@ def test_presolve_is_exact(seed: int) -> None:
 
 
 @pytest.mark.parametrize("n", [0, 1, 5, 20])
-def test_fused_step_equals_the_step_by_step_build(n: int) -> None:
-    """step() runs the kernels fused (_step_form); build() + solve_hinge_qp composes them one
-    by one. Same arithmetic, so the same Δq_eq to the last bit, for every contact count
-    (20 contacts takes piqp's sparse path)."""
+def test_step_solves_the_qp_that_build_returns(n: int) -> None:
+    """step() hands the assembled QP to the presolve inside one kernel call (_step_form);
+    build() returns the same assembly (_assemble) for solve_hinge_qp to presolve from Python.
+    The same Δq_eq to the last bit, for every contact count (20 contacts takes piqp's sparse
+    path), and the prediction is that of the step."""
     rng = np.random.default_rng(200 + n)
     ctl = DynamicMPC(ARM, 5.0, 0.01)
     for _ in range(5):
@@ -234,10 +237,16 @@ def test_registry_builds_both_with_defaults() -> None:
 
 @pytest.mark.parametrize("name", ["dynamic_mpc", "quasistatic_mpc"])
 def test_yaml_lists_every_parameter_with_its_default(name: str) -> None:
-    conf = yaml.safe_load((CONF / f"{name}.yaml").read_text())
+    """Every parameter is listed with its default, except the modelled gains, which the YAML
+    takes from the world's arm (so that the trial key records them)."""
+    raw = yaml.safe_load((CONF / f"{name}.yaml").read_text())
+    conf = controller_conf(name)
     assert conf["name"] == name
     params = make_params(name, conf["params"])
-    assert params == CONTROLLERS[name][1]()
+    gains = [g for g in MODEL_GAINS if hasattr(params, g)]
+    assert gains and all(raw["params"][g] == f"${{world.arm.{g}}}" for g in gains)
+    assert all(getattr(params, g) == getattr(ArmParams(), g) for g in gains)
+    assert dataclasses.replace(params, **dict.fromkeys(gains)) == CONTROLLERS[name][1]()
     assert set(conf["params"]) == set(vars(params))
 
 

@@ -10,7 +10,7 @@ import pybullet as p
 import pytest
 
 from clutterbench.errors import ConfigError
-from worlds.arm import PlanarArm, paper_arm
+from worlds.arm import PlanarArm
 from worlds.clutter import Layout, make_layout, segment_distances
 from worlds.feasibility import (
     METHOD,
@@ -18,7 +18,7 @@ from worlds.feasibility import (
     check_feasibility,
     layout_feasibility,
 )
-from worlds.params import WorldParams
+from worlds.params import WorldParams, paper_arm
 from worlds.scene import Scene
 
 R_OBS = 0.01

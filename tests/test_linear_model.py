@@ -5,11 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import random_contacts
+from reference_arm import point_jacobian
 from scipy.integrate import solve_ivp
 
 from controllers.base import Contacts
 from controllers.linear_model import continuous_model, discretise, linearise
-from worlds.arm import paper_arm
+from worlds.params import paper_arm
 
 ARM = paper_arm()
 K_P = np.diag([30.0, 20.0, 15.0])
@@ -59,7 +60,7 @@ def test_continuous_model_matches_equation_of_motion() -> None:
     rng = np.random.default_rng(3)
     q0, qdot0, c = random_state(rng, 4)
     M, C = ARM.mass_matrix(q0), ARM.coriolis(q0, qdot0)
-    J = [ARM.point_jacobian(q0, int(link), pt) for link, pt in zip(c.link, c.point, strict=True)]
+    J = [point_jacobian(ARM, q0, int(link), pt) for link, pt in zip(c.link, c.point, strict=True)]
     A, B, tau_c0, _ = continuous_model(M, C, K_P, K_D, np.array(J), c.normal, c.force, K_C)
     qd, q, q_eq = rng.normal(size=3), q0 + rng.normal(0, 0.01, 3), rng.normal(size=3)
     tau = K_P @ (q_eq - q) - (K_D + C) @ qd
@@ -90,7 +91,7 @@ def test_pushing_along_the_normal_raises_the_force() -> None:
     rng = np.random.default_rng(5)
     q, qdot, c = random_state(rng, 1)
     lm = linearise(ARM, q, qdot, c, K_P, K_D, K_C, 0.01)
-    J = ARM.point_jacobian(q, int(c.link[0]), c.point[0])
+    J = point_jacobian(ARM, q, int(c.link[0]), c.point[0])
     dq = np.linalg.pinv(J) @ (1e-3 * c.normal[0])
     np.testing.assert_allclose(lm.predicted_forces((q + dq)[None]), [c.force + K_C * 1e-3])
 

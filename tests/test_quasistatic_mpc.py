@@ -6,12 +6,13 @@ import numpy as np
 import piqp
 import pytest
 from conftest import random_contacts
+from reference_arm import point_jacobian
 from scipy.optimize import minimize
 
 from controllers.base import Observation
 from controllers.quasistatic_mpc import QuasistaticMPC
 from controllers.registry import make_controller
-from worlds.arm import paper_arm
+from worlds.params import paper_arm
 
 ARM = paper_arm()
 GOAL = np.array([0.6, 0.0])
@@ -34,7 +35,7 @@ def test_predicted_motion_is_the_static_equilibrium(n: int) -> None:
     ctl = QuasistaticMPC(ARM, 5.0, 0.01)
     qm = ctl.model(obs)
     K_j, k_c, c = np.diag([30.0, 20.0, 15.0]), 1000.0, obs.contacts
-    J = [ARM.point_jacobian(obs.q, int(i), x) for i, x in zip(c.link, c.point, strict=True)]
+    J = [point_jacobian(ARM, obs.q, int(i), x) for i, x in zip(c.link, c.point, strict=True)]
     K_sum = sum((k_c * J_i.T @ np.outer(n_i, n_i) @ J_i for J_i, n_i in
                  zip(J, c.normal, strict=True)), np.zeros((3, 3)))
     dphi = rng.normal(0, 0.01, 3)

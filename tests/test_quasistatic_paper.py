@@ -13,13 +13,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from conftest import random_contacts
+from conftest import controller_conf, random_contacts
+from reference_arm import point_jacobian
 
 from controllers.base import Contacts, Observation
 from controllers.quasistatic_mpc import QuasistaticMPC
 from controllers.quasistatic_paper import QuasistaticMPCPaper, QuasistaticMPCPaperParams
 from controllers.registry import CONTROLLERS, make_controller, make_params
-from worlds.arm import paper_arm
+from worlds.params import paper_arm
 
 ARM = paper_arm()
 GOAL = np.array([0.6, 0.0])
@@ -123,7 +124,7 @@ def test_force_rate_bound_uses_the_capped_period(period: int, bound: float) -> N
     c = ctl(ep_lag_ticks=0, obs_delay_ticks=0, control_period_ticks=period)
     cmd = c.step(obs)
     assert cmd.solved
-    J = ARM.point_jacobian(Q0, 2, x)
+    J = point_jacobian(ARM, Q0, 2, x)
     dq = np.linalg.solve(K_J + 1000.0 * J.T @ np.outer(n_hat, n_hat) @ J, K_J @ cmd.dq_eq)
     assert 1000.0 * n_hat @ J @ dq == pytest.approx(bound, abs=1e-6)
 
@@ -197,9 +198,11 @@ def test_reset_forgets_the_history() -> None:
 # ---------------------------------------------------------------- registry and YAML
 def test_registry_builds_it_from_its_yaml_with_every_parameter_unit_and_source() -> None:
     text = (CONF / "quasistatic_mpc_paper.yaml").read_text()
-    conf = yaml.safe_load(text)
+    assert yaml.safe_load(text)["params"]["Kp"] == "${world.arm.Kp}"  # the arm's gains
+    conf = controller_conf("quasistatic_mpc_paper")
     assert conf["name"] == "quasistatic_mpc_paper"
-    assert make_params("quasistatic_mpc_paper", conf["params"]) == QuasistaticMPCPaperParams()
+    params = make_params("quasistatic_mpc_paper", conf["params"])
+    assert params == QuasistaticMPCPaperParams(Kp=ARM.Kp.tolist())
     assert set(conf["params"]) == set(vars(QuasistaticMPCPaperParams()))
     c = make_controller("quasistatic_mpc_paper", conf["params"], ARM, 5.0, 0.01)
     assert isinstance(c, QuasistaticMPCPaper) and c.name == "quasistatic_mpc_paper"

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pybullet as p
 import pytest
+from reference_arm import kinetic_energy
 from scipy.integrate import solve_ivp
 
 from worlds.clutter import Layout
@@ -63,10 +64,10 @@ def test_uncontrolled_arm_conserves_energy(arm, world_free):
     qd0 = np.array([1.0, -0.5, 2.0])
     for j in range(3):
         p.resetJointState(sc.arm_id, j, q0[j], qd0[j], physicsClientId=sc.cid)
-    E0 = arm.kinetic_energy(q0, qd0)
+    E0 = kinetic_energy(arm, q0, qd0)
     for _ in range(1000):
         p.setJointMotorControlArray(sc.arm_id, [0, 1, 2], p.TORQUE_CONTROL, forces=[0.0] * 3,
                                     physicsClientId=sc.cid)
         p.stepSimulation(physicsClientId=sc.cid)
     q, qd = sc.state()
-    assert abs(arm.kinetic_energy(q, qd) - E0) / E0 < 0.02
+    assert abs(kinetic_energy(arm, q, qd) - E0) / E0 < 0.02

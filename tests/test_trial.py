@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from reference_arm import point_jacobian
 
 from controllers.naive import NaiveController
 from worlds.clutter import Layout, make_layout
@@ -92,7 +93,7 @@ def test_movable_obstacle_slides_when_pushed(arm):
     scene.reset_arm(q0)
     before = scene.obstacle_positions()
     np.testing.assert_allclose(before, c[None], atol=1e-9)
-    dq = np.linalg.lstsq(arm.point_jacobian(q0, 2, spot), v * 0.05, rcond=None)[0]
+    dq = np.linalg.lstsq(point_jacobian(arm, q0, 2, spot), v * 0.05, rcond=None)[0]
     scene.step(q0 + dq, 2000)  # 2 s of pushing sideways into it
     moved = np.linalg.norm(scene.obstacle_positions() - before)
     assert moved > 0.01, moved

@@ -12,6 +12,7 @@ import pyarrow.parquet as pq
 import pytest
 import yaml
 from campaign_helpers import run_app, stored
+from conftest import controller_conf
 from hydra import compose, initialize_config_module
 
 import campaign.execute
@@ -105,7 +106,9 @@ def test_outputs_pareto_and_a_complete_tuned_config(tuned):
     assert doc["name"] == NAME and doc["kind"] == "dynamic_mpc"
     fields = [f.name for f in dataclasses.fields(DynamicMPCParams)]
     assert list(doc["params"]) == fields  # every parameter, in the dataclass's order
-    make_params("dynamic_mpc", doc["params"])
+    # The modelled gains are the arm's, as in conf/controller/dynamic_mpc.yaml.
+    assert doc["params"]["Kp"] == "${world.arm.Kp}" and doc["params"]["Kd"] == "${world.arm.Kd}"
+    make_params("dynamic_mpc", controller_conf(tuner.tuned)["params"])
     best = rep["best"]
     assert doc["params"]["alpha"] == best["alpha"] and doc["params"]["mu"] == best["mu"]
     log = pd.read_parquet(tuner.out / "evaluations")
@@ -148,4 +151,5 @@ def test_campaign_accepts_the_tuned_config(tuned, tmp_path):
     assert list(trials["controller_kind"]) == ["dynamic_mpc"]
     assert trials["outcome"].iloc[0] != "error"
     params = json.loads(trials["controller_params"].iloc[0])
-    assert params == yaml.safe_load(tuner.tuned.read_text())["params"]
+    assert params == controller_conf(tuner.tuned)["params"]
+    assert params["Kp"] == [30.0, 20.0, 15.0]  # the arm's (world.arm.Kp), resolved

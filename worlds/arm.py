@@ -14,7 +14,10 @@ Notation (paper, list of symbols and Eqs. 2-3):
   fixed on link ``j`` (columns beyond ``j`` are zero, Eq. 3).
 
 This module is deliberately free of PyBullet so that controllers can use the same model
-(through :class:`controllers.base.ArmModel`) and tests can compare it with PyBullet's.
+(through :class:`controllers.base.ArmModel`) and tests can compare it with PyBullet's. The
+arm also carries the gains K_p, K_d of its joint impedance controller (Eq. 1), so that a
+controller's model of the arm and the simulated arm are one object. Slower second
+implementations of these quantities, for the tests, are in ``tests/reference_arm.py``.
 
 The quantities a controller asks for at every 100 Hz tick (M, C, point Jacobians) are
 computed by small ``numba`` kernels: on arrays of three joints numpy spends ~1 µs of call
@@ -31,7 +34,7 @@ import numpy as np
 
 from clutterbench.errors import ConfigError
 
-__all__ = ["PlanarArm", "paper_arm"]
+__all__ = ["PlanarArm"]
 
 
 @numba.njit(cache=True)
@@ -110,6 +113,12 @@ class PlanarArm:
         q_max: upper joint limits, shape (m,) [rad].
         radius: radius of the capsule around every link [m].
         base_angle: world angle of the arm at q = 0 [rad]; -π/2 means along -y.
+        Kp: diagonal of the joint stiffness K_p of the impedance controller, (m,)
+            [N·m/rad] (Eq. 1); None for an arm built without one (no controller that models
+            the impedance accepts it then).
+        Kd: diagonal of the joint damping K_d, (m,) [N·m·s/rad] (Eq. 1); None likewise.
+
+    The paper's arm is :func:`worlds.params.paper_arm`.
     """
 
     link_lengths: np.ndarray
@@ -120,10 +129,9 @@ class PlanarArm:
     q_max: np.ndarray
     radius: float = 0.015
     base_angle: float = -np.pi / 2
-    _lower: np.ndarray = field(init=False, repr=False, compare=False)
+    Kp: np.ndarray | None = None
+    Kd: np.ndarray | None = None
     _M_rot: np.ndarray = field(init=False, repr=False, compare=False)
-    _jk: np.ndarray = field(init=False, repr=False, compare=False)
-    _mask_ljk: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         arrays = {}
@@ -151,12 +159,20 @@ class PlanarArm:
             )
         if not self.radius > 0:
             raise ConfigError("arm.radius", self.radius, "must be positive")
-        # _lower[i, j] = 1 when joint j moves link i (j ≤ i): link angles are cumulative sums.
+        for name in ("Kp", "Kd"):
+            if getattr(self, name) is None:
+                continue
+            gain = np.asarray(getattr(self, name), dtype=float).reshape(-1)
+            if gain.size != m:
+                raise ConfigError(f"arm.{name}", gain.tolist(),
+                                  f"needs {m} entries, one per joint")
+            if not np.all(gain > 0):
+                raise ConfigError(f"arm.{name}", gain.tolist(), "gains must be positive")
+            object.__setattr__(self, name, gain)
+        # The rotational part of M is constant: Σ_l I_l J_ωlᵀ J_ωl, with J_ωl[j] = 1 for the
+        # joints j ≤ l that turn link l (link angles are cumulative sums).
         lower = np.tril(np.ones((m, m)))
-        object.__setattr__(self, "_lower", lower)
         object.__setattr__(self, "_M_rot", lower.T @ (arrays["inertia_zz"][:, None] * lower))
-        object.__setattr__(self, "_jk", np.maximum.outer(np.arange(m), np.arange(m)))
-        object.__setattr__(self, "_mask_ljk", (lower[:, :, None] * lower[:, None, :])[..., None])
 
     @property
     def m(self) -> int:
@@ -189,32 +205,18 @@ class PlanarArm:
         """End-effector position x_ee, shape (2,) [m]."""
         return self.joint_positions(q)[-1]
 
-    def com_positions(self, q: np.ndarray) -> np.ndarray:
-        """Centre of mass of each link, shape (m, 2) [m]."""
-        p = self.joint_positions(q)
-        th = self.link_angles(q)
-        return p[:-1] + self.com[:, None] * np.stack([np.cos(th), np.sin(th)], axis=1)
-
-    def point_jacobian(self, q: np.ndarray, link: int, point: np.ndarray) -> np.ndarray:
-        """Jacobian J_c of a world point rigidly attached to ``link``, shape (2, m).
-
-        .. math:: J_c[:, i] = \\hat z \\times (x - p_i) \\;(i \\le link), \\; 0 \\text{ otherwise}
-
-        Args:
-            q: joint angles, shape (m,) [rad].
-            link: index of the link the point is attached to, 0..m-1.
-            point: world position of the point, shape (2,) [m].
-        """
-        p = self.joint_positions(q)
-        J = np.zeros((2, self.m))
-        J[:, : link + 1] = _perp(np.asarray(point, dtype=float)[None, :] - p[: link + 1]).T
-        return J
-
     def point_jacobians(
         self, q: np.ndarray, links: np.ndarray, points: np.ndarray
     ) -> np.ndarray:
-        """Stacked contact Jacobians of n points, shape (n, 2, m); vectorised
-        :meth:`point_jacobian`. ``links`` has shape (n,), ``points`` (n, 2)."""
+        """Jacobians J_c of n world points rigidly attached to the given links, (n, 2, m).
+
+        .. math:: J_c[:, j] = \\hat z \\times (x - p_j) \\;(j \\le link), \\; 0 \\text{ otherwise}
+
+        Args:
+            q: joint angles, shape (m,) [rad].
+            links: index 0..m-1 of the link each point is attached to, shape (n,).
+            points: world positions of the points, shape (n, 2) [m].
+        """
         return _point_jacobians_kernel(
             self.link_lengths, self.base_angle, np.asarray(q, dtype=float),
             np.asarray(links, dtype=np.int64).reshape(-1),
@@ -227,33 +229,9 @@ class PlanarArm:
         return _perp(p[-1][None, :] - p[:-1]).T
 
     # ------------------------------------------------------------------ dynamics
-    def _com_jacobians(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Centre-of-mass Jacobians (m, 2, m), joint positions (m+1, 2), CoMs (m, 2)."""
-        p, U = self.link_frames(q)
-        c = p[:-1] + self.com[:, None] * U
-        d = c[:, None, :] - p[None, :-1, :]  # (link, joint, 2): c_i - p_j
-        Jv = _perp(d).transpose(0, 2, 1) * self._lower[:, None, :]
-        return Jv, p, c
-
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """M(q) = Σ_i m_i J_vi^T J_vi + I_i J_ωi^T J_ωi, shape (m, m) [kg·m²] (Eq. 2)."""
         return self.mass_and_coriolis(q, np.zeros(self.m))[0]
-
-    def mass_matrix_derivatives(self, q: np.ndarray) -> np.ndarray:
-        """∂M/∂q_k for every k, shape (m, m, m) indexed [k, i, j].
-
-        Uses ∂(c_l - p_j)/∂q_k = ẑ × (c_l - p_max(j,k)) for j, k ≤ l, so that
-        ∂J_vl[:, j]/∂q_k = -(c_l - p_max(j,k)).
-        """
-        return self._mass_derivatives(*self._com_jacobians(q))
-
-    def _mass_derivatives(self, Jv: np.ndarray, p: np.ndarray, c: np.ndarray) -> np.ndarray:
-        # dJ[l, k, :, j] = -(c_l - p_max(j,k)) for j, k ≤ l.
-        d = c[:, None, None, :] - p[self._jk][None, :, :, :]  # (l, j, k, 2)
-        dJ = -(d * self._mask_ljk).transpose(0, 2, 3, 1)  # (l, k, 2, j)
-        # ∂M_ij/∂q_k = Σ_l m_l (dJ_l[k]^T J_l + J_l^T dJ_l[k])_ij; the rotational part is constant.
-        A = np.einsum("l,lkai,laj->kij", self.masses, dJ, Jv)
-        return A + A.transpose(0, 2, 1)
 
     def coriolis(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
         """C(q, q̇) in Christoffel form, shape (m, m) [kg·m²/s] (Eq. 2).
@@ -265,15 +243,6 @@ class PlanarArm:
         """
         return self.mass_and_coriolis(q, qdot)[1]
 
-    def christoffel_coriolis(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
-        """C(q, q̇) straight from the Christoffel symbols of :meth:`mass_matrix_derivatives`:
-        a slower second implementation of :meth:`coriolis`, kept for the tests."""
-        dM = self.mass_matrix_derivatives(q)  # [k, i, j], symmetric in (i, j)
-        qdot = np.asarray(qdot, dtype=float)
-        # X[a, b] = Σ_k ∂_a M_bk q̇_k, so Σ_k ∂_j M_ik q̇_k = X[j, i] and Σ_k ∂_i M_jk q̇_k = X[i, j].
-        X = dM @ qdot
-        return 0.5 * (np.tensordot(qdot, dM, axes=1) + X.T - X)
-
     def mass_and_coriolis(self, q: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """M(q) and C(q, q̇) together, from one pass over the link geometry."""
         return _mass_and_coriolis_kernel(
@@ -281,25 +250,7 @@ class PlanarArm:
             np.asarray(q, dtype=float), np.asarray(qdot, dtype=float),
         )
 
-    def kinetic_energy(self, q: np.ndarray, qdot: np.ndarray) -> float:
-        """½ q̇ᵀ M(q) q̇ [J]."""
-        qdot = np.asarray(qdot, dtype=float)
-        return float(0.5 * qdot @ self.mass_matrix(q) @ qdot)
-
     def within_limits(self, q: np.ndarray) -> bool:
         """True when every joint angle lies inside [q_min, q_max]."""
         return bool(np.all(q >= self.q_min) and np.all(q <= self.q_max))
 
-
-def paper_arm() -> PlanarArm:
-    """The 3-link arm of the paper's ODE testbed (SPEC §1; Jain et al. 2013)."""
-    lengths = np.array([0.196, 0.334, 0.288])
-    return PlanarArm(
-        link_lengths=lengths,
-        masses=np.array([2.835, 2.3, 1.32]),
-        com=np.array([0.098, 0.167, 0.144]),
-        inertia_zz=np.array([0.011214, 0.024175, 0.010525]),
-        q_min=np.deg2rad([-150.0, -63.0, 0.0]),
-        q_max=np.deg2rad([150.0, 162.0, 159.0]),
-        radius=0.015,
-    )

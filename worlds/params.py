@@ -16,7 +16,7 @@ import numpy as np
 from clutterbench.errors import ConfigError
 from worlds.arm import PlanarArm
 
-__all__ = ["ArmParams", "WorldParams", "TaskParams"]
+__all__ = ["ArmParams", "WorldParams", "TaskParams", "paper_arm"]
 
 
 def _is_number(v: object) -> bool:
@@ -45,7 +45,14 @@ def _positive(key: str, value: float) -> None:
 
 @dataclass
 class ArmParams:
-    """The arm: a serial planar chain (SPEC §1). Angles in degrees here, radians in code."""
+    """The arm: a serial planar chain (SPEC §1). Angles in degrees here, radians in code.
+
+    The defaults are the paper's arm and the one place its numbers are written
+    (:func:`paper_arm`). ``Kp`` and ``Kd`` are the gains of the joint impedance controller
+    (Eq. 1) that the simulated arm runs with; the controllers model the same gains: their
+    configs (conf/controller/*.yaml) take ``controller.params.Kp``/``Kd`` from
+    ``world.arm.Kp``/``Kd``, and a controller refuses gains that differ from its arm's.
+    """
 
     link_lengths: list[float] = field(default_factory=lambda: [0.196, 0.334, 0.288])  # [m]
     masses: list[float] = field(default_factory=lambda: [2.835, 2.3, 1.32])  # [kg]
@@ -59,18 +66,14 @@ class ArmParams:
     Kd: list[float] = field(default_factory=lambda: [15.0, 10.0, 8.0])  # Eq. 1 [N·m·s/rad]
 
     def build(self) -> PlanarArm:
-        """The arm model; raises ConfigError for inconsistent values."""
+        """The arm model, gains included; raises ConfigError for inconsistent values."""
         for name in ("link_lengths", "masses", "com", "inertia_zz", "q_min_deg", "q_max_deg",
                      "q0_deg", "Kp", "Kd"):
             _finite_list(f"world.arm.{name}", getattr(self, name))
         _positive("world.arm.radius", self.radius)
         m = len(self.link_lengths)
-        for name in ("q0_deg", "Kp", "Kd"):
-            v = getattr(self, name)
-            if len(v) != m:
-                raise ConfigError(f"world.arm.{name}", list(v), f"needs {m} entries")
-            if name != "q0_deg" and any(not x > 0 for x in v):
-                raise ConfigError(f"world.arm.{name}", list(v), "gains must be positive")
+        if len(self.q0_deg) != m:
+            raise ConfigError("world.arm.q0_deg", list(self.q0_deg), f"needs {m} entries")
         try:
             arm = PlanarArm(
                 link_lengths=np.array(self.link_lengths),
@@ -80,6 +83,8 @@ class ArmParams:
                 q_min=np.deg2rad(self.q_min_deg),
                 q_max=np.deg2rad(self.q_max_deg),
                 radius=self.radius,
+                Kp=np.array(self.Kp, dtype=float),
+                Kd=np.array(self.Kd, dtype=float),
             )
         except ConfigError as e:  # prefix the key with where it lives in the config tree
             raise ConfigError(f"world.{e.key}", e.value, e.reason) from None
@@ -90,6 +95,12 @@ class ArmParams:
     @property
     def q0(self) -> np.ndarray:
         return np.deg2rad(np.asarray(self.q0_deg, dtype=float))
+
+
+def paper_arm() -> PlanarArm:
+    """The 3-link arm of the paper's testbed (SPEC §1; Jain et al. 2013) with its joint
+    impedance gains: the model of :class:`ArmParams`'s defaults."""
+    return ArmParams().build()
 
 
 @dataclass

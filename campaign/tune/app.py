@@ -35,6 +35,8 @@ from campaign.tune.report import tuned_config_text, write_pareto, write_text_ato
 from campaign.tune.space import SearchSpace
 from clutterbench.errors import ClutterbenchError
 from controllers.dynamic_mpc import DynamicMPCParams
+from controllers.params import MODEL_GAINS
+from controllers.registry import make_controller
 
 __all__ = ["main", "run", "command_line"]
 
@@ -97,6 +99,10 @@ def run(cfg: DictConfig, command: str | None = None) -> dict[str, Any]:
         dataclasses.replace(c.world, n_objects=g.n_objects).validate()
     space = SearchSpace(c.space, dict(c.controller.params),
                         [*c.training.thresholds, *c.training.also_used_at])
+    # Built once here so that gains other than the simulated arm's (controller.params.Kp
+    # against world.arm.Kp) are refused before any evaluation runs.
+    make_controller("dynamic_mpc", space.base, c.world.arm.build(), c.training.thresholds[0],
+                    c.world.control_dt)
     trials = training_trials(c.training)
     out = Path(to_absolute_path(c.output.path))
     meta = {"config": OmegaConf.to_container(cfg, resolve=True)}
@@ -126,6 +132,9 @@ def run(cfg: DictConfig, command: str | None = None) -> dict[str, Any]:
                          int(best["eval_index"]), out)
     stored = json.loads(best["params_json"])
     params = {f.name: stored[f.name] for f in dataclasses.fields(DynamicMPCParams)}
+    # The modelled gains are the arm's: refer to world.arm, as conf/controller/dynamic_mpc.yaml
+    # does (the values tuned with are in the evaluation log).
+    params |= {g: f"${{world.arm.{g}}}" for g in MODEL_GAINS}
     text = tuned_config_text(c.output.tuned_name, params, _header(
         c, command or command_line(), best, start, space, len(evals), n_workers))
     dest = (Path(to_absolute_path(c.output.tuned_config)) if c.output.tuned_config

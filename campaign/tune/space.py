@@ -22,21 +22,16 @@ import numpy as np
 
 from campaign.tune.config import ParamRange
 from clutterbench.errors import ClutterbenchError, ConfigError
-from controllers.dynamic_mpc import DynamicMPCParams
+from controllers.dynamic_mpc import IMPACT_DT_MIN, DynamicMPCParams, impact_dt
 from controllers.registry import make_params
 
-__all__ = ["Dimension", "SearchSpace", "impact_dt"]
+__all__ = ["Dimension", "SearchSpace"]
 
 #: Significant digits kept of every searched value.
 DIGITS = 6
 
 #: Parameters of the impact-duration line Δt_impact = a + b·f_thr (Eq. 35).
 IMPACT_A, IMPACT_B = "impact_dt_a", "impact_dt_b"
-
-
-def impact_dt(a: float, b: float, f_threshold: float) -> float:
-    """Δt_impact = a + b·f_thr [s] for intercept a [s], slope b [s/N], f_thr [N]."""
-    return a + b * f_threshold
 
 
 @dataclass(frozen=True)
@@ -75,13 +70,14 @@ class SearchSpace:
         ranges: parameter name → its :class:`ParamRange` (``space`` in conf/tune.yaml).
         base: the base controller's parameters; supplies x0 when a range has none, and
             the values of every parameter that is not searched.
-        thresholds: every force threshold the parameters will be used at [N]; when both
-            impact parameters are searched, Δt_impact must stay positive over the box.
+        thresholds: every force threshold the parameters will be used at [N]; when an
+            impact parameter is searched, Δt_impact must stay above the controller's floor
+            over the box.
 
     Raises:
         ConfigError: ``space.<name>[.lo|.hi|.x0]`` for an unknown parameter, a range that
             is not finite or has lo ≥ hi, a log range with lo ≤ 0, x0 outside [lo, hi],
-            a bound the controller rejects, or a box where Δt_impact can reach 0.
+            a bound the controller rejects, or a box where Δt_impact can reach its floor.
     """
 
     def __init__(self, ranges: Mapping[str, ParamRange | Mapping[str, Any]],
@@ -130,20 +126,22 @@ class SearchSpace:
         return v, v
 
     def _check_impact(self, thresholds: Sequence[float]) -> None:
-        """Δt_impact = a + b·f_thr is affine in (a, b), so for f_thr > 0 its minimum over
-        the box is a_lo + b_lo·f_thr; it must be positive at every threshold used."""
+        """Δt_impact = max(a + b·f_thr, Δt_min) (:func:`controllers.dynamic_mpc.impact_dt`):
+        a + b·f_thr is affine in (a, b), so for f_thr > 0 its minimum over the box is
+        a_lo + b_lo·f_thr, which must stay above the floor Δt_min at every threshold used;
+        where the floor binds the controller ignores a and b, and the search would walk a
+        flat stretch (or, without the floor, Eq. 35 would forbid all motion)."""
         searched = {d.name for d in self.dims}
         if not searched & {IMPACT_A, IMPACT_B}:
             return
         (a_lo, _), (b_lo, _) = self._range(IMPACT_A), self._range(IMPACT_B)
         for f in thresholds:
-            worst = impact_dt(a_lo, b_lo, f)
-            if worst <= 0:
+            if impact_dt(a_lo, b_lo, f) <= IMPACT_DT_MIN:
                 name = IMPACT_B if IMPACT_B in searched else IMPACT_A
                 raise ConfigError(f"space.{name}.lo", b_lo if name == IMPACT_B else a_lo,
-                                  f"Δt_impact = a + b·f_thr reaches {worst:.3g} s at "
-                                  f"f_thr = {f:g} N (a ≥ {a_lo}, b ≥ {b_lo}); raise the "
-                                  "lower bound of a or of b")
+                                  f"Δt_impact = a + b·f_thr falls to its floor "
+                                  f"{IMPACT_DT_MIN:g} s at f_thr = {f:g} N (a ≥ {a_lo}, "
+                                  f"b ≥ {b_lo}); raise the lower bound of a or of b")
 
     # ------------------------------------------------------------------ mapping
     @property

@@ -1,5 +1,7 @@
 # Dynamic MPC (Killpack, Kapusta, Kemp 2016, §3.4, Eqs. 26-35); controllers/dynamic_mpc.py.
 # Defaults: the original simulation values (SPEC §3) with dq_max = 0.1 rad (SPEC §7).
+# Kp, Kd are the simulated arm's (world.arm), named here so that the trial key records the
+# model's gains; a controller.params value other than the arm's is refused.
 name: dynamic_mpc
 params:
   alpha: 239.0        # α, weight of the end-effector waypoint term, Eq. 26 [1/m²]
@@ -15,6 +17,6 @@ params:
   k_c: 48000.0        # k_c, model contact stiffness K_c = k_c n̂n̂ᵀ, Eq. 4 [N/m] (testbed value)
   H_u: 4              # H_u, last horizon step with free Δq_eq, Eqs. 26-34 [steps]
   H_y: 1              # H_y, further steps with Δq_eq = 0; horizon N = H_u + H_y + 1 [steps]
-  Kp: [30.0, 20.0, 15.0]  # K_p diagonal, joint stiffness of the impedance controller, Eq. 1 [N·m/rad]
-  Kd: [15.0, 10.0, 8.0]   # K_d diagonal, joint damping of the impedance controller, Eq. 1 [N·m·s/rad]
+  Kp: ${world.arm.Kp}     # K_p diagonal, joint stiffness of the impedance controller, Eq. 1 [N·m/rad]: the simulated arm's
+  Kd: ${world.arm.Kd}     # K_d diagonal, joint damping of the impedance controller, Eq. 1 [N·m·s/rad]: the simulated arm's
   dt_d: 0.01          # Δt_d, discretisation step of the model, Eqs. 18-19 [s]

@@ -31,6 +31,6 @@ params:
   k_c: 48000.0
   H_u: 4
   H_y: 1
-  Kp: [30.0, 20.0, 15.0]
-  Kd: [15.0, 10.0, 8.0]
+  Kp: ${world.arm.Kp}
+  Kd: ${world.arm.Kd}
   dt_d: 0.01

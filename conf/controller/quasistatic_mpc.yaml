@@ -1,5 +1,7 @@
 # Quasistatic MPC (Jain et al. 2013), the paper's baseline; controllers/quasistatic_mpc.py.
-# Defaults: the values of the original code (SPEC §2).
+# Defaults: the values of the original code (SPEC §2). Kp is the simulated arm's (world.arm),
+# named here so that the trial key records it; a controller.params value other than the arm's
+# is refused.
 name: quasistatic_mpc
 params:
   k_c: 1000.0         # k_c, model contact stiffness K_c = k_c n̂n̂ᵀ [N/m]
@@ -9,4 +11,4 @@ params:
   hand_speed: 0.05    # v_hand, hand step Δx_g = min(‖goal − x_ee‖, v_hand·Δt) [m/s]
   df_above_max: -0.01 # δf_max for a contact already above f_thr: the force must drop [N]
   df_above_min: -10.0 # δf_min for a contact already above f_thr [N]
-  Kp: [30.0, 20.0, 15.0]  # K_j = K_p diagonal, joint stiffness of the impedance controller [N·m/rad]
+  Kp: ${world.arm.Kp}     # K_j = K_p diagonal, joint stiffness of the impedance controller [N·m/rad]: the simulated arm's
