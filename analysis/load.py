@@ -77,6 +77,8 @@ class Dataset:
         testbed_revision: the testbed revision of every trial in ``trials``.
         other_revision_keys: keys of the stored trials of other revisions, left out (their
             force samples are counted as excluded, not as orphans).
+        unselected_keys: keys of the stored trials of controllers not selected
+            (``controllers`` of :func:`load_dataset`), left out the same way.
         trial_files: per trial row, the name of the part file holding it (its forces are
             in the ``forces`` part of the same name).
         expected_samples: per trial row, its ``n_force_samples``; the forces read are
@@ -102,6 +104,7 @@ class Dataset:
     duplicates: frozenset[tuple[str, str]] = frozenset()
     feasible: pd.Series | None = None
     feasibility_method: str = ""
+    unselected_keys: frozenset[str] = frozenset()
 
 
 #: Trial columns that may differ between two runs of the same (deterministic) trial: wall
@@ -292,7 +295,7 @@ def read_grouped_forces(
     n_trials = len(dataset.trials)
     found = np.zeros(n_trials, np.int64)  # samples read per trial row
     if files:
-        other = sorted(dataset.other_revision_keys)
+        other = sorted(dataset.other_revision_keys | dataset.unselected_keys)
         # Trials of other testbed revisions get rows past the kept ones, mapped to no group;
         # so does one more row, for the samples of dropped repeated trials.
         keys_index = pd.Index(np.concatenate([
@@ -406,9 +409,26 @@ def _read_feasibility(root: Path, trials: pd.DataFrame) -> tuple[pd.Series | Non
     return feasible.reset_index(drop=True), "; ".join(methods)
 
 
+def _select_controllers(trials: pd.DataFrame, part_of: pd.Series, wanted: Sequence[str],
+                        root: Path) -> tuple[pd.DataFrame, pd.Series, frozenset[str]]:
+    """Keep the trials of the ``wanted`` controllers (all when empty); the others' keys."""
+    if not wanted:
+        return trials, part_of, frozenset()
+    have = set(trials["controller"].astype(str))
+    missing = [c for c in wanted if c not in have]
+    if missing:
+        raise DatasetError(
+            f"{root / TRIALS_DIR}: no trials of controller(s) {', '.join(missing)} "
+            f"(report.only); the store holds {', '.join(sorted(have))}")
+    keep = trials["controller"].astype(str).isin(list(wanted)).to_numpy()
+    left_out = frozenset(trials.loc[~keep, "trial_key"].astype(str))
+    return (trials.loc[keep].reset_index(drop=True), part_of[keep].reset_index(drop=True),
+            left_out)
+
+
 def load_dataset(
     path: str | Path, setting_columns: Sequence[str] = DEFAULT_SETTING_COLUMNS,
-    testbed_revision: int | None = None,
+    testbed_revision: int | None = None, controllers: Sequence[str] = (),
 ) -> Dataset:
     """Read the trials and (optional) prediction tables of a dataset directory, and check the
     forces table's columns (its samples are streamed later by :func:`read_grouped_forces`).
@@ -419,10 +439,13 @@ def load_dataset(
             dataset are skipped, the schema's (n_objects, movable, f_threshold) are required.
         testbed_revision: report only this testbed revision's trials; None requires the
             dataset to hold a single revision.
+        controllers: report only these controllers' trials (empty: every controller), so
+            that times on shared successes are over these controllers alone.
 
     Raises:
-        DatasetError: the directory, a table or a column is missing, trial keys repeat, or
-            trials of several testbed revisions would be pooled.
+        DatasetError: the directory, a table or a column is missing, trial keys repeat,
+            trials of several testbed revisions would be pooled, or a selected controller
+            has no trials.
     """
     root = Path(path)
     if not root.is_dir():
@@ -432,6 +455,7 @@ def load_dataset(
         )
     trials, settings, meta, dropped, revision, part_of, repeats = _read_trials(
         root, setting_columns, testbed_revision)
+    trials, part_of, unselected = _select_controllers(trials, part_of, controllers, root)
     _table_files(root, FORCES_DIR, required=True)  # the folder must exist
     # A forces part counts only beside its trials twin (docs/dataset.md).
     forces_files = ds.committed_forces(root)
@@ -440,4 +464,5 @@ def load_dataset(
                 if SAMPLES_COLUMN in trials else None)
     feasible, method = _read_feasibility(root, trials)
     return Dataset(root, trials, forces_files, settings, _read_prediction(root), meta,
-                   revision, dropped, tuple(part_of), expected, repeats, feasible, method)
+                   revision, dropped, tuple(part_of), expected, repeats, feasible, method,
+                   unselected)
