@@ -27,9 +27,12 @@ from campaign.cell import plan_cell, run_cell
 from campaign.config import register_configs
 from campaign.signals import StoppedError
 from campaign.status import BAD_CONFIG, INTERNAL, STATUS
+from clutterbench.entry import refuse
 from clutterbench.errors import ConfigError, DatasetError
 
 __all__ = ["main", "run"]
+
+PROG = "clutter-campaign"
 
 register_configs()
 
@@ -54,28 +57,23 @@ def run(cfg: DictConfig) -> dict:
     return {"errors": rep.errors, "store": str(plan.store.path), "campaign": plan.campaign.name}
 
 
-def _fail(code: int, message: str) -> None:
-    print(f"clutter-campaign: {message}", file=sys.stderr, flush=True)
-    sys.exit(STATUS.note(code))
-
-
 @hydra.main(version_base="1.3", config_path="../conf", config_name="config")
 def _hydra_main(cfg: DictConfig) -> dict:
     try:
         return run(cfg)
     except ConfigError as err:
         # A clean message naming the key, not a traceback; nothing was written.
-        _fail(BAD_CONFIG, f"error: {err}")
-    except DatasetError as err:
-        _fail(INTERNAL, f"store error: {err}")
+        refuse(PROG, err, STATUS.note(BAD_CONFIG))
+    except DatasetError as err:  # a damaged or inconsistent store
+        refuse(PROG, err, STATUS.note(INTERNAL))
     except StoppedError as err:
-        print(f"clutter-campaign: {err}", file=sys.stderr, flush=True)
+        print(f"{PROG}: {err}", file=sys.stderr, flush=True)
         sys.exit(STATUS.note(err.exit_code))
     except Exception:  # a bug: say so, with the traceback, and a distinct status
         traceback.print_exc()
-        _fail(INTERNAL, "internal error (the traceback above); trials finished before it "
-              "are stored")
-    raise AssertionError("unreachable")
+        print(f"{PROG}: internal error (the traceback above); trials finished before it "
+              "are stored", file=sys.stderr, flush=True)
+        sys.exit(STATUS.note(INTERNAL))
 
 
 def main() -> None:

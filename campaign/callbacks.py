@@ -22,6 +22,7 @@ from hydra.utils import to_absolute_path
 from omegaconf import DictConfig
 
 from campaign.status import BAD_CONFIG, INTERNAL, OK, STATUS, TRIAL_ERRORS
+from clutterbench.entry import refuse
 from clutterbench.errors import ClutterbenchError
 
 __all__ = ["SummaryCallback", "sweep_configs", "check_sweep"]
@@ -63,10 +64,9 @@ def check_sweep(config: DictConfig) -> int:
         try:
             plan_cell(cfg, _store_path(cfg))
         except ClutterbenchError as err:
-            print(f"clutter-campaign: error: {err} (in the sweep's cell "
-                  f"{' '.join(overrides) or '(no overrides)'}; no cell was run)",
-                  file=sys.stderr, flush=True)
-            sys.exit(STATUS.note(BAD_CONFIG))
+            refuse("clutter-campaign", err, STATUS.note(BAD_CONFIG),
+                   context=f" (in the sweep's cell {' '.join(overrides) or '(no overrides)'}; "
+                   "no cell was run)")
     return len(jobs)
 
 
@@ -127,8 +127,7 @@ class SummaryCallback(Callback):
         try:
             plan_cell(config, _store_path(config))
         except ClutterbenchError as err:
-            print(f"clutter-campaign: error: {err}", file=sys.stderr, flush=True)
-            sys.exit(STATUS.note(BAD_CONFIG))
+            refuse("clutter-campaign", err, STATUS.note(BAD_CONFIG))
 
     def on_run_end(self, config: DictConfig, **kwargs: Any) -> None:
         self._finish(config)

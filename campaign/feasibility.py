@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,7 +28,8 @@ from tqdm.auto import tqdm
 
 from campaign.identity import layout_seed
 from campaign.store import ResultStore
-from clutterbench.errors import ClutterbenchError, ConfigError, DatasetError
+from clutterbench.entry import exit_on_error
+from clutterbench.errors import ConfigError, DatasetError
 from worlds.clutter import grid_goals, make_layout
 from worlds.feasibility import (
     METHOD,
@@ -194,11 +194,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--resolution", type=float, default=1.5, help="grid step [deg]")
     ap.add_argument("--n-jobs", type=int, default=2)
     args = ap.parse_args(argv)
-    try:
+    with exit_on_error("clutter-feasibility"):
         n, layouts = answer_store(args.store, args.resolution, args.n_jobs)
-    except ClutterbenchError as exc:
-        print(f"clutter-feasibility: {exc}", file=sys.stderr)
-        sys.exit(2)
     print(f"clutter-feasibility: {n} trials answered from {layouts} layouts ({METHOD}, "
           f"{args.resolution:g}°) in {args.store}/feasibility")
 

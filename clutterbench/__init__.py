@@ -1,7 +1,8 @@
 """clutterbench: a campaign runner for reaching-in-clutter experiments.
 
-This small package holds what every room of the project shares: the version and the
-exception hierarchy. The rooms themselves are the top-level packages ``worlds``,
+This small package holds what every room of the project shares: the version, the
+exception hierarchy (:mod:`clutterbench.errors`) and how a command ends on one of its errors
+(:mod:`clutterbench.entry`). The rooms themselves are the top-level packages ``worlds``,
 ``controllers``, ``campaign`` and ``analysis``.
 """
 

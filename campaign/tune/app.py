@@ -33,7 +33,7 @@ from campaign.tune.log import EvaluationLog
 from campaign.tune.objective import Objective, setting_key, training_trials
 from campaign.tune.report import tuned_config_text, write_pareto, write_text_atomic
 from campaign.tune.space import SearchSpace
-from clutterbench.errors import ClutterbenchError
+from clutterbench.entry import exit_on_error
 from controllers.dynamic_mpc import DynamicMPCParams
 
 __all__ = ["main", "run", "command_line"]
@@ -150,11 +150,8 @@ def run(cfg: DictConfig, command: str | None = None) -> dict[str, Any]:
 
 @hydra.main(version_base="1.3", config_path="../../conf", config_name="tune")
 def _hydra_main(cfg: DictConfig) -> None:
-    try:
+    with exit_on_error("clutter-tune"):
         run(cfg)
-    except ClutterbenchError as err:
-        print(f"clutter-tune: error: {err}", file=sys.stderr, flush=True)
-        sys.exit(2)
 
 
 def main() -> None:
