@@ -1,5 +1,10 @@
 """Structured configs of the campaign app, registered with Hydra's ConfigStore.
 
+:class:`ExperimentConf` holds the nodes every app that runs trials shares (``executor``,
+``world``, ``task``, ``controller``); the campaign's :class:`Config` and the tuner's
+:class:`campaign.tune.config.TuneConfig` extend it, and :func:`check_executor` and
+:func:`check_folder_name` are the checks they share.
+
 The ``world`` and ``task`` nodes are the testbed's own dataclasses
 (:class:`worlds.params.WorldParams`, :class:`worlds.params.TaskParams`), so a typo or a
 wrong type in any knob fails when Hydra composes the config, naming the key. Controller
@@ -20,7 +25,8 @@ from clutterbench.errors import ConfigError
 from worlds.params import TaskParams, WorldParams
 
 __all__ = ["CampaignConf", "StoreConf", "ExecutorConf", "ControllerConf", "FaultConf",
-           "Config", "register_configs", "check_campaign"]
+           "ExperimentConf", "Config", "register_configs", "check_campaign", "check_executor",
+           "check_folder_name"]
 
 
 @dataclass
@@ -90,13 +96,23 @@ class ControllerConf:
 
 
 @dataclass
-class Config:
-    campaign: CampaignConf = field(default_factory=CampaignConf)
-    store: StoreConf = field(default_factory=StoreConf)
+class ExperimentConf:
+    """The nodes of every app that runs trials: how they are executed, the world and task
+    they run in, and the controller."""
+
     executor: ExecutorConf = field(default_factory=ExecutorConf)
     world: WorldParams = field(default_factory=WorldParams)
     task: TaskParams = field(default_factory=TaskParams)
     controller: ControllerConf = field(default_factory=ControllerConf)
+
+
+@dataclass
+class Config(ExperimentConf):
+    """``clutter-campaign``'s config (``conf/config.yaml``): the shared nodes, what to run
+    and where the results go."""
+
+    campaign: CampaignConf = field(default_factory=CampaignConf)
+    store: StoreConf = field(default_factory=StoreConf)
 
 
 def register_configs() -> None:
@@ -105,23 +121,32 @@ def register_configs() -> None:
     cs.store(name="clutterbench_schema", node=Config)
 
 
+def check_folder_name(key: str, name: str) -> None:
+    """A name used as one folder of a path (``results/<name>``); raises ConfigError naming
+    ``key`` for an empty name, '.' or '..' (``results/..`` would be the current folder) or a
+    name holding a path separator."""
+    if not name or name in (".", "..") or any(c in name for c in "/\\\0"):
+        raise ConfigError(key, name, "must be a non-empty folder name (no '/', not '.' or '..')")
+
+
+def check_executor(executor: ExecutorConf) -> None:
+    """Values of ``executor.*`` Hydra's types cannot check; raises ConfigError naming the key."""
+    if executor.kind not in ("local", "dask"):
+        raise ConfigError("executor.kind", executor.kind, "choose 'local' or 'dask'")
+    if executor.n_jobs == 0 or executor.n_jobs < -1:
+        raise ConfigError("executor.n_jobs", executor.n_jobs, "must be ≥ 1, or -1 for all")
+
+
 def check_campaign(campaign: CampaignConf, store: StoreConf, executor: ExecutorConf) -> None:
     """Values Hydra's types cannot check; raises ConfigError naming the key."""
     if campaign.n_trials < 1:
         raise ConfigError("campaign.n_trials", campaign.n_trials, "must be at least 1")
     if campaign.first_trial < 0:
         raise ConfigError("campaign.first_trial", campaign.first_trial, "must be ≥ 0")
-    if (not campaign.name or campaign.name in (".", "..")
-            or any(c in campaign.name for c in "/\\\0")):
-        # ".." would make results/.. (the current folder) the store
-        raise ConfigError("campaign.name", campaign.name,
-                          "must be a non-empty folder name (no '/', not '.' or '..')")
+    check_folder_name("campaign.name", campaign.name)
     if store.flush_every < 1:
         raise ConfigError("store.flush_every", store.flush_every, "must be at least 1")
     if not (math.isfinite(store.flush_seconds) and store.flush_seconds >= 0):
         raise ConfigError("store.flush_seconds", store.flush_seconds,
                           "must be a finite number of seconds ≥ 0")
-    if executor.kind not in ("local", "dask"):
-        raise ConfigError("executor.kind", executor.kind, "choose 'local' or 'dask'")
-    if executor.n_jobs == 0 or executor.n_jobs < -1:
-        raise ConfigError("executor.n_jobs", executor.n_jobs, "must be ≥ 1, or -1 for all")
+    check_executor(executor)

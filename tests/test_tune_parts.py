@@ -121,6 +121,7 @@ def test_bad_range_is_rejected_naming_the_key(name, rng, key):
         ("cost.failure=-1", "cost.failure"),
         ("controller=naive", "controller"),
         ("executor.n_jobs=0", "executor.n_jobs"),
+        ("tune.name=..", "tune.name"),  # results/tune/.. would be results/tune's parent
         ("world.obstacle_radius=-1", "world.obstacle_radius"),
     ],
 )

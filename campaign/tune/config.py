@@ -1,6 +1,7 @@
 """Structured configs of ``clutter-tune`` (``conf/tune.yaml``), registered with Hydra.
 
-Every knob of the tuner is typed here, so a typo or a wrong type fails when Hydra composes
+Every knob of the tuner is typed here (the nodes it shares with the campaign through
+:class:`campaign.config.ExperimentConf`), so a typo or a wrong type fails when Hydra composes
 the config, naming the key. Values Hydra's types cannot check (ranges, budgets, the
 training set) are checked by :func:`check_tune` and the search space by
 :class:`campaign.tune.space.SearchSpace`, both raising
@@ -15,9 +16,8 @@ from dataclasses import dataclass, field
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
-from campaign.config import ControllerConf, ExecutorConf
+from campaign.config import ExperimentConf, check_executor, check_folder_name
 from clutterbench.errors import ConfigError
-from worlds.params import TaskParams, WorldParams
 
 __all__ = ["ParamRange", "EnvGroup", "TrainingConf", "CostConf", "AnnealConf", "OutputConf",
            "TuneRunConf", "TuneConfig", "register_tune_configs", "check_tune"]
@@ -122,17 +122,16 @@ class TuneRunConf:
 
 
 @dataclass
-class TuneConfig:
+class TuneConfig(ExperimentConf):
+    """``clutter-tune``'s config: the nodes it shares with the campaign (``executor``,
+    ``world``, ``task``, the base ``controller``) and the tuner's own."""
+
     tune: TuneRunConf = field(default_factory=TuneRunConf)
     space: dict[str, ParamRange] = field(default_factory=dict)
     training: TrainingConf = field(default_factory=TrainingConf)
     cost: CostConf = field(default_factory=CostConf)
     anneal: AnnealConf = field(default_factory=AnnealConf)
     output: OutputConf = field(default_factory=OutputConf)
-    executor: ExecutorConf = field(default_factory=ExecutorConf)
-    world: WorldParams = field(default_factory=WorldParams)
-    task: TaskParams = field(default_factory=TaskParams)
-    controller: ControllerConf = field(default_factory=ControllerConf)
 
 
 def register_tune_configs() -> None:
@@ -148,8 +147,7 @@ def _finite(key: str, value: float, lo: float = -math.inf, *, strict: bool = Fal
 
 def check_tune(cfg: TuneConfig) -> None:
     """Values Hydra's types cannot check; raises ConfigError naming the key."""
-    if not cfg.tune.name or "/" in cfg.tune.name:
-        raise ConfigError("tune.name", cfg.tune.name, "must be a non-empty folder name")
+    check_folder_name("tune.name", cfg.tune.name)
     if not cfg.training.groups:
         raise ConfigError("training.groups", [], "needs at least one group of environments")
     for i, g in enumerate(cfg.training.groups):
@@ -187,10 +185,7 @@ def check_tune(cfg: TuneConfig) -> None:
     if not cfg.output.tuned_name or "/" in cfg.output.tuned_name:
         raise ConfigError("output.tuned_name", cfg.output.tuned_name,
                           "must be a config name (no '/')")
-    if cfg.executor.kind not in ("local", "dask"):
-        raise ConfigError("executor.kind", cfg.executor.kind, "choose 'local' or 'dask'")
-    if cfg.executor.n_jobs == 0 or cfg.executor.n_jobs < -1:
-        raise ConfigError("executor.n_jobs", cfg.executor.n_jobs, "must be ≥ 1, or -1 for all")
+    check_executor(cfg.executor)
     if (cfg.controller.kind or cfg.controller.name) != "dynamic_mpc":
         raise ConfigError("controller", cfg.controller.name,
                           "the tuner tunes dynamic MPC: use controller=dynamic_mpc (or a "
