@@ -9,16 +9,16 @@ controllers or the campaign runner, and never unpickles anything.
     result = build_report("results/default", ReportOptions())
     result.table1                                           # tidy Table 1 (pandas)
 
-Modules: ``load`` (read and validate), ``cells`` (settings × controllers), ``forces``
-(percentiles, trial bootstrap, exceedance), ``matched`` (times on matched trials),
+Modules: ``options`` (what a report computes; also the app's schema), ``load`` (read and
+validate), ``cells`` (settings × controllers), ``forces`` (percentiles, trial bootstrap,
+exceedance), ``matched`` (times on matched trials),
 ``stats`` (Wilson, z-test, Wilcoxon), ``table1``, ``comparisons``, ``prediction`` (§5),
 ``tables`` (Markdown/LaTeX/CSV writers), ``figures``, ``report``, ``synthetic`` (datasets
 with known answers for tests and benchmarks).
 """
 
 from .load import Dataset, load_dataset
-from .report import ReportOptions, ReportResult, build_report
-from .table1 import StatOptions
+from .options import ReportOptions
+from .report import ReportResult, build_report
 
-__all__ = ["Dataset", "load_dataset", "ReportOptions", "ReportResult", "build_report",
-           "StatOptions"]
+__all__ = ["Dataset", "load_dataset", "ReportOptions", "ReportResult", "build_report"]

@@ -14,15 +14,15 @@ import pandas as pd
 
 from .cells import Cells
 from .matched import pair_times
+from .options import ReportOptions
 from .stats import two_proportion_ztest
-from .table1 import StatOptions
 from .tables import Block, DisplayTable, fmt, fmt_ci, fmt_p, fmt_pct
 
 __all__ = ["compute_comparisons", "significance_display", "speedup_display"]
 
 
 def compute_comparisons(
-    table1: pd.DataFrame, cells: Cells, wide: pd.DataFrame, options: StatOptions
+    table1: pd.DataFrame, cells: Cells, wide: pd.DataFrame, options: ReportOptions
 ) -> pd.DataFrame:
     """One row per setting and controller pair: z-test on success rates, speed-up of a over
     b (mean time of b / mean time of a on the trials both completed) and its tests."""
@@ -79,7 +79,7 @@ def _blocks(comp: pd.DataFrame, render) -> list[Block]:
     return blocks
 
 
-def significance_display(comp: pd.DataFrame, options: StatOptions) -> DisplayTable:
+def significance_display(comp: pd.DataFrame, options: ReportOptions) -> DisplayTable:
     """Two-proportion z-tests on success rates, one row per pair and setting."""
     header = ["Controllers (a vs b)", "Success a", "Success b", "z", "p-value",
               f"p < {options.alpha:g}"]
@@ -96,7 +96,7 @@ def significance_display(comp: pd.DataFrame, options: StatOptions) -> DisplayTab
     )
 
 
-def speedup_display(comp: pd.DataFrame, options: StatOptions) -> DisplayTable:
+def speedup_display(comp: pd.DataFrame, options: ReportOptions) -> DisplayTable:
     """Speed-ups and paired Wilcoxon tests on time to complete, one row per pair."""
     conf = f"{100 * options.confidence:g} %"
     header = ["Controllers (a vs b)", "Matched successes", "Time a [s]", "Time b [s]",

@@ -11,7 +11,7 @@ import os
 import shutil
 import tempfile
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -26,35 +26,12 @@ from .feasibility import compute_feasibility, feasibility_display
 from .forces import exceedance_percent
 from .load import Dataset, GroupedForces, load_dataset, read_grouped_forces
 from .matched import MatchedTimes, intersection_times, matched_success_times
+from .options import ReportOptions
 from .prediction import summarise_prediction
-from .schema import DEFAULT_SETTING_COLUMNS
-from .table1 import StatOptions, compute_table1, table1_display
+from .table1 import compute_table1, table1_display
 from .tables import DisplayTable, write_csv
 
 __all__ = ["ReportOptions", "ReportResult", "build_report"]
-
-
-@dataclass(frozen=True)
-class ReportOptions:
-    """What the report computes and where it goes.
-
-    Attributes:
-        out: report folder; None means ``<store.path>/report``.
-        stats: percentiles, interval level, significance level, bootstrap.
-        setting_columns: trial columns that define a setting.
-        controllers: controllers to list first, in this order (the rest follow sorted).
-        figures: write the PNG figures.
-        exceedance_points: points of each Fig. 12 curve.
-        testbed_revision: report only this testbed revision; None requires one revision.
-    """
-
-    out: Path | None = None
-    stats: StatOptions = field(default_factory=StatOptions)
-    setting_columns: tuple[str, ...] = DEFAULT_SETTING_COLUMNS
-    controllers: tuple[str, ...] = ()
-    figures: bool = True
-    exceedance_points: int = 1000
-    testbed_revision: int | None = None
 
 
 @dataclass(frozen=True)
@@ -165,20 +142,20 @@ def _report_md(ds: Dataset, cells: Cells, forces: GroupedForces, tables: dict[st
             parts.append(f"| {r.setting} | {r.horizon_step} | {r.n} | {r.error_median:.2e} "
                          f"({r.error_p25:.2e}–{r.error_p75:.2e}) | {r.actual_median:.2e} |")
         parts += ["", "Per-joint rows: `prediction_accuracy.csv`.", ""]
-    s = options.stats
     parts += [
         "## Methods", "",
         "- Percentiles of force: numpy's linear definition over all samples of a cell's valid "
         "trials (the forces table holds only samples above the 0.5 N noise threshold).",
-        f"- Intervals at {100 * s.confidence:g} %: Wilson score for success rates; percentile "
-        f"bootstrap with {s.n_resamples} resamples of trials (not samples, which are "
-        f"correlated within a trial) for force percentiles and mean times, seed {s.seed}.",
+        f"- Intervals at {100 * options.confidence:g} %: Wilson score for success rates; "
+        f"percentile bootstrap with {options.n_resamples} resamples of trials (not samples, "
+        "which are correlated within a trial) for force percentiles and mean times, seed "
+        f"{options.seed}.",
         "- Mean time to complete in Table 1: over the trials that every controller of the "
         "setting completed, matched by setting, trial_index and layout_seed. Speed-ups and "
         "Wilcoxon tests use each pair's own matched successes.",
         f"- Success rates compared with the pooled two-proportion z-test, significance at "
-        f"p < {s.alpha:g}; `n/a` where a statistic is undefined (no trials, no successes, no "
-        "shared successes).",
+        f"p < {options.alpha:g}; `n/a` where a statistic is undefined (no trials, no successes, "
+        "no shared successes).",
         "",
     ]
     return "\n".join(parts)
@@ -195,7 +172,6 @@ def build_report(store_path: str | Path, options: ReportOptions | None = None) -
         DatasetError: the dataset is missing, incomplete or inconsistent.
     """
     options = options or ReportOptions()
-    s = options.stats
     seconds: dict[str, float] = {}
     t0 = time.perf_counter()
     ds = load_dataset(store_path, options.setting_columns, options.testbed_revision)
@@ -215,11 +191,12 @@ def build_report(store_path: str | Path, options: ReportOptions | None = None) -
     for sid, setting in cells.settings.iterrows():
         here = valid_cells[(valid_cells["setting"] == sid) & (valid_cells["n_valid"] > 0)]
         times[sid] = intersection_times(
-            wide, sid, list(here["controller"]), seed=s.seed, n_resamples=s.n_resamples,
-            confidence=s.confidence, identity=(setting["label"],),
+            wide, sid, list(here["controller"]), seed=options.seed,
+            n_resamples=options.n_resamples, confidence=options.confidence,
+            identity=(setting["label"],),
         )
-    table1 = compute_table1(ds.trials, cells, forces, times, s)
-    comparisons = compute_comparisons(table1, cells, wide, s)
+    table1 = compute_table1(ds.trials, cells, forces, times, options)
+    comparisons = compute_comparisons(table1, cells, wide, options)
     curves = _exceedance_curves(cells, forces, options.exceedance_points)
     pred = summarise_prediction(ds.prediction) if ds.prediction is not None else None
     seconds["statistics"] = time.perf_counter() - t0
@@ -265,12 +242,11 @@ def _write_all(out: Path, ds: Dataset, cells: Cells, forces: GroupedForces,
                table1: pd.DataFrame, comparisons: pd.DataFrame, curves: pd.DataFrame,
                pred: pd.DataFrame | None, options: ReportOptions
                ) -> tuple[dict[str, Path], dict[str, str], str]:
-    s = options.stats
     files: dict[str, Path] = {}
-    t1 = table1_display(table1, cells, s)
+    t1 = table1_display(table1, cells, options)
     _write_table(t1, table1, out, "table1", files)
-    sig = significance_display(comparisons, s)
-    spd = speedup_display(comparisons, s)
+    sig = significance_display(comparisons, options)
+    spd = speedup_display(comparisons, options)
     sig_cols = [c for c in comparisons.columns if not c.startswith(("time", "speedup",
                                                                     "wilcoxon", "n_matched"))]
     spd_cols = [c for c in comparisons.columns if c not in
@@ -280,7 +256,7 @@ def _write_all(out: Path, ds: Dataset, cells: Cells, forces: GroupedForces,
     _write_table(spd, comparisons[spd_cols], out, "speedup", files)
     feas = feas_md = None
     if ds.feasible is not None:
-        feas = compute_feasibility(ds.trials, cells, ds.feasible, s.confidence)
+        feas = compute_feasibility(ds.trials, cells, ds.feasible, options.confidence)
         feas_display = feasibility_display(feas, ds.feasibility_method)
         _write_table(feas_display, feas, out, "feasibility", files)
         feas_md = feas_display.to_markdown()

@@ -5,8 +5,6 @@ every controller of the setting completed, each with its interval and the count 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import pandas as pd
 
@@ -14,30 +12,12 @@ from .cells import Cells
 from .forces import bootstrap_percentile_intervals, exact_percentiles
 from .load import GroupedForces
 from .matched import MatchedTimes
+from .options import ReportOptions
 from .stats import rng_for, wilson_interval
 from .tables import NA, Block, DisplayTable, fmt, fmt_ci, fmt_pct
 
-__all__ = ["StatOptions", "percentile_column", "local_trial_index", "compute_table1",
+__all__ = ["percentile_column", "local_trial_index", "compute_table1",
            "table1_display"]
-
-
-@dataclass(frozen=True)
-class StatOptions:
-    """How the statistics are computed.
-
-    Attributes:
-        percentiles: force percentiles to report [0-100] (the paper: 99 and 99.9).
-        confidence: level of every interval (Wilson and bootstrap).
-        alpha: significance level of the tests.
-        n_resamples: bootstrap replicates (0 disables the bootstrap intervals).
-        seed: base seed of the bootstrap; each cell derives its own from its label.
-    """
-
-    percentiles: tuple[float, ...] = (99.0, 99.9)
-    confidence: float = 0.95
-    alpha: float = 0.05
-    n_resamples: int = 1000
-    seed: int = 0
 
 
 def percentile_column(q: float) -> str:
@@ -73,7 +53,7 @@ def compute_table1(
     cells: Cells,
     forces: GroupedForces,
     times: dict[int, MatchedTimes],
-    options: StatOptions,
+    options: ReportOptions,
 ) -> pd.DataFrame:
     """The tidy Table 1: one row per cell, NaN where a value is undefined.
 
@@ -148,7 +128,7 @@ def compute_table1(
     return frame
 
 
-def table1_display(frame: pd.DataFrame, cells: Cells, options: StatOptions) -> DisplayTable:
+def table1_display(frame: pd.DataFrame, cells: Cells, options: ReportOptions) -> DisplayTable:
     """Table 1 laid out as in the paper: one block per setting, one column per controller."""
     ctrls = list(cells.controllers)
     conf = f"{100 * options.confidence:g} %"

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from analysis import ReportOptions, StatOptions, build_report
+from analysis import ReportOptions, build_report
 
 __all__ = ["print_summary"]
 
@@ -18,8 +18,7 @@ _SUMMARY_RESAMPLES = 200
 
 def print_summary(store_path: str | Path) -> Path:
     """Write ``<store_path>/report`` and print its Table 1; returns the report folder."""
-    result = build_report(store_path, ReportOptions(stats=StatOptions(
-        n_resamples=_SUMMARY_RESAMPLES)))
+    result = build_report(store_path, ReportOptions(n_resamples=_SUMMARY_RESAMPLES))
     print(f"\nTable 1 of {store_path}\n")
     print((result.out / "table1.md").read_text())
     print(f"Full report (significance tests, speed-ups, figures): {result.out / 'report.md'}")

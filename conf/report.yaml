@@ -17,7 +17,7 @@ report:
 
 # The report writes only to report.out: no Hydra output folder, no log file.
 defaults:
-  - report_schema    # typed schema (analysis/__main__.py): a wrong type fails at start-up
+  - report_schema    # typed schema (analysis/options.py): a wrong type fails at start-up
   - _self_
   - override hydra/job_logging: none
   - override hydra/hydra_logging: none

@@ -59,3 +59,38 @@ def test_cli_requires_store_path(tmp_path: Path) -> None:
     proc = _run([], tmp_path)
     assert proc.returncode == 2
     assert "store.path" in proc.stderr and "required" in proc.stderr
+
+
+def test_cli_refuses_a_bad_report_option_naming_the_key(tmp_path: Path) -> None:
+    root = write_tiny(tmp_path / "ds")
+    proc = _run([f"store.path={root}", "report.confidence=1.5"], tmp_path)
+    assert proc.returncode == 2
+    assert "clutter-report: error: report.confidence=1.5" in proc.stderr
+    assert "Traceback" not in proc.stderr and not (root / "report").exists()
+
+
+def test_report_keys_are_the_options_fields() -> None:
+    """conf/report.yaml's report.* is ReportOptions: every key of one is a field of the
+    other, so the app, the library and the statistics read one declaration."""
+    import dataclasses
+
+    import yaml
+
+    from analysis import ReportOptions
+
+    keys = set(yaml.safe_load((REPO / "conf" / "report.yaml").read_text())["report"])
+    assert keys == {f.name for f in dataclasses.fields(ReportOptions)}
+
+
+@pytest.mark.parametrize(("field", "value"), [
+    ("confidence", 1.0), ("alpha", float("nan")), ("percentiles", (99.0, 100.0)),
+    ("percentiles", ()), ("n_resamples", -1), ("seed", True), ("exceedance_points", 1),
+    ("testbed_revision", -2),
+])
+def test_bad_options_are_refused_naming_the_key(field: str, value: object) -> None:
+    from analysis import ReportOptions
+    from clutterbench.errors import ConfigError
+
+    with pytest.raises(ConfigError) as err:
+        ReportOptions(**{field: value})  # type: ignore[arg-type]
+    assert err.value.key == f"report.{field}"

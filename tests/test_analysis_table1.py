@@ -13,15 +13,14 @@ from synthetic_dataset import DYN, QS, samples, write_tiny
 
 from analysis.report import ReportOptions, build_report
 from analysis.synthetic import write_dataset
-from analysis.table1 import StatOptions
 
-FAST = StatOptions(n_resamples=200)
+FAST = 200  # bootstrap replicates: enough for these tests
 
 
 @pytest.fixture(scope="module")
 def tiny_report(tmp_path_factory: pytest.TempPathFactory):
     root = write_tiny(tmp_path_factory.mktemp("tiny") / "ds")
-    return build_report(root, ReportOptions(stats=FAST, figures=False))
+    return build_report(root, ReportOptions(n_resamples=FAST, figures=False))
 
 
 def _row(frame: pd.DataFrame, setting: str, controller: str) -> pd.Series:
@@ -117,7 +116,7 @@ def test_any_controllers_and_setting_columns(tmp_path: Path) -> None:
                              "duration": 100.0 if np.isnan(t) else t})
     forces = {}
     root = write_dataset(tmp_path / "ds", pd.DataFrame(rows), forces)
-    res = build_report(root, ReportOptions(stats=FAST, figures=False,
+    res = build_report(root, ReportOptions(n_resamples=FAST, figures=False,
                                            controllers=("gamma",)))
     t1 = res.table1
     assert set(t1["setting"]) == {"20 objects, fixed, 5 N", "20 objects, movable, 5 N"}

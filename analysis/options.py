@@ -1,0 +1,84 @@
+"""What a report computes: one options type for the library, the statistics and the app.
+
+:class:`ReportOptions` is at once the argument of :func:`analysis.report.build_report`, what
+Table 1 and the comparisons read their statistics settings from, and the typed Hydra schema
+of ``report.*`` in ``conf/report.yaml`` (``python -m analysis``), so a knob is declared, given
+its default and checked in one place.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from clutterbench.errors import ConfigError
+
+from .schema import DEFAULT_SETTING_COLUMNS
+
+__all__ = ["ReportOptions"]
+
+
+@dataclass
+class ReportOptions:
+    """What the report computes and where it goes.
+
+    Not frozen: Hydra sets each ``report.*`` override on the schema node. Lists given by
+    Hydra become tuples; every value is checked when the options are made.
+
+    Attributes:
+        out: report folder; None means ``<store.path>/report``.
+        figures: write the PNG figures.
+        confidence: level of every interval (Wilson and bootstrap), in (0, 1).
+        alpha: significance level of the tests, in (0, 1).
+        n_resamples: bootstrap replicates (0 disables the bootstrap intervals).
+        seed: base seed of the bootstrap; each cell derives its own from its label.
+        percentiles: force percentiles to report, in (0, 100) (the paper: 99 and 99.9).
+        setting_columns: trial columns that define a setting.
+        controllers: controllers to list first, in this order (the rest follow sorted).
+        exceedance_points: points of each Fig. 12 curve (at least 2).
+        testbed_revision: report only this testbed revision; None requires one revision.
+
+    Raises:
+        ConfigError: naming the ``report.<field>`` key of the first bad value.
+    """
+
+    out: Path | None = None
+    figures: bool = True
+    confidence: float = 0.95
+    alpha: float = 0.05
+    n_resamples: int = 1000
+    seed: int = 0
+    percentiles: tuple[float, ...] = (99.0, 99.9)
+    setting_columns: tuple[str, ...] = DEFAULT_SETTING_COLUMNS
+    controllers: tuple[str, ...] = ()
+    exceedance_points: int = 1000
+    testbed_revision: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.out is not None:
+            self.out = Path(self.out)
+        self.percentiles = tuple(float(q) for q in self.percentiles)
+        self.setting_columns = tuple(str(c) for c in self.setting_columns)
+        self.controllers = tuple(str(c) for c in self.controllers)
+        for key in ("confidence", "alpha"):
+            value = getattr(self, key)
+            if not 0.0 < value < 1.0:  # also refuses nan
+                raise ConfigError(f"report.{key}", value, "expected a level in (0, 1)")
+        if not self.percentiles or any(not 0.0 < q < 100.0 for q in self.percentiles):
+            raise ConfigError("report.percentiles", list(self.percentiles),
+                              "expected values in (0, 100)")
+        for key in ("n_resamples", "seed", "testbed_revision"):
+            _non_negative_int(key, getattr(self, key), optional=key == "testbed_revision")
+        _non_negative_int("exceedance_points", self.exceedance_points)
+        if self.exceedance_points < 2:
+            raise ConfigError("report.exceedance_points", self.exceedance_points,
+                              "a curve needs at least 2 points")
+
+
+def _non_negative_int(key: str, value: Any, optional: bool = False) -> None:
+    if optional and value is None:
+        return
+    # bool is an int to Python, not to a reader of the config
+    if not isinstance(value, int) or isinstance(value, bool) or value < 0:
+        raise ConfigError(f"report.{key}", value, "expected a non-negative integer")
