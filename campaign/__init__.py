@@ -1,4 +1,5 @@
-"""Campaign composition: configuration, seeds, execution, storage, tuning.
+"""Campaign composition: configuration, seeds, execution, storage, tuning, and the apps
+(``clutter-campaign``, ``clutter-tune``, ``clutter-trial``, ``clutter-feasibility``).
 
 Every trial is a small single-threaded computation (3×3 to 40×40 linear algebra), and
 trials run one per worker process. Multi-threaded BLAS only oversubscribes the cores there

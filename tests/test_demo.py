@@ -12,7 +12,7 @@ from PIL import Image
 @pytest.mark.slow
 def test_clutter_trial_prints_outcome_and_writes_png(tmp_path):
     out = tmp_path / "trial.png"
-    res = subprocess.run([sys.executable, "-m", "worlds.demo", "--objects", "20", "--seed", "1",
+    res = subprocess.run([sys.executable, "-m", "campaign.demo", "--objects", "20", "--seed", "1",
                           "--controller", "naive", "--out", str(out)],
                          capture_output=True, text=True, timeout=120, check=True)
     assert "naive | 20 objects | seed 1 | force_limit" in res.stdout
@@ -21,7 +21,7 @@ def test_clutter_trial_prints_outcome_and_writes_png(tmp_path):
 
 
 def test_demo_rejects_unknown_controller(tmp_path):
-    res = subprocess.run([sys.executable, "-m", "worlds.demo", "--controller", "nope",
+    res = subprocess.run([sys.executable, "-m", "campaign.demo", "--controller", "nope",
                           "--out", str(tmp_path / "x.png")], capture_output=True, text=True,
                          timeout=120)
     assert res.returncode != 0 and "nope" in res.stderr
@@ -35,7 +35,7 @@ def test_demo_refuses_bad_arguments_before_the_trial(tmp_path, bad):
     args = {"seed": ["--seed", "-1", "--out", str(tmp_path / "x.png")],
             "out_under_file": ["--out", str(regular / "x.png")],
             "out_folder": ["--out", str(tmp_path)]}[bad]
-    res = subprocess.run([sys.executable, "-m", "worlds.demo", *args], capture_output=True,
+    res = subprocess.run([sys.executable, "-m", "campaign.demo", *args], capture_output=True,
                          text=True, timeout=120)
     assert res.returncode == 2, res.stderr
     assert ("--seed" if bad == "seed" else "--out") in res.stderr

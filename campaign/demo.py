@@ -1,18 +1,22 @@
-"""``clutter-trial``: run one trial, print its outcome, write a picture.
+"""``clutter-trial`` (also ``python -m campaign.demo``): run one trial, print its outcome,
+write a picture.
 
 The smallest end-to-end check of an installation::
 
     clutter-trial --objects 20 --seed 3 --controller naive --out trial.png
+
+An app, so it lives here with the others: it composes a testbed world (``worlds/``) with a
+controller from the registry (``controllers/``), which the testbed itself never imports.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
-import sys
 from pathlib import Path
 
-from clutterbench.errors import ClutterbenchError, ConfigError
+from clutterbench.entry import exit_on_error
+from clutterbench.errors import ConfigError
 from controllers.registry import make_controller
 from worlds.clutter import make_layout
 from worlds.params import TaskParams, WorldParams
@@ -49,16 +53,13 @@ def main(argv: list[str] | None = None) -> int:
 
     world = WorldParams(n_objects=args.objects)
     task = TaskParams(f_threshold=args.threshold)
-    try:
+    with exit_on_error("clutter-trial"):
         _check_args(args)
         arm = world.validate()
         task.validate()
         layout = make_layout(world, arm, args.seed)
         controller = make_controller(args.controller, {}, arm, task.f_threshold,
                                      world.control_dt)
-    except ClutterbenchError as err:
-        print(f"clutter-trial: error: {err}", file=sys.stderr)
-        return 2
     rec = run_trial(world, task, layout, controller, arm=arm, log=True)
     print(
         f"{args.controller} | {args.objects} objects | seed {args.seed} | "
