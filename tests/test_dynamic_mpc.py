@@ -1,13 +1,10 @@
 """Dynamic MPC (Eqs. 26-35) against an independent solve, its constraints and behaviour;
-the registry and the configuration files."""
+the registry's checks of its parameters."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
-import yaml
 from conftest import random_contacts
 from scipy import sparse
 from scipy.optimize import Bounds, LinearConstraint, minimize
@@ -16,12 +13,11 @@ from clutterbench.errors import ConfigError
 from controllers.base import Contacts, Observation
 from controllers.dynamic_mpc import DynamicMPC, DynamicMPCParams
 from controllers.qp import solve_hinge_qp
-from controllers.registry import CONTROLLERS, make_controller, make_params
+from controllers.registry import make_controller
 from worlds.arm import paper_arm
 
 ARM = paper_arm()
 GOAL = np.array([0.6, 0.0])
-CONF = Path(__file__).resolve().parents[1] / "conf" / "controller"
 
 
 def random_observation(rng: np.random.Generator, n: int, qdot_scale: float = 0.02
@@ -226,21 +222,8 @@ def test_infeasible_problem_holds_q_eq() -> None:
 
 
 # ---------------------------------------------------------------- registry and config
-def test_registry_builds_both_with_defaults() -> None:
-    for name in ("dynamic_mpc", "quasistatic_mpc"):
-        ctl = make_controller(name, {}, ARM, 5.0, 0.01)
-        assert isinstance(ctl, CONTROLLERS[name][0]) and ctl.name == name
-
-
-@pytest.mark.parametrize("name", ["dynamic_mpc", "quasistatic_mpc"])
-def test_yaml_lists_every_parameter_with_its_default(name: str) -> None:
-    conf = yaml.safe_load((CONF / f"{name}.yaml").read_text())
-    assert conf["name"] == name
-    params = make_params(name, conf["params"])
-    assert params == CONTROLLERS[name][1]()
-    assert set(conf["params"]) == set(vars(params))
-
-
+# (Building every registered controller from its defaults and its YAML:
+# test_controller_contract.py.)
 @pytest.mark.parametrize(
     ("name", "params", "key"),
     [

@@ -1,9 +1,8 @@
-"""Quasistatic MPC against references; invariants of both MPC controllers."""
+"""Quasistatic MPC against references; both MPCs in closed loop on the nonlinear arm."""
 
 from __future__ import annotations
 
 import numpy as np
-import piqp
 import pytest
 from conftest import random_contacts
 from scipy.optimize import minimize
@@ -109,60 +108,8 @@ def test_free_space_step_is_the_regularised_least_squares_solution() -> None:
     assert (D @ cmd.dq_eq) @ step > 0.9 * step @ step
 
 
-# ---------------------------------------------------------------- both controllers
-BOTH = ["dynamic_mpc", "quasistatic_mpc"]
-
-
-@pytest.mark.parametrize("name", BOTH)
-def test_goal_reached_at_rest_means_no_motion(name: str) -> None:
-    q = np.deg2rad([-40.0, 80.0, 120.0])
-    obs = Observation(t=0.0, q=q, qdot=np.zeros(3), q_eq=q, x_ee=ARM.fk(q), goal=ARM.fk(q))
-    cmd = make_controller(name, {}, ARM, 5.0, 0.01).step(obs)
-    assert cmd.solved and np.all(np.abs(cmd.dq_eq) < 1e-6)
-
-
-@pytest.mark.parametrize("name", BOTH)
-def test_random_observations_give_bounded_finite_steps(name: str) -> None:
-    ctl = make_controller(name, {}, ARM, 5.0, 0.01)
-    rng = np.random.default_rng(42)
-    for i in range(20):
-        cmd = ctl.step(random_observation(rng, n=i % 6))
-        assert cmd.dq_eq.shape == (3,) and np.all(np.isfinite(cmd.dq_eq))
-        assert cmd.build_time > 0 and cmd.solve_time > 0
-        # Random taxels can pinch a link from both sides, which may be infeasible: then the
-        # controller must hold q_eq.
-        assert cmd.solved or np.all(cmd.dq_eq == 0.0)
-        if name == "dynamic_mpc":
-            assert np.all(np.abs(cmd.dq_eq) <= ctl.params.dq_max + 1e-9)
-
-
-class _FailingSolver:
-    """Stands in for piqp's solvers: every solve stops at the iteration limit."""
-
-    def __init__(self, real: type) -> None:
-        self._s = real()
-        self.settings, self.setup = self._s.settings, self._s.setup
-
-    @property
-    def result(self):
-        return self._s.result
-
-    def solve(self):
-        self._s.solve()
-        return piqp.PIQP_MAX_ITER_REACHED
-
-
-@pytest.mark.parametrize("name", BOTH)
-def test_solver_failure_holds_q_eq(name: str, monkeypatch: pytest.MonkeyPatch) -> None:
-    import controllers.qp as qp
-
-    for attr in ("SparseSolver", "DenseSolver"):
-        real = getattr(piqp, attr)
-        monkeypatch.setattr(qp.piqp, attr, lambda real=real: _FailingSolver(real))
-    ctl = make_controller(name, {}, ARM, 5.0, 0.01)
-    cmd = ctl.step(random_observation(np.random.default_rng(0), n=2))
-    assert not cmd.solved and cmd.status == "PIQP_MAX_ITER_REACHED"
-    assert np.all(cmd.dq_eq == 0.0) and ctl.n_failures == 1
+# ---------------------------------------------------------------- closed loop (both MPCs)
+# (What every controller must do is in test_controller_contract.py.)
 
 
 def closed_loop(name: str, f_thr: float, seconds: float) -> tuple[float, int, float]:

@@ -1,0 +1,189 @@
+"""The contract every controller keeps, run over every entry of
+``controllers.registry.CONTROLLERS``: a controller added there (one line) is covered by all
+of these tests without editing this file.
+
+What each controller must do, whatever its method: build from its defaults and its YAML,
+refuse an unknown parameter naming it, stand still at the goal, return finite steps of the
+arm's size within its own bound, leave the observation untouched, hold q_eq when its solver
+fails, forget a trial on ``reset()``, and never import the simulator. Tests of one method
+(its maths against references) stay in that controller's own test file.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import piqp
+import pytest
+import yaml
+from conftest import random_contacts
+
+from clutterbench.errors import ConfigError
+from controllers.base import Command, Controller, Observation
+from controllers.registry import CONTROLLERS, make_controller, make_params
+from worlds.arm import paper_arm
+
+ARM = paper_arm()
+GOAL = np.array([0.6, 0.0])
+CONF = Path(__file__).resolve().parents[1] / "conf" / "controller"
+NAMES = sorted(CONTROLLERS)
+
+
+def make(name: str) -> Controller:
+    """Controller ``name`` with its defaults, on the paper's arm, at f_thr = 5 N and 100 Hz
+    (the one place these tests build a controller)."""
+    return make_controller(name, {}, ARM, 5.0, 0.01)
+
+
+def random_observation(rng: np.random.Generator, n: int) -> Observation:
+    """q inside the limits, small q̇ and q_eq offsets, n taxels on the arm's surface pressed
+    with 0.5-12 N."""
+    q = rng.uniform(ARM.q_min + 0.15, ARM.q_max - 0.15)
+    return Observation(t=0.0, q=q, qdot=rng.normal(0, 0.02, ARM.m),
+                       q_eq=q + rng.normal(0, 0.01, ARM.m), x_ee=ARM.fk(q),
+                       goal=GOAL + rng.normal(0, 0.05, 2),
+                       contacts=random_contacts(rng, ARM, q, n, 12.0))
+
+
+def observations(seed: int, count: int) -> list[Observation]:
+    """``count`` random observations with 0 to 5 contacts."""
+    rng = np.random.default_rng(seed)
+    return [random_observation(rng, n=i % 6) for i in range(count)]
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_registry_builds_it_with_defaults(name: str) -> None:
+    ctl = make(name)
+    assert isinstance(ctl, CONTROLLERS[name][0]) and isinstance(ctl, Controller)
+    assert ctl.name == name
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_yaml_lists_every_parameter_with_its_default(name: str) -> None:
+    conf = yaml.safe_load((CONF / f"{name}.yaml").read_text())
+    assert conf["name"] == name
+    params = make_params(name, conf["params"])
+    assert params == CONTROLLERS[name][1]()
+    assert set(conf["params"]) == {f.name for f in dataclasses.fields(params)}
+
+
+def test_every_controller_config_selects_a_registered_controller() -> None:
+    """Every ``controller=<file>`` choice (tuned configs included) builds."""
+    files = sorted(CONF.glob("*.yaml"))
+    assert {f.stem for f in files} >= set(CONTROLLERS)
+    for path in files:
+        conf = yaml.safe_load(path.read_text())
+        assert conf["name"] == path.stem, path.name
+        make_params(conf.get("kind") or conf["name"], conf["params"])
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_unknown_parameter_is_refused_naming_it(name: str) -> None:
+    with pytest.raises(ConfigError) as err:
+        make_params(name, {"no_such_knob": 1.0})
+    assert err.value.key == "controller.params.no_such_knob"
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_goal_reached_at_rest_means_no_motion(name: str) -> None:
+    q = np.deg2rad([-40.0, 80.0, 120.0])
+    obs = Observation(t=0.0, q=q, qdot=np.zeros(3), q_eq=q, x_ee=ARM.fk(q), goal=ARM.fk(q))
+    cmd = make(name).step(obs)
+    assert cmd.solved and np.all(np.abs(cmd.dq_eq) < 1e-6)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_random_observations_give_bounded_finite_steps(name: str) -> None:
+    ctl = make(name)
+    dq_max = getattr(ctl.params, "dq_max", np.inf)  # the controller's own bound, if it has one
+    for obs in observations(42, 20):
+        cmd = ctl.step(obs)
+        assert isinstance(cmd, Command)
+        assert cmd.dq_eq.shape == (ARM.m,) and np.all(np.isfinite(cmd.dq_eq))
+        assert cmd.build_time > 0 and cmd.solve_time >= 0
+        # Random taxels can pinch a link from both sides, which may be infeasible: then the
+        # controller must hold q_eq.
+        assert cmd.solved or np.all(cmd.dq_eq == 0.0)
+        assert np.all(np.abs(cmd.dq_eq) <= dq_max + 1e-9)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_step_leaves_the_observation_unchanged(name: str) -> None:
+    """The testbed reuses what it observed (q_eq is its own state): a controller reads it."""
+    ctl = make(name)
+    for obs in observations(7, 6):
+        before = {f.name: np.array(getattr(obs, f.name), copy=True)
+                  for f in dataclasses.fields(obs) if f.name != "contacts"}
+        contacts = {f.name: np.array(getattr(obs.contacts, f.name), copy=True)
+                    for f in dataclasses.fields(obs.contacts)}
+        ctl.step(obs)
+        for key, value in before.items():
+            np.testing.assert_array_equal(getattr(obs, key), value, err_msg=key)
+        for key, value in contacts.items():
+            np.testing.assert_array_equal(getattr(obs.contacts, key), value, err_msg=key)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_reset_forgets_the_previous_trial(name: str) -> None:
+    """After ``reset()`` a used controller answers a trial exactly as a new one does (no
+    warm start, history or counter carried over)."""
+    used = make(name)
+    for obs in observations(1, 8):
+        used.step(obs)
+    used.reset()
+    fresh = make(name)
+    for obs in observations(2, 8):
+        a, b = used.step(obs), fresh.step(obs)
+        np.testing.assert_array_equal(a.dq_eq, b.dq_eq)
+        assert (a.solved, a.status) == (b.solved, b.status)
+
+
+class _FailingSolver:
+    """Stands in for piqp's solvers: every solve stops at the iteration limit."""
+
+    calls = 0
+
+    def __init__(self, real: type) -> None:
+        self._s = real()
+        self.settings, self.setup = self._s.settings, self._s.setup
+
+    @property
+    def result(self):
+        return self._s.result
+
+    def solve(self):
+        _FailingSolver.calls += 1
+        self._s.solve()
+        return piqp.PIQP_MAX_ITER_REACHED
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_solver_failure_holds_q_eq(name: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A controller whose solver fails holds q_eq (Δq_eq = 0) and says so in its status
+    (the trial counts these steps as solver failures); one that solves nothing is not
+    affected."""
+    import controllers.qp as qp
+
+    for attr in ("SparseSolver", "DenseSolver"):
+        real = getattr(piqp, attr)
+        monkeypatch.setattr(qp.piqp, attr, lambda real=real: _FailingSolver(real))
+    monkeypatch.setattr(_FailingSolver, "calls", 0)
+    ctl = make(name)
+    cmd = ctl.step(random_observation(np.random.default_rng(0), n=2))
+    if _FailingSolver.calls == 0:
+        assert cmd.solved
+        return
+    assert not cmd.solved and cmd.status == "PIQP_MAX_ITER_REACHED"
+    assert np.all(cmd.dq_eq == 0.0)
+
+
+def test_controllers_never_import_the_simulator() -> None:
+    """Importing the registry imports every controller; none may pull in PyBullet."""
+    code = "import sys, controllers.registry; print('pybullet' in sys.modules)"
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120, check=True, cwd=Path(__file__).resolve().parents[1])
+    assert res.stdout.strip() == "False"
