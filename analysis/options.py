@@ -8,6 +8,7 @@ its default and checked in one place.
 
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -79,6 +80,6 @@ class ReportOptions:
 def _non_negative_int(key: str, value: Any, optional: bool = False) -> None:
     if optional and value is None:
         return
-    # bool is an int to Python, not to a reader of the config
-    if not isinstance(value, int) or isinstance(value, bool) or value < 0:
+    # bool is an int to Python, not to a reader of the config; numpy's integers are fine
+    if not isinstance(value, numbers.Integral) or isinstance(value, bool) or value < 0:
         raise ConfigError(f"report.{key}", value, "expected a non-negative integer")
