@@ -1,5 +1,5 @@
 """Dynamic MPC (Eqs. 26-35) against an independent solve, its constraints and behaviour;
-the registry and the configuration files."""
+the registry's checks of its parameters."""
 
 from __future__ import annotations
 
@@ -229,12 +229,6 @@ def test_infeasible_problem_holds_q_eq() -> None:
 
 
 # ---------------------------------------------------------------- registry and config
-def test_registry_builds_both_with_defaults() -> None:
-    for name in ("dynamic_mpc", "quasistatic_mpc"):
-        ctl = make_controller(name, {}, ARM, 5.0, 0.01)
-        assert isinstance(ctl, CONTROLLERS[name][0]) and ctl.name == name
-
-
 @pytest.mark.parametrize("name", ["dynamic_mpc", "quasistatic_mpc"])
 def test_yaml_lists_every_parameter_with_its_default(name: str) -> None:
     """Every parameter is listed with its default, except the modelled gains, which the YAML
@@ -250,6 +244,8 @@ def test_yaml_lists_every_parameter_with_its_default(name: str) -> None:
     assert set(conf["params"]) == set(vars(params))
 
 
+# (Building every registered controller from its defaults and its YAML:
+# test_controller_contract.py.)
 @pytest.mark.parametrize(
     ("name", "params", "key"),
     [
