@@ -37,6 +37,8 @@ class ReportOptions:
         percentiles: force percentiles to report, in (0, 100) (the paper: 99 and 99.9).
         setting_columns: trial columns that define a setting.
         controllers: controllers to list first, in this order (the rest follow sorted).
+        only: report only these controllers' trials (empty: every controller), so that the
+            times on shared successes are over them alone.
         exceedance_points: points of each Fig. 12 curve (at least 2).
         testbed_revision: report only this testbed revision; None requires one revision.
 
@@ -53,6 +55,7 @@ class ReportOptions:
     percentiles: tuple[float, ...] = (99.0, 99.9)
     setting_columns: tuple[str, ...] = DEFAULT_SETTING_COLUMNS
     controllers: tuple[str, ...] = ()
+    only: tuple[str, ...] = ()
     exceedance_points: int = 1000
     testbed_revision: int | None = None
 
@@ -62,6 +65,7 @@ class ReportOptions:
         self.percentiles = tuple(float(q) for q in self.percentiles)
         self.setting_columns = tuple(str(c) for c in self.setting_columns)
         self.controllers = tuple(str(c) for c in self.controllers)
+        self.only = tuple(str(c) for c in self.only)
         for key in ("confidence", "alpha"):
             value = getattr(self, key)
             if not 0.0 < value < 1.0:  # also refuses nan

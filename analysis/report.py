@@ -93,10 +93,12 @@ def _provenance(ds: Dataset, cells: Cells, forces: GroupedForces) -> list[str]:
         + (f"; {len(ds.duplicates):,} repeated row(s) of the same trials (stored twice by "
            "concurrent writers) counted once" if ds.duplicates else ""),
         f"- Force samples used: {forces.n_samples:,}"
-        + (f"; {forces.n_excluded:,} of error or other-revision trials left out"
+        + (f"; {forces.n_excluded:,} of error, other-revision or unselected trials left out"
            if forces.n_excluded else "")
         + (f"; {forces.n_orphans:,} without a trial row dropped" if forces.n_orphans else ""),
-        f"- Controllers: {', '.join(cells.controllers)}",
+        f"- Controllers: {', '.join(cells.controllers)}"
+        + (f" (report.only; {len(ds.unselected_keys):,} stored trials of other controllers "
+           "left out)" if ds.unselected_keys else ""),
         f"- Settings ({len(cells.settings)}): "
         + "; ".join(str(x) for x in cells.settings["label"]),
     ]
@@ -174,7 +176,8 @@ def build_report(store_path: str | Path, options: ReportOptions | None = None) -
     options = options or ReportOptions()
     seconds: dict[str, float] = {}
     t0 = time.perf_counter()
-    ds = load_dataset(store_path, options.setting_columns, options.testbed_revision)
+    ds = load_dataset(store_path, options.setting_columns, options.testbed_revision,
+                      options.only)
     cells = build_cells(ds.trials, ds.setting_columns, options.controllers)
     seconds["read trials"] = time.perf_counter() - t0
 

@@ -13,6 +13,7 @@ report:
   setting_columns: [campaign, n_objects, movable, f_threshold]
   controllers: [dynamic_mpc, quasistatic_mpc_paper, quasistatic_mpc]  # listed first, in this order; others follow
   exceedance_points: 1000
+  only: []             # report only these controllers (e.g. [dynamic_mpc, quasistatic_mpc_paper]); []: all
   testbed_revision: null   # report only this testbed revision; null: the store must hold one
 
 # The report writes only to report.out: no Hydra output folder, no log file.

@@ -49,6 +49,8 @@ def test_selecting_controllers_matches_a_store_without_the_others(stores, tmp_pa
                                           only=CONTROLLERS[:2]))
     b = build_report(two, ReportOptions(out=tmp_path / "b", figures=False,
                                         controllers=CONTROLLERS[:2]))
+    assert "(report.only; 60 stored trials of other controllers left out)" in (
+        a.out / "report.md").read_text()
     cols = ["controller", "n_valid", "n_success", "force_p99", "n_matched", "time_mean"]
     pd.testing.assert_frame_equal(a.table1[cols].reset_index(drop=True),
                                   b.table1[cols].reset_index(drop=True))
