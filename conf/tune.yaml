@@ -60,13 +60,21 @@ cost:
 # with a heavy tail of long jumps, and accepts a point a few percent worse than the
 # current one; scipy's default 5230 would make every move a uniform random draw.
 anneal:
-  maxfun: 100          # evaluation budget (the original schedule was 15 × 15 = 225)
+  method: dual_annealing  # or original: the lab's schedule (campaign/tune/schedule.py)
   seed: 0
+  maxfun: 100          # dual_annealing's evaluation budget
   initial_temp: 0.15
   visit: 2.62
   accept: -5.0
   restart_temp_ratio: 2.0e-5
   energy_scale: null
+  # The original schedule (anneal.method=original; SPEC §3, DYN:sandbox_marc_darpa_m3/src/
+  # haptic_controllers/three_link_mpc_lin_dyn/anneal.py): 1 + cycles × moves = 226 evaluations.
+  cycles: 15
+  moves: 15
+  p_start: 0.2         # acceptance of an average worse move at the first temperature
+  p_end: 1.0e-5        # ... at the last
+  step: 0.2            # moves of ±20 % of each range (of the log range on log-scaled ones)
 
 output:
   path: results/tune/${tune.name}

@@ -153,3 +153,28 @@ def test_campaign_accepts_the_tuned_config(tuned, tmp_path):
     params = json.loads(trials["controller_params"].iloc[0])
     assert params == controller_conf(tuner.tuned)["params"]
     assert params["Kp"] == [30.0, 20.0, 15.0]  # the arm's (world.arm.Kp), resolved
+
+
+def test_the_original_schedule_runs_its_budget_and_resumes_without_repeats(tmp_path):
+    """anneal.method=original with 2 cycles × 1 move: 1 + 2 = 3 evaluations of 2 trials;
+    the same command again simulates nothing; the tuned config's header names the method."""
+    tuner = Tuner(tmp_path)
+    args = ("anneal.method=original", "anneal.cycles=2", "anneal.moves=1", "anneal.seed=4")
+    rep = tuner(*args)
+    assert rep["calls"] == 3 and rep["evaluations"] == rep["simulated"] <= 3
+    assert rep["sims"] == 2 * rep["simulated"]
+    again = tuner(*args)
+    assert again["sims"] == 0 and again["simulated"] == 0 and again["replayed"] == 3
+    assert again["best"]["eval_key"] == rep["best"]["eval_key"]
+    header = tuner.tuned.read_text()
+    assert "anneal.method=original" in header and "2 cycles × 1 moves" in header
+
+
+def test_an_unknown_anneal_method_is_refused_before_any_work(tmp_path):
+    tuner = Tuner(tmp_path)
+    with pytest.raises(ConfigError) as err:
+        tuner("anneal.method=genetic")
+    assert err.value.key == "anneal.method" and tuner.sims == 0
+    with pytest.raises(ConfigError) as err:
+        tuner("anneal.method=original", "anneal.p_end=0.5")
+    assert err.value.key == "anneal.p_end"

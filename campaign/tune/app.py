@@ -32,6 +32,7 @@ from campaign.tune.config import TuneConfig, check_tune, register_tune_configs
 from campaign.tune.log import EvaluationLog
 from campaign.tune.objective import Objective, setting_key, training_trials
 from campaign.tune.report import tuned_config_text, write_pareto, write_text_atomic
+from campaign.tune.schedule import original_annealing
 from campaign.tune.space import SearchSpace
 from clutterbench.entry import exit_on_error
 from controllers.dynamic_mpc import DynamicMPCParams
@@ -67,8 +68,14 @@ def _header(c: TuneConfig, command: str, best: dict[str, Any], start: dict[str, 
         "Dynamic MPC tuned by simulated annealing (campaign/tune); written by clutter-tune, "
         "do not edit: rerun the tuner.",
         f"command: {command}",
-        f"budget: anneal.maxfun={c.anneal.maxfun} (dual_annealing, no local search, seed "
-        f"{c.anneal.seed}, initial_temp {c.anneal.initial_temp}); {n_evals} evaluations "
+        (f"budget: anneal.maxfun={c.anneal.maxfun} (dual_annealing, no local search, seed "
+         f"{c.anneal.seed}, initial_temp {c.anneal.initial_temp}); "
+         if c.anneal.method == "dual_annealing" else
+         f"budget: {c.anneal.schedule().budget} (anneal.method=original: the lab's schedule, "
+         f"{c.anneal.cycles} cycles × {c.anneal.moves} moves, acceptance {c.anneal.p_start:g} "
+         f"→ {c.anneal.p_end:g}, moves ±{100 * c.anneal.step:g} % of each range, seed "
+         f"{c.anneal.seed}); ")
+        + f"{n_evals} evaluations "
         f"logged in {c.output.path}; {n_workers} workers",
         f"training set: {groups} (seed {c.training.seed}, 'tune/' seed namespace) at "
         f"{thr} N = {int(best['n_trials'])} trials per evaluation, task.timeout "
@@ -116,13 +123,17 @@ def run(cfg: DictConfig, command: str | None = None) -> dict[str, Any]:
     a = c.anneal
     with backend(c.executor) as n_workers:
         if c.tune.progress:
-            print(f"clutter-tune: {len(trials)} trials per evaluation, budget {a.maxfun} "
-                  f"evaluations, {n_workers} workers, {len(log.frame)} already logged in "
-                  f"{out}", flush=True)
-        result = dual_annealing(objective, space.bounds, maxfun=a.maxfun, seed=a.seed,
-                                x0=space.x0_unit(), no_local_search=True,
-                                initial_temp=a.initial_temp, visit=a.visit, accept=a.accept,
-                                restart_temp_ratio=a.restart_temp_ratio)
+            budget = a.maxfun if a.method == "dual_annealing" else a.schedule().budget
+            print(f"clutter-tune: {len(trials)} trials per evaluation, {a.method}, budget "
+                  f"{budget} evaluations, {n_workers} workers, {len(log.frame)} already "
+                  f"logged in {out}", flush=True)
+        if a.method == "original":
+            result = original_annealing(objective, space.x0_unit(), a.schedule(), seed=a.seed)
+        else:
+            result = dual_annealing(objective, space.bounds, maxfun=a.maxfun, seed=a.seed,
+                                    x0=space.x0_unit(), no_local_search=True,
+                                    initial_temp=a.initial_temp, visit=a.visit,
+                                    accept=a.accept, restart_temp_ratio=a.restart_temp_ratio)
     evals = log.frame
     best = evals.loc[evals["cost_total"].astype(float).idxmin()].to_dict()
     x0_key = objective.eval_key(space.params(space.values(space.x0_unit())))

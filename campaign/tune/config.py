@@ -17,10 +17,14 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
 from campaign.config import ExperimentConf, check_executor, check_folder_name
+from campaign.tune.schedule import OriginalSchedule
 from clutterbench.errors import ConfigError
 
-__all__ = ["ParamRange", "EnvGroup", "TrainingConf", "CostConf", "AnnealConf", "OutputConf",
-           "TuneRunConf", "TuneConfig", "register_tune_configs", "check_tune"]
+#: The annealers ``anneal.method`` selects.
+ANNEAL_METHODS = ("dual_annealing", "original")
+
+__all__ = ["ANNEAL_METHODS", "ParamRange", "EnvGroup", "TrainingConf", "CostConf", "AnnealConf",
+           "OutputConf", "TuneRunConf", "TuneConfig", "register_tune_configs", "check_tune"]
 
 
 @dataclass
@@ -77,22 +81,36 @@ class CostConf:
 
 @dataclass
 class AnnealConf:
-    """``scipy.optimize.dual_annealing`` over the unit cube, local search off.
+    """The annealer over the unit cube: ``method`` ``dual_annealing`` (scipy, local search
+    off) or ``original`` (the lab's schedule, :mod:`campaign.tune.schedule`).
 
-    ``maxfun``: evaluation budget (calls of the cost; replayed ones count too).
     ``seed``: annealer seed; with the same seed a rerun proposes the same points.
+    ``maxfun``: dual_annealing's evaluation budget (calls of the cost; replayed ones count).
     ``initial_temp``, ``visit``, ``accept``, ``restart_temp_ratio``: dual_annealing's.
     ``energy_scale``: the annealer minimises cost / energy_scale; ``null`` uses the cost of
     the starting point, which makes ``initial_temp`` mean the same for any training set.
+    ``cycles``, ``moves``, ``p_start``, ``p_end``, ``step``: the original schedule's
+    (SPEC §3: 15 × 15, acceptance 0.2 → 1e-5, moves of ±20 % of each range); its budget is
+    1 + cycles · moves evaluations.
     """
 
-    maxfun: int = 100
+    method: str = "dual_annealing"
     seed: int = 0
+    maxfun: int = 100
     initial_temp: float = 0.15
     visit: float = 2.62
     accept: float = -5.0
     restart_temp_ratio: float = 2e-5
     energy_scale: float | None = None
+    cycles: int = 15
+    moves: int = 15
+    p_start: float = 0.2
+    p_end: float = 1e-5
+    step: float = 0.2
+
+    def schedule(self) -> OriginalSchedule:
+        """The original schedule's constants."""
+        return OriginalSchedule(self.cycles, self.moves, self.p_start, self.p_end, self.step)
 
 
 @dataclass
@@ -167,6 +185,9 @@ def check_tune(cfg: TuneConfig) -> None:
     for key in ("time", "force_sample", "max_force", "failure"):
         _finite(f"cost.{key}", getattr(cfg.cost, key), 0.0)
     a = cfg.anneal
+    if a.method not in ANNEAL_METHODS:
+        raise ConfigError("anneal.method", a.method, f"one of {', '.join(ANNEAL_METHODS)}")
+    a.schedule().check()
     if a.maxfun < 1:
         raise ConfigError("anneal.maxfun", a.maxfun, "must be at least 1")
     _finite("anneal.initial_temp", a.initial_temp, 0.01)  # dual_annealing's own range
