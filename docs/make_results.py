@@ -42,6 +42,9 @@ FIGURES = ["fig12_exceedance.png", "success_rate.png", "time_to_complete.png",
 # (DYN:sandbox_marc_darpa_m3/scripts/compare_delta_t.py:768; docs/campaign_rules.md).
 LAB_PLANNER = {10: 1183, 20: 1133, 40: 983, 60: 783, 80: 555, 100: 446}
 BASELINE = "quasistatic_mpc_paper"
+# How the store's §5 prediction table was made (the experiment predates its console script).
+PREDICTION_COMMAND = ("python -m campaign.prediction --out results/prediction --every 10 && "
+                      "cp results/prediction/prediction/*.parquet results/paper/prediction/")
 
 
 OUTCOMES = ["success", "force_limit", "stuck", "timeout", "error"]
@@ -229,11 +232,11 @@ def main(argv: list[str] | None = None) -> None:
         "# single-step quasistatic MPC on the same trials:",
         "clutter-campaign +preset=paper campaign.n_trials=400 store.path=results/paper",
         "clutter-campaign +preset=paper campaign.n_trials=400 controller=quasistatic_mpc \\",
-        "    store.path=results/paper",
-        "# the density sweep (issue 15):",
-        "clutter-campaign +preset=paper campaign.n_trials=200 controller=dynamic_mpc \\",
+        "    store.path=results/paper  # its 20-object 25 N cell: the first 200 (a finished step)",
+        "# the density sweep (issue 15), dynamic MPC at 5 N, 13 layouts x 8 goals per density:",
+        "clutter-campaign +preset=paper campaign.n_trials=104 controller=dynamic_mpc \\",
         "    world.n_objects=10,40,60,100 task.f_threshold=5 store.path=results/paper",
-        "clutter-prediction store.path=results/paper",
+        PREDICTION_COMMAND,
         "clutter-feasibility --store results/paper",
         "clutter-report store.path=results/paper report.out=results/paper/report \\",
         f"    report.only=[dynamic_mpc,{BASELINE}]",
