@@ -185,7 +185,7 @@ def density_figure(feas: pd.DataFrame, t1: pd.DataFrame, path: Path) -> None:
     lab = sorted(LAB_PLANNER.items())
     ax.plot([n for n, _ in lab], [100 * k / 1200 for _, k in lab], "r-s", ms=4, mew=0,
             label="lab's planner (\"estimated optimal\")")
-    for c, style in (("dynamic_mpc", "C0-o"), (BASELINE, "C1-^"), ("quasistatic_mpc", "C2-v")):
+    for c, style in (("dynamic_mpc", "C0-o"), (BASELINE, "C1^"), ("quasistatic_mpc", "C2v")):
         g = f[f.controller == c].sort_values("n_objects")
         if g.empty:
             continue
