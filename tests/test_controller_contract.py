@@ -20,12 +20,13 @@ import numpy as np
 import piqp
 import pytest
 import yaml
-from conftest import random_contacts
+from conftest import controller_conf, random_contacts
 
 from clutterbench.errors import ConfigError
 from controllers.base import Command, Controller, Observation
+from controllers.params import MODEL_GAINS
 from controllers.registry import CONTROLLERS, make_controller, make_params
-from worlds.arm import paper_arm
+from worlds.params import ArmParams, paper_arm
 
 ARM = paper_arm()
 GOAL = np.array([0.6, 0.0])
@@ -64,10 +65,16 @@ def test_registry_builds_it_with_defaults(name: str) -> None:
 
 @pytest.mark.parametrize("name", NAMES)
 def test_yaml_lists_every_parameter_with_its_default(name: str) -> None:
-    conf = yaml.safe_load((CONF / f"{name}.yaml").read_text())
+    """Every parameter is listed with its default, except the modelled gains, which the YAML
+    takes from the world's arm (``${world.arm.Kp}``, so that the trial key records them)."""
+    raw = yaml.safe_load((CONF / f"{name}.yaml").read_text())
+    conf = controller_conf(name)
     assert conf["name"] == name
     params = make_params(name, conf["params"])
-    assert params == CONTROLLERS[name][1]()
+    gains = [g for g in MODEL_GAINS if hasattr(params, g)]
+    assert all(raw["params"][g] == f"${{world.arm.{g}}}" for g in gains)
+    assert all(getattr(params, g) == getattr(ArmParams(), g) for g in gains)
+    assert dataclasses.replace(params, **dict.fromkeys(gains)) == CONTROLLERS[name][1]()
     assert set(conf["params"]) == {f.name for f in dataclasses.fields(params)}
 
 
@@ -76,7 +83,7 @@ def test_every_controller_config_selects_a_registered_controller() -> None:
     files = sorted(CONF.glob("*.yaml"))
     assert {f.stem for f in files} >= set(CONTROLLERS)
     for path in files:
-        conf = yaml.safe_load(path.read_text())
+        conf = controller_conf(path)
         assert conf["name"] == path.stem, path.name
         make_params(conf.get("kind") or conf["name"], conf["params"])
 

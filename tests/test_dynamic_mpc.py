@@ -3,23 +3,20 @@ the registry's checks of its parameters."""
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
-from conftest import controller_conf, random_contacts
+from conftest import random_contacts
 from scipy import sparse
 from scipy.optimize import Bounds, LinearConstraint, minimize
 
 from clutterbench.errors import ConfigError
 from controllers.base import Contacts, Observation
 from controllers.dynamic_mpc import DynamicMPC, DynamicMPCParams
-from controllers.params import MODEL_GAINS
 from controllers.qp import solve_hinge_qp
-from controllers.registry import CONTROLLERS, make_controller, make_params
-from worlds.params import ArmParams, paper_arm
+from controllers.registry import make_controller
+from worlds.params import paper_arm
 
 ARM = paper_arm()
 GOAL = np.array([0.6, 0.0])
@@ -229,23 +226,8 @@ def test_infeasible_problem_holds_q_eq() -> None:
 
 
 # ---------------------------------------------------------------- registry and config
-@pytest.mark.parametrize("name", ["dynamic_mpc", "quasistatic_mpc"])
-def test_yaml_lists_every_parameter_with_its_default(name: str) -> None:
-    """Every parameter is listed with its default, except the modelled gains, which the YAML
-    takes from the world's arm (so that the trial key records them)."""
-    raw = yaml.safe_load((CONF / f"{name}.yaml").read_text())
-    conf = controller_conf(name)
-    assert conf["name"] == name
-    params = make_params(name, conf["params"])
-    gains = [g for g in MODEL_GAINS if hasattr(params, g)]
-    assert gains and all(raw["params"][g] == f"${{world.arm.{g}}}" for g in gains)
-    assert all(getattr(params, g) == getattr(ArmParams(), g) for g in gains)
-    assert dataclasses.replace(params, **dict.fromkeys(gains)) == CONTROLLERS[name][1]()
-    assert set(conf["params"]) == set(vars(params))
-
-
-# (Building every registered controller from its defaults and its YAML:
-# test_controller_contract.py.)
+# (Building every registered controller from its defaults and its YAML, and the YAMLs
+# listing every parameter: test_controller_contract.py.)
 @pytest.mark.parametrize(
     ("name", "params", "key"),
     [
