@@ -100,7 +100,7 @@ def test_undefined_cells_print_na_never_nan(tiny_report) -> None:
 def test_orphan_samples_are_dropped_and_reported(tiny_report) -> None:
     md = (tiny_report.out / "report.md").read_text()
     assert "1 without a trial row dropped" in md
-    assert "1 of error or other-revision trials left out" in md
+    assert "1 of error, other-revision or unselected trials left out" in md
     assert tiny_report.table1["force_max"].max() < 77.0
 
 
