@@ -160,8 +160,8 @@ def test_presolve_is_exact(seed: int) -> None:
 
 @pytest.mark.parametrize("n", [0, 1, 5, 20])
 def test_step_solves_the_qp_that_build_returns(n: int) -> None:
-    """step() hands the assembled QP to the presolve inside one kernel call (_step_form);
-    build() returns the same assembly (_assemble) for solve_hinge_qp to presolve from Python.
+    """step() hands the assembled QP to the presolve inside one kernel call (step_form);
+    build() returns the same assembly (assemble) for solve_hinge_qp to presolve from Python.
     The same Δq_eq to the last bit, for every contact count (20 contacts takes piqp's sparse
     path), and the prediction is that of the step."""
     rng = np.random.default_rng(200 + n)

@@ -121,3 +121,30 @@ def test_a_campaign_with_a_stale_model_is_refused_before_anything_is_written(
     assert err.value.key == "controller.params.Kp" and err.value.value == [30.0, 20.0, 15.0]
     assert "world.arm.Kp=[60.0, 40.0, 30.0]" in str(err.value)
     assert not store.exists()
+
+
+#: Trial 0's key in shipped configurations, as computed before the gains came from the
+#: world (main at 84b2e7b): the stored campaigns resume only while these stay the same.
+KEYS = {
+    ("dynamic_mpc", False): "e5ac50a7384056ac30e6eab24b83c71f",
+    ("dynamic_mpc_tuned", False): "b4f50d1f0ef22e6d11d7af7317794d75",
+    ("quasistatic_mpc", False): "229d3af1a1822bcd6820d80bd72777b8",
+    ("quasistatic_mpc_paper", False): "fb6d472312e918b0007c73257c8c1d54",
+    ("naive", False): "c6e79dadfa67b97e23deb0776fda072c",
+    ("dynamic_mpc", True): "b364f5fbbbf605ef7ead71754b98ad89",
+    ("dynamic_mpc_tuned", True): "14917384e889dc6ebad343759ba053a2",
+    ("quasistatic_mpc", True): "25ae60b74918d37ddf4a8ee26537fa84",
+    ("quasistatic_mpc_paper", True): "b14e13e25d9a0d987c4016a82ac32138",
+    ("naive", True): "4a097fadad682dc4bec60d01a4994930",
+}
+
+
+@pytest.mark.parametrize(("name", "paper"), sorted(KEYS))
+def test_trial_keys_of_the_shipped_configurations_are_unchanged(name: str, paper: bool,
+                                                                tmp_path) -> None:
+    """Default config at 20 objects and 5 N; ``+preset=paper`` at 80 objects and 25 N."""
+    cell = ["world.n_objects=80", "task.f_threshold=25"] if paper else \
+        ["world.n_objects=20", "task.f_threshold=5"]
+    cfg = _compose(*(["+preset=paper"] if paper else []), f"controller={name}", *cell,
+                   "campaign.n_trials=1")
+    assert plan_cell(cfg, tmp_path / "s").specs[0].key == KEYS[name, paper]
