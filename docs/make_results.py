@@ -42,9 +42,11 @@ FIGURES = ["fig12_exceedance.png", "success_rate.png", "time_to_complete.png",
 # (DYN:sandbox_marc_darpa_m3/scripts/compare_delta_t.py:768; docs/campaign_rules.md).
 LAB_PLANNER = {10: 1183, 20: 1133, 40: 983, 60: 783, 80: 555, 100: 446}
 BASELINE = "quasistatic_mpc_paper"
-# How the store's §5 prediction table was made (the experiment predates its console script).
+# How the store's §5 prediction table was made: by the experiment's previous version, which
+# wrote its own folder; `clutter-prediction --store results/paper --every 10` is its successor.
 PREDICTION_COMMAND = ("python -m campaign.prediction --out results/prediction --every 10 && "
-                      "cp results/prediction/prediction/*.parquet results/paper/prediction/")
+                      "cp results/prediction/prediction/*.parquet results/paper/prediction/"
+                      "  # previous version; now: clutter-prediction --store results/paper")
 
 
 OUTCOMES = ["success", "force_limit", "stuck", "timeout", "error"]
