@@ -82,11 +82,24 @@ output:
   tuned_name: dynamic_mpc_tuned
   success_tolerance: 2 # Pareto front over evaluations within 2 successes of the best
 
-# The task of every training trial; f_threshold is set per trial from training.thresholds.
-# The paper stopped trials at 100 s; 30 s keeps an evaluation short (failures dominate its
-# wall time) while leaving room for slow successes in clutter (most take 10-20 s).
+# The world and task of every training trial: the rules of the evaluation campaign
+# (+preset=paper, conf/preset/paper.yaml), so that what is tuned is what is evaluated.
+# Environment e of a group reaches grid goal e mod 8. f_threshold is set per trial from
+# training.thresholds. The paper stopped trials at 100 s; here the stuck rule (10 s window,
+# as in the paper's campaign code) ends hopeless trials early and 40 s caps the rest: an
+# evaluation stays short (failures dominate its wall time) with room for slow successes
+# (most take 10-25 s). A trial cut at 40 s counts as a failure lasting 40 s.
+world:
+  goal_mode: grid
+  goal_clearance: false
+  contact_damping: 1.0
 task:
-  timeout: 30.0
+  success_radius: 0.015
+  max_force: 50.0
+  timeout: 40.0
+  stuck_window: 10.0
+  stuck_average: 0.5
+  stuck_distance: 0.001
 
 hydra:
   job:

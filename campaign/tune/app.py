@@ -110,7 +110,7 @@ def run(cfg: DictConfig, command: str | None = None) -> dict[str, Any]:
     # against world.arm.Kp) are refused before any evaluation runs.
     make_controller("dynamic_mpc", space.base, c.world.arm.build(), c.training.thresholds[0],
                     c.world.control_dt)
-    trials = training_trials(c.training)
+    trials = training_trials(c.training, c.world.goals_per_layout)
     out = Path(to_absolute_path(c.output.path))
     meta = {"config": OmegaConf.to_container(cfg, resolve=True)}
     log = EvaluationLog(out, setting_key(c.world, c.task, trials, c.cost, space.base),

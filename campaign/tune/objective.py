@@ -56,11 +56,17 @@ class TrainingTrial:
     env: int
     layout_seed: int
     f_threshold: float  # [N]
+    goal_index: int = 0  # grid goal of the layout (world.goal_mode=grid), else 0
 
 
-def training_trials(training: TrainingConf) -> list[TrainingTrial]:
-    """Every group's environments at every threshold (paper: 15 × 2 = 30 trials)."""
-    return [TrainingTrial(g.n_objects, e, tune_seed(training.seed, g.n_objects, e), float(f))
+def training_trials(training: TrainingConf, goals_per_layout: int = 1) -> list[TrainingTrial]:
+    """Every group's environments at every threshold (paper: 15 × 2 = 30 trials).
+
+    With grid goals (``goals_per_layout`` > 1) environment e reaches grid goal
+    e mod goals_per_layout, so the training goals spread over the evaluation's goals.
+    """
+    return [TrainingTrial(g.n_objects, e, tune_seed(training.seed, g.n_objects, e), float(f),
+                          e % goals_per_layout)
             for g in training.groups for e in range(g.environments)
             for f in training.thresholds]
 
@@ -136,11 +142,11 @@ class Objective:
                      "controller_params": pj}
             out.append(TrialSpec(
                 key=trial_key({"tune_eval": key, "trial": i, "layout_seed": t.layout_seed,
-                               "f_threshold": t.f_threshold}),
+                               "goal_index": t.goal_index, "f_threshold": t.f_threshold}),
                 campaign=self.campaign, trial_index=t.env, layout_seed=t.layout_seed,
                 world=world, task=task, controller="dynamic_mpc_tuning",
                 controller_kind="dynamic_mpc", controller_params=params, identity_json=ident,
-                inflight_dir=str(self.inflight),
+                inflight_dir=str(self.inflight), goal_index=t.goal_index,
             ))
         return out
 
