@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import reference_taxels
 
 from worlds.taxels import TaxelSkin
 
@@ -83,3 +84,30 @@ def test_nearest_taxel_matches_brute_force_search(arm):
         brute = d2.min(axis=1)
         got = d2[np.arange(30), skin.nearest(arm, q, links, points)]
         np.testing.assert_allclose(got, brute, atol=1e-15)  # ties may pick either taxel
+
+
+def test_kernel_reads_the_same_bits_as_the_numpy_reference(arm):
+    """The numba skin against its numpy implementation (tests/reference_taxels.py) on
+    random contacts, several per taxel included: every reading equal bit for bit."""
+    skin = TaxelSkin.build(arm)
+    rng = np.random.default_rng(11)
+    for n in (1, 2, 3, 7, 25, 60):
+        for _ in range(30):
+            q = rng.uniform(arm.q_min, arm.q_max)
+            P, U = arm.link_frames(q)
+            links = rng.integers(0, arm.m, n)
+            s = rng.uniform(-0.02, 1.0, n) * (arm.link_lengths[links] + 0.02)
+            off = rng.uniform(-1.2, 1.2, n)[:, None] * arm.radius
+            u = U[links]
+            points = P[links] + s[:, None] * u + off * np.stack([-u[:, 1], u[:, 0]], 1)
+            forces = rng.normal(0.0, 8.0, (n, 2))
+            want = reference_taxels.measure(skin, P, U, links, points, forces)
+            reading, contacts = skin.measure(arm, q, links, points, forces)
+            assert np.array_equal(reading, want[0])
+            on = want[4] > skin.noise_threshold
+            assert np.array_equal(contacts.force, want[4][on])
+            assert np.array_equal(contacts.point, want[2][on])
+            assert np.array_equal(contacts.normal, want[3][on])
+            assert np.array_equal(contacts.link, skin.link[want[1][on]])
+            assert np.array_equal(skin.nearest(arm, q, links, points),
+                                  reference_taxels.nearest(skin, P, U, links, points))

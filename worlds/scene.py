@@ -107,14 +107,16 @@ class Scene:
         arm, cid, joints = self.arm_id, self.cid, self.joints
         qe = [float(x) for x in q_eq]
         gains = list(zip(qe, self.Kp, self.Kd, strict=True))
-        # Plain Python floats: for three joints they are several times faster than numpy.
-        s = p.getJointStates(arm, joints, physicsClientId=cid)
+        # This loop runs 1000 times a simulated second: plain Python floats (for three
+        # joints several times faster than numpy) and the calls bound to locals.
+        get, put, step, torque = (p.getJointStates, p.setJointMotorControlArray,
+                                  p.stepSimulation, p.TORQUE_CONTROL)
+        s = get(arm, joints, physicsClientId=cid)
         for _ in range(n):
-            tau = [kp * (e - sj[0]) - kd * sj[1] for (e, kp, kd), sj in zip(gains, s, strict=True)]
-            p.setJointMotorControlArray(arm, joints, p.TORQUE_CONTROL, forces=tau,
-                                        physicsClientId=cid)
-            p.stepSimulation(physicsClientId=cid)
-            s = p.getJointStates(arm, joints, physicsClientId=cid)
+            tau = [kp * (e - sj[0]) - kd * sj[1] for (e, kp, kd), sj in zip(gains, s)]
+            put(arm, joints, torque, forces=tau, physicsClientId=cid)
+            step(physicsClientId=cid)
+            s = get(arm, joints, physicsClientId=cid)
         return _q_qdot(s)
 
     def look_ahead(self, q_eq_plan: np.ndarray, n: int) -> np.ndarray:
@@ -149,17 +151,18 @@ class Scene:
         pts = p.getContactPoints(bodyA=self.arm_id, physicsClientId=self.cid)
         if not pts:
             return np.zeros(0, dtype=int), np.zeros((0, 2)), np.zeros((0, 2))
-        a = np.array(
-            [
-                (c[3], c[5][0], c[5][1], *c[7][:2], c[9], c[10], *c[11][:2], c[12], *c[13][:2])
-                for c in pts
-            ]
-        )
-        link = a[:, 0].astype(int)
-        point = a[:, 1:3]
-        # contactNormalOnB points from the object to the arm; friction directions likewise
-        # give the force on body A (checked against the static balance in the tests).
-        force = a[:, 5:6] * a[:, 3:5] + a[:, 6:7] * a[:, 7:9] + a[:, 9:10] * a[:, 10:12]
+        # contactNormalOnB (c[7]) points from the object to the arm; the friction directions
+        # (c[11], c[13]) likewise give the force on body A (checked against the static
+        # balance in the tests). Sums in Python floats: the same IEEE operations as numpy's
+        # column arithmetic, without its per-call overhead on a few rows.
+        a = np.array([
+            (c[5][0], c[5][1],
+             c[9] * c[7][0] + c[10] * c[11][0] + c[12] * c[13][0],
+             c[9] * c[7][1] + c[10] * c[11][1] + c[12] * c[13][1])
+            for c in pts
+        ])
+        link = np.array([c[3] for c in pts])
+        point, force = a[:, 0:2], a[:, 2:4]
         return link, point, force
 
     def obstacle_positions(self) -> np.ndarray:

@@ -10,12 +10,100 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from controllers.base import Contacts
 from worlds.arm import PlanarArm
 
 __all__ = ["TaxelSkin"]
+
+
+@numba.njit(cache=True)
+def _nearest_kernel(P: np.ndarray, U: np.ndarray, links: np.ndarray, points: np.ndarray,
+                    T: int, tip_s: float, count: np.ndarray, first: np.ndarray,
+                    spacing: float, radius: float) -> np.ndarray:
+    """Index of the nearest taxel on the same link for each of n points, shape (n,).
+
+    In link coordinates the along-link coordinate picks the row and the sign of the
+    lateral coordinate the side; on the last link the tip taxel (index T − 1, at
+    ``tip_s`` along the link) competes too.
+    """
+    m = U.shape[0]
+    n = links.size
+    nearest = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        j = links[i]
+        u0, u1 = U[j, 0], U[j, 1]
+        d0 = points[i, 0] - P[j, 0]
+        d1 = points[i, 1] - P[j, 1]
+        s = d0 * u0 + d1 * u1
+        lateral = d1 * u0 - d0 * u1
+        c = count[j]
+        k = min(max(np.rint(s / spacing), 0.0), float(c - 1))
+        ki = int(k)
+        idx = first[j] + (c if lateral < 0 else 0) + ki
+        if j == m - 1:
+            a = s - ki * spacing
+            b = abs(lateral) - radius
+            e = s - tip_s - radius
+            if e * e + lateral * lateral < a * a + b * b:
+                idx = T - 1
+        nearest[i] = idx
+    return nearest
+
+
+@numba.njit(cache=True)
+def _measure_kernel(P: np.ndarray, U: np.ndarray, links: np.ndarray, points: np.ndarray,
+                    forces: np.ndarray, t_link: np.ndarray, t_s: np.ndarray,
+                    t_side: np.ndarray, count: np.ndarray, first: np.ndarray,
+                    spacing: float, radius: float,
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The skin's reading of n contact forces, in one pass (``TaxelSkin.measure_at``).
+
+    Each contact goes to its nearest taxel on its link (:func:`_nearest_kernel`); forces on
+    one taxel are summed in contact order and the taxel measures the inward normal part.
+    The arithmetic is the numpy reference's (tests/reference_taxels.py), operation for
+    operation, so readings agree bit for bit; numpy spent ~100 µs a tick on call overhead
+    for these few-element arrays.
+
+    Returns:
+        reading (T,) [N]; touched taxels in increasing index order (k,); their positions
+        (k, 2) [m], outward normals (k, 2) and measured forces (k,) [N].
+    """
+    T = t_link.size
+    n = links.size
+    nearest = _nearest_kernel(P, U, links, points, T, t_s[T - 1], count, first, spacing,
+                              radius)
+    touched = np.unique(nearest)
+    K = touched.size
+    summed = np.zeros((K, 2))
+    for i in range(n):
+        r = np.searchsorted(touched, nearest[i])
+        summed[r, 0] += forces[i, 0]
+        summed[r, 1] += forces[i, 1]
+    reading = np.zeros(T)
+    pos = np.empty((K, 2))
+    normal = np.empty((K, 2))
+    f = np.empty(K)
+    for r in range(K):
+        t = touched[r]
+        j = t_link[t]
+        u0, u1 = U[j, 0], U[j, 1]
+        side = t_side[t]
+        if side == 0:
+            n0, n1 = u0, u1
+        else:
+            n0, n1 = side * -u1, side * u0
+        pos[r, 0] = P[j, 0] + t_s[t] * u0 + radius * n0
+        pos[r, 1] = P[j, 1] + t_s[t] * u1 + radius * n1
+        normal[r, 0], normal[r, 1] = n0, n1
+        # The object pushes into the arm, against the outward normal.
+        fr = max(0.0, -(summed[r, 0] * n0 + summed[r, 1] * n1))
+        f[r] = fr
+        reading[t] = fr
+    return reading, touched, pos, normal, f
+
 
 
 @dataclass(frozen=True)
@@ -96,22 +184,29 @@ class TaxelSkin:
             The reading of every taxel, shape (T,) [N] (0 where nothing presses), and the
             taxels above the noise threshold as :class:`Contacts`.
         """
-        reading = np.zeros(len(self))
+        return self.measure_at(*arm.link_frames(q), links, points, forces)
+
+    def measure_at(
+        self,
+        P: np.ndarray,
+        U: np.ndarray,
+        links: np.ndarray,
+        points: np.ndarray,
+        forces: np.ndarray,
+    ) -> tuple[np.ndarray, Contacts]:
+        """:meth:`measure` with the arm's frames already computed.
+
+        Args:
+            P, U: joint positions (m+1, 2) [m] and unit link directions (m, 2), as
+                :meth:`worlds.arm.PlanarArm.link_frames` returns them.
+            links, points, forces: as for :meth:`measure`.
+        """
         if not len(links):
-            return reading, Contacts.empty()
-        links = np.asarray(links, dtype=int)
-        P, U = arm.link_frames(q)
-        nearest = self._nearest(P, U, links, points)
-        if nearest.size == 1:
-            touched, summed = nearest, np.asarray(forces, dtype=float)
-        else:
-            touched, inverse = np.unique(nearest, return_inverse=True)
-            summed = np.zeros((touched.size, 2))
-            np.add.at(summed, inverse, forces)
-        pos, normal = self._frames_of(P, U, touched)
-        # The object pushes into the arm, against the outward normal.
-        f = np.maximum(0.0, -np.einsum("tk,tk->t", summed, normal))
-        reading[touched] = f
+            return np.zeros(len(self)), Contacts.empty()
+        reading, touched, pos, normal, f = _measure_kernel(
+            P, U, np.asarray(links, dtype=np.int64), np.asarray(points, dtype=float),
+            np.asarray(forces, dtype=float), self.link, self.s, self.side, self.count,
+            self.first, self.spacing, self.radius)
         on = f > self.noise_threshold
         contacts = Contacts(
             link=self.link[touched[on]], point=pos[on], normal=normal[on], force=f[on]
@@ -123,36 +218,7 @@ class TaxelSkin:
     ) -> np.ndarray:
         """Index of the nearest taxel on the same link for each point, shape (n,)."""
         P, U = arm.link_frames(q)
-        return self._nearest(P, U, np.asarray(links, dtype=int), points)
-
-    def _nearest(
-        self, P: np.ndarray, U: np.ndarray, links: np.ndarray, points: np.ndarray
-    ) -> np.ndarray:
-        # In link coordinates the along-link coordinate picks the row and the sign of the
-        # lateral coordinate the side; on the last link the tip taxel competes too.
-        u = U[links]
-        d = points - P[links]
-        s = d[:, 0] * u[:, 0] + d[:, 1] * u[:, 1]
-        lateral = d[:, 1] * u[:, 0] - d[:, 0] * u[:, 1]
-        count = self.count[links]
-        k = np.clip(np.rint(s / self.spacing), 0, count - 1).astype(int)
-        right = lateral < 0
-        idx = self.first[links] + right * count + k
-        last = links == len(U) - 1
-        if last.any():
-            d_side = (s - k * self.spacing) ** 2 + (np.abs(lateral) - self.radius) ** 2
-            d_tip = (s - self.s[-1] - self.radius) ** 2 + lateral**2
-            idx = np.where(last & (d_tip < d_side), len(self) - 1, idx)
-        return idx
-
-    def _frames_of(
-        self, P: np.ndarray, U: np.ndarray, idx: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Positions and outward normals of the taxels ``idx``, each (k, 2)."""
-        link = self.link[idx]
-        u = U[link]
-        side = self.side[idx]
-        left = np.column_stack([-u[:, 1], u[:, 0]])
-        normal = np.where((side == 0)[:, None], u, side[:, None] * left)
-        pos = P[link] + self.s[idx][:, None] * u + self.radius * normal
-        return pos, normal
+        return _nearest_kernel(P, U, np.asarray(links, dtype=np.int64).reshape(-1),
+                               np.asarray(points, dtype=float).reshape(-1, 2), len(self),
+                               float(self.s[-1]), self.count, self.first, self.spacing,
+                               self.radius)

@@ -116,10 +116,11 @@ def run_trial(
     max_force = 0.0
     while True:
         t = k * world.control_dt
-        x_ee = arm.fk(q)
+        P, U = arm.link_frames(q)  # once a tick: the hand and the skin's frames
+        x_ee = P[-1]
         path += float(np.hypot(*(x_ee - x_prev)))
         x_prev = x_ee
-        reading, contacts = skin.measure(arm, q, *scene.contact_forces())
+        reading, contacts = skin.measure_at(P, U, *scene.contact_forces())
         if len(contacts):
             samples.append(contacts.force.astype(np.float32))
             max_force = max(max_force, float(contacts.force.max()))
