@@ -124,10 +124,10 @@ def breakdown(controller: str, n_objects: int, threshold: float, i: int) -> dict
     world, task, arm, layout = _setup(n_objects, threshold, i)
     ctrl = make_controller(controller, {}, arm, threshold, world.control_dt)
     totals: dict[str, float] = defaultdict(float)
-    originals = (trial_module.TaxelSkin.measure, Scene.contact_forces, Scene.step)
+    originals = (trial_module.TaxelSkin.measure_at, Scene.contact_forces, Scene.step)
     # The scene's step is physics plus the impedance loop around it (state reads, torques).
     scene_module.p = _TimedPybullet(totals)  # type: ignore[assignment]
-    trial_module.TaxelSkin.measure = _timed(originals[0], totals, "skin")  # type: ignore
+    trial_module.TaxelSkin.measure_at = _timed(originals[0], totals, "skin")  # type: ignore
     Scene.contact_forces = _timed(originals[1], totals, "skin")  # type: ignore[method-assign]
     Scene.step = _timed(originals[2], totals, "scene step")  # type: ignore[method-assign]
     try:
@@ -136,7 +136,7 @@ def breakdown(controller: str, n_objects: int, threshold: float, i: int) -> dict
         wall = time.perf_counter() - t0
     finally:
         scene_module.p = pybullet
-        trial_module.TaxelSkin.measure = originals[0]  # type: ignore[method-assign]
+        trial_module.TaxelSkin.measure_at = originals[0]  # type: ignore[method-assign]
         Scene.contact_forces, Scene.step = originals[1], originals[2]  # type: ignore
     step = float(rec.step_times.sum())
     build, solve = float(rec.build_times.sum()), float(rec.solve_times.sum())
@@ -163,7 +163,7 @@ def main() -> None:
     print(f"{args.objects} objects, {args.threshold:g} N, paper rules, "
           f"{args.trials} trials per controller, one core")
     parts_all: dict[str, dict[str, float]] = {}
-    for controller in ("dynamic_mpc", "quasistatic_mpc"):
+    for controller in ("dynamic_mpc", "quasistatic_mpc_paper"):
         rtf, rtf_phys, parts = [], [], defaultdict(float)
         outcomes: dict[str, int] = defaultdict(int)
         for i in range(args.trials):
@@ -194,7 +194,7 @@ def main() -> None:
         print(f"\npaper campaign estimate from {args.paper_estimate} trials per cell "
               "(1 200 per cell, 8 cells):")
         total = 0.0
-        for controller in ("dynamic_mpc", "quasistatic_mpc"):
+        for controller in ("dynamic_mpc", "quasistatic_mpc_paper"):
             for n in (20, 80):
                 for f in (5.0, 25.0):
                     walls = [end_to_end(controller, n, f, 1000 + i).wall_time

@@ -94,3 +94,12 @@ def kinetic_energy(arm: PlanarArm, q: np.ndarray, qdot: np.ndarray) -> float:
     """½ q̇ᵀ M(q) q̇ [J]."""
     qdot = np.asarray(qdot, dtype=float)
     return float(0.5 * qdot @ arm.mass_matrix(q) @ qdot)
+
+
+def link_frames(arm: PlanarArm, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Joint positions (m+1, 2) and unit link directions (m, 2) with complex numbers: the
+    chain as one cumulative sum (the numpy implementation the kernel replaced)."""
+    e = np.exp(1j * arm.link_angles(q))
+    z = np.zeros(arm.m + 1, dtype=complex)
+    np.cumsum(arm.link_lengths * e, out=z[1:])
+    return z.view(np.float64).reshape(arm.m + 1, 2), e.view(np.float64).reshape(arm.m, 2)

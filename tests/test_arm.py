@@ -9,6 +9,7 @@ from conftest import random_q
 from reference_arm import (
     christoffel_coriolis,
     com_positions,
+    link_frames,
     mass_matrix_derivatives,
     point_jacobian,
 )
@@ -148,3 +149,20 @@ def test_bad_arm_parameters_name_the_key(arm, field, value, key):
     kwargs[field] = value
     with pytest.raises(ConfigError, match=key):
         PlanarArm(**kwargs)
+
+
+def test_link_frames_kernel_gives_the_complex_reference_bit_for_bit(arm):
+    """The numba frames (every tick, for the hand and the skin) against the numpy
+    implementation they replaced, over random poses and a 4-link arm."""
+    rng = np.random.default_rng(3)
+    arms = [arm, PlanarArm(link_lengths=np.array([0.3, 0.2, 0.25, 0.1]),
+                           masses=np.ones(4), com=np.full(4, 0.05),
+                           inertia_zz=np.full(4, 0.01), q_min=np.full(4, -2.0),
+                           q_max=np.full(4, 2.0), radius=0.02, base_angle=0.3)]
+    for a in arms:
+        for _ in range(2000):
+            q = rng.uniform(-6.0, 6.0, a.m)
+            P, U = a.link_frames(q)
+            P_ref, U_ref = link_frames(a, q)
+            assert np.array_equal(P, P_ref) and np.array_equal(U, U_ref)
+        np.testing.assert_allclose(np.hypot(U[:, 0], U[:, 1]), 1.0, rtol=1e-15)

@@ -95,6 +95,29 @@ def _point_jacobians_kernel(lengths: np.ndarray, base_angle: float, q: np.ndarra
     return J
 
 
+@numba.njit(cache=True)
+def _link_frames_kernel(lengths: np.ndarray, base_angle: float,
+                        q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Joint positions (m+1, 2) and unit link directions (m, 2) (``PlanarArm.link_frames``).
+
+    The operations of the numpy reference (tests/reference_arm.py ``link_frames``): link
+    angles base + Σ q, directions (cos, sin), positions as a running sum of length ×
+    direction; bit for bit the same (tests/test_arm.py).
+    """
+    m = q.size
+    P = np.zeros((m + 1, 2))
+    U = np.empty((m, 2))
+    qsum = 0.0
+    for j in range(m):
+        qsum += q[j]
+        theta = base_angle + qsum
+        c, s = np.cos(theta), np.sin(theta)
+        U[j, 0], U[j, 1] = c, s
+        P[j + 1, 0] = P[j, 0] + lengths[j] * c
+        P[j + 1, 1] = P[j, 1] + lengths[j] * s
+    return P, U
+
+
 def _perp(v: np.ndarray) -> np.ndarray:
     """Rotate planar vectors by +90°: ẑ × v. ``v`` has shape (..., 2)."""
     return np.stack([-v[..., 1], v[..., 0]], axis=-1)
@@ -191,11 +214,9 @@ class PlanarArm:
 
     def link_frames(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Joint positions (m+1, 2) [m] (end effector last) and unit link directions (m, 2)."""
-        # Complex numbers make the chain one cumulative sum (and are the fastest route).
-        e = np.exp(1j * self.link_angles(q))
-        z = np.zeros(self.m + 1, dtype=complex)
-        np.cumsum(self.link_lengths * e, out=z[1:])
-        return z.view(np.float64).reshape(self.m + 1, 2), e.view(np.float64).reshape(self.m, 2)
+        # Called once a tick by the trial loop and the skin: numpy spent ~25 µs on it.
+        return _link_frames_kernel(self.link_lengths, self.base_angle,
+                                   np.asarray(q, dtype=float))
 
     def joint_positions(self, q: np.ndarray) -> np.ndarray:
         """Positions of joints 0..m-1 and of the end effector, shape (m+1, 2) [m]."""
