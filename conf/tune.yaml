@@ -46,6 +46,19 @@ training:
   thresholds: [5.0, 15.0]
   also_used_at: [25.0]   # the evaluation's other threshold: Δt_impact checked there too
 
+# The tuned point is chosen on held-out environments, not by training cost alone (the first
+# real run's lowest training cost was faster but not better on unseen trials: peak forces to
+# 132 N). After the annealing, the `candidates` evaluations of lowest training cost, the
+# Pareto front and x0 run on these 15 other layouts ("tune/1/" seeds) at 5, 15 and 25 N
+# (45 trials each); the lowest validation cost wins. candidates: 0 skips it.
+validation:
+  seed: 1
+  groups:
+    - {n_objects: 20, environments: 5}
+    - {n_objects: 80, environments: 10}
+  thresholds: [5.0, 15.0, 25.0]
+  candidates: 5
+
 # Per-trial cost (SPEC §3, the original): 10·duration [s] + 0.1·#(force samples ≥ f_thr)
 # + 100·max(0, max force − f_thr) + 25000 if the goal was not reached.
 cost:
@@ -78,7 +91,9 @@ anneal:
 
 output:
   path: results/tune/${tune.name}
-  tuned_config: null   # null: conf/controller/<tuned_name>.yaml (controller=dynamic_mpc_tuned)
+  # null: <path>/conf/controller/<tuned_name>.yaml, selected with
+  #   clutter-campaign --config-dir=<path>/conf controller=dynamic_mpc_tuned
+  tuned_config: null
   tuned_name: dynamic_mpc_tuned
   success_tolerance: 2 # Pareto front over evaluations within 2 successes of the best
 

@@ -97,7 +97,7 @@ def test_the_arm_refuses_gains_that_are_not_one_positive_number_per_joint(field:
 
 
 # ---------------------------------------------------------------- campaigns
-@pytest.mark.parametrize("name", [*MODELLING, "dynamic_mpc_tuned"])
+@pytest.mark.parametrize("name", MODELLING)
 def test_a_sweep_over_the_arms_gains_moves_the_model_with_it(name: str, tmp_path) -> None:
     """``world.arm.Kp=...`` alone changes the simulated arm and the model together (the
     controller configs interpolate ``${world.arm.Kp}``), and the trial keys with them."""
@@ -127,12 +127,10 @@ def test_a_campaign_with_a_stale_model_is_refused_before_anything_is_written(
 #: world (main at 84b2e7b): the stored campaigns resume only while these stay the same.
 KEYS = {
     ("dynamic_mpc", False): "e5ac50a7384056ac30e6eab24b83c71f",
-    ("dynamic_mpc_tuned", False): "b4f50d1f0ef22e6d11d7af7317794d75",
     ("quasistatic_mpc", False): "229d3af1a1822bcd6820d80bd72777b8",
     ("quasistatic_mpc_paper", False): "fb6d472312e918b0007c73257c8c1d54",
     ("naive", False): "c6e79dadfa67b97e23deb0776fda072c",
     ("dynamic_mpc", True): "b364f5fbbbf605ef7ead71754b98ad89",
-    ("dynamic_mpc_tuned", True): "14917384e889dc6ebad343759ba053a2",
     ("quasistatic_mpc", True): "25ae60b74918d37ddf4a8ee26537fa84",
     ("quasistatic_mpc_paper", True): "b14e13e25d9a0d987c4016a82ac32138",
     ("naive", True): "4a097fadad682dc4bec60d01a4994930",

@@ -27,9 +27,10 @@ pytestmark = pytest.mark.slow
 #: 3 evaluations × 2 short trials (one 20-object environment at 5 N and 15 N), in process.
 TINY = ["training.groups=[{n_objects: 20, environments: 1}]", "training.thresholds=[5.0,15.0]",
         "task.timeout=2", "executor.n_jobs=1", "tune.progress=false",
-        "output.tuned_name=dynamic_mpc_tuned_pytest"]
-#: Not the committed dynamic_mpc_tuned: Hydra searches the package's conf/ before
-#: --config-dir, so the same name would load the committed file, not this test's.
+        "validation.groups=[{n_objects: 20, environments: 1}]", "validation.thresholds=[25.0]",
+        "validation.candidates=1", "output.tuned_name=dynamic_mpc_tuned_pytest"]
+#: Not dynamic_mpc_tuned: a name of its own, so that no tuned config of a user's run (on
+#: Hydra's search path) could be the one loaded.
 NAME = "dynamic_mpc_tuned_pytest"
 
 
@@ -40,23 +41,28 @@ class Tuner:
         self.out = root / "out"
         self.conf_dir = root / "confdir"
         self.tuned = self.conf_dir / "controller" / f"{NAME}.yaml"
-        self.sims = 0
+        self.sims = 0   # training trials simulated
+        self.vsims = 0  # validation trials simulated
 
     def __call__(self, *overrides: str) -> dict:
         real = campaign.execute.run_spec
 
         def counting(spec):
-            self.sims += 1
+            if spec.campaign.endswith("/validation"):
+                self.vsims += 1
+            else:
+                self.sims += 1
             return real(spec)
 
         with initialize_config_module("conf", version_base="1.3"):
             cfg = compose("tune", overrides=[*TINY, f"output.path={self.out}",
                                              f"output.tuned_config={self.tuned}", *overrides])
-        before = self.sims
+        before, vbefore = self.sims, self.vsims
         with pytest.MonkeyPatch.context() as mp:  # n_jobs=1: joblib runs in this process
             mp.setattr(campaign.execute, "run_spec", counting)
             report = run(cfg, command="pytest tiny tuning run")
         report["sims"] = self.sims - before
+        report["vsims"] = self.vsims - vbefore
         return report
 
 
@@ -109,8 +115,8 @@ def test_outputs_pareto_and_a_complete_tuned_config(tuned):
     # The modelled gains are the arm's, as in conf/controller/dynamic_mpc.yaml.
     assert doc["params"]["Kp"] == "${world.arm.Kp}" and doc["params"]["Kd"] == "${world.arm.Kd}"
     make_params("dynamic_mpc", controller_conf(tuner.tuned)["params"])
-    best = rep["best"]
-    assert doc["params"]["alpha"] == best["alpha"] and doc["params"]["mu"] == best["mu"]
+    best, chosen = rep["best"], rep["chosen"]  # the tuned point: chosen by validation
+    assert doc["params"]["alpha"] == chosen["alpha"] and doc["params"]["mu"] == chosen["mu"]
     log = pd.read_parquet(tuner.out / "evaluations")
     assert best["cost_total"] == log["cost_total"].min()
 
@@ -119,6 +125,7 @@ def test_resume_repeats_no_evaluation_and_extends_the_budget(tuned):
     tuner, rep = tuned
     again = tuner("anneal.maxfun=3")  # same command: everything from the log
     assert again["sims"] == 0 and again["replayed"] == 3 and again["simulated"] == 0
+    assert again["vsims"] == 0  # the validation is replayed from its log too
     assert again["best"]["eval_key"] == rep["best"]["eval_key"]
     # A kill during evaluation 2 would have left its temporary file and no part: the rerun
     # runs that evaluation only, then one more for the larger budget.
@@ -178,3 +185,51 @@ def test_an_unknown_anneal_method_is_refused_before_any_work(tmp_path):
     with pytest.raises(ConfigError) as err:
         tuner("anneal.method=original", "anneal.p_end=0.5")
     assert err.value.key == "anneal.p_end"
+
+
+def test_the_validation_picks_the_tuned_point_on_other_layouts(tuned):
+    """Candidates (lowest training cost, Pareto front, x0) ran on the validation trials:
+    one 20-object layout of the "tune/1/" seeds at 25 N; the lowest validation cost is the
+    tuned config, and the header says so."""
+    tuner, rep = tuned
+    table = pd.read_csv(tuner.out / "validation.csv")
+    assert len(table) == len(rep["validation"]) == rep["vsims"]  # one trial per candidate
+    assert table["eval_index"].is_unique and table["x0"].sum() == 1
+    assert table["chosen"].sum() == 1
+    chosen = table.loc[table["chosen"]].iloc[0]
+    assert chosen["val_cost"] == table["val_cost"].min()
+    vlog = pd.read_parquet(tuner.out / "validation" / "evaluations")
+    assert len(vlog) == len(table)
+    trials = [json.loads(t) for t in vlog["trials_json"]]
+    assert all(len(t) == 1 and t[0]["f_threshold"] == 25.0 for t in trials)
+    train = pd.read_parquet(tuner.out / "evaluations")
+    train_seeds = {t["layout_seed"] for r in train["trials_json"] for t in json.loads(r)}
+    assert train_seeds.isdisjoint(t[0]["layout_seed"] for t in trials)
+    doc = yaml.safe_load(tuner.tuned.read_text())
+    picked = train.loc[train["eval_index"] == chosen["eval_index"]].iloc[0]
+    assert doc["params"]["alpha"] == picked["alpha"] and doc["params"]["mu"] == picked["mu"]
+    assert f"# chosen: evaluation {int(chosen['eval_index'])}" in tuner.tuned.read_text()
+    assert len(pd.read_parquet(tuner.out / "evaluations.parquet")) == len(train)
+
+
+def test_the_tuned_config_goes_under_the_output_folder_by_default(tmp_path):
+    """Without output.tuned_config nothing is written into the package: the config lands in
+    <output>/conf/controller/, which --config-dir puts on the campaign's search path."""
+    import conf as conf_package
+
+    package = Path(conf_package.__file__).parent / "controller" / f"{NAME}.yaml"
+    tuner = Tuner(tmp_path)
+    with initialize_config_module("conf", version_base="1.3"):
+        cfg = compose("tune", overrides=[*TINY, f"output.path={tuner.out}", "anneal.maxfun=1",
+                                         "validation.candidates=0"])
+    rep = run(cfg, command="pytest default destination")
+    assert rep["tuned_config"] == tuner.out / "conf" / "controller" / f"{NAME}.yaml"
+    assert rep["tuned_config"].is_file() and not package.exists()
+    assert rep["validation"] is None and rep["chosen"]["eval_key"] == rep["best"]["eval_key"]
+
+
+def test_a_validation_on_the_training_layouts_is_refused(tmp_path):
+    tuner = Tuner(tmp_path)
+    with pytest.raises(ConfigError) as err:
+        tuner("anneal.maxfun=1", "validation.seed=0")
+    assert err.value.key == "validation.seed" and tuner.sims == 0

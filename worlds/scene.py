@@ -113,7 +113,7 @@ class Scene:
                                   p.stepSimulation, p.TORQUE_CONTROL)
         s = get(arm, joints, physicsClientId=cid)
         for _ in range(n):
-            tau = [kp * (e - sj[0]) - kd * sj[1] for (e, kp, kd), sj in zip(gains, s)]
+            tau = [kp * (e - sj[0]) - kd * sj[1] for (e, kp, kd), sj in zip(gains, s, strict=True)]
             put(arm, joints, torque, forces=tau, physicsClientId=cid)
             step(physicsClientId=cid)
             s = get(arm, joints, physicsClientId=cid)

@@ -22,18 +22,20 @@ from typing import Any
 
 import hydra
 import numpy as np
+import pandas as pd
+import pyarrow as pa
 from hydra.utils import to_absolute_path
 from omegaconf import DictConfig, OmegaConf
 from scipy.optimize import dual_annealing
 
-import conf as conf_package
 from campaign.execute import backend, clear_dead_markers
-from campaign.tune.config import TuneConfig, check_tune, register_tune_configs
+from campaign.tune.config import TrainingConf, TuneConfig, check_tune, register_tune_configs
 from campaign.tune.log import EvaluationLog
 from campaign.tune.objective import Objective, setting_key, training_trials
-from campaign.tune.report import tuned_config_text, write_pareto, write_text_atomic
+from campaign.tune.report import markdown, tuned_config_text, write_pareto, write_text_atomic
 from campaign.tune.schedule import original_annealing
 from campaign.tune.space import SearchSpace
+from clutterbench import dataset
 from clutterbench.entry import exit_on_error
 from controllers.dynamic_mpc import DynamicMPCParams
 from controllers.params import MODEL_GAINS
@@ -93,6 +95,83 @@ def _header(c: TuneConfig, command: str, best: dict[str, Any], start: dict[str, 
     return out
 
 
+def validate(c: TuneConfig, space: SearchSpace, evals: pd.DataFrame, front: pd.DataFrame,
+             start: dict[str, Any] | None, out: Path, inflight: Path) -> pd.DataFrame:
+    """Run the candidates on the validation environments; one row per candidate.
+
+    Candidates: the ``validation.candidates`` evaluations of lowest training cost (without
+    errors), the Pareto front and x0, in that order without repeats. Validation runs are
+    logged (``<out>/validation/evaluations``) and replayed like training evaluations.
+    Columns: ``eval_index``, the training cost and successes, the validation cost, its
+    successes, mean time to complete, force cost per trial, the largest force over its
+    trials [N] and ``chosen`` (the lowest validation cost). Also written as
+    ``validation.csv`` and ``validation.md``.
+    """
+    v = c.validation
+    trials = training_trials(TrainingConf(seed=v.seed, groups=v.groups,
+                                          thresholds=list(v.thresholds), also_used_at=[]),
+                             c.world.goals_per_layout)
+    vlog = EvaluationLog(out / "validation",
+                         setting_key(c.world, c.task, trials, c.cost, space.base), space.names,
+                         metadata={"validation_of": str(out)})
+    obj = Objective(space, trials, c.world, c.task, c.cost, vlog,
+                    campaign=f"tune/{c.tune.name}/validation", inflight=inflight,
+                    energy_scale=1.0, progress=c.tune.progress)
+    ok = evals[evals["n_errors"] == 0]
+    picks = [*ok.nsmallest(v.candidates, "cost_total")["eval_index"],
+             *front["eval_index"], *([start["eval_index"]] if start else [])]
+    picks = list(dict.fromkeys(int(i) for i in picks))
+    if c.tune.progress:
+        print(f"clutter-tune: validating {len(picks)} candidates on {len(trials)} trials each "
+              f"(seed {v.seed}, thresholds {', '.join(f'{f:g}' for f in v.thresholds)} N)",
+              flush=True)
+    rows = []
+    for idx in picks:
+        r = evals.loc[evals["eval_index"] == idx].iloc[0]
+        u = np.asarray(r["unit"], dtype=float)
+        obj(u)
+        rec = obj.memo[obj.eval_key(space.params(space.values(u)))]
+        forces = [t["max_force"] for t in json.loads(rec["trials_json"])
+                  if t["max_force"] is not None]
+        rows.append({
+            "eval_index": idx, "train_cost": float(r["cost_total"]),
+            "train_success": f"{int(r['n_success'])}/{int(r['n_trials'])}",
+            "val_cost": float(rec["cost_total"]),
+            "val_success": f"{int(rec['n_success'])}/{int(rec['n_trials'])}",
+            "val_mean_time": float(rec["mean_time_to_complete"]),
+            "val_force_cost": float(rec["force_cost"]),
+            "val_max_force": max(forces, default=float("nan")),
+            "x0": bool(start is not None and idx == int(start["eval_index"])),
+        })
+    table = pd.DataFrame(rows)
+    table["chosen"] = table.index == table["val_cost"].idxmin()
+    with dataset.atomic_path(out / "validation.csv") as tmp:
+        table.to_csv(tmp, index=False)
+    write_text_atomic(out / "validation.md", (
+        f"Validation of {len(table)} candidates on {len(trials)} held-out trials each "
+        f"({_envs(v.groups)}, seed {v.seed}, at {_thresholds(v.thresholds)} N). The chosen "
+        f"point has the lowest validation cost.\n\n" + markdown(table)))
+    return table
+
+
+def _validation_lines(c: TuneConfig, table: pd.DataFrame, chosen: dict[str, Any]) -> list[str]:
+    row = table.loc[table["chosen"]].iloc[0]
+    v = c.validation
+    return [f"chosen: evaluation {int(chosen['eval_index'])}, the lowest validation cost of "
+            f"{len(table)} candidates ({row['val_cost']:.1f}; {row['val_success']} reached the "
+            f"goal, largest force {row['val_max_force']:.1f} N) on {_envs(v.groups)} "
+            f"(seed {v.seed}) at {_thresholds(v.thresholds)} N; the table is validation.md "
+            f"beside the evaluation log"]
+
+
+def _envs(groups: Any) -> str:
+    return " + ".join(f"{g.environments} × {g.n_objects} objects" for g in groups)
+
+
+def _thresholds(values: Any) -> str:
+    return ", ".join(f"{f:g}" for f in values)
+
+
 def run(cfg: DictConfig, command: str | None = None) -> dict[str, Any]:
     """Tune; returns counts, the best evaluation, the Pareto front and the paths written.
 
@@ -105,7 +184,8 @@ def run(cfg: DictConfig, command: str | None = None) -> dict[str, Any]:
     for g in c.training.groups:
         dataclasses.replace(c.world, n_objects=g.n_objects).validate()
     space = SearchSpace(c.space, dict(c.controller.params),
-                        [*c.training.thresholds, *c.training.also_used_at])
+                        [*c.training.thresholds, *c.training.also_used_at,
+                         *(c.validation.thresholds if c.validation.candidates else [])])
     # Built once here so that gains other than the simulated arm's (controller.params.Kp
     # against world.arm.Kp) are refused before any evaluation runs.
     make_controller("dynamic_mpc", space.base, c.world.arm.build(), c.training.thresholds[0],
@@ -141,21 +221,33 @@ def run(cfg: DictConfig, command: str | None = None) -> dict[str, Any]:
     start = start_rows.iloc[0].to_dict() if len(start_rows) else None
     front = write_pareto(evals, space.names, c.output.success_tolerance,
                          int(best["eval_index"]), out)
-    stored = json.loads(best["params_json"])
+    dataset.write_parquet(pa.Table.from_pandas(evals, preserve_index=False),
+                          out / "evaluations.parquet")
+    chosen, validation = best, None
+    if c.validation.candidates:
+        with backend(c.executor):
+            validation = validate(c, space, evals, front, start, out, inflight)
+        pick = validation.loc[validation["chosen"]].iloc[0]
+        chosen = evals.loc[evals["eval_index"] == pick["eval_index"]].iloc[0].to_dict()
+    stored = json.loads(chosen["params_json"])
     params = {f.name: stored[f.name] for f in dataclasses.fields(DynamicMPCParams)}
     # The modelled gains are the arm's: refer to world.arm, as conf/controller/dynamic_mpc.yaml
     # does (the values tuned with are in the evaluation log).
     params |= {g: f"${{world.arm.{g}}}" for g in MODEL_GAINS}
-    text = tuned_config_text(c.output.tuned_name, params, _header(
-        c, command or command_line(), best, start, space, len(evals), n_workers))
+    header = _header(c, command or command_line(), best, start, space, len(evals), n_workers)
+    if validation is not None:
+        header += _validation_lines(c, validation, chosen)
+    text = tuned_config_text(c.output.tuned_name, params, header)
     dest = (Path(to_absolute_path(c.output.tuned_config)) if c.output.tuned_config
-            else Path(conf_package.__file__).parent / "controller" / f"{c.output.tuned_name}.yaml")
+            else out / "conf" / "controller" / f"{c.output.tuned_name}.yaml")
     write_text_atomic(dest, text)
-    write_text_atomic(out / f"{c.output.tuned_name}.yaml", text)
+    if dest != out / f"{c.output.tuned_name}.yaml":
+        write_text_atomic(out / f"{c.output.tuned_name}.yaml", text)
     report = {
         "calls": objective.calls, "simulated": objective.simulated,
         "replayed": objective.replayed, "trials_run": objective.trials_run,
         "evaluations": len(evals), "best": best, "start": start, "front": front,
+        "chosen": chosen, "validation": validation,
         "tuned_config": dest, "output": out, "message": list(result.message),
     }
     if c.tune.progress:
@@ -164,7 +256,10 @@ def run(cfg: DictConfig, command: str | None = None) -> dict[str, Any]:
               f"cost {best['cost_total']:.1f}" + (f" (start {start['cost_total']:.1f})"
                                                    if start else "")
               + f", {int(best['n_success'])}/{int(best['n_trials'])} successes; Pareto front "
-              f"of {len(front)} in {out / 'pareto.md'}; tuned config {dest}", flush=True)
+              f"of {len(front)} in {out / 'pareto.md'}; "
+              + (f"chosen by validation: evaluation {int(chosen['eval_index'])} "
+                 f"({out / 'validation.md'}); " if validation is not None else "")
+              + f"tuned config {dest}", flush=True)
     return report
 
 

@@ -23,8 +23,9 @@ from clutterbench.errors import ConfigError
 #: The annealers ``anneal.method`` selects.
 ANNEAL_METHODS = ("dual_annealing", "original")
 
-__all__ = ["ANNEAL_METHODS", "ParamRange", "EnvGroup", "TrainingConf", "CostConf", "AnnealConf",
-           "OutputConf", "TuneRunConf", "TuneConfig", "register_tune_configs", "check_tune"]
+__all__ = ["ANNEAL_METHODS", "ParamRange", "EnvGroup", "TrainingConf", "ValidationConf",
+           "CostConf", "AnnealConf", "OutputConf", "TuneRunConf", "TuneConfig",
+           "register_tune_configs", "check_tune"]
 
 
 @dataclass
@@ -65,6 +66,24 @@ class TrainingConf:
     groups: list[EnvGroup] = field(default_factory=lambda: [EnvGroup(20, 5), EnvGroup(80, 10)])
     thresholds: list[float] = field(default_factory=lambda: [5.0, 15.0])
     also_used_at: list[float] = field(default_factory=lambda: [25.0])
+
+
+@dataclass
+class ValidationConf:
+    """The held-out environments that pick the tuned point (not the training cost alone).
+
+    After the annealing, the ``candidates`` evaluations of lowest training cost, the
+    Pareto front and the start x0 are each run on these environments (layouts hashed in
+    the ``tune/`` namespace with ``seed``, which must differ from ``training.seed``; no
+    evaluation campaign's layout), at ``thresholds`` (the evaluation's 25 N included);
+    the lowest validation cost is the tuned point. ``candidates: 0`` skips the validation
+    and takes the lowest training cost.
+    """
+
+    seed: int = 1
+    groups: list[EnvGroup] = field(default_factory=lambda: [EnvGroup(20, 5), EnvGroup(80, 10)])
+    thresholds: list[float] = field(default_factory=lambda: [5.0, 15.0, 25.0])
+    candidates: int = 5
 
 
 @dataclass
@@ -119,8 +138,9 @@ class OutputConf:
 
     ``path``: evaluation log, Pareto table and picture, copy of the tuned config.
     ``tuned_config``: the tuned controller config to write; ``null`` writes
-    ``conf/controller/<tuned_name>.yaml`` of this package, so ``controller=<tuned_name>``
-    selects it in clutter-campaign. ``success_tolerance``: the Pareto front compares
+    ``<path>/conf/controller/<tuned_name>.yaml``, which ``clutter-campaign
+    --config-dir=<path>/conf controller=<tuned_name>`` selects (never into the package:
+    a run's output is not the package's input). ``success_tolerance``: the Pareto front compares
     evaluations whose success count is within this many trials of the best.
     """
 
@@ -147,6 +167,7 @@ class TuneConfig(ExperimentConf):
     tune: TuneRunConf = field(default_factory=TuneRunConf)
     space: dict[str, ParamRange] = field(default_factory=dict)
     training: TrainingConf = field(default_factory=TrainingConf)
+    validation: ValidationConf = field(default_factory=ValidationConf)
     cost: CostConf = field(default_factory=CostConf)
     anneal: AnnealConf = field(default_factory=AnnealConf)
     output: OutputConf = field(default_factory=OutputConf)
@@ -181,6 +202,27 @@ def check_tune(cfg: TuneConfig) -> None:
             _finite(f"training.{key}", f, 0.0, strict=True)
             if f >= cfg.task.max_force:
                 raise ConfigError(f"training.{key}", f,
+                                  f"must be below task.max_force={cfg.task.max_force}")
+    v = cfg.validation
+    if v.candidates < 0:
+        raise ConfigError("validation.candidates", v.candidates, "must be ≥ 0 (0: no validation)")
+    if v.candidates:
+        if v.seed == cfg.training.seed:
+            raise ConfigError("validation.seed", v.seed,
+                              f"must differ from training.seed={cfg.training.seed}: the "
+                              "validation environments would be the training ones")
+        if not v.groups:
+            raise ConfigError("validation.groups", [], "needs at least one group")
+        for i, g in enumerate(v.groups):
+            if g.n_objects < 0 or g.environments < 1:
+                raise ConfigError(f"validation.groups.{i}", f"{g.n_objects}/{g.environments}",
+                                  "n_objects must be ≥ 0 and environments ≥ 1")
+        if not v.thresholds:
+            raise ConfigError("validation.thresholds", [], "needs at least one threshold")
+        for f in v.thresholds:
+            _finite("validation.thresholds", f, 0.0, strict=True)
+            if f >= cfg.task.max_force:
+                raise ConfigError("validation.thresholds", f,
                                   f"must be below task.max_force={cfg.task.max_force}")
     for key in ("time", "force_sample", "max_force", "failure"):
         _finite(f"cost.{key}", getattr(cfg.cost, key), 0.0)
