@@ -186,3 +186,30 @@ def test_pareto_front_among_comparable_success():
     front0 = pareto_table(evals, ["alpha"], tolerance=0)  # 0, 1, 3: each trades time/force
     assert list(front0["eval_index"]) == [1, 0, 3]
     assert "| eval_index |" in markdown(front0)
+
+
+def test_training_curves_of_two_runs(tmp_path, capsys):
+    """campaign.tune.curves: the lowest cost so far per run, and a refused empty folder."""
+    import pandas as pd
+
+    from campaign.tune import curves
+
+    costs = {"a": [9.0, 7.0, 8.0, 3.0], "b": [9.0, 9.5, 2.0]}
+    for name, cs in costs.items():
+        folder = tmp_path / name / "evaluations"
+        folder.mkdir(parents=True)
+        for i, c in enumerate(cs):
+            pd.DataFrame({"eval_index": [i], "cost_total": [c], "n_success": [i],
+                          "n_trials": [30], "setting_key": ["k"]}).to_parquet(
+                folder / f"eval-{i:06d}.parquet")
+    out = tmp_path / "curves.png"
+    curves.main([str(tmp_path / "a"), str(tmp_path / "b"), "--out", str(out)])
+    assert out.stat().st_size > 0
+    table = curves.summary({n: curves.read_log(tmp_path / n) for n in costs})
+    assert table["lowest_cost"].tolist() == [3.0, 2.0]
+    assert table["lowest_at"].tolist() == [3, 2] and table["evaluations"].tolist() == [4, 3]
+    assert "lowest_cost" in capsys.readouterr().out
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(SystemExit) as err:
+        curves.main([str(tmp_path / "empty"), "--out", str(out)])
+    assert err.value.code == 2
