@@ -2,6 +2,7 @@
 
     python benchmarks/bench_controllers.py                 # 300 steps per cell
     python benchmarks/bench_controllers.py --solves 20000  # long run for the failure rate
+    python benchmarks/bench_controllers.py --tuned results/tune/x/conf/controller/dynamic_mpc_tuned.yaml
 
 The contact counts are timed in interleaved rounds (``--rounds``), so that the slow spells
 of a shared machine spread over all of them.
@@ -70,12 +71,29 @@ def random_observation(arm: PlanarArm, n: int, impulse_max: float,
                        contacts=Contacts(link, point, normal, force))
 
 
-def bench(name: str, solves: int, f_threshold: float, seed: int, rounds: int) -> list[dict]:
+#: Controllers to time: label → (registry kind, parameters; {} for the defaults).
+Setups = dict[str, tuple[str, dict]]
+
+
+def tuned_params(path: str) -> dict:
+    """A controller config's ``params`` (e.g. a tuned dynamic MPC written by clutter-tune),
+    without the ``${world.arm.*}`` gain references: the model then takes the arm's."""
+    import yaml
+
+    with open(path) as fh:
+        doc = yaml.safe_load(fh)
+    return {k: v for k, v in doc["params"].items()
+            if not (isinstance(v, str) and v.startswith("${"))}
+
+
+def bench(name: str, solves: int, f_threshold: float, seed: int, rounds: int,
+          setup: tuple[str, dict] | None = None) -> list[dict]:
     """Time ``solves`` steps per contact count. The counts are visited in ``rounds``
     interleaved passes, so that a slow spell of a shared machine does not land on one
     count only."""
     arm = paper_arm()
-    ctl = make_controller(name, {}, arm, f_threshold, 0.01)
+    kind, params = setup or (name, {})
+    ctl = make_controller(kind, params, arm, f_threshold, 0.01)
     dyn = make_controller("dynamic_mpc", {}, arm, f_threshold, 0.01)
     obs = {}
     for n in CONTACT_COUNTS:
@@ -106,7 +124,8 @@ def bench(name: str, solves: int, f_threshold: float, seed: int, rounds: int) ->
     return out
 
 
-def closed_loop(name: str, trials: int, f_threshold: float, seed: int) -> list[dict]:
+def closed_loop(name: str, trials: int, f_threshold: float, seed: int,
+                setup: tuple[str, dict] | None = None) -> list[dict]:
     """Step times of ``trials`` real trials (80 objects), binned by contact count."""
     from campaign.identity import layout_seed
     from worlds.clutter import make_layout
@@ -118,7 +137,8 @@ def closed_loop(name: str, trials: int, f_threshold: float, seed: int) -> list[d
     times, counts, failures = [], [], 0
     for i in range(trials):
         layout = make_layout(world, arm, layout_seed(seed, world.n_objects, i))
-        ctl = make_controller(name, {}, arm, f_threshold, world.control_dt)
+        kind, params = setup or (name, {})
+        ctl = make_controller(kind, params, arm, f_threshold, world.control_dt)
         rec = run_trial(world, task, layout, ctl, arm=arm, log=True)
         assert rec.log is not None
         times.append(rec.step_times)
@@ -147,12 +167,19 @@ def main() -> None:
     parser.add_argument("--controllers", nargs="+", default=["dynamic_mpc", "quasistatic_mpc"])
     parser.add_argument("--closed-loop", type=int, default=6, metavar="TRIALS",
                         help="real trials per controller for the closed-loop table (0: none)")
+    parser.add_argument("--tuned", metavar="YAML",
+                        help="also time dynamic MPC with this config's parameters "
+                             "(as dynamic_mpc_tuned)")
     args = parser.parse_args()
+    setups: Setups = {n: (n, {}) for n in args.controllers}
+    if args.tuned:
+        setups["dynamic_mpc_tuned"] = ("dynamic_mpc", tuned_params(args.tuned))
+        print(f"dynamic_mpc_tuned: {setups['dynamic_mpc_tuned'][1]}")
     print(f"f_thr = {args.f_threshold} N, {args.solves} steps per cell, times in ms")
     print(f"{'controller':<16} {'contacts':>8} {'median':>8} {'p99':>8} {'build':>8} "
           f"{'solve':>8} {'cpu':>8}  failures")
-    for name in args.controllers:
-        for r in bench(name, args.solves, args.f_threshold, args.seed, args.rounds):
+    for name, setup in setups.items():
+        for r in bench(name, args.solves, args.f_threshold, args.seed, args.rounds, setup):
             n = r["n"]
             fails = sum(r["failures"].values())
             detail = ", ".join(f"{k}: {v}" for k, v in sorted(r["failures"].items()))
@@ -165,8 +192,8 @@ def main() -> None:
     print(f"\nclosed loop: {args.closed_loop} trials per controller, 80 objects, "
           f"f_thr = {args.f_threshold} N; step times by contacts at the tick, in ms")
     print(f"{'controller':<16} {'contacts':>8} {'steps':>7} {'median':>8} {'p99':>8}")
-    for name in args.controllers:
-        for r in closed_loop(name, args.closed_loop, args.f_threshold, args.seed):
+    for name, setup in setups.items():
+        for r in closed_loop(name, args.closed_loop, args.f_threshold, args.seed, setup):
             extra = f"  solver failures {r['failures']}" if "failures" in r else ""
             print(f"{name:<16} {r['bin']:>8} {r['steps']:>7} {r['median'] * 1e3:>8.3f} "
                   f"{r['p99'] * 1e3:>8.3f}{extra}", flush=True)
