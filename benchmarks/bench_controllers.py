@@ -2,7 +2,7 @@
 
     python benchmarks/bench_controllers.py                 # 300 steps per cell
     python benchmarks/bench_controllers.py --solves 20000  # long run for the failure rate
-    python benchmarks/bench_controllers.py --tuned results/tune/x/conf/controller/dynamic_mpc_tuned.yaml
+    python benchmarks/bench_controllers.py --tuned results/tune/NAME/dynamic_mpc_tuned.yaml
 
 The contact counts are timed in interleaved rounds (``--rounds``), so that the slow spells
 of a shared machine spread over all of them.
