@@ -40,7 +40,7 @@ from controllers.base import ArmModel, Command, Controller, Observation
 from controllers.condensed_qp import Horizon, Tick, assemble, step_form
 from controllers.linear_model import FrozenState, LinearModel, jacobians_with_ee
 from controllers.params import check_fields, gains, param
-from controllers.qp import HingeQP, solve_piqp_form
+from controllers.qp import HingeQP, dense_solver, solve_piqp_form
 
 __all__ = ["Build", "DynamicMPC", "DynamicMPCParams", "Prediction", "impact_dt"]
 
@@ -180,6 +180,7 @@ class DynamicMPC(Controller):
             df_rate=float(p.df_rate), waypoint=float(p.waypoint),
             u_max=np.full(nu * m, p.dq_max))
         self._hz = tuple(self.horizon)
+        self._solver = dense_solver()  # set up afresh every tick; kept to save its creation
         self._last: tuple | None = None
         self._prediction: Prediction | None = None
         self.n_failures = 0
@@ -250,7 +251,8 @@ class DynamicMPC(Controller):
         m = self.arm.m
         t = self.tick(obs)
         form = step_form(tuple(t), self._hz)
-        sol = solve_piqp_form(form, self.nu * m, self._mask_A, self._causal(t.forces.size))
+        sol = solve_piqp_form(form, self.nu * m, self._mask_A, self._causal(t.forces.size),
+                              self._solver)
         build_time = time.perf_counter() - t0 - sol.solve_time
         self._prediction = None
         if not sol.solved:

@@ -49,7 +49,7 @@ import piqp
 import scipy.sparse as sp
 
 __all__ = ["HingeQP", "PiqpForm", "QPSolution", "piqp_form", "solve_hinge_qp",
-           "solve_piqp_form"]
+           "solve_piqp_form", "dense_solver"]
 
 #: Up to this many variables piqp's dense solver is faster than its sparse one, CSC assembly
 #: included (whole dynamic-MPC steps, piqp 0.7, 2026-12-13: dense 2× faster at 0-2 contacts
@@ -276,27 +276,45 @@ def _settings(solver: piqp.SparseSolver | piqp.DenseSolver) -> None:
     st.verbose = False
 
 
-def solve_hinge_qp(qp: HingeQP, presolve: bool = True) -> QPSolution:
+def dense_solver() -> piqp.DenseSolver:
+    """A configured dense piqp solver, for a controller to keep and reuse every tick.
+
+    ``setup`` on a used solver starts from scratch: its solutions are bit for bit those of
+    a new solver (checked on 1 500 closed-loop problems), and the construction and
+    settings (~5 µs a tick) are paid once. (``update`` would be faster still, but its
+    solutions differ from a fresh set-up's in the last digits.)
+    """
+    solver = piqp.DenseSolver()
+    _settings(solver)
+    return solver
+
+
+def solve_hinge_qp(qp: HingeQP, presolve: bool = True,
+                   solver: piqp.DenseSolver | None = None) -> QPSolution:
     """Presolve ``qp`` (module docstring) and solve it with piqp.
 
-    The dense solver is used for problems of at most :data:`DENSE_MAX_VARS` variables, the
-    sparse one above. The presolve needs a finite box; without one it is skipped.
+    The dense solver (``solver`` when given, see :func:`dense_solver`) is used for problems
+    of at most :data:`DENSE_MAX_VARS` variables, the sparse one above. The presolve needs a
+    finite box; without one it is skipped.
     """
     fields = qp._replace(radius=float(qp.radius))[:_KERNEL_FIELDS]
     return solve_piqp_form(_piqp_form_from_python(fields, presolve), qp.c.size, qp.mask_A,
-                           qp.mask_H)
+                           qp.mask_H, solver)
 
 
 def solve_piqp_form(form: PiqpForm, n_u: int, mask_A: np.ndarray | None = None,
-                    mask_H: np.ndarray | None = None) -> QPSolution:
+                    mask_H: np.ndarray | None = None,
+                    solver: piqp.DenseSolver | None = None) -> QPSolution:
     """Solve the output of :func:`piqp_form` with piqp; ``n_u`` is the number of original
     variables, ``mask_A``, ``mask_H`` the structural non-zeros of A and H (:class:`HingeQP`),
-    used by the sparse solver."""
+    used by the sparse solver; ``solver``: a :func:`dense_solver` to reuse (None: a new
+    one)."""
     P, c, G = form.P, form.c, form.G
     n_x = c.size
     if n_x <= DENSE_MAX_VARS:
         t0 = time.perf_counter()
-        solver = piqp.DenseSolver()
+        qp_solver: piqp.DenseSolver | piqp.SparseSolver = (
+            dense_solver() if solver is None else solver)
     else:
         # No mask: every entry of the kept rows is structural.
         ia, ih = form.ia, form.ih
@@ -307,17 +325,17 @@ def solve_piqp_form(form: PiqpForm, n_u: int, mask_A: np.ndarray | None = None,
         P = sp.csc_matrix(tuple(P_csc), shape=P.shape)  # piqp reads the upper triangle
         G = sp.csc_matrix(tuple(G_csc), shape=G.shape)
         t0 = time.perf_counter()
-        solver = piqp.SparseSolver()
-    _settings(solver)
-    solver.setup(P, c, None, None, G, form.h_l, form.h_u, form.x_l, form.x_u)
-    status = solver.solve()
+        qp_solver = piqp.SparseSolver()
+        _settings(qp_solver)
+    qp_solver.setup(P, c, None, None, G, form.h_l, form.h_u, form.x_l, form.x_u)
+    status = qp_solver.solve()
     solve_time = time.perf_counter() - t0
     solved = status == piqp.PIQP_SOLVED
     return QPSolution(
-        u=np.array(solver.result.x[:n_u]) if solved else np.zeros(n_u),
+        u=np.array(qp_solver.result.x[:n_u]) if solved else np.zeros(n_u),
         solved=bool(solved),
         status=status.name,
-        iterations=int(solver.result.info.iter),
+        iterations=int(qp_solver.result.info.iter),
         solve_time=solve_time,
         n_vars=n_x,
         n_rows=form.h_l.size,

@@ -39,7 +39,7 @@ import numpy as np
 from controllers.base import ArmModel, Command, Controller, Observation
 from controllers.linear_model import contact_rows
 from controllers.params import check_fields, model_gain, param
-from controllers.qp import HingeQP, solve_hinge_qp
+from controllers.qp import HingeQP, dense_solver, solve_hinge_qp
 
 __all__ = ["QuasistaticMPC", "QuasistaticMPCParams"]
 
@@ -110,6 +110,11 @@ class QuasistaticMPC(Controller):
         self.params = params or QuasistaticMPCParams()
         self.K_j = np.diag(model_gain(self.params, arm, "Kp"))
         self.n_failures = 0
+        self.solver = dense_solver()  # set up afresh every tick; kept to save its creation
+        m = arm.m
+        # The QP's empty hinge part and unbounded box, the same every tick (nothing writes
+        # into a HingeQP's arrays).
+        self._no_hinge = (np.zeros((0, m)), np.zeros(0), np.zeros(0), np.full(m, np.inf))
 
     def reset(self) -> None:
         self.n_failures = 0
@@ -117,8 +122,11 @@ class QuasistaticMPC(Controller):
     def model(self, obs: Observation) -> QuasistaticModel:
         """The quasistatic model at the observation's configuration."""
         c, n, m = obs.contacts, len(obs.contacts), self.arm.m
-        links = np.append(np.asarray(c.link, dtype=int), m - 1)
-        points = np.vstack([np.reshape(c.point, (n, 2)), np.reshape(obs.x_ee, (1, 2))])
+        # The contacts and the hand, in one array for one Jacobian kernel call.
+        links = np.empty(n + 1, dtype=int)
+        links[:n], links[n] = c.link, m - 1
+        points = np.empty((n + 1, 2))
+        points[:n], points[n] = np.reshape(c.point, (n, 2)), obs.x_ee
         J = self.arm.point_jacobians(np.asarray(obs.q, dtype=float), links, points)
         F = contact_rows(J[:n], c.normal, self.params.k_c)  # k_c n̂ᵢᵀ J_ci, (n, m)
         K_sum = F.T @ (F / self.params.k_c) if n else np.zeros((m, m))
@@ -142,20 +150,19 @@ class QuasistaticMPC(Controller):
         df_max = np.where(above, p.df_above_max, np.minimum(self.f_threshold - f, rate))
         df_min = np.where(above, p.df_above_min, np.maximum(-self.f_threshold - f, -rate))
         q = np.asarray(obs.q, dtype=float)
-        m = self.arm.m
         # With Δφ = s z and the cost divided by s²: P_z = P, c_z = c / s, rows A_z = A s.
+        H, b, w, u_max = self._no_hinge
         qp = HingeQP(
-            P=P, c=c / s, A=np.vstack([qm.df, qm.dq]) * s,
-            lo=np.concatenate([df_min, self.arm.q_min - q]),
-            hi=np.concatenate([df_max, self.arm.q_max - q]),
-            H=np.zeros((0, m)), b=np.zeros(0), w=np.zeros(0), u_max=np.full(m, np.inf),
+            P=P, c=c / s, A=np.concatenate((qm.df, qm.dq)) * s,
+            lo=np.concatenate((df_min, self.arm.q_min - q)),
+            hi=np.concatenate((df_max, self.arm.q_max - q)), H=H, b=b, w=w, u_max=u_max,
         )
         return qp, s, qm
 
     def step(self, obs: Observation) -> Command:
         t0 = time.perf_counter()
         qp, s, _ = self.build(obs)
-        sol = solve_hinge_qp(qp, presolve=False)
+        sol = solve_hinge_qp(qp, presolve=False, solver=self.solver)
         build_time = time.perf_counter() - t0 - sol.solve_time
         if not sol.solved:
             self.n_failures += 1

@@ -125,10 +125,10 @@ class QuasistaticMPCPaper(Controller):
         if p.jep_box_scale > 0:
             b = p.jep_box_scale
             qp = qp._replace(
-                A=np.vstack([qp.A, np.eye(m) * s]),
-                lo=np.concatenate([qp.lo, b * (self.arm.q_min - phi)]),
-                hi=np.concatenate([qp.hi, b * (self.arm.q_max - phi)]))
-        sol = solve_hinge_qp(qp, presolve=False)
+                A=np.concatenate((qp.A, np.eye(m) * s)),
+                lo=np.concatenate((qp.lo, b * (self.arm.q_min - phi))),
+                hi=np.concatenate((qp.hi, b * (self.arm.q_max - phi))))
+        sol = solve_hinge_qp(qp, presolve=False, solver=self.core.solver)
         build_time = time.perf_counter() - t0 - sol.solve_time
         if not sol.solved:
             # The lab sent φ + 0 (the stale echo); the testbed's convention is to hold q_eq.
