@@ -209,6 +209,9 @@ def test_the_validation_picks_the_tuned_point_on_other_layouts(tuned):
     picked = train.loc[train["eval_index"] == chosen["eval_index"]].iloc[0]
     assert doc["params"]["alpha"] == picked["alpha"] and doc["params"]["mu"] == picked["mu"]
     assert f"# chosen: evaluation {int(chosen['eval_index'])}" in tuner.tuned.read_text()
+    # The header's searched values are the chosen point's, not the lowest training cost's.
+    line = next(ln for ln in tuner.tuned.read_text().splitlines() if ln.startswith("#   mu:"))
+    assert line.split("→")[1].split(",")[0].strip() == f"{picked['mu']:g}"
     assert len(pd.read_parquet(tuner.out / "evaluations.parquet")) == len(train)
 
 

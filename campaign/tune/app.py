@@ -53,7 +53,11 @@ def command_line() -> str:
 
 
 def _header(c: TuneConfig, command: str, best: dict[str, Any], start: dict[str, Any] | None,
-            space: SearchSpace, n_evals: int, n_workers: int) -> list[str]:
+            space: SearchSpace, n_evals: int, n_workers: int,
+            tuned: dict[str, Any] | None = None) -> list[str]:
+    """The tuned config's comment header; ``tuned``: the evaluation written (the
+    validation's choice; None: ``best``, the lowest training cost)."""
+    tuned = best if tuned is None else tuned
     groups = " + ".join(f"{g.environments} × {g.n_objects} objects" for g in c.training.groups)
     thr = ", ".join(f"{f:g}" for f in c.training.thresholds)
     w = c.cost
@@ -88,9 +92,10 @@ def _header(c: TuneConfig, command: str, best: dict[str, Any], start: dict[str, 
     ]
     if start is not None:
         out.append(line("start (x0)", start))
-    out.append("searched (value: start → tuned, range, scale):")
+    out.append(f"searched (value: start → tuned = evaluation {int(tuned['eval_index'])}, "
+               "range, scale):")
     for d in space.dims:
-        out.append(f"  {d.name}: {d.x0:g} → {best[d.name]:g}, [{d.lo:g}, {d.hi:g}], "
+        out.append(f"  {d.name}: {d.x0:g} → {tuned[d.name]:g}, [{d.lo:g}, {d.hi:g}], "
                    f"{'log' if d.log else 'linear'}")
     return out
 
@@ -234,7 +239,8 @@ def run(cfg: DictConfig, command: str | None = None) -> dict[str, Any]:
     # The modelled gains are the arm's: refer to world.arm, as conf/controller/dynamic_mpc.yaml
     # does (the values tuned with are in the evaluation log).
     params |= {g: f"${{world.arm.{g}}}" for g in MODEL_GAINS}
-    header = _header(c, command or command_line(), best, start, space, len(evals), n_workers)
+    header = _header(c, command or command_line(), best, start, space, len(evals), n_workers,
+                     chosen)
     if validation is not None:
         header += _validation_lines(c, validation, chosen)
     text = tuned_config_text(c.output.tuned_name, params, header)
