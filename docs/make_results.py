@@ -49,6 +49,26 @@ PREDICTION_COMMAND = ("python -m campaign.prediction --out results/prediction --
                       "  # previous version; now: clutter-prediction --store results/paper")
 
 
+#: The tuning runs and the held-out comparison (the discussion's "Tuning" section).
+TUNING_COMMANDS = [
+    "# the tuning runs and the held-out comparison of the tuned controllers (section "
+    "\"Tuning\"):",
+    "clutter-tune tune.name=dual150 anneal.maxfun=150",
+    "clutter-tune tune.name=orig150 anneal.method=original anneal.cycles=15 anneal.moves=10",
+    "clutter-tune tune.name=orig150 anneal.method=original anneal.cycles=15 anneal.moves=10 \\",
+    "    output.tuned_name=dynamic_mpc_tuned_original   # the same run (replayed), renamed config",
+    "clutter-campaign +preset=paper campaign.n_trials=104 campaign.name=heldout "
+    "store.path=results/heldout",
+    "clutter-campaign --config-dir=results/tune/orig150/conf +preset=paper "
+    "campaign.n_trials=104 \\",
+    "    campaign.name=heldout store.path=results/heldout \\",
+    "    hydra.sweeper.params.controller=dynamic_mpc_tuned_original   # likewise dual150's "
+    "dynamic_mpc_tuned",
+    "clutter-report store.path=results/heldout report.out=results/heldout/report_tuned \\",
+    "    report.only=[dynamic_mpc,dynamic_mpc_tuned_original,dynamic_mpc_tuned,"
+    "quasistatic_mpc_paper]",
+]
+
 OUTCOMES = ["success", "force_limit", "stuck", "timeout", "error"]
 
 
@@ -246,6 +266,7 @@ def main(argv: list[str] | None = None) -> None:
         "    report.only=[dynamic_mpc,quasistatic_mpc]",
         "python docs/make_results.py --store results/paper --report results/paper/report \\",
         "    --single-step results/paper/report_single_step",
+        *TUNING_COMMANDS,
         "```", "",
         "Every figure on this page was measured on **testbed revision "
         f"{int(revisions[0])}** "
