@@ -186,7 +186,7 @@ def run(cfg: DictConfig, command: str | None = None) -> dict[str, Any]:
     c: TuneConfig = OmegaConf.to_object(cfg)  # type: ignore[assignment]
     check_tune(c)
     c.task.validate()
-    for g in c.training.groups:
+    for g in [*c.training.groups, *(c.validation.groups if c.validation.candidates else [])]:
         dataclasses.replace(c.world, n_objects=g.n_objects).validate()
     space = SearchSpace(c.space, dict(c.controller.params),
                         [*c.training.thresholds, *c.training.also_used_at,
