@@ -53,7 +53,7 @@ PREDICTION_COMMAND = ("python -m campaign.prediction --out results/prediction --
 TUNING_COMMANDS = [
     "# the tuning runs and the held-out comparison of the tuned controllers (section "
     "\"Tuning\"):",
-    "clutter-tune tune.name=dual150 anneal.maxfun=150",
+    "clutter-tune tune.name=dual150 anneal.maxfun=154",
     "clutter-tune tune.name=orig150 anneal.method=original anneal.cycles=15 anneal.moves=10",
     "clutter-tune tune.name=orig150 anneal.method=original anneal.cycles=15 anneal.moves=10 \\",
     "    output.tuned_name=dynamic_mpc_tuned_original   # the same run (replayed), renamed config",
