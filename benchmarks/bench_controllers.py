@@ -135,9 +135,9 @@ def closed_loop(name: str, trials: int, f_threshold: float, seed: int,
     world, task = WorldParams(n_objects=80), TaskParams(f_threshold=f_threshold, timeout=30.0)
     arm = world.validate()
     times, counts, failures = [], [], 0
+    kind, params = setup or (name, {})
     for i in range(trials):
         layout = make_layout(world, arm, layout_seed(seed, world.n_objects, i))
-        kind, params = setup or (name, {})
         ctl = make_controller(kind, params, arm, f_threshold, world.control_dt)
         rec = run_trial(world, task, layout, ctl, arm=arm, log=True)
         assert rec.log is not None

@@ -18,6 +18,7 @@ import sys
 import time
 
 import numpy as np
+from bench_tick import PAPER_TASK, PAPER_WORLD  # the paper preset's rules, one copy
 
 from campaign.identity import layout_seed
 from controllers.registry import compile_kernels, make_controller
@@ -25,9 +26,6 @@ from worlds.clutter import make_layout
 from worlds.params import TaskParams, WorldParams
 from worlds.trial import run_trial
 
-#: The paper preset's rules (conf/preset/paper.yaml).
-PAPER_WORLD = {"goal_mode": "grid", "goal_clearance": False, "contact_damping": 1.0}
-PAPER_TASK = {"success_radius": 0.015, "max_force": 50.0, "stuck_window": 10.0}
 CONTROLLERS = ("dynamic_mpc", "quasistatic_mpc_paper", "quasistatic_mpc")
 
 

@@ -105,7 +105,6 @@ def _measure_kernel(P: np.ndarray, U: np.ndarray, links: np.ndarray, points: np.
     return reading, touched, pos, normal, f
 
 
-
 @dataclass(frozen=True)
 class TaxelSkin:
     """Taxel layout in link coordinates (T taxels in all).

@@ -58,8 +58,8 @@ def _header(c: TuneConfig, command: str, best: dict[str, Any], start: dict[str, 
     """The tuned config's comment header; ``tuned``: the evaluation written (the
     validation's choice; None: ``best``, the lowest training cost)."""
     tuned = best if tuned is None else tuned
-    groups = " + ".join(f"{g.environments} × {g.n_objects} objects" for g in c.training.groups)
-    thr = ", ".join(f"{f:g}" for f in c.training.thresholds)
+    groups = _envs(c.training.groups)
+    thr = _thresholds(c.training.thresholds)
     w = c.cost
 
     def line(tag: str, r: dict[str, Any]) -> str:
@@ -128,8 +128,7 @@ def validate(c: TuneConfig, space: SearchSpace, evals: pd.DataFrame, front: pd.D
     picks = list(dict.fromkeys(int(i) for i in picks))
     if c.tune.progress:
         print(f"clutter-tune: validating {len(picks)} candidates on {len(trials)} trials each "
-              f"(seed {v.seed}, thresholds {', '.join(f'{f:g}' for f in v.thresholds)} N)",
-              flush=True)
+              f"(seed {v.seed}, thresholds {_thresholds(v.thresholds)} N)", flush=True)
     rows = []
     for idx in picks:
         r = evals.loc[evals["eval_index"] == idx].iloc[0]

@@ -184,25 +184,33 @@ def _finite(key: str, value: float, lo: float = -math.inf, *, strict: bool = Fal
         raise ConfigError(key, value, f"must be a finite number {'>' if strict else '≥'} {lo}")
 
 
+def _check_groups(key: str, groups: list[EnvGroup]) -> None:
+    """A non-empty list of groups, each of ≥ 0 objects and ≥ 1 environment."""
+    if not groups:
+        raise ConfigError(key, [], "needs at least one group of environments")
+    for i, g in enumerate(groups):
+        if g.n_objects < 0:
+            raise ConfigError(f"{key}.{i}.n_objects", g.n_objects, "must be ≥ 0")
+        if g.environments < 1:
+            raise ConfigError(f"{key}.{i}.environments", g.environments, "must be at least 1")
+
+
+def _check_thresholds(key: str, values: list[float], max_force: float) -> None:
+    """Positive finite force thresholds below the task's force limit."""
+    for f in values:
+        _finite(key, f, 0.0, strict=True)
+        if f >= max_force:
+            raise ConfigError(key, f, f"must be below task.max_force={max_force}")
+
+
 def check_tune(cfg: TuneConfig) -> None:
     """Values Hydra's types cannot check; raises ConfigError naming the key."""
     check_folder_name("tune.name", cfg.tune.name)
-    if not cfg.training.groups:
-        raise ConfigError("training.groups", [], "needs at least one group of environments")
-    for i, g in enumerate(cfg.training.groups):
-        if g.n_objects < 0:
-            raise ConfigError(f"training.groups.{i}.n_objects", g.n_objects, "must be ≥ 0")
-        if g.environments < 1:
-            raise ConfigError(f"training.groups.{i}.environments", g.environments,
-                              "must be at least 1")
+    _check_groups("training.groups", cfg.training.groups)
     if not cfg.training.thresholds:
         raise ConfigError("training.thresholds", [], "needs at least one force threshold")
     for key in ("thresholds", "also_used_at"):
-        for f in getattr(cfg.training, key):
-            _finite(f"training.{key}", f, 0.0, strict=True)
-            if f >= cfg.task.max_force:
-                raise ConfigError(f"training.{key}", f,
-                                  f"must be below task.max_force={cfg.task.max_force}")
+        _check_thresholds(f"training.{key}", getattr(cfg.training, key), cfg.task.max_force)
     v = cfg.validation
     if v.candidates < 0:
         raise ConfigError("validation.candidates", v.candidates, "must be ≥ 0 (0: no validation)")
@@ -211,19 +219,10 @@ def check_tune(cfg: TuneConfig) -> None:
             raise ConfigError("validation.seed", v.seed,
                               f"must differ from training.seed={cfg.training.seed}: the "
                               "validation environments would be the training ones")
-        if not v.groups:
-            raise ConfigError("validation.groups", [], "needs at least one group")
-        for i, g in enumerate(v.groups):
-            if g.n_objects < 0 or g.environments < 1:
-                raise ConfigError(f"validation.groups.{i}", f"{g.n_objects}/{g.environments}",
-                                  "n_objects must be ≥ 0 and environments ≥ 1")
+        _check_groups("validation.groups", v.groups)
         if not v.thresholds:
-            raise ConfigError("validation.thresholds", [], "needs at least one threshold")
-        for f in v.thresholds:
-            _finite("validation.thresholds", f, 0.0, strict=True)
-            if f >= cfg.task.max_force:
-                raise ConfigError("validation.thresholds", f,
-                                  f"must be below task.max_force={cfg.task.max_force}")
+            raise ConfigError("validation.thresholds", [], "needs at least one force threshold")
+        _check_thresholds("validation.thresholds", v.thresholds, cfg.task.max_force)
     for key in ("time", "force_sample", "max_force", "failure"):
         _finite(f"cost.{key}", getattr(cfg.cost, key), 0.0)
     a = cfg.anneal
