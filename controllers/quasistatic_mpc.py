@@ -34,12 +34,13 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
-from controllers.base import ArmModel, Command, Controller, Observation
+from controllers.base import ArmModel, Command, Controller, Observation, waypoint_step
 from controllers.linear_model import contact_rows
 from controllers.params import check_fields, model_gain, param
-from controllers.qp import HingeQP, dense_solver, solve_hinge_qp
+from controllers.qp import HingeQP, PiqpForm, dense_solver, piqp_form, solve_piqp_form
 
 __all__ = ["QuasistaticMPC", "QuasistaticMPCParams"]
 
@@ -92,6 +93,67 @@ class QuasistaticModel:
     df: np.ndarray
 
 
+@numba.njit(cache=True)
+def _step_form(J: np.ndarray, normals: np.ndarray, f: np.ndarray, q: np.ndarray,
+               x_ee: np.ndarray, goal: np.ndarray, K_j: np.ndarray, q_min: np.ndarray,
+               q_max: np.ndarray, consts: np.ndarray, box_lo: np.ndarray,
+               box_hi: np.ndarray) -> PiqpForm:
+    """:meth:`QuasistaticMPC.build` and piqp's form of its QP as one kernel (for ``step``).
+
+    The operations of ``model`` and ``build`` in their order, matrix products and the
+    inverse through the same BLAS/LAPACK routines (``np.dot``, ``solve(·, I)`` is numpy's
+    ``inv``), so the form is bit for bit ``piqp_form(build(obs))``
+    (tests/test_quasistatic_mpc.py); in numpy the build cost ~100 µs of call overhead.
+
+    Args:
+        J: Jacobians of the contacts then the hand, (n + 1, 2, m).
+        normals, f: contact normals (n, 2) and forces (n,) [N].
+        q, x_ee, goal: joint angles (m,) [rad], hand and goal (2,) [m].
+        K_j, q_min, q_max: joint stiffness (m, m), joint limits (m,).
+        consts: k_c, w, δ, ḟ_max Δt, f_thr, δf_max and δf_min above f_thr, s.
+        box_lo, box_hi: bounds of extra rows s·I z (the paper loop's box on Δφ), (m,) each,
+            or empty for none.
+    """
+    k_c, w, delta, rate, f_thr, df_above_max, df_above_min, s = consts
+    n, m = f.size, q.size
+    # model(): F = k_c n̂ᵢᵀJ_ci (the einsum's sum over a, from zero), P2, the maps.
+    F = np.empty((n, m))
+    for i in range(n):
+        for j in range(m):
+            F[i, j] = k_c * (0.0 + normals[i, 0] * J[i, 0, j] + normals[i, 1] * J[i, 1, j])
+    K_sum = np.dot(F.T, F / k_c) if n else np.zeros((m, m))
+    P2 = np.linalg.solve(K_sum + K_j, np.eye(m))
+    dq = np.dot(P2, K_j)
+    dx = np.dot(np.ascontiguousarray(J[n]), dq)
+    df = np.dot(F, dq)
+    # build()
+    dx_g = waypoint_step(x_ee, goal, s)
+    above = f > f_thr
+    D = df[above]
+    D_sum = np.zeros(m)
+    if D.shape[0]:
+        D_sum[:] = D[0]
+        for i in range(1, D.shape[0]):
+            D_sum += D[i]
+    P = 2.0 * (np.dot(dx.T, dx) + np.dot(w * K_j.T, K_j) + np.dot(D.T, D))
+    c = np.dot(-2.0 * dx.T, dx_g) + 2.0 * delta * D_sum
+    df_max = np.where(above, df_above_max, np.minimum(f_thr - f, rate))
+    df_min = np.where(above, df_above_min, np.maximum(-f_thr - f, -rate))
+    n_box = box_lo.size
+    A = np.empty((n + m + n_box, m))
+    lo = np.empty(n + m + n_box)
+    hi = np.empty(n + m + n_box)
+    A[:n], A[n:n + m] = df * s, dq * s
+    lo[:n], lo[n:n + m] = df_min, q_min - q
+    hi[:n], hi[n:n + m] = df_max, q_max - q
+    if n_box:
+        A[n + m:] = np.eye(m) * s
+        lo[n + m:], hi[n + m:] = box_lo, box_hi
+    qp = HingeQP(P, c / s, A, lo, hi, np.zeros((0, m)), np.zeros(0), np.zeros(0),
+                 np.full(m, np.inf), np.inf, None, None)
+    return piqp_form(qp, False)
+
+
 class QuasistaticMPC(Controller):
     """Quasistatic MPC; see the module docstring for the model and the problem.
 
@@ -115,6 +177,12 @@ class QuasistaticMPC(Controller):
         # The QP's empty hinge part and unbounded box, the same every tick (nothing writes
         # into a HingeQP's arrays).
         self._no_hinge = (np.zeros((0, m)), np.zeros(0), np.zeros(0), np.full(m, np.inf))
+        p = self.params
+        # _step_form's scalars, computed as build() computes them.
+        self._consts = np.array([
+            p.k_c, p.w, p.delta, p.force_rate * self.dt, self.f_threshold, p.df_above_max,
+            p.df_above_min, p.hand_speed * self.dt])
+        self._no_box = np.zeros(0)
 
     def reset(self) -> None:
         self.n_failures = 0
@@ -159,10 +227,30 @@ class QuasistaticMPC(Controller):
         )
         return qp, s, qm
 
+    def form(self, obs: Observation, box_lo: np.ndarray | None = None,
+             box_hi: np.ndarray | None = None) -> tuple[PiqpForm, float]:
+        """piqp's form of :meth:`build`'s QP (no presolve) in one kernel, bit for bit, and the
+        scale s [rad]; ``box_lo``, ``box_hi`` (m,) add rows box_lo ≤ s z ≤ box_hi."""
+        c, n, m = obs.contacts, len(obs.contacts), self.arm.m
+        links = np.empty(n + 1, dtype=np.int64)
+        links[:n], links[n] = c.link, m - 1
+        points = np.empty((n + 1, 2))
+        points[:n], points[n] = np.reshape(c.point, (n, 2)), obs.x_ee
+        q = np.asarray(obs.q, dtype=float)
+        J = self.arm.point_jacobians(q, links, points)
+        no_box = self._no_box
+        form = _step_form(
+            J, np.asarray(c.normal, dtype=float).reshape(n, 2),
+            np.asarray(c.force, dtype=float), q, np.asarray(obs.x_ee, dtype=float),
+            np.asarray(obs.goal, dtype=float), self.K_j, self.arm.q_min, self.arm.q_max,
+            self._consts, no_box if box_lo is None else box_lo,
+            no_box if box_hi is None else box_hi)
+        return form, float(self._consts[-1])
+
     def step(self, obs: Observation) -> Command:
         t0 = time.perf_counter()
-        qp, s, _ = self.build(obs)
-        sol = solve_hinge_qp(qp, presolve=False, solver=self.solver)
+        form, s = self.form(obs)
+        sol = solve_piqp_form(form, self.arm.m, solver=self.solver)
         build_time = time.perf_counter() - t0 - sol.solve_time
         if not sol.solved:
             self.n_failures += 1

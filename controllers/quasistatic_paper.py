@@ -36,7 +36,7 @@ import numpy as np
 
 from controllers.base import ArmModel, Command, Controller, Observation
 from controllers.params import param
-from controllers.qp import solve_hinge_qp
+from controllers.qp import solve_piqp_form
 from controllers.quasistatic_mpc import QuasistaticMPC, QuasistaticMPCParams
 
 __all__ = ["QuasistaticMPCPaper", "QuasistaticMPCPaperParams"]
@@ -121,14 +121,12 @@ class QuasistaticMPCPaper(Controller):
                            status="held (control period)", issued=False)
         snap = self._past(p.obs_delay_ticks)
         phi = self._past(p.ep_lag_ticks).q_eq  # φ, the equilibrium the command builds on
-        qp, s, _ = self.core.build(snap)
         if p.jep_box_scale > 0:
             b = p.jep_box_scale
-            qp = qp._replace(
-                A=np.concatenate((qp.A, np.eye(m) * s)),
-                lo=np.concatenate((qp.lo, b * (self.arm.q_min - phi))),
-                hi=np.concatenate((qp.hi, b * (self.arm.q_max - phi))))
-        sol = solve_hinge_qp(qp, presolve=False, solver=self.core.solver)
+            form, s = self.core.form(snap, b * (self.arm.q_min - phi), b * (self.arm.q_max - phi))
+        else:
+            form, s = self.core.form(snap)
+        sol = solve_piqp_form(form, m, solver=self.core.solver)
         build_time = time.perf_counter() - t0 - sol.solve_time
         if not sol.solved:
             # The lab sent φ + 0 (the stale echo); the testbed's convention is to hold q_eq.

@@ -9,6 +9,7 @@ from reference_arm import point_jacobian
 from scipy.optimize import minimize
 
 from controllers.base import Observation
+from controllers.qp import piqp_form
 from controllers.quasistatic_mpc import QuasistaticMPC
 from controllers.registry import make_controller
 from worlds.params import paper_arm
@@ -69,6 +70,28 @@ def reference(ctl: QuasistaticMPC, obs: Observation) -> np.ndarray:
     res = minimize(cost, np.zeros(3), method="SLSQP", constraints=[{"type": "ineq",
                    "fun": ineq}], options={"ftol": 1e-14, "maxiter": 500})
     return res.x * 1e-3
+
+
+@pytest.mark.parametrize("n", [0, 1, 3, 9, 40])
+def test_step_kernel_is_the_numpy_build_bit_for_bit(n: int) -> None:
+    """``form`` (the kernel ``step`` uses) gives piqp's form of ``build``'s QP with every bit
+    (signed zeros included), with and without the paper loop's extra box rows; the trials'
+    records depend on it (benchmarks/check_same_records.py)."""
+    rng = np.random.default_rng(50 + n)
+    for trial in range(40):
+        obs = random_observation(rng, n, f_max=rng.uniform(3.0, 30.0))
+        ctl = QuasistaticMPC(ARM, rng.uniform(2.0, 25.0), 0.01)
+        qp, s, _ = ctl.build(obs)
+        if trial % 2:
+            lo, hi = 10.0 * (ARM.q_min - obs.q_eq), 10.0 * (ARM.q_max - obs.q_eq)
+            qp = qp._replace(A=np.concatenate((qp.A, np.eye(3) * s)),
+                             lo=np.concatenate((qp.lo, lo)), hi=np.concatenate((qp.hi, hi)))
+            form, s_form = ctl.form(obs, lo, hi)
+        else:
+            form, s_form = ctl.form(obs)
+        assert s_form == s
+        for name, want, got in zip(form._fields, piqp_form(qp, False), form, strict=True):
+            assert got.shape == want.shape and got.tobytes() == want.tobytes(), (trial, name)
 
 
 @pytest.mark.parametrize("seed", range(10))
