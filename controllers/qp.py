@@ -331,11 +331,12 @@ def solve_piqp_form(form: PiqpForm, n_u: int, mask_A: np.ndarray | None = None,
     status = qp_solver.solve()
     solve_time = time.perf_counter() - t0
     solved = status == piqp.PIQP_SOLVED
+    result = qp_solver.result  # each attribute read crosses into C++
     return QPSolution(
-        u=np.array(qp_solver.result.x[:n_u]) if solved else np.zeros(n_u),
+        u=np.array(result.x[:n_u]) if solved else np.zeros(n_u),
         solved=bool(solved),
         status=status.name,
-        iterations=int(qp_solver.result.info.iter),
+        iterations=int(result.info.iter),
         solve_time=solve_time,
         n_vars=n_x,
         n_rows=form.h_l.size,

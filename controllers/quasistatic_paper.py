@@ -111,10 +111,11 @@ class QuasistaticMPCPaper(Controller):
     def step(self, obs: Observation) -> Command:
         t0 = time.perf_counter()
         p, m = self.params, self.arm.m
-        # Copies: the history must not change if the caller reuses its arrays.
-        self._history.append(dataclasses.replace(
-            obs, q=np.array(obs.q, dtype=float), q_eq=np.array(obs.q_eq, dtype=float),
-            x_ee=np.array(obs.x_ee, dtype=float), goal=np.array(obs.goal, dtype=float)))
+        # Copies: the history must not change if the caller reuses its arrays (built
+        # directly: dataclasses.replace costs ~4 µs a tick).
+        self._history.append(Observation(
+            obs.t, np.array(obs.q, dtype=float), obs.qdot, np.array(obs.q_eq, dtype=float),
+            np.array(obs.x_ee, dtype=float), np.array(obs.goal, dtype=float), obs.contacts))
         tick, self._tick = self._tick, self._tick + 1
         if tick % p.control_period_ticks:
             return Command(dq_eq=np.zeros(m), build_time=time.perf_counter() - t0,

@@ -105,16 +105,16 @@ class Scene:
             q (m,) [rad] and q̇ (m,) [rad/s] after the last step.
         """
         arm, cid, joints = self.arm_id, self.cid, self.joints
-        qe = [float(x) for x in q_eq]
-        gains = list(zip(qe, self.Kp, self.Kd, strict=True))
+        gains = tuple(zip([float(x) for x in q_eq], self.Kp, self.Kd, strict=True))
         # This loop runs 1000 times a simulated second: plain Python floats (for three
-        # joints several times faster than numpy) and the calls bound to locals.
+        # joints several times faster than numpy), the calls bound to locals, and no
+        # strict zip inside (PyBullet returns one state per joint asked for).
         get, put, step, torque = (p.getJointStates, p.setJointMotorControlArray,
                                   p.stepSimulation, p.TORQUE_CONTROL)
         s = get(arm, joints, physicsClientId=cid)
         for _ in range(n):
-            tau = [kp * (e - sj[0]) - kd * sj[1] for (e, kp, kd), sj in zip(gains, s, strict=True)]
-            put(arm, joints, torque, forces=tau, physicsClientId=cid)
+            put(arm, joints, torque, physicsClientId=cid,
+                forces=[kp * (e - sj[0]) - kd * sj[1] for (e, kp, kd), sj in zip(gains, s)])
             step(physicsClientId=cid)
             s = get(arm, joints, physicsClientId=cid)
         return _q_qdot(s)

@@ -105,6 +105,18 @@ def _measure_kernel(P: np.ndarray, U: np.ndarray, links: np.ndarray, points: np.
     return reading, touched, pos, normal, f
 
 
+def _read_only_empty() -> Contacts:
+    c = Contacts.empty()
+    for a in (c.link, c.point, c.normal, c.force):
+        a.setflags(write=False)
+    return c
+
+
+#: What a tick without contact reports, made once (Contacts.empty() is ~4 µs a tick); its
+#: arrays are read-only, so no caller can change it for the next.
+_NO_CONTACTS = _read_only_empty()
+
+
 @dataclass(frozen=True)
 class TaxelSkin:
     """Taxel layout in link coordinates (T taxels in all).
@@ -201,7 +213,7 @@ class TaxelSkin:
             links, points, forces: as for :meth:`measure`.
         """
         if not len(links):
-            return np.zeros(len(self)), Contacts.empty()
+            return np.zeros(len(self)), _NO_CONTACTS
         reading, touched, pos, normal, f = _measure_kernel(
             P, U, np.asarray(links, dtype=np.int64), np.asarray(points, dtype=float),
             np.asarray(forces, dtype=float), self.link, self.s, self.side, self.count,
