@@ -113,8 +113,8 @@ class Scene:
                                   p.stepSimulation, p.TORQUE_CONTROL)
         s = get(arm, joints, physicsClientId=cid)
         for _ in range(n):
-            put(arm, joints, torque, physicsClientId=cid,
-                forces=[kp * (e - sj[0]) - kd * sj[1] for (e, kp, kd), sj in zip(gains, s)])
+            put(arm, joints, torque, physicsClientId=cid, forces=[
+                kp * (e - sj[0]) - kd * sj[1] for (e, kp, kd), sj in zip(gains, s, strict=False)])
             step(physicsClientId=cid)
             s = get(arm, joints, physicsClientId=cid)
         return _q_qdot(s)
