@@ -29,10 +29,12 @@ import argparse
 import statistics
 import time
 from collections import defaultdict
+from importlib import resources
 from typing import Any
 
 import numpy as np
 import pybullet
+from omegaconf import OmegaConf
 
 import worlds.scene as scene_module
 import worlds.trial as trial_module
@@ -42,9 +44,19 @@ from worlds.clutter import make_layout
 from worlds.params import TaskParams, WorldParams
 from worlds.scene import Scene
 
-#: The paper preset's rules (conf/preset/paper.yaml).
-PAPER_WORLD = {"goal_mode": "grid", "goal_clearance": False, "contact_damping": 1.0}
-PAPER_TASK = {"success_radius": 0.015, "max_force": 50.0, "stuck_window": 10.0}
+
+def paper_rules() -> tuple[dict[str, Any], dict[str, Any]]:
+    """The world and task keys that ``+preset=paper`` sets, read from the preset itself
+    (conf/preset/paper.yaml); the keys it sweeps (objects, threshold) are the caller's."""
+    preset = OmegaConf.load(str(resources.files("conf") / "preset" / "paper.yaml"))
+    world = OmegaConf.to_container(preset.world)
+    task = OmegaConf.to_container(preset.task)
+    assert isinstance(world, dict) and isinstance(task, dict)
+    return {str(k): v for k, v in world.items()}, {str(k): v for k, v in task.items()}
+
+
+#: The paper preset's world and task rules, one copy: the preset's.
+PAPER_WORLD, PAPER_TASK = paper_rules()
 
 
 class _TimedPybullet:
