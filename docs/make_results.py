@@ -67,6 +67,9 @@ TUNING_COMMANDS = [
     "clutter-report store.path=results/heldout report.out=results/heldout/report_tuned \\",
     "    report.only=[dynamic_mpc,dynamic_mpc_tuned_original,dynamic_mpc_tuned,"
     "quasistatic_mpc_paper]",
+    "# the paper's campaign at 1 200 trials per cell (section \"Table 1 at the paper's 1 200 "
+    "trials per cell\"; its report is written at the end):",
+    "clutter-campaign +preset=paper store.path=results/paper1200",
 ]
 
 OUTCOMES = ["success", "force_limit", "stuck", "timeout", "error"]
