@@ -38,7 +38,7 @@ import numba
 import numpy as np
 
 from controllers.base import ArmModel, Command, Controller, Observation, waypoint_step
-from controllers.linear_model import contact_rows
+from controllers.linear_model import contact_rows, jacobians_with_ee
 from controllers.params import check_fields, model_gain, param
 from controllers.qp import HingeQP, PiqpForm, dense_solver, piqp_form, solve_piqp_form
 
@@ -190,12 +190,7 @@ class QuasistaticMPC(Controller):
     def model(self, obs: Observation) -> QuasistaticModel:
         """The quasistatic model at the observation's configuration."""
         c, n, m = obs.contacts, len(obs.contacts), self.arm.m
-        # The contacts and the hand, in one array for one Jacobian kernel call.
-        links = np.empty(n + 1, dtype=int)
-        links[:n], links[n] = c.link, m - 1
-        points = np.empty((n + 1, 2))
-        points[:n], points[n] = np.reshape(c.point, (n, 2)), obs.x_ee
-        J = self.arm.point_jacobians(np.asarray(obs.q, dtype=float), links, points)
+        J = jacobians_with_ee(self.arm, np.asarray(obs.q, dtype=float), c, obs.x_ee)
         F = contact_rows(J[:n], c.normal, self.params.k_c)  # k_c n̂ᵢᵀ J_ci, (n, m)
         K_sum = F.T @ (F / self.params.k_c) if n else np.zeros((m, m))
         P2 = np.linalg.inv(K_sum + self.K_j)
@@ -231,13 +226,9 @@ class QuasistaticMPC(Controller):
              box_hi: np.ndarray | None = None) -> tuple[PiqpForm, float]:
         """piqp's form of :meth:`build`'s QP (no presolve) in one kernel, bit for bit, and the
         scale s [rad]; ``box_lo``, ``box_hi`` (m,) add rows box_lo ≤ s z ≤ box_hi."""
-        c, n, m = obs.contacts, len(obs.contacts), self.arm.m
-        links = np.empty(n + 1, dtype=np.int64)
-        links[:n], links[n] = c.link, m - 1
-        points = np.empty((n + 1, 2))
-        points[:n], points[n] = np.reshape(c.point, (n, 2)), obs.x_ee
+        c, n = obs.contacts, len(obs.contacts)
         q = np.asarray(obs.q, dtype=float)
-        J = self.arm.point_jacobians(q, links, points)
+        J = jacobians_with_ee(self.arm, q, c, obs.x_ee)
         no_box = self._no_box
         form = _step_form(
             J, np.asarray(c.normal, dtype=float).reshape(n, 2),
