@@ -9,6 +9,7 @@ line. Exits with status 2 and a one-line message when the dataset is missing or 
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -68,6 +69,9 @@ def _app(cfg: DictConfig) -> None:
         result = build_report(store, options)
     stages = ", ".join(f"{k} {v:.1f} s" for k, v in result.seconds.items())
     print(f"report: {result.out / 'report.md'} ({len(result.files)} files; {stages})")
+    warning = result.environments.warning()
+    if warning:
+        print(f"clutter-report: warning: {warning}", file=sys.stderr)
 
 
 def main() -> None:

@@ -23,6 +23,7 @@ from clutterbench.errors import DatasetError
 
 from .schema import (
     DEFAULT_SETTING_COLUMNS,
+    ENVIRONMENT_COLUMN,
     FEASIBILITY_COLUMNS,
     FEASIBILITY_DIR,
     FORCE_COLUMNS,
@@ -110,7 +111,8 @@ class Dataset:
 #: Trial columns that may differ between two runs of the same (deterministic) trial: wall
 #: times, the attempt count, the package version that ran it.
 _RUN_DEPENDENT = ("wall_time", "step_time_median", "step_time_p99", "step_time_max",
-                  "build_time_median", "solve_time_median", "attempts", "version")
+                  "build_time_median", "solve_time_median", "attempts", "version",
+                  "environment")
 
 def _check_columns(files: Sequence[Path], needed: Sequence[str]) -> list[pa.Schema]:
     """Read each file's schema (footer only) and raise on the first missing column.
@@ -249,9 +251,12 @@ def _read_trials(root: Path, setting_columns: Sequence[str], revision: int | Non
     # each file); the others' rows are filled with nulls by the permissive concat.
     versioned = [REVISION_COLUMN in s.names for s in schemas]
     extra = [] if REVISION_COLUMN in columns else [REVISION_COLUMN]
+    # Likewise the environment column (null for parts written before it existed).
+    with_env = [ENVIRONMENT_COLUMN in s.names for s in schemas]
     # File by file, so that a damaged part is named (a dataset scan would not say which).
-    tables = [ds.read_part(f, columns + (extra if v else []))
-              for f, v in zip(files, versioned, strict=True)]
+    tables = [ds.read_part(f, columns + (extra if v else []) + ([ENVIRONMENT_COLUMN] if e
+                                                                 else []))
+              for f, v, e in zip(files, versioned, with_env, strict=True)]
     table = pa.concat_tables(tables, promote_options="permissive")
     revisions = _revisions(table, any(versioned))
     trials = table.drop_columns([c for c in extra if c in table.column_names]).to_pandas()

@@ -22,6 +22,7 @@ from clutterbench.errors import DatasetError
 
 from .cells import Cells, build_cells
 from .comparisons import compute_comparisons, significance_display, speedup_display
+from .environments import Environments, environments_of
 from .feasibility import compute_feasibility, feasibility_display
 from .forces import exceedance_percent
 from .load import Dataset, GroupedForces, load_dataset, read_grouped_forces
@@ -44,6 +45,7 @@ class ReportResult:
     table1: pd.DataFrame
     comparisons: pd.DataFrame
     seconds: dict[str, float]
+    environments: Environments
 
 
 def _exceedance_curves(cells: Cells, forces: GroupedForces, points: int) -> pd.DataFrame:
@@ -102,6 +104,7 @@ def _provenance(ds: Dataset, cells: Cells, forces: GroupedForces) -> list[str]:
         f"- Settings ({len(cells.settings)}): "
         + "; ".join(str(x) for x in cells.settings["label"]),
     ]
+    lines += environments_of(t).lines()
     if cells.constant:
         lines.append("- Same in every trial: " + ", ".join(
             f"{k}={v}" for k, v in cells.constant.items()))
@@ -225,7 +228,8 @@ def build_report(store_path: str | Path, options: ReportOptions | None = None) -
         raise
     seconds["write"] = time.perf_counter() - t0
     files = {k: final / v.name for k, v in files.items()}
-    return ReportResult(final, files, table1, comparisons, seconds)
+    return ReportResult(final, files, table1, comparisons, seconds,
+                        environments_of(ds.trials))
 
 
 def _replace_folder(new: Path, final: Path) -> None:

@@ -22,6 +22,7 @@ __all__ = [
     "REQUIRED_SETTING_COLUMNS",
     "ERROR_OUTCOME",
     "REVISION_COLUMN",
+    "ENVIRONMENT_COLUMN",
     "UNVERSIONED_REVISION",
     "SAMPLES_COLUMN",
 ]
@@ -32,6 +33,9 @@ PREDICTION_DIR = dataset.PREDICTION
 FEASIBILITY_DIR = dataset.FEASIBILITY
 
 REVISION_COLUMN = dataset.REVISION_COLUMN
+
+#: The optional trial column naming the numerical environment that ran each trial.
+ENVIRONMENT_COLUMN = dataset.ENVIRONMENT_COLUMN
 UNVERSIONED_REVISION = dataset.UNVERSIONED_REVISION
 
 #: ``outcome`` of a trial that raised: excluded from every rate, counted and reported.

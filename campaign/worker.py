@@ -24,6 +24,7 @@ import numpy as np
 from campaign.store import owner_alive
 from clutterbench import __version__
 from clutterbench.dataset import Outcome, TrialRow
+from clutterbench.environment import environment_json
 from controllers.registry import make_controller
 from worlds.clutter import make_layout
 from worlds.params import TaskParams, WorldParams
@@ -125,6 +126,7 @@ def _row(spec: TrialSpec, rec: TrialRecord | None, error: str | None, wall: floa
         error=error,
         attempts=spec.attempt,
         version=__version__,
+        environment=environment_json(),
     ).as_dict()
 
 

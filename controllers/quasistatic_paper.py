@@ -31,6 +31,7 @@ import dataclasses
 import time
 from collections import deque
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -87,10 +88,11 @@ class QuasistaticMPCPaper(Controller):
         p = self.params = params or QuasistaticMPCPaperParams()
         # The inner QP multiplies force_rate by dt; the lab used the (capped) measured period.
         period = min(p.control_period_ticks, PERIOD_CAP_TICKS)
-        qp_params = {f.name: getattr(p, f.name) for f in dataclasses.fields(QuasistaticMPCParams)}
-        self.core = QuasistaticMPC(arm, f_threshold, dt, QuasistaticMPCParams(
-            **qp_params | {"force_rate": p.force_rate * period,
-                           "Kp": None if p.Kp is None else list(p.Kp)}))
+        shared: dict[str, Any] = {f.name: getattr(p, f.name)
+                                  for f in dataclasses.fields(QuasistaticMPCParams)}
+        shared["force_rate"] = p.force_rate * period
+        shared["Kp"] = None if p.Kp is None else list(p.Kp)
+        self.core = QuasistaticMPC(arm, f_threshold, dt, QuasistaticMPCParams(**shared))
         self._history: deque[Observation] = deque(
             maxlen=max(p.ep_lag_ticks, p.obs_delay_ticks) + 1)
         self._tick = 0

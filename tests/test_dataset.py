@@ -26,7 +26,7 @@ from worlds.record import TrialRecord
 DOCUMENTED_TRIALS = {
     **dict.fromkeys(["trial_key", "campaign", "controller", "controller_kind",
                      "controller_params", "world_params", "task_params", "outcome", "error",
-                     "version"], pa.string()),
+                     "version", "environment"], pa.string()),
     **dict.fromkeys(["trial_index", "layout_seed", "goal_index", "testbed_revision",
                      "n_objects", "n_force_samples", "n_steps", "solver_failures",
                      "attempts"], pa.int64()),

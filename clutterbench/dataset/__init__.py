@@ -31,6 +31,7 @@ from .parts import (
     write_text,
 )
 from .schema import (
+    ENVIRONMENT_COLUMN,
     FEASIBILITY,
     FEASIBILITY_SCHEMA,
     FORCES,
@@ -58,7 +59,7 @@ __all__ = [
     "SCHEMA_VERSION", "META_KEY", "TRIALS", "FORCES", "FEASIBILITY", "PREDICTION",
     "Outcome", "TrialRow", "FeasibilityRow", "PredictionRow", "TRIALS_SCHEMA",
     "FORCES_SCHEMA", "FEASIBILITY_SCHEMA", "PREDICTION_SCHEMA", "REVISION_COLUMN",
-    "UNVERSIONED_REVISION", "row_schema", "provenance", "dataset_provenance",
+    "UNVERSIONED_REVISION", "ENVIRONMENT_COLUMN", "row_schema", "provenance", "dataset_provenance",
     "read_provenance", "source_revision",
     "PART_RE", "TMP_RE", "list_parts", "committed_forces", "read_part", "read_part_schema",
     "iter_part_batches", "read_parts", "read_trials", "read_forces", "atomic_path",

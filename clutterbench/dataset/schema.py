@@ -26,7 +26,7 @@ __all__ = [
     "SCHEMA_VERSION", "META_KEY", "TRIALS", "FORCES", "FEASIBILITY", "PREDICTION",
     "Outcome", "TrialRow", "FeasibilityRow", "PredictionRow",
     "TRIALS_SCHEMA", "FORCES_SCHEMA", "FEASIBILITY_SCHEMA", "PREDICTION_SCHEMA",
-    "REVISION_COLUMN", "UNVERSIONED_REVISION", "row_schema",
+    "REVISION_COLUMN", "UNVERSIONED_REVISION", "ENVIRONMENT_COLUMN", "row_schema",
     "provenance", "dataset_provenance", "read_provenance", "source_revision",
 ]
 
@@ -45,6 +45,10 @@ PREDICTION = "prediction"  # optional: the §5 experiment (clutter-prediction)
 
 #: Trial column naming the testbed revision that ran the trial (worlds/revision.py).
 REVISION_COLUMN = "testbed_revision"
+
+#: Trial column naming the numerical environment (package builds, BLAS kernel) that ran the
+#: trial (clutterbench/environment.py); null in parts written before it existed.
+ENVIRONMENT_COLUMN = "environment"
 
 #: Revision of trials stored before :data:`REVISION_COLUMN` existed: the 16-obstacle testbed.
 UNVERSIONED_REVISION = 1
@@ -99,6 +103,7 @@ class TrialRow:
     error: str | None  # the exception, for outcome == "error"
     attempts: int
     version: str  # clutterbench version that ran the trial
+    environment: str | None  # JSON: the builds that decide its bits (clutterbench.environment)
 
     def as_dict(self) -> dict[str, Any]:
         """The row as a plain dict, keys in column order."""
