@@ -222,7 +222,7 @@ def _drop_exact_duplicates(trials: pd.DataFrame, files: pd.Series, root: Path,
                 f"with different {', '.join(diff)} (in {', '.join(sorted(set(rows['_file'])))}); "
                 "trial_key must name one result. Move the parts of the run you do not want "
                 "out of the store")
-    first = ~trials["trial_key"].duplicated(keep="first").to_numpy()
+    first = ds.first_of_each(trials["trial_key"].to_numpy(object))
     keep = first
     dropped = frozenset(zip(files[~first], trials.loc[~first, "trial_key"], strict=True))
     return keep, dropped

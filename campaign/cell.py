@@ -16,15 +16,15 @@ from omegaconf import DictConfig, OmegaConf
 from tqdm.auto import tqdm
 
 from campaign.config import CampaignConf, ControllerConf, ExecutorConf, StoreConf, check_campaign
-from campaign.execute import backend, clear_dead_markers, execute, stop_workers
-from campaign.identity import canonical_json, layout_seed, trial_key
+from campaign.execute import backend, execute, stop_workers
+from campaign.identity import identity_json, layout_seed, trial_key
+from campaign.markers import clear_dead_inflight, owner_tag
 from campaign.signals import StoppedError, stop_on_signals
-from campaign.store import ResultStore, owner_tag
+from campaign.store import ResultStore
 from campaign.worker import TrialResult, TrialSpec
 from controllers.registry import make_controller, make_params
 from worlds.params import TaskParams, WorldParams
 from worlds.record import Outcome
-from worlds.revision import TESTBED_REVISION
 
 __all__ = ["CellPlan", "CellReport", "plan_cell", "run_cell"]
 
@@ -86,11 +86,7 @@ def plan_cell(cfg: DictConfig | Any, store_path: str | Path) -> CellPlan:
     # this arm is refused before any work starts: above all modelled gains other than the
     # simulated arm's (controller.params.Kp against world.arm.Kp, both named).
     make_controller(kind, params, arm, task.f_threshold, world.control_dt)
-    ident = {
-        "world": canonical_json(world),
-        "task": canonical_json(task),
-        "controller_params": canonical_json(params),
-    }
+    ident = identity_json(world, task, params)
     faults = {i: "raise" for i in campaign.faults.raise_at}
     faults |= {i: "kill" for i in campaign.faults.kill_at}
     store = ResultStore(store_path, metadata={"config": OmegaConf.to_container(cfg)
@@ -103,8 +99,7 @@ def plan_cell(cfg: DictConfig | Any, store_path: str | Path) -> CellPlan:
         layout_index, goal_index = divmod(i, per_layout)
         seed = layout_seed(campaign.seed, world.n_objects, layout_index)
         key = trial_key({"trial_index": i, "layout_seed": seed, "goal_index": goal_index,
-                         "testbed_revision": TESTBED_REVISION, "controller": ctrl.name,
-                         "controller_kind": kind, **ident})
+                         "controller": ctrl.name, "controller_kind": kind, **ident})
         specs.append(TrialSpec(
             key=key, campaign=campaign.name, trial_index=i, layout_seed=seed,
             goal_index=goal_index, world=world,
@@ -127,7 +122,7 @@ def run_cell(plan: CellPlan) -> CellReport:
     t0 = time.perf_counter()
     store = plan.store
     store.remove_orphans()
-    clear_dead_markers(store.inflight_dir)
+    clear_dead_inflight(store.inflight_dir)
     stored = store.stored_outcomes()
     want = [s for s in plan.specs if s.key not in stored
             or (plan.campaign.retry_errors and stored[s.key] == Outcome.ERROR)]

@@ -15,19 +15,18 @@ import contextlib
 import dataclasses
 import multiprocessing
 import os
-import socket
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
-import numpy as np
 from joblib import Parallel, delayed, parallel_config
 
 from campaign.config import ExecutorConf
-from campaign.worker import TrialResult, TrialSpec, _row, run_spec
+from campaign.markers import dead_inflight
+from campaign.worker import TrialResult, TrialSpec, error_result, run_spec
 
-__all__ = ["backend", "execute", "clear_dead_markers", "stop_workers"]
+__all__ = ["backend", "execute", "stop_workers"]
 
 _MAX_ROUNDS = 5  # resubmissions after worker deaths before every remaining trial is isolated
 
@@ -63,32 +62,6 @@ def backend(conf: ExecutorConf) -> Iterator[int]:
             cluster.close()
 
 
-def _dead_markers(inflight: Path) -> dict[str, Path]:
-    """trial key → marker file, for markers of this host's processes that no longer run."""
-    out: dict[str, Path] = {}
-    if not inflight.is_dir():
-        return out
-    host = socket.gethostname()
-    for f in inflight.iterdir():
-        h, _, pid = f.name.rpartition("-")
-        if h != host or not pid.isdigit():
-            continue
-        try:
-            os.kill(int(pid), 0)
-        except ProcessLookupError:
-            with contextlib.suppress(OSError):
-                out[f.read_text()] = f
-        except PermissionError:  # alive, another user's
-            pass
-    return out
-
-
-def clear_dead_markers(inflight: Path) -> None:
-    """Forget markers left by processes of an earlier, interrupted run."""
-    for f in _dead_markers(inflight).values():
-        f.unlink(missing_ok=True)
-
-
 def stop_workers() -> None:
     """Kill joblib's local worker processes now (on SIGTERM or Ctrl-C), rather than letting
     them finish trials whose results nobody will store."""
@@ -108,9 +81,8 @@ def _isolated(spec: TrialSpec) -> TrialResult:
     try:
         return pool.submit(run_spec, spec).result()
     except BrokenProcessPool:
-        row = _row(spec, None, "worker process died while running this trial "
-                   f"({spec.attempt} attempts)", 0.0)
-        return TrialResult(row, np.zeros(0, np.float32))
+        return error_result(spec, "worker process died while running this trial "
+                            f"({spec.attempt} attempts)")
     except BaseException:  # interrupted: do not wait for the trial to finish
         for proc in list(getattr(pool, "_processes", {}).values()):
             proc.kill()
@@ -158,7 +130,7 @@ def execute(
         except _WorkerDiedError:
             deaths += 1
             rounds += 1
-            dead = _dead_markers(inflight)
+            dead = dead_inflight(inflight)
             for f in dead.values():
                 f.unlink(missing_ok=True)
             if rounds >= _MAX_ROUNDS:  # cannot tell who: isolate everything left

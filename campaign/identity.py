@@ -1,9 +1,18 @@
-"""Seeds and keys derived by hashing, so they never depend on run order or worker count.
+"""Every seed, hash and key of a trial, made here and only here, so none depends on run
+order or worker count and none forgets the testbed.
 
-- :func:`layout_seed` depends on the campaign seed, the clutter density and the trial index
-  only: trial i is the same environment in every controller and threshold cell.
-- :func:`trial_key` hashes the trial's full identity (world, task, controller and its
-  parameters, index, seed): a changed parameter is a new trial, never a silent mix.
+- :func:`layout_seed` depends on the campaign seed, the clutter density and the layout
+  index only: layout i is the same environment in every controller and threshold cell.
+  :func:`training_seed` is the same in the tuner's own namespace (``tune/``), so training
+  environments are never an evaluation campaign's trials.
+- :func:`identity_json` is the canonical JSON of what a trial runs (world, task, controller
+  parameters), stored with the trial and hashed into its key.
+- :func:`trial_key` hashes a trial's full identity; every key also holds the dataset
+  schema version (:data:`clutterbench.dataset.SCHEMA_VERSION`) and the testbed revision
+  (:data:`worlds.revision.TESTBED_REVISION`), so a changed parameter, schema or testbed is a
+  new trial, never a silent mix.
+- :func:`tuning_setting_key` and :func:`evaluation_key` do the same for the tuner's
+  evaluations (which are many trials each).
 """
 
 from __future__ import annotations
@@ -11,23 +20,33 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+from collections.abc import Sequence
 from typing import Any
 
-# Bumped (in the dataset's schema) whenever the meaning of a stored trial changes; part of
-# every key.
 from clutterbench.dataset import SCHEMA_VERSION
+from worlds.revision import TESTBED_REVISION
 
-__all__ = ["layout_seed", "canonical_json", "trial_key", "SCHEMA_VERSION"]
+__all__ = ["SCHEMA_VERSION", "TESTBED_REVISION", "layout_seed", "training_seed",
+           "canonical_json", "identity_json", "trial_key", "tuning_setting_key",
+           "evaluation_key"]
 
 
 def _hash(text: str, nbytes: int = 16) -> bytes:
     return hashlib.blake2b(text.encode(), digest_size=nbytes).digest()
 
 
-def layout_seed(campaign_seed: int, n_objects: int, trial_index: int) -> int:
-    """A 63-bit seed for the obstacle layout and goal of one trial."""
-    digest = _hash(f"layout/{campaign_seed}/{n_objects}/{trial_index}", 8)
-    return int.from_bytes(digest, "big") >> 1
+def _seed(namespace: str, seed: int, n_objects: int, index: int) -> int:
+    return int.from_bytes(_hash(f"{namespace}/{seed}/{n_objects}/{index}", 8), "big") >> 1
+
+
+def layout_seed(campaign_seed: int, n_objects: int, layout_index: int) -> int:
+    """A 63-bit seed for the obstacle layout (and uniform goal) of one campaign layout."""
+    return _seed("layout", campaign_seed, n_objects, layout_index)
+
+
+def training_seed(seed: int, n_objects: int, env: int) -> int:
+    """A 63-bit layout seed of the tuner's training environment ``env`` at ``n_objects``."""
+    return _seed("tune", seed, n_objects, env)
 
 
 def canonical_json(obj: Any) -> str:
@@ -37,6 +56,34 @@ def canonical_json(obj: Any) -> str:
     return json.dumps(obj, sort_keys=True, separators=(",", ":"), default=float)
 
 
+def identity_json(world: Any, task: Any, controller_params: dict[str, Any]) -> dict[str, str]:
+    """The canonical JSON of what a trial runs: ``world``, ``task`` (dataclasses) and
+    ``controller_params``; stored in the trial's row and part of its key."""
+    return {"world": canonical_json(world), "task": canonical_json(task),
+            "controller_params": canonical_json(controller_params)}
+
+
+def _versioned(identity: dict[str, Any]) -> dict[str, Any]:
+    return {"schema": SCHEMA_VERSION, "testbed_revision": TESTBED_REVISION, **identity}
+
+
 def trial_key(identity: dict[str, Any]) -> str:
-    """32 hex characters naming a trial: hash of its canonical identity."""
-    return _hash(canonical_json({"schema": SCHEMA_VERSION, **identity})).hex()
+    """32 hex characters naming a trial: hash of its canonical identity, with the schema
+    version and the testbed revision."""
+    return _hash(canonical_json(_versioned(identity))).hex()
+
+
+def tuning_setting_key(world: Any, task: Any, cost: Any, base: dict[str, Any],
+                       trials: Sequence[Any]) -> str:
+    """Hash of everything that makes two tuning evaluations' costs comparable: the world,
+    task, cost weights, base parameters and training trials (dataclasses), with the schema
+    version and the testbed revision."""
+    ident = {"world": dataclasses.asdict(world), "task": dataclasses.asdict(task),
+             "cost": dataclasses.asdict(cost), "base": base,
+             "trials": [dataclasses.asdict(t) for t in trials]}
+    return _hash(canonical_json(_versioned(ident))).hex()
+
+
+def evaluation_key(setting_key: str, params: dict[str, Any]) -> str:
+    """Hash naming one tuning evaluation: its setting and the full controller parameters."""
+    return _hash(canonical_json({"setting": setting_key, "params": params})).hex()

@@ -9,7 +9,7 @@ Several processes may run the same cell at once (a re-launched sweep, a requeued
 job): before running a trial a writer *claims* it, creating ``.claims/<trial_key>`` with
 ``O_EXCL``, and releases the claim once the trial's batch is stored. A claim held by a live
 process makes every other writer skip that trial; a claim whose process is gone (same host,
-pid no longer running or reused) is taken over.
+pid no longer running or reused) is taken over (:mod:`campaign.markers`).
 """
 
 from __future__ import annotations
@@ -17,7 +17,6 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import os
-import socket
 import stat
 import time
 from collections.abc import Iterable, Iterator, Mapping, Sequence
@@ -27,52 +26,13 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 
+from campaign.markers import CLAIMS, INFLIGHT, owner_alive, owner_tag
 from clutterbench import dataset
 from clutterbench.errors import ConfigError
 
-__all__ = ["ResultStore", "owner_tag", "owner_alive"]
+__all__ = ["ResultStore"]
 
 _ORPHAN_AGE = 120.0  # [s] a lone forces part younger than this may belong to a live writer
-
-
-def _proc_start(pid: int) -> str | None:
-    """Start time of a process of this host (clock ticks since boot), to tell a reused pid
-    from the process that wrote a claim; None when unknown (no /proc, process gone)."""
-    try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
-    except OSError:
-        return None
-    return stat.rpartition(")")[2].split()[19]  # field 22 of proc(5), after "comm"
-
-
-def _pid_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:  # alive, another user's
-        return True
-    return True
-
-
-def owner_tag(pid: int | None = None) -> str:
-    """``host pid start`` of a process: what a claim file holds."""
-    pid = os.getpid() if pid is None else pid
-    return f"{socket.gethostname()} {pid} {_proc_start(pid) or '?'}"
-
-
-def owner_alive(tag: str) -> bool:
-    """Whether the process named by an :func:`owner_tag` may still run. Processes of other
-    hosts cannot be checked and count as alive."""
-    host, _, rest = tag.strip().partition(" ")
-    pid_s, _, start = rest.partition(" ")
-    if host != socket.gethostname() or not pid_s.isdigit():
-        return host != socket.gethostname()  # a malformed tag of this host: dead
-    pid = int(pid_s)
-    if not _pid_alive(pid):
-        return False
-    now = _proc_start(pid)
-    return start in ("?", "") or now is None or now == start
 
 
 class ResultStore:
@@ -82,8 +42,8 @@ class ResultStore:
         self.path = Path(path)
         self.trials_dir = self.path / dataset.TRIALS
         self.forces_dir = self.path / dataset.FORCES
-        self.inflight_dir = self.path / ".inflight"
-        self.claims_dir = self.path / ".claims"
+        self.inflight_dir = self.path / INFLIGHT
+        self.claims_dir = self.path / CLAIMS
         self._parts = dataset.PartWriter(self.path, metadata)
 
     # ------------------------------------------------------------------ reading
@@ -95,9 +55,13 @@ class ResultStore:
         return dataset.read_trials(self.path, columns)
 
     def stored_outcomes(self) -> dict[str, str]:
-        """trial_key → outcome of every stored trial (the last row wins)."""
+        """trial_key → outcome of every stored trial (of a repeated trial, its first row:
+        :func:`clutterbench.dataset.first_of_each`, the report's rule too)."""
         t = self.read_trials(["trial_key", "outcome"])
-        return dict(zip(t["trial_key"].to_pylist(), t["outcome"].to_pylist(), strict=True))
+        keys = t["trial_key"].to_pylist()
+        first = dataset.first_of_each(keys)
+        return {k: o for k, o, f in zip(keys, t["outcome"].to_pylist(), first, strict=True)
+                if f}
 
     def read_forces(self, keys: list[str] | None = None) -> pa.Table:
         """Force samples, only of committed trials; optionally only of ``keys``."""

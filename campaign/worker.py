@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import os
 import signal
-import socket
 import threading
 import time
 import traceback
@@ -21,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from campaign.store import owner_alive
+from campaign.markers import owner_alive, write_inflight
 from clutterbench import __version__
 from clutterbench.dataset import Outcome, TrialRow
 from clutterbench.environment import environment_json
@@ -32,12 +31,7 @@ from worlds.record import TrialRecord
 from worlds.revision import TESTBED_REVISION
 from worlds.trial import run_trial
 
-__all__ = ["TrialSpec", "TrialResult", "run_spec", "marker_name"]
-
-
-def marker_name(pid: int | None = None) -> str:
-    """In-flight marker file name of a worker process: host and pid."""
-    return f"{socket.gethostname()}-{os.getpid() if pid is None else pid}"
+__all__ = ["TrialSpec", "TrialResult", "run_spec", "trial_row", "error_result"]
 
 
 @dataclass(frozen=True)
@@ -58,7 +52,7 @@ class TrialSpec:
     inflight_dir: str = ""  # where to leave the in-flight marker; "" for none
     attempt: int = 1
     goal_index: int = 0  # which grid goal of the layout (world.goal_mode=grid), else 0
-    parent: str = ""  # owner tag (campaign.store.owner_tag) of the campaign process
+    parent: str = ""  # owner tag (campaign.markers.owner_tag) of the campaign process
 
 
 @dataclass
@@ -80,7 +74,7 @@ def _error_record(wall: float) -> TrialRecord:
                        wall_time=wall, physics_steps=0)
 
 
-def _row(spec: TrialSpec, rec: TrialRecord | None, error: str | None, wall: float
+def trial_row(spec: TrialSpec, rec: TrialRecord | None, error: str | None, wall: float
          ) -> dict[str, Any]:
     """The trials-table row of one trial: of its record, or (``rec`` None) of the error it
     raised after ``wall`` seconds."""
@@ -130,6 +124,12 @@ def _row(spec: TrialSpec, rec: TrialRecord | None, error: str | None, wall: floa
     ).as_dict()
 
 
+def error_result(spec: TrialSpec, message: str, wall: float = 0.0) -> TrialResult:
+    """The result of a trial that could not run (``message`` says why): an error row and
+    no force samples."""
+    return TrialResult(trial_row(spec, None, message, wall), np.zeros(0, np.float32))
+
+
 _watching: set[str] = set()
 
 
@@ -154,10 +154,7 @@ _WATCH_PERIOD = 1.0  # [s]
 def run_spec(spec: TrialSpec) -> TrialResult:
     """Run one trial; never raises for a trial's own failure."""
     _watch_parent(spec.parent)
-    marker = Path(spec.inflight_dir) / marker_name() if spec.inflight_dir else None
-    if marker is not None:
-        marker.parent.mkdir(parents=True, exist_ok=True)
-        marker.write_text(spec.key)
+    marker = write_inflight(Path(spec.inflight_dir), spec.key) if spec.inflight_dir else None
     t0 = time.perf_counter()
     try:
         if spec.fault == "kill":
@@ -170,13 +167,12 @@ def run_spec(spec: TrialSpec) -> TrialResult:
                                      spec.task.f_threshold, spec.world.control_dt)
         rec = run_trial(spec.world, spec.task, layout, controller, arm=arm)
         # The trial's wall time includes its own set-up (layout, controller), not just the loop.
-        result = TrialResult(_row(spec, rec, None, time.perf_counter() - t0), rec.force_samples)
+        result = TrialResult(trial_row(spec, rec, None, time.perf_counter() - t0),
+                             rec.force_samples)
     except Exception as err:  # a failing trial must not end the campaign
         tb = traceback.format_exc(limit=8)
-        result = TrialResult(
-            _row(spec, None, f"{type(err).__name__}: {err}\n{tb}", time.perf_counter() - t0),
-            np.zeros(0, np.float32),
-        )
+        result = error_result(spec, f"{type(err).__name__}: {err}\n{tb}",
+                              time.perf_counter() - t0)
     if marker is not None:
         marker.unlink(missing_ok=True)
     return result

@@ -11,7 +11,8 @@ import pytest
 from campaign_helpers import FAST, run_app, stored
 
 from analysis import load_dataset
-from campaign.store import ResultStore, owner_tag
+from campaign.markers import owner_tag
+from campaign.store import ResultStore
 
 CELL = [*FAST, "campaign.n_trials=6", "executor.n_jobs=1", "store.flush_every=1"]
 

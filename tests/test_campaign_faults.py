@@ -130,7 +130,7 @@ def test_signal_keeps_finished_trials_stops_workers_and_says_how_to_resume(tmp_p
     while time.time() < deadline and len(seen) < 4:  # 2 workers: at least 2 have finished
         for m in (store / ".inflight").glob("*") if (store / ".inflight").is_dir() else []:
             try:
-                seen.add(m.read_text())
+                seen.add(m.read_text().partition("\n")[0])  # the trial key
             except OSError:
                 pass
         time.sleep(0.05)

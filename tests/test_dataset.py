@@ -15,8 +15,9 @@ from analysis import schema as reader
 from analysis.load import load_dataset
 from analysis.synthetic import complete_trials, write_dataset
 from campaign.store import ResultStore
-from campaign.worker import TrialSpec, _row
+from campaign.worker import TrialSpec, trial_row
 from clutterbench import dataset
+from clutterbench.environment import numeric_environment
 from clutterbench.errors import DatasetError
 from worlds.params import TaskParams, WorldParams
 from worlds.record import TrialRecord
@@ -56,11 +57,11 @@ def _record() -> TrialRecord:
 
 
 def test_the_workers_rows_have_exactly_the_schemas_columns():
-    for row in (_row(_spec(), _record(), None, 9.0), _row(_spec(), None, "Boom", 9.0)):
+    for row in (trial_row(_spec(), _record(), None, 9.0), trial_row(_spec(), None, "Boom", 9.0)):
         assert list(row) == dataset.TRIALS_SCHEMA.names
         table = pa.Table.from_pylist([row], schema=dataset.TRIALS_SCHEMA)  # types accepted
         assert table.num_rows == 1
-    ok, err = _row(_spec(), _record(), None, 9.0), _row(_spec(), None, "Boom", 9.0)
+    ok, err = trial_row(_spec(), _record(), None, 9.0), trial_row(_spec(), None, "Boom", 9.0)
     assert (ok["outcome"], ok["n_force_samples"], ok["wall_time"], ok["error"]) == (
         "success", 2, 3.0, None)
     assert (err["outcome"], err["n_force_samples"], err["wall_time"], err["error"]) == (
@@ -89,7 +90,7 @@ def test_the_readers_columns_are_the_schemas():
 
 
 def test_a_row_that_does_not_match_the_schema_is_refused_naming_the_column(tmp_path):
-    row = _row(_spec(), _record(), None, 9.0)
+    row = trial_row(_spec(), _record(), None, 9.0)
     writer = dataset.PartWriter(tmp_path)
     with pytest.raises(DatasetError, match="missing \\['path_length'\\]"):
         writer.write_batch([{k: v for k, v in row.items() if k != "path_length"}],
@@ -102,7 +103,7 @@ def test_a_row_that_does_not_match_the_schema_is_refused_naming_the_column(tmp_p
 
 
 def test_batch_round_trip_with_provenance(tmp_path):
-    rows = [_row(_spec(), _record(), None, 9.0)]
+    rows = [trial_row(_spec(), _record(), None, 9.0)]
     part = dataset.PartWriter(tmp_path, {"config": {"a": 1}}).write_batch(
         rows, [np.array([1.0, 6.0], np.float32)])
     assert dataset.PART_RE.fullmatch(part.name)
@@ -110,6 +111,7 @@ def test_batch_round_trip_with_provenance(tmp_path):
     meta = dataset.read_provenance(pq.read_schema(part))
     assert meta is not None and meta["config"] == {"a": 1}
     assert meta["schema_version"] == dataset.SCHEMA_VERSION and "source" in meta
+    assert meta["environment"] == numeric_environment()
     assert json.loads(pq.read_schema(part).metadata[dataset.META_KEY.encode()]) == meta
     back = dataset.read_trials(tmp_path).to_pylist()
     assert back[0]["trial_key"] == rows[0]["trial_key"] and back[0]["error"] is None
@@ -120,7 +122,7 @@ def test_batch_round_trip_with_provenance(tmp_path):
 def test_forces_count_only_beside_their_trials_twin_and_listing_skips_foreign_files(
         tmp_path):
     writer = dataset.PartWriter(tmp_path)
-    part = writer.write_batch([_row(_spec(), _record(), None, 9.0)],
+    part = writer.write_batch([trial_row(_spec(), _record(), None, 9.0)],
                               [np.array([1.0], np.float32)])
     lone = tmp_path / dataset.FORCES / "part-crashed-1-abcdef-00001.parquet"
     lone.write_bytes((tmp_path / dataset.FORCES / part.name).read_bytes())
@@ -157,3 +159,17 @@ def test_old_prediction_parts_with_large_strings_are_read_beside_new_ones(tmp_pa
         "contact", 1, 0, 5, 2, 1, 0, 0.3, 0.25, 0.05)])
     pred = load_dataset(root).prediction
     assert pred is not None and sorted(pred["setting"]) == ["contact", "free"]
+
+
+def test_one_rule_for_a_trial_stored_twice_its_first_row(tmp_path):
+    mask = dataset.first_of_each(["a", "b", "a", "c", "b"])
+    assert mask.tolist() == [True, True, False, True, False]
+    assert dataset.first_of_each([]).shape == (0,)
+    # The store's resume reads the rule the report keeps (parts in name order).
+    writer = dataset.PartWriter(tmp_path)
+    err = trial_row(_spec(), None, "Boom", 1.0)
+    ok = trial_row(_spec(), _record(), None, 9.0)
+    first = writer.write_batch([err], [np.zeros(0, np.float32)])
+    second = writer.write_batch([ok], [np.zeros(2, np.float32)])
+    assert first.name < second.name
+    assert ResultStore(tmp_path).stored_outcomes() == {err["trial_key"]: "error"}

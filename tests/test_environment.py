@@ -15,7 +15,7 @@ from test_dataset import _record, _spec
 from analysis.environments import environments_of
 from analysis.report import build_report
 from analysis.synthetic import write_dataset
-from campaign.worker import _row
+from campaign.worker import trial_row
 from clutterbench.environment import BIT_PACKAGES, environment_json, numeric_environment
 
 
@@ -37,7 +37,7 @@ def test_environment_names_the_builds_as_the_packages_report_them():
 
 
 def test_every_trial_row_carries_the_environment_as_canonical_json():
-    for row in (_row(_spec(), _record(), None, 9.0), _row(_spec(), None, "Boom", 9.0)):
+    for row in (trial_row(_spec(), _record(), None, 9.0), trial_row(_spec(), None, "Boom", 9.0)):
         assert row["environment"] == environment_json()
         assert json.loads(row["environment"]) == numeric_environment()
     assert environment_json() == json.dumps(json.loads(environment_json()), sort_keys=True,

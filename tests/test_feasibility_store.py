@@ -18,7 +18,7 @@ from campaign.cell import plan_cell
 from campaign.config import register_configs
 from campaign.feasibility import answer_store
 from campaign.store import ResultStore
-from campaign.worker import _row
+from campaign.worker import trial_row
 from clutterbench import dataset
 from clutterbench.errors import ConfigError
 from worlds.clutter import grid_goals, make_layout
@@ -34,7 +34,7 @@ def _store_of_unrun_trials(tmp_path: Path) -> tuple[Path, list]:
                                            "world.n_objects=80", "campaign.n_trials=16"])
     store = tmp_path / "store"
     plan = plan_cell(cfg, store)
-    rows = [_row(s, None, "not run", 0.0) for s in plan.specs]
+    rows = [trial_row(s, None, "not run", 0.0) for s in plan.specs]
     ResultStore(store).write_batch(rows, [np.zeros(0, np.float32)] * len(rows))
     return store, plan.specs
 

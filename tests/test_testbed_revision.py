@@ -11,7 +11,7 @@ import pytest
 from hydra import compose, initialize_config_module
 from synthetic_dataset import tiny_frames
 
-import campaign.cell as cell_module
+import campaign.identity as identity_module
 from analysis.load import load_dataset, read_grouped_forces
 from analysis.report import ReportOptions, build_report
 from analysis.synthetic import write_dataset
@@ -30,7 +30,7 @@ def _plan(tmp_path: Path):
 
 def test_trial_keys_change_with_the_testbed_revision(tmp_path, monkeypatch):
     now = [s.key for s in _plan(tmp_path).specs]
-    monkeypatch.setattr(cell_module, "TESTBED_REVISION", TESTBED_REVISION - 1)
+    monkeypatch.setattr(identity_module, "TESTBED_REVISION", TESTBED_REVISION - 1)
     before = [s.key for s in _plan(tmp_path).specs]
     assert not set(now) & set(before)
 

@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 from hydra import compose, initialize_config_module
 
-from campaign.identity import layout_seed
+from campaign.identity import layout_seed, training_seed
 from campaign.tune.app import run
 from campaign.tune.config import CostConf, EnvGroup, ParamRange, TrainingConf
 from campaign.tune.cost import summarise, trial_cost
-from campaign.tune.objective import training_trials, tune_seed
+from campaign.tune.objective import training_trials
 from campaign.tune.report import markdown, pareto_mask, pareto_table
 from campaign.tune.space import SearchSpace
 from clutterbench.errors import ConfigError
@@ -157,7 +157,7 @@ def test_training_set_is_the_papers_and_deterministic():
 
 
 def test_training_seeds_are_disjoint_from_evaluation_layouts():
-    tune = {tune_seed(s, n, e) for s in range(4) for n in (0, 20, 80) for e in range(300)}
+    tune = {training_seed(s, n, e) for s in range(4) for n in (0, 20, 80) for e in range(300)}
     layout = {layout_seed(s, n, i) for s in range(10) for n in (0, 20, 80)
               for i in range(1500)}
     assert len(tune) == 4 * 3 * 300 and len(layout) == 10 * 3 * 1500

@@ -28,7 +28,8 @@ from hydra.utils import to_absolute_path
 from omegaconf import DictConfig, OmegaConf
 from scipy.optimize import dual_annealing
 
-from campaign.execute import backend, clear_dead_markers
+from campaign.execute import backend
+from campaign.markers import INFLIGHT, clear_dead_inflight
 from campaign.tune.config import TrainingConf, TuneConfig, check_tune, register_tune_configs
 from campaign.tune.log import EvaluationLog
 from campaign.tune.objective import Objective, setting_key, training_trials
@@ -199,8 +200,8 @@ def run(cfg: DictConfig, command: str | None = None) -> dict[str, Any]:
     meta = {"config": OmegaConf.to_container(cfg, resolve=True)}
     log = EvaluationLog(out, setting_key(c.world, c.task, trials, c.cost, space.base),
                         space.names, metadata=meta)
-    inflight = out / ".inflight"
-    clear_dead_markers(inflight)
+    inflight = out / INFLIGHT
+    clear_dead_inflight(inflight)
     objective = Objective(space, trials, c.world, c.task, c.cost, log,
                           campaign=f"tune/{c.tune.name}", inflight=inflight,
                           energy_scale=c.anneal.energy_scale, progress=c.tune.progress)

@@ -12,7 +12,6 @@ killed tuner rerun with the same command replays its evaluations instantly and c
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import json
 import time
 from collections.abc import Sequence
@@ -24,7 +23,14 @@ from typing import Any
 import numpy as np
 
 from campaign.execute import execute
-from campaign.identity import canonical_json, trial_key
+from campaign.identity import (
+    canonical_json,
+    evaluation_key,
+    identity_json,
+    training_seed,
+    trial_key,
+    tuning_setting_key,
+)
 from campaign.tune.config import CostConf, TrainingConf
 from campaign.tune.cost import TrialCost, summarise, trial_cost
 from campaign.tune.log import EvaluationLog
@@ -32,20 +38,7 @@ from campaign.tune.space import SearchSpace
 from campaign.worker import TrialResult, TrialSpec
 from worlds.params import TaskParams, WorldParams
 
-__all__ = ["tune_seed", "TrainingTrial", "training_trials", "setting_key", "Objective"]
-
-
-def _hash(text: str, nbytes: int) -> bytes:
-    return hashlib.blake2b(text.encode(), digest_size=nbytes).digest()
-
-
-def tune_seed(seed: int, n_objects: int, env: int) -> int:
-    """A 63-bit layout seed of training environment ``env`` at ``n_objects`` obstacles.
-
-    Hashed in the ``tune/`` namespace, where :func:`campaign.identity.layout_seed` hashes
-    ``layout/``: training environments are not any evaluation campaign's trials.
-    """
-    return int.from_bytes(_hash(f"tune/{seed}/{n_objects}/{env}", 8), "big") >> 1
+__all__ = ["TrainingTrial", "training_trials", "setting_key", "Objective"]
 
 
 @dataclass(frozen=True)
@@ -65,7 +58,7 @@ def training_trials(training: TrainingConf, goals_per_layout: int = 1) -> list[T
     With grid goals (``goals_per_layout`` > 1) environment e reaches grid goal
     e mod goals_per_layout, so the training goals spread over the evaluation's goals.
     """
-    return [TrainingTrial(g.n_objects, e, tune_seed(training.seed, g.n_objects, e), float(f),
+    return [TrainingTrial(g.n_objects, e, training_seed(training.seed, g.n_objects, e), float(f),
                           e % goals_per_layout)
             for g in training.groups for e in range(g.environments)
             for f in training.thresholds]
@@ -73,11 +66,9 @@ def training_trials(training: TrainingConf, goals_per_layout: int = 1) -> list[T
 
 def setting_key(world: WorldParams, task: TaskParams, trials: Sequence[TrainingTrial],
                 cost: CostConf, base: dict[str, Any]) -> str:
-    """Hash of everything that makes two evaluations' costs comparable."""
-    ident = {"world": dataclasses.asdict(world), "task": dataclasses.asdict(task),
-             "cost": dataclasses.asdict(cost), "base": base,
-             "trials": [dataclasses.asdict(t) for t in trials]}
-    return _hash(canonical_json(ident), 16).hex()
+    """Hash of everything that makes two evaluations' costs comparable
+    (:func:`campaign.identity.tuning_setting_key`: with the testbed revision)."""
+    return tuning_setting_key(world, task, cost, base, trials)
 
 
 def _num(x: Any) -> float | None:
@@ -104,8 +95,7 @@ class Objective:
         self.best: dict[str, Any] | None = None
 
     def eval_key(self, params: dict[str, Any]) -> str:
-        return _hash(canonical_json({"setting": self.log.setting_key, "params": params}),
-                     16).hex()
+        return evaluation_key(self.log.setting_key, params)
 
     def __call__(self, u: np.ndarray) -> float:
         self.calls += 1
@@ -133,13 +123,11 @@ class Objective:
 
     # ------------------------------------------------------------------ one evaluation
     def specs(self, params: dict[str, Any], key: str) -> list[TrialSpec]:
-        pj = canonical_json(params)
         out = []
         for i, t in enumerate(self.trials):
             world = dataclasses.replace(self.world, n_objects=t.n_objects)
             task = dataclasses.replace(self.task, f_threshold=t.f_threshold)
-            ident = {"world": canonical_json(world), "task": canonical_json(task),
-                     "controller_params": pj}
+            ident = identity_json(world, task, params)
             out.append(TrialSpec(
                 key=trial_key({"tune_eval": key, "trial": i, "layout_seed": t.layout_seed,
                                "goal_index": t.goal_index, "f_threshold": t.f_threshold}),

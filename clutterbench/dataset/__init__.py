@@ -18,6 +18,7 @@ from .parts import (
     PartWriter,
     atomic_path,
     committed_forces,
+    first_of_each,
     forces_table,
     iter_part_batches,
     list_parts,
@@ -62,6 +63,7 @@ __all__ = [
     "UNVERSIONED_REVISION", "ENVIRONMENT_COLUMN", "row_schema", "provenance", "dataset_provenance",
     "read_provenance", "source_revision",
     "PART_RE", "TMP_RE", "list_parts", "committed_forces", "read_part", "read_part_schema",
-    "iter_part_batches", "read_parts", "read_trials", "read_forces", "atomic_path",
+    "iter_part_batches", "read_parts", "read_trials", "first_of_each", "read_forces",
+    "atomic_path",
     "write_parquet", "write_text", "forces_table", "write_part", "PartWriter",
 ]

@@ -44,7 +44,8 @@ from .schema import (
 
 __all__ = [
     "PART_RE", "TMP_RE", "list_parts", "committed_forces", "read_part", "read_part_schema",
-    "iter_part_batches", "read_parts", "read_trials", "read_forces", "atomic_path",
+    "iter_part_batches", "read_parts", "read_trials", "first_of_each", "read_forces",
+    "atomic_path",
     "write_parquet", "write_text", "forces_table", "write_part", "PartWriter",
 ]
 
@@ -139,6 +140,20 @@ def read_trials(root: str | Path, columns: Sequence[str] | None = None) -> pa.Ta
     cols = list(columns or TRIALS_SCHEMA.names)
     found = read_parts(root, TRIALS, columns)
     return TRIALS_SCHEMA.empty_table().select(cols) if found is None else found
+
+
+def first_of_each(keys: Sequence[str] | np.ndarray) -> np.ndarray:
+    """The dataset's rule for a trial stored more than once (concurrent writers of an older
+    version): the first row of each key, in the order :func:`read_trials` gives (parts by
+    name, rows in order), is the trial's; the repeats are dropped.
+
+    Returns a boolean mask, shape (len(keys),), True at each key's first row.
+    """
+    keys = np.asarray(keys, dtype=object)
+    first = np.zeros(len(keys), bool)
+    if len(keys):
+        first[np.unique(keys, return_index=True)[1]] = True
+    return first
 
 
 def read_forces(root: str | Path, keys: Sequence[str] | None = None) -> pa.Table:

@@ -21,6 +21,7 @@ from typing import Any
 import pyarrow as pa
 
 from clutterbench import __version__
+from clutterbench.environment import numeric_environment
 
 __all__ = [
     "SCHEMA_VERSION", "META_KEY", "TRIALS", "FORCES", "FEASIBILITY", "PREDICTION",
@@ -196,9 +197,11 @@ def provenance(doc: dict[str, Any]) -> dict[str, str]:
 
 def dataset_provenance(config: dict[str, Any] | None = None) -> dict[str, str]:
     """The schema metadata of a dataset part: the schema version, the package version, the
-    code's git revision (``source``) and the run's description (e.g. ``config``)."""
+    code's git revision (``source``), the writing process's numerical environment
+    (``environment``; each trial row names its worker's) and the run's description (e.g.
+    ``config``)."""
     return provenance({"schema_version": SCHEMA_VERSION, "source": source_revision(),
-                       **(config or {})})
+                       "environment": numeric_environment(), **(config or {})})
 
 
 def read_provenance(schema: pa.Schema) -> dict[str, Any] | None:

@@ -1,0 +1,118 @@
+"""The files that say which process holds a trial, and whether that process still runs.
+
+Two kinds of marker, one liveness rule:
+
+- a *claim*, ``<store>/.claims/<trial_key>`` (:class:`campaign.store.ResultStore`), holds
+  the :func:`owner_tag` of the campaign process that will run the trial;
+- an *in-flight marker*, ``<folder>/<host>-<pid>`` (:func:`write_inflight`, left by a
+  worker while it runs a trial), holds the trial's key and the worker's owner tag, so that
+  the parent can tell which trial killed a worker that died.
+
+An owner tag is ``host pid start``: the start time tells a reused pid from the process that
+wrote the tag. Processes of other hosts cannot be checked and count as alive.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import socket
+from pathlib import Path
+
+__all__ = ["CLAIMS", "INFLIGHT", "owner_tag", "owner_alive", "inflight_name",
+           "write_inflight", "dead_inflight", "clear_dead_inflight"]
+
+#: Folder of a store's claims, one file per claimed trial key.
+CLAIMS = ".claims"
+#: Folder of the in-flight markers of a store's (or a tuning run's) workers.
+INFLIGHT = ".inflight"
+
+
+def _proc_start(pid: int) -> str | None:
+    """Start time of a process of this host (clock ticks since boot), to tell a reused pid
+    from the process that wrote a tag; None when unknown (no /proc, process gone)."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    return stat.rpartition(")")[2].split()[19]  # field 22 of proc(5), after "comm"
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # alive, another user's
+        return True
+    return True
+
+
+def owner_tag(pid: int | None = None) -> str:
+    """``host pid start`` of a process (this one by default)."""
+    pid = os.getpid() if pid is None else pid
+    return f"{socket.gethostname()} {pid} {_proc_start(pid) or '?'}"
+
+
+def owner_alive(tag: str) -> bool:
+    """Whether the process named by an :func:`owner_tag` may still run: a tag of another
+    host counts as alive; one of this host is dead when its pid is gone or now belongs to a
+    process started at another time (a malformed one of this host: dead)."""
+    host, _, rest = tag.strip().partition(" ")
+    pid_s, _, start = rest.partition(" ")
+    if host != socket.gethostname() or not pid_s.isdigit():
+        return host != socket.gethostname()
+    pid = int(pid_s)
+    if not _pid_alive(pid):
+        return False
+    now = _proc_start(pid)
+    return start in ("?", "") or now is None or now == start
+
+
+def inflight_name(pid: int | None = None) -> str:
+    """File name of a worker process's in-flight marker: ``<host>-<pid>``."""
+    return f"{socket.gethostname()}-{os.getpid() if pid is None else pid}"
+
+
+def write_inflight(folder: Path, key: str) -> Path:
+    """Leave this process's in-flight marker for trial ``key``; returns its path."""
+    marker = folder / inflight_name()
+    folder.mkdir(parents=True, exist_ok=True)
+    marker.write_text(f"{key}\n{owner_tag()}")
+    return marker
+
+
+def _marker_owner(name: str, text: str) -> tuple[str, str] | None:
+    """(trial key, owner tag) of a marker file, or None when it is not one of this host.
+
+    Markers written before they held a tag (the key alone) are judged by their pid only.
+    """
+    host, _, pid = name.rpartition("-")
+    if host != socket.gethostname() or not pid.isdigit():
+        return None
+    key, _, tag = text.partition("\n")
+    return key, (tag or f"{host} {pid} ?")
+
+
+def dead_inflight(folder: Path) -> dict[str, Path]:
+    """trial key → marker file, for the markers of this host's processes that no longer
+    run (pid gone or reused)."""
+    out: dict[str, Path] = {}
+    if not folder.is_dir():
+        return out
+    for f in folder.iterdir():
+        try:
+            text = f.read_text()
+        except (OSError, UnicodeDecodeError):
+            continue
+        owner = _marker_owner(f.name, text)
+        if owner is not None and not owner_alive(owner[1]):
+            out[owner[0]] = f
+    return out
+
+
+def clear_dead_inflight(folder: Path) -> None:
+    """Forget the markers left by processes of an earlier, interrupted run."""
+    for f in dead_inflight(folder).values():
+        with contextlib.suppress(OSError):
+            f.unlink()
