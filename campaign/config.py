@@ -22,7 +22,8 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
 from clutterbench.errors import ConfigError
-from worlds.params import TaskParams, WorldParams
+from worlds.params import ArmParams, TaskParams, WorldParams
+from worlds.spatial_params import SpatialArmParams
 
 __all__ = ["CampaignConf", "StoreConf", "ExecutorConf", "ControllerConf", "FaultConf",
            "ExperimentConf", "Config", "register_configs", "check_campaign", "check_executor",
@@ -101,7 +102,7 @@ class ExperimentConf:
     they run in, and the controller."""
 
     executor: ExecutorConf = field(default_factory=ExecutorConf)
-    world: WorldParams = field(default_factory=WorldParams)
+    world: WorldParams = field(default_factory=WorldParams.schema)
     task: TaskParams = field(default_factory=TaskParams)
     controller: ControllerConf = field(default_factory=ControllerConf)
 
@@ -119,6 +120,15 @@ def register_configs() -> None:
     """Register the schemas; ``conf/config.yaml`` lists ``clutterbench_schema`` first."""
     cs = ConfigStore.instance()
     cs.store(name="clutterbench_schema", node=Config)
+    register_arm_schemas(cs)
+
+
+def register_arm_schemas(cs: ConfigStore) -> None:
+    """The ``arm`` group's schemas: each ``conf/arm/*.yaml`` lists the one it fills
+    (``planar_schema`` or ``spatial_schema``), so every arm is type-checked as it is
+    composed into ``world.arm``."""
+    cs.store(group="arm", name="planar_schema", node=ArmParams, package="world.arm")
+    cs.store(group="arm", name="spatial_schema", node=SpatialArmParams, package="world.arm")
 
 
 def check_folder_name(key: str, name: str) -> None:

@@ -22,8 +22,9 @@ from typing import Any
 
 __all__ = ["BIT_PACKAGES", "numeric_environment", "environment_json"]
 
-#: Distributions whose build changes trial bits (arithmetic, physics, solver, JIT).
-BIT_PACKAGES = ("numpy", "scipy", "numba", "llvmlite", "pybullet", "piqp")
+#: Distributions whose build changes trial bits (arithmetic, physics, solver, JIT, the
+#: spatial arms' rigid-body model).
+BIT_PACKAGES = ("numpy", "scipy", "numba", "llvmlite", "pybullet", "piqp", "pin")
 
 
 def _blas() -> list[str]:

@@ -2,6 +2,7 @@
 # configs): a typo or a wrong type fails at start-up, naming the key.
 defaults:
   - clutterbench_schema
+  - arm: planar3
   - controller: dynamic_mpc
   - executor: local
   - _self_

@@ -3,6 +3,7 @@
 # Simulated annealing of dynamic MPC's nine parameters (paper §6, SPEC §3).
 defaults:
   - tune_schema
+  - arm: planar3
   - controller: dynamic_mpc   # the base: parameters that are not searched, and x0
   - executor: local
   - _self_

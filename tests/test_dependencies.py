@@ -14,7 +14,7 @@ import re
 import sys
 import tomllib
 from collections.abc import Iterator
-from importlib.metadata import packages_distributions
+from importlib.metadata import distributions, packages_distributions
 from pathlib import Path
 
 import pytest
@@ -26,7 +26,26 @@ PACKAGES = [pattern.rstrip("*")
 SCRIPT_DIRS = ["tests", "benchmarks", "docs"]
 #: Modules of this checkout: the packages and the scripts' sibling modules (conftest, ...).
 LOCAL = set(PACKAGES) | {p.stem for d in SCRIPT_DIRS for p in (ROOT / d).glob("*.py")}
-PROVIDERS = packages_distributions()
+
+
+def _providers() -> dict[str, list[str]]:
+    """Top-level module → distributions providing it, as installed. Also the modules a
+    distribution installs in a prefix of its own that a ``.pth`` file puts on the path (pin
+    ships ``pinocchio`` under ``cmeel.prefix/lib/python3.X/site-packages/``), which
+    ``packages_distributions`` does not follow."""
+    found = {k: list(v) for k, v in packages_distributions().items()}
+    for dist in distributions():
+        for f in dist.files or ():
+            parts = f.parts
+            if "site-packages" in parts[:-2]:
+                top = parts[parts.index("site-packages") + 1].split(".")[0]
+                names = found.setdefault(top, [])
+                if dist.metadata["Name"] not in names:
+                    names.append(dist.metadata["Name"])
+    return found
+
+
+PROVIDERS = _providers()
 
 
 def _name(requirement: str) -> str:

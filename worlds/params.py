@@ -10,11 +10,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from clutterbench.errors import ConfigError
 from worlds.arm import PlanarArm
+from worlds.spatial_params import SpatialArmParams
 
 __all__ = ["ArmParams", "WorldParams", "TaskParams", "paper_arm"]
 
@@ -138,10 +140,38 @@ class WorldParams:
     physics_dt: float = 0.001  # impedance control and physics step [s] (1 kHz)
     control_dt: float = 0.01  # controller period [s] (100 Hz)
     max_placement_draws: int = 200000  # give up placing clutter after this many draws
-    arm: ArmParams = field(default_factory=ArmParams)
+    # The arm: an ArmParams (planar) or a SpatialArmParams, as the ``arm`` config group
+    # selects (conf/arm/*.yaml); None means the paper's planar arm. Typed Any because
+    # OmegaConf has no unions of structured configs: each group option carries its schema.
+    arm: Any = None
+
+    def __post_init__(self) -> None:
+        if self.arm is None:
+            self.arm = ArmParams()
+
+    @classmethod
+    def schema(cls) -> WorldParams:
+        """The defaults as a config schema: ``arm`` left None for the ``arm`` group to fill
+        with either kind of arm (OmegaConf merges an arm only into a node of its own type
+        or an untyped one)."""
+        world = cls()
+        world.arm = None
+        return world
+
+    @property
+    def spatial(self) -> bool:
+        """Whether the arm is a spatial one (a 3-D world)."""
+        return isinstance(self.arm, SpatialArmParams)
 
     def validate(self) -> PlanarArm:
         """Check every value; returns the arm model built from ``arm``."""
+        if self.spatial:
+            self.arm.check()
+            raise ConfigError(
+                "arm", self.arm.name,
+                "is a spatial arm: its model, simulation and gravity compensation are built "
+                "(worlds/spatial_arm.py, worlds/spatial_scene.py), the 3-D worlds, skin, "
+                "trial loop and controllers are not yet, so no trial can run on it")
         if not isinstance(self.n_objects, int) or self.n_objects < 0:
             raise ConfigError("world.n_objects", self.n_objects, "must be a whole number ≥ 0")
         if (not isinstance(self.max_placement_draws, int)

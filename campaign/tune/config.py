@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
-from campaign.config import ExperimentConf, check_executor, check_folder_name
+from campaign.config import ExperimentConf, check_executor, check_folder_name, register_arm_schemas
 from campaign.tune.schedule import OriginalSchedule
 from clutterbench.errors import ConfigError
 
@@ -174,8 +174,10 @@ class TuneConfig(ExperimentConf):
 
 
 def register_tune_configs() -> None:
-    """Register the schema; ``conf/tune.yaml`` lists ``tune_schema`` first."""
-    ConfigStore.instance().store(name="tune_schema", node=TuneConfig)
+    """Register the schemas; ``conf/tune.yaml`` lists ``tune_schema`` first."""
+    cs = ConfigStore.instance()
+    cs.store(name="tune_schema", node=TuneConfig)
+    register_arm_schemas(cs)
 
 
 def _finite(key: str, value: float, lo: float = -math.inf, *, strict: bool = False) -> None:

@@ -1,0 +1,65 @@
+"""Arms are a config group: ``arm=planar3`` (the default, the paper's arm: stored trials
+keep their keys) or ``arm=darci`` (a spatial arm), each type-checked by its own schema."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+import yaml
+from campaign_helpers import FAST, run_app
+from hydra import compose, initialize_config_module
+from hydra.errors import ConfigCompositionException
+from omegaconf import OmegaConf
+
+from campaign.cell import plan_cell
+from campaign.config import register_configs
+from worlds.params import ArmParams, WorldParams
+from worlds.spatial_params import SpatialArmParams
+
+
+def _compose(*overrides: str):
+    register_configs()
+    with initialize_config_module(config_module="conf", version_base="1.3"):
+        return compose("config", overrides=list(overrides))
+
+
+def test_the_default_arm_is_the_papers_planar_arm_and_keeps_the_keys(tmp_path):
+    default, planar = _compose(), _compose("arm=planar3")
+    assert OmegaConf.get_type(default.world.arm) is ArmParams
+    world = OmegaConf.to_object(default.world)
+    assert isinstance(world, WorldParams) and world.arm == ArmParams()
+    # The same trials: the group changes where the numbers come from, not what they are.
+    keys = [s.key for s in plan_cell(default, tmp_path / "a").specs]
+    assert keys == [s.key for s in plan_cell(planar, tmp_path / "b").specs]
+    # A WorldParams made in code gets the same arm.
+    assert WorldParams().arm == ArmParams()
+
+
+def test_darci_composes_its_yaml_under_the_spatial_schema():
+    cfg = _compose("arm=darci")
+    assert OmegaConf.get_type(cfg.world.arm) is SpatialArmParams
+    arm = OmegaConf.to_object(cfg.world).arm
+    doc = yaml.safe_load(open("conf/arm/darci.yaml"))
+    doc.pop("defaults")
+    assert dataclasses.asdict(arm) == {**dataclasses.asdict(SpatialArmParams()), **doc}
+    # Controllers model the arm's own gains (the ${world.arm.Kp} links).
+    assert list(cfg.controller.params.Kp) == doc["Kp"]
+
+
+@pytest.mark.parametrize("override, says", [
+    ("world.arm.radius=abc", "could not be converted to Float"),  # the spatial schema's type
+    ("world.arm.link_lengths=[1,2]", "Key 'link_lengths' not in 'SpatialArmParams'"),
+])
+def test_darci_overrides_are_checked_by_its_schema(override, says):
+    with pytest.raises(ConfigCompositionException) as err:
+        _compose("arm=darci", override)
+    assert says in str(err.value.__cause__)
+
+
+def test_campaign_on_a_spatial_arm_refuses_before_any_work(tmp_path):
+    store = tmp_path / "s"
+    res = run_app(store, *FAST, "campaign.n_trials=1", "arm=darci", check=False)
+    assert res.returncode == 2, res.stderr
+    assert "error: arm='darci': is a spatial arm" in res.stderr
+    assert not store.exists()  # nothing written, not even Hydra's folder

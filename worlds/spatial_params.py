@@ -1,0 +1,130 @@
+"""The description of a spatial serial arm, as the ``arm`` config group's schema for 3-D arms
+(``conf/arm/darci.yaml``).
+
+One description feeds the simulator and the controllers' model: :func:`worlds.urdf.arm_urdf`
+writes it as URDF, which PyBullet loads for the simulation and Pinocchio for the model
+(:class:`worlds.spatial_arm.SpatialArm`), so the two cannot drift.
+
+Conventions: joint ``i`` rotates link ``i`` about ``joint_axes[i]`` of its own frame; the
+frame of link ``i`` sits at joint ``i``, placed at ``joint_offsets[i]`` in the frame of link
+``i − 1`` (of the base for ``i = 0``) with the same orientation at q = 0. Link ``i``'s body
+is a capsule of ``radius`` from its frame's origin to the next joint (to ``tip_offset``
+for the last link); links of zero length (the joints of a spherical shoulder or wrist)
+carry mass but no surface. Angles are in degrees here, radians in code.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from clutterbench.errors import ConfigError
+
+__all__ = ["SpatialArmParams", "AXES"]
+
+#: The joint axes a description may name, and their unit vectors.
+AXES: dict[str, tuple[float, float, float]] = {
+    "x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0),
+    "-x": (-1.0, 0.0, 0.0), "-y": (0.0, -1.0, 0.0), "-z": (0.0, 0.0, -1.0),
+}
+
+
+def _numbers(key: str, value: object, shape: tuple[int, ...]) -> np.ndarray:
+    """``value`` as a finite float array of ``shape``, or ConfigError naming ``key``."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError(key, value, "needs numbers") from None
+    if arr.shape != shape:
+        raise ConfigError(key, np.asarray(value).tolist(),
+                          f"needs shape {list(shape)} (one entry per joint)"
+                          if len(shape) else "needs one number")
+    if not np.all(np.isfinite(arr)):
+        raise ConfigError(key, arr.tolist(), "needs finite numbers (no nan or inf)")
+    return arr
+
+
+@dataclass
+class SpatialArmParams:
+    """A spatial serial arm of revolute joints (the ``arm`` group's 3-D schema).
+
+    The defaults are none: a spatial arm is always one of ``conf/arm/*.yaml``, which says
+    where its numbers come from.
+    """
+
+    name: str = "spatial"  # label of the arm (stored with every trial's world)
+    joint_axes: list[str] = field(default_factory=list)  # per joint: x, y, z, -x, -y, -z
+    joint_offsets: list[list[float]] = field(default_factory=list)  # (m, 3) [m]
+    tip_offset: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # [m]
+    masses: list[float] = field(default_factory=list)  # (m,) [kg]
+    com: list[list[float]] = field(default_factory=list)  # (m, 3) CoM in link frame [m]
+    inertia: list[list[float]] = field(default_factory=list)  # (m, 3) principal [kg·m²]
+    radius: float = 0.04  # capsule radius of every link with length [m]
+    q_min_deg: list[float] = field(default_factory=list)
+    q_max_deg: list[float] = field(default_factory=list)
+    q0_deg: list[float] = field(default_factory=list)  # start pose [deg]
+    Kp: list[float] = field(default_factory=list)  # Eq. 1 [N·m/rad]
+    Kd: list[float] = field(default_factory=list)  # Eq. 1 [N·m·s/rad]
+    base_xyz: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # joint 0 [m]
+    gravity: float = 9.81  # [m/s²], along −z; 0 for a weightless arm
+    # The impedance controller's gravity compensation Ĝ(q) (Eq. 1) models every link's mass
+    # times this: 1 is exact, another value is the gravity-model error that the dynamic
+    # MPC's integral term (Eq. 37, Algorithm 1) is there to correct.
+    gravity_model_scale: float = 1.0
+
+    @property
+    def m(self) -> int:
+        return len(self.joint_axes)
+
+    def check(self, prefix: str = "world.arm") -> None:
+        """Raise ConfigError naming the first bad key (``<prefix>.<field>``)."""
+        m = self.m
+        if m < 1:
+            raise ConfigError(f"{prefix}.joint_axes", list(self.joint_axes),
+                              "needs one axis per joint")
+        bad = [a for a in self.joint_axes if a not in AXES]
+        if bad:
+            raise ConfigError(f"{prefix}.joint_axes", list(self.joint_axes),
+                              f"{bad[0]!r} is not one of {', '.join(AXES)}")
+        _numbers(f"{prefix}.joint_offsets", self.joint_offsets, (m, 3))
+        _numbers(f"{prefix}.tip_offset", self.tip_offset, (3,))
+        _numbers(f"{prefix}.base_xyz", self.base_xyz, (3,))
+        _numbers(f"{prefix}.com", self.com, (m, 3))
+        masses = _numbers(f"{prefix}.masses", self.masses, (m,))
+        if np.any(masses <= 0):
+            raise ConfigError(f"{prefix}.masses", masses.tolist(), "must all be positive")
+        inertia = _numbers(f"{prefix}.inertia", self.inertia, (m, 3))
+        if np.any(inertia <= 0):
+            raise ConfigError(f"{prefix}.inertia", inertia.tolist(), "must all be positive")
+        # Principal moments of a real body obey the triangle inequality.
+        for i, (a, b, c) in enumerate(inertia):
+            if a > b + c + 1e-12 or b > a + c + 1e-12 or c > a + b + 1e-12:
+                raise ConfigError(f"{prefix}.inertia", inertia.tolist(),
+                                  f"link {i}'s moments {[a, b, c]} violate the triangle "
+                                  "inequality: no rigid body has them")
+        lo = _numbers(f"{prefix}.q_min_deg", self.q_min_deg, (m,))
+        hi = _numbers(f"{prefix}.q_max_deg", self.q_max_deg, (m,))
+        if np.any(lo >= hi):
+            raise ConfigError(f"{prefix}.q_max_deg", hi.tolist(),
+                              f"must exceed {prefix}.q_min_deg={lo.tolist()} joint by joint")
+        q0 = _numbers(f"{prefix}.q0_deg", self.q0_deg, (m,))
+        if np.any(q0 < lo) or np.any(q0 > hi):
+            raise ConfigError(f"{prefix}.q0_deg", q0.tolist(), "outside the joint limits")
+        for key in ("Kp", "Kd"):
+            g = _numbers(f"{prefix}.{key}", getattr(self, key), (m,))
+            if np.any(g <= 0):
+                raise ConfigError(f"{prefix}.{key}", g.tolist(), "must all be positive")
+        for key in ("radius",):
+            v = getattr(self, key)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+                raise ConfigError(f"{prefix}.{key}", v, "must be a positive number")
+        for key in ("gravity", "gravity_model_scale"):
+            v = getattr(self, key)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
+                raise ConfigError(f"{prefix}.{key}", v, "must be a number ≥ 0")
+
+    @property
+    def q0(self) -> np.ndarray:
+        return np.deg2rad(np.asarray(self.q0_deg, dtype=float))
