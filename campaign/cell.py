@@ -78,7 +78,7 @@ def plan_cell(cfg: DictConfig | Any, store_path: str | Path) -> CellPlan:
     task: TaskParams = _as(TaskParams, cfg.task)
     ctrl: ControllerConf = _as(ControllerConf, cfg.controller)
     check_campaign(campaign, store_conf, executor)
-    arm = world.validate()
+    arm = world.arm_model()
     task.validate()
     kind = ctrl.kind or ctrl.name
     params = dataclasses.asdict(make_params(kind, dict(ctrl.params)))  # all defaults filled

@@ -22,7 +22,6 @@ from pathlib import Path
 
 import numpy as np
 from joblib import Parallel, delayed
-from omegaconf import OmegaConf
 from tqdm.auto import tqdm
 
 from campaign.identity import layout_seed
@@ -108,8 +107,7 @@ class LayoutProblem:
 
 def _world(world_json: str) -> WorldParams:
     """The world parameters a trial stored, as the dataclass (nested arm included)."""
-    node = OmegaConf.merge(OmegaConf.structured(WorldParams), json.loads(world_json))
-    return OmegaConf.to_object(node)  # type: ignore[return-value]
+    return WorldParams.from_identity(json.loads(world_json))
 
 
 def solve_layout(problem: LayoutProblem, resolution_deg: float) -> list[FeasibilityRow]:

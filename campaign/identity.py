@@ -57,9 +57,10 @@ def canonical_json(obj: Any) -> str:
 
 
 def identity_json(world: Any, task: Any, controller_params: dict[str, Any]) -> dict[str, str]:
-    """The canonical JSON of what a trial runs: ``world``, ``task`` (dataclasses) and
+    """The canonical JSON of what a trial runs: ``world`` (as
+    :meth:`worlds.params.WorldParams.identity` gives it), ``task`` (a dataclass) and
     ``controller_params``; stored in the trial's row and part of its key."""
-    return {"world": canonical_json(world), "task": canonical_json(task),
+    return {"world": canonical_json(world.identity()), "task": canonical_json(task),
             "controller_params": canonical_json(controller_params)}
 
 
@@ -78,7 +79,7 @@ def tuning_setting_key(world: Any, task: Any, cost: Any, base: dict[str, Any],
     """Hash of everything that makes two tuning evaluations' costs comparable: the world,
     task, cost weights, base parameters and training trials (dataclasses), with the schema
     version and the testbed revision."""
-    ident = {"world": dataclasses.asdict(world), "task": dataclasses.asdict(task),
+    ident = {"world": world.identity(), "task": dataclasses.asdict(task),
              "cost": dataclasses.asdict(cost), "base": base,
              "trials": [dataclasses.asdict(t) for t in trials]}
     return _hash(canonical_json(_versioned(ident))).hex()

@@ -26,9 +26,11 @@ from clutterbench.dataset import Outcome, TrialRow
 from clutterbench.environment import environment_json
 from controllers.registry import make_controller
 from worlds.clutter import make_layout
+from worlds.foliage import make_space_layout
 from worlds.params import TaskParams, WorldParams
 from worlds.record import TrialRecord
 from worlds.revision import TESTBED_REVISION
+from worlds.spatial_trial import run_spatial_trial
 from worlds.trial import run_trial
 
 __all__ = ["TrialSpec", "TrialResult", "run_spec", "trial_row", "error_result"]
@@ -151,6 +153,20 @@ def _watch_parent(parent: str) -> None:
 _WATCH_PERIOD = 1.0  # [s]
 
 
+def _run(spec: TrialSpec) -> TrialRecord:
+    """Build the trial's world, layout and controller and run it: the planar loop, or the
+    spatial one for a spatial arm."""
+    world = spec.world
+    arm = world.arm_model()
+    controller = make_controller(spec.controller_kind, spec.controller_params, arm,
+                                 spec.task.f_threshold, world.control_dt)
+    if world.spatial:
+        layout3 = make_space_layout(world.space, arm, spec.layout_seed)
+        return run_spatial_trial(world, spec.task, layout3, controller, arm=arm)
+    layout = make_layout(world, arm, spec.layout_seed, spec.goal_index)
+    return run_trial(world, spec.task, layout, controller, arm=arm)
+
+
 def run_spec(spec: TrialSpec) -> TrialResult:
     """Run one trial; never raises for a trial's own failure."""
     _watch_parent(spec.parent)
@@ -161,11 +177,7 @@ def run_spec(spec: TrialSpec) -> TrialResult:
             os.kill(os.getpid(), signal.SIGKILL)
         if spec.fault == "raise":
             raise RuntimeError(f"injected fault in trial {spec.trial_index}")
-        arm = spec.world.validate()
-        layout = make_layout(spec.world, arm, spec.layout_seed, spec.goal_index)
-        controller = make_controller(spec.controller_kind, spec.controller_params, arm,
-                                     spec.task.f_threshold, spec.world.control_dt)
-        rec = run_trial(spec.world, spec.task, layout, controller, arm=arm)
+        rec = _run(spec)
         # The trial's wall time includes its own set-up (layout, controller), not just the loop.
         result = TrialResult(trial_row(spec, rec, None, time.perf_counter() - t0),
                              rec.force_samples)

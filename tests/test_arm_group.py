@@ -7,7 +7,6 @@ import dataclasses
 
 import pytest
 import yaml
-from campaign_helpers import FAST, run_app
 from hydra import compose, initialize_config_module
 from hydra.errors import ConfigCompositionException
 from omegaconf import OmegaConf
@@ -57,9 +56,15 @@ def test_darci_overrides_are_checked_by_its_schema(override, says):
     assert says in str(err.value.__cause__)
 
 
-def test_campaign_on_a_spatial_arm_refuses_before_any_work(tmp_path):
-    store = tmp_path / "s"
-    res = run_app(store, *FAST, "campaign.n_trials=1", "arm=darci", check=False)
-    assert res.returncode == 2, res.stderr
-    assert "error: arm='darci': is a spatial arm" in res.stderr
-    assert not store.exists()  # nothing written, not even Hydra's folder
+def test_the_tuner_refuses_a_spatial_arm_naming_the_key(tmp_path):
+    from campaign.tune.app import run
+    from campaign.tune.config import register_tune_configs
+    from clutterbench.errors import ConfigError
+
+    register_tune_configs()
+    with initialize_config_module(config_module="conf", version_base="1.3"):
+        cfg = compose("tune", overrides=["arm=darci", f"output.path={tmp_path / 'out'}"])
+    with pytest.raises(ConfigError) as err:
+        run(cfg, command="pytest")
+    assert err.value.key == "arm" and "planar arms only" in str(err.value)
+    assert not (tmp_path / "out").exists()

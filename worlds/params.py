@@ -8,6 +8,7 @@ These are the structured-config schemas of the ``world`` and ``task`` config gro
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -16,7 +17,7 @@ import numpy as np
 
 from clutterbench.errors import ConfigError
 from worlds.arm import PlanarArm
-from worlds.spatial_params import SpatialArmParams
+from worlds.spatial_params import SpaceParams, SpatialArmParams
 
 __all__ = ["ArmParams", "WorldParams", "TaskParams", "paper_arm"]
 
@@ -144,6 +145,8 @@ class WorldParams:
     # selects (conf/arm/*.yaml); None means the paper's planar arm. Typed Any because
     # OmegaConf has no unions of structured configs: each group option carries its schema.
     arm: Any = None
+    # The 3-D world of a spatial arm (trunks, leaves, goals); unused by planar arms.
+    space: SpaceParams = field(default_factory=SpaceParams)
 
     def __post_init__(self) -> None:
         if self.arm is None:
@@ -164,14 +167,84 @@ class WorldParams:
         return isinstance(self.arm, SpatialArmParams)
 
     def validate(self) -> PlanarArm:
-        """Check every value; returns the arm model built from ``arm``."""
+        """Check every value; returns the arm model built from ``arm`` (a planar one: a
+        spatial arm is checked and built by :meth:`validate_spatial`)."""
         if self.spatial:
-            self.arm.check()
+            raise ConfigError("arm", self.arm.name, "is a spatial arm: this command runs "
+                              "planar arms only (arm=planar3)")
+        return self._validate_planar()
+
+    def arm_model(self) -> Any:
+        """Check every value; the arm's model, planar (:class:`worlds.arm.PlanarArm`) or
+        spatial (:class:`worlds.spatial_arm.SpatialArm`)."""
+        return self.validate_spatial() if self.spatial else self._validate_planar()
+
+    def identity(self) -> dict[str, Any]:
+        """The world as its trials' identity hashes it: every field, but ``space`` only for
+        a spatial arm (a planar trial does not depend on it, and its key must not either)."""
+        doc = dataclasses.asdict(self)
+        if not self.spatial:
+            del doc["space"]
+        return doc
+
+    @classmethod
+    def from_identity(cls, doc: dict[str, Any]) -> WorldParams:
+        """The world a trial stored (its ``world_params`` JSON, parsed), as the dataclass:
+        typed and checked by OmegaConf, the arm by its own schema (a spatial arm's
+        description names ``joint_axes``)."""
+        from omegaconf import OmegaConf
+
+        doc = dict(doc)
+        arm_doc = doc.pop("arm", {})
+        arm_schema = SpatialArmParams if "joint_axes" in arm_doc else ArmParams
+        arm = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(arm_schema), arm_doc))
+        node = OmegaConf.merge(OmegaConf.structured(cls.schema()), doc)
+        world = OmegaConf.to_object(node)
+        assert isinstance(world, cls)
+        world.arm = arm
+        return world
+
+    def _check_common(self) -> None:
+        for key in ("contact_stiffness", "taxel_spacing", "physics_dt", "control_dt"):
+            _positive(f"world.{key}", getattr(self, key))
+        for key in ("contact_damping", "friction", "noise_threshold"):
+            v = getattr(self, key)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
+                raise ConfigError(f"world.{key}", v, "must be a number ≥ 0")
+        ratio = self.control_dt / self.physics_dt
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise ConfigError(
-                "arm", self.arm.name,
-                "is a spatial arm: its model, simulation and gravity compensation are built "
-                "(worlds/spatial_arm.py, worlds/spatial_scene.py), the 3-D worlds, skin, "
-                "trial loop and controllers are not yet, so no trial can run on it")
+                "world.control_dt", self.control_dt,
+                f"must be a whole multiple of world.physics_dt={self.physics_dt}",
+            )
+
+    def validate_spatial(self) -> Any:
+        """Check a spatial arm's world; returns its model
+        (:class:`worlds.spatial_arm.SpatialArm`)."""
+        from worlds.spatial_arm import SpatialArm  # Pinocchio only where a spatial arm runs
+
+        if not self.spatial:
+            raise ConfigError("arm", type(self.arm).__name__, "is not a spatial arm")
+        self._check_common()
+        self.arm.check()
+        self.space.check()
+        if self.goal_mode != "uniform":
+            raise ConfigError("world.goal_mode", self.goal_mode,
+                              "a spatial arm's goals are drawn in world.space (uniform only)")
+        arm = SpatialArm(self.arm)
+        base = np.asarray(self.arm.base_xyz, dtype=float)
+        r1 = self.space.goal_r[1]
+        z0, z1 = self.space.goal_z
+        lowest = self.space.ground_z + z0
+        far = math.hypot(r1, max(abs(base[2] - lowest),
+                                 abs(base[2] - self.space.ground_z - z1)))
+        if far > arm.reach:
+            raise ConfigError("world.space.goal_r", list(self.space.goal_r),
+                              f"goals up to {far:.3f} m from the shoulder are outside the "
+                              f"arm's reach of {arm.reach:.3f} m")
+        return arm
+
+    def _validate_planar(self) -> PlanarArm:
         if not isinstance(self.n_objects, int) or self.n_objects < 0:
             raise ConfigError("world.n_objects", self.n_objects, "must be a whole number ≥ 0")
         if (not isinstance(self.max_placement_draws, int)

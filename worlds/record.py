@@ -47,6 +47,9 @@ class TrialRecord:
         wall_time: wall-clock time of the whole trial, set-up included [s].
         physics_steps: number of physics steps simulated.
         log: optional per-step log.
+        max_force_truth: largest resultant force one body exerted on the arm, from the
+            simulator's contacts (the skin's ground truth) [N]; NaN where not measured
+            (the planar loop).
     """
 
     outcome: str
@@ -64,6 +67,7 @@ class TrialRecord:
     wall_time: float
     physics_steps: int
     log: StepLog | None = None
+    max_force_truth: float = float("nan")
 
     @property
     def success(self) -> bool:

@@ -22,7 +22,7 @@ import numpy as np
 
 from clutterbench.errors import ConfigError
 
-__all__ = ["SpatialArmParams", "AXES"]
+__all__ = ["SpatialArmParams", "SpaceParams", "AXES"]
 
 #: The joint axes a description may name, and their unit vectors.
 AXES: dict[str, tuple[float, float, float]] = {
@@ -128,3 +128,69 @@ class SpatialArmParams:
     @property
     def q0(self) -> np.ndarray:
         return np.deg2rad(np.asarray(self.q0_deg, dtype=float))
+
+
+@dataclass
+class SpaceParams:
+    """The 3-D world of a spatial arm (``world.space.*``; unused by planar arms, and left out
+    of their trials' identity): a ground plane, fixed vertical trunks and compliant leaves
+    (the paper's foliage, §7.1: "plastic leaf-like vegetation and solid wooden trunks"), and
+    where goals are drawn (§7.3: uniform over a forward semicircle in x–y, z uniform above
+    the ground). Lengths in metres, in the world frame (z up, the arm's base at
+    ``world.arm.base_xyz``)."""
+
+    ground_z: float = 0.0  # height of the ground plane [m]
+    region_x: list[float] = field(default_factory=lambda: [0.15, 0.75])  # clutter [m]
+    region_y: list[float] = field(default_factory=lambda: [-0.75, 0.3])  # [m]
+    n_trunks: int = 4
+    trunk_radius: float = 0.02  # [m]
+    trunk_height: float = 0.6  # above the ground [m]
+    n_leaves: int = 30
+    # A leaf: a thin box (full sizes [m]) on a stem of stem_length rising from an anchor on
+    # the ground, free to tip about two horizontal axes against torsional springs.
+    leaf_size: list[float] = field(default_factory=lambda: [0.10, 0.05, 0.004])
+    leaf_mass: float = 0.02  # [kg]
+    stem_length: list[float] = field(default_factory=lambda: [0.1, 0.35])  # range [m]
+    # Torsional stiffness and damping of each stem axis [N·m/rad], [N·m·s/rad]: at a
+    # 0.2 m stem, 0.3 N·m/rad is 7.5 N/m at the leaf, a few newtons to push it aside.
+    leaf_stiffness: float = 0.3
+    leaf_damping: float = 0.01
+    spacing: float = 0.06  # minimum distance between trunk and anchor centres [m]
+    # Goals: radius from the base's vertical axis, angle about +x, height above the ground.
+    goal_r: list[float] = field(default_factory=lambda: [0.35, 0.65])  # [m]
+    goal_theta_deg: list[float] = field(default_factory=lambda: [-90.0, 30.0])
+    goal_z: list[float] = field(default_factory=lambda: [0.05, 0.30])  # [m]
+    goal_clearance: float = 0.06  # obstacles' surfaces at least this far from the goal [m]
+    start_clearance: float = 0.04  # and from the arm in its start pose [m]
+    max_placement_draws: int = 20000
+
+    def check(self, prefix: str = "world.space") -> None:
+        """Raise ConfigError naming the first bad key."""
+        for key in ("region_x", "region_y", "stem_length", "goal_r", "goal_theta_deg",
+                    "goal_z"):
+            v = _numbers(f"{prefix}.{key}", getattr(self, key), (2,))
+            if not v[0] < v[1]:
+                raise ConfigError(f"{prefix}.{key}", v.tolist(),
+                                  "needs two increasing numbers [low, high]")
+        size = _numbers(f"{prefix}.leaf_size", self.leaf_size, (3,))
+        if np.any(size <= 0):
+            raise ConfigError(f"{prefix}.leaf_size", size.tolist(), "must all be positive")
+        for key in ("trunk_radius", "trunk_height", "leaf_mass", "leaf_stiffness",
+                    "spacing"):
+            v = getattr(self, key)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+                raise ConfigError(f"{prefix}.{key}", v, "must be a positive number")
+        for key in ("leaf_damping", "goal_clearance", "start_clearance"):
+            v = getattr(self, key)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
+                raise ConfigError(f"{prefix}.{key}", v, "must be a number ≥ 0")
+        if not isinstance(self.ground_z, int | float) or not math.isfinite(self.ground_z):
+            raise ConfigError(f"{prefix}.ground_z", self.ground_z, "must be a finite number")
+        for key in ("n_trunks", "n_leaves"):
+            v = getattr(self, key)
+            if not isinstance(v, int) or v < 0:
+                raise ConfigError(f"{prefix}.{key}", v, "must be a whole number ≥ 0")
+        if (not isinstance(self.max_placement_draws, int)
+                or self.max_placement_draws < max(1, self.n_trunks + self.n_leaves)):
+            raise ConfigError(f"{prefix}.max_placement_draws", self.max_placement_draws,
+                              "must be a whole number ≥ world.space.n_trunks + n_leaves")

@@ -1,9 +1,16 @@
 """A spatial arm in PyBullet: loaded from its URDF, hanging in gravity, held by joint
-impedance control with gravity compensation (Eq. 1).
+impedance control with gravity compensation (Eq. 1), among 3-D clutter.
 
 The torque at every physics step is τ = K_p (q_eq − q) − K_d q̇ + Ĝ(q), with Ĝ the model's
 estimate (:meth:`worlds.spatial_arm.SpatialArm.gravity_compensation`; exact unless the
 arm's ``gravity_model_scale`` says otherwise), as DARCI's low-level controller did (§4.2).
+
+The clutter (:class:`worlds.foliage.SpaceLayout`): a ground plane, trunks as static
+cylinders, and the leaves as one multibody whose every leaf hangs on two revolute joints
+(about x, then y) at its anchor, held upright by torsional springs τ = −k θ − c θ̇ applied
+at every physics step. After building, the scene asks the simulator what it holds (shape
+counts, and a ray cast down onto every trunk and leaf) and raises SceneError when anything
+is missing.
 """
 
 from __future__ import annotations
@@ -16,10 +23,13 @@ import numpy as np
 import pybullet as p
 
 from clutterbench.errors import SceneError
+from worlds.foliage import SpaceLayout
+from worlds.params import WorldParams
 from worlds.scene import client
 from worlds.spatial_arm import SpatialArm
+from worlds.spatial_params import SpaceParams
 
-__all__ = ["SpatialArmScene", "load_arm"]
+__all__ = ["SpatialArmScene", "SpatialScene", "load_arm"]
 
 
 def load_arm(cid: int, arm: SpatialArm, *, friction: float = 0.4,
@@ -105,3 +115,191 @@ class SpatialArmScene:
             p.stepSimulation(physicsClientId=self.cid)
             q, qdot = self.state()
         return q, qdot
+
+
+def _static(cid: int, shape: int, position: list[float], friction: float) -> int:
+    body = p.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=shape,
+                             basePosition=position, physicsClientId=cid)
+    p.changeDynamics(body, -1, lateralFriction=friction, physicsClientId=cid)
+    return body
+
+
+def _build_leaves(cid: int, layout: SpaceLayout, space: SpaceParams, friction: float
+                  ) -> int | None:
+    """One multibody holding every leaf: per leaf a massless-ish gimbal link (about x) and
+    the leaf link (about y) carrying the box at the stem's top."""
+    n = len(layout.anchors)
+    if n == 0:
+        return None
+    half = [float(x) / 2 for x in space.leaf_size]
+    masses, shapes, positions, orientations, parents, axes, inertial = [], [], [], [], [], [], []
+    for i in range(n):
+        box = p.createCollisionShape(
+            p.GEOM_BOX, halfExtents=half,
+            collisionFramePosition=[0.0, 0.0, float(layout.stems[i])],
+            collisionFrameOrientation=p.getQuaternionFromEuler([0.0, 0.0, float(layout.yaw[i])]),
+            physicsClientId=cid)
+        ax, ay = (float(v) for v in layout.anchors[i])
+        masses += [1e-3, float(space.leaf_mass)]
+        shapes += [-1, box]
+        positions += [[ax, ay, float(space.ground_z)], [0.0, 0.0, 0.0]]
+        orientations += [[0.0, 0.0, 0.0, 1.0]] * 2
+        parents += [0, 2 * i + 1]  # the gimbal on the base, the leaf on its gimbal
+        axes += [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]
+        inertial += [[0.0, 0.0, 0.0], [0.0, 0.0, float(layout.stems[i])]]
+    body = p.createMultiBody(
+        baseMass=0.0, baseCollisionShapeIndex=-1, basePosition=[0.0, 0.0, 0.0],
+        linkMasses=masses, linkCollisionShapeIndices=shapes,
+        linkVisualShapeIndices=[-1] * (2 * n), linkPositions=positions,
+        linkOrientations=orientations, linkInertialFramePositions=inertial,
+        linkInertialFrameOrientations=[[0.0, 0.0, 0.0, 1.0]] * (2 * n),
+        linkParentIndices=parents, linkJointTypes=[p.JOINT_REVOLUTE] * (2 * n),
+        linkJointAxis=axes, physicsClientId=cid)
+    lx, ly, lz = space.leaf_size
+    for i in range(n):
+        s2 = float(layout.stems[i]) ** 2
+        m = float(space.leaf_mass)
+        # A box at the stem's top: its own inertia plus m·s² about the tipping axes.
+        p.changeDynamics(body, 2 * i, localInertiaDiagonal=[1e-6, 1e-6, 1e-6],
+                         physicsClientId=cid)
+        p.changeDynamics(body, 2 * i + 1, lateralFriction=friction, jointDamping=0.0,
+                         linearDamping=0.0, angularDamping=0.0,
+                         localInertiaDiagonal=[m * (ly * ly + lz * lz) / 12 + m * s2,
+                                               m * (lx * lx + lz * lz) / 12 + m * s2,
+                                               m * (lx * lx + ly * ly) / 12],
+                         physicsClientId=cid)
+    joints = list(range(2 * n))
+    p.setJointMotorControlArray(body, joints, p.VELOCITY_CONTROL, forces=[0.0] * len(joints),
+                                physicsClientId=cid)
+    return body
+
+
+@dataclass
+class SpatialScene(SpatialArmScene):
+    """A spatial arm among trunks and leaves over a ground plane.
+
+    Attributes:
+        ground_id, trunk_ids, leaves_id: the clutter's body ids (leaves_id None without
+            leaves); leaf joint 2i tips leaf i about x, joint 2i + 1 about y.
+        leaf_k, leaf_c: the stems' torsional stiffness [N·m/rad] and damping [N·m·s/rad].
+    """
+
+    ground_id: int = -1
+    trunk_ids: tuple[int, ...] = ()
+    leaves_id: int | None = None
+    leaf_k: float = 0.0
+    leaf_c: float = 0.0
+
+    @staticmethod
+    def build_world(world: WorldParams, arm: SpatialArm, layout: SpaceLayout,
+                    cid: int | None = None) -> SpatialScene:
+        """Reset the client's world and build arm, ground, trunks and leaves in it.
+
+        Raises:
+            SceneError: the simulator does not hold every body and shape the layout has.
+        """
+        cid = client() if cid is None else cid
+        space = world.space
+        p.resetSimulation(physicsClientId=cid)
+        p.setGravity(0, 0, -arm.params.gravity, physicsClientId=cid)
+        p.setTimeStep(world.physics_dt, physicsClientId=cid)
+        p.setPhysicsEngineParameter(deterministicOverlappingPairs=1, physicsClientId=cid)
+        arm_id = load_arm(cid, arm, friction=world.friction,
+                          contact_stiffness=world.contact_stiffness,
+                          contact_damping=world.contact_damping)
+        plane = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=cid)
+        ground = _static(cid, plane, [0.0, 0.0, float(space.ground_z)], world.friction)
+        h = float(space.trunk_height)
+        cyl = p.createCollisionShape(p.GEOM_CYLINDER, radius=float(space.trunk_radius),
+                                     height=h, physicsClientId=cid)
+        trunks = tuple(_static(cid, cyl, [float(x), float(y), float(space.ground_z) + h / 2],
+                               world.friction) for x, y in layout.trunks)
+        leaves = _build_leaves(cid, layout, space, world.friction)
+        scene = SpatialScene(cid, arm_id, arm, ground, trunks, leaves,
+                             float(space.leaf_stiffness), float(space.leaf_damping))
+        scene.check_built(layout, space)
+        return scene
+
+    def check_built(self, layout: SpaceLayout, space: SpaceParams) -> None:
+        """Ask the simulator: one cylinder per trunk, one box per leaf, and a ray cast down
+        at each lands on that body."""
+        cid = self.cid
+        trunk_shapes = sum(len(p.getCollisionShapeData(b, -1, physicsClientId=cid))
+                           for b in self.trunk_ids)
+        n_leaves = len(layout.anchors)
+        leaf_shapes = 0 if self.leaves_id is None else sum(
+            len(p.getCollisionShapeData(self.leaves_id, j, physicsClientId=cid))
+            for j in range(2 * n_leaves))
+        if trunk_shapes != len(layout.trunks) or leaf_shapes != n_leaves:
+            raise SceneError(f"the simulator holds {trunk_shapes} trunk and {leaf_shapes} "
+                             f"leaf shapes, the layout has {len(layout.trunks)} and "
+                             f"{n_leaves}")
+        # Each ray starts 1 cm above its own obstacle's top, so nothing else lies between.
+        starts: list[list[float]] = []
+        want: list[tuple[int | None, int]] = []
+        g = float(space.ground_z)
+        for i, (x, y) in enumerate(layout.trunks):
+            starts.append([float(x), float(y), g + float(space.trunk_height) + 0.01])
+            want.append((self.trunk_ids[i], -1))
+        for i, (x, y) in enumerate(layout.anchors):
+            top = g + float(layout.stems[i]) + float(space.leaf_size[2]) / 2
+            starts.append([float(x), float(y), top + 0.01])
+            want.append((self.leaves_id, 2 * i + 1))
+        ends = [[x, y, g - 1.0] for x, y, _ in starts]
+        if not starts:
+            return
+        # The arm may hang over an obstacle: cast past it by leaving the arm out of the world
+        # for the check (collision filter), then restore it.
+        for j in range(-1, self.arm.m):
+            p.setCollisionFilterGroupMask(self.arm_id, j, 0, 0, physicsClientId=cid)
+        hits = p.rayTestBatch(starts, ends, physicsClientId=cid)
+        for j in range(-1, self.arm.m):
+            p.setCollisionFilterGroupMask(self.arm_id, j, 1, -1, physicsClientId=cid)
+        missing = [i for i, (h, w) in enumerate(zip(hits, want, strict=True))
+                   if (h[0], h[1]) != w]
+        if missing:
+            raise SceneError(f"a ray cast down at {len(missing)} of the layout's trunks and "
+                             "leaves does not hit them: the simulator does not hold them "
+                             f"where the layout put them (first: obstacle {missing[0]})")
+
+    def step(self, q_eq: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Advance ``n`` physics steps: the arm's impedance control with gravity
+        compensation (Eq. 1) and the leaves' springs; returns the arm's q and q̇."""
+        if self.leaves_id is None:
+            return super().step(q_eq, n)
+        Kp, Kd, arm = self.arm.Kp, self.arm.Kd, self.arm
+        q_eq = np.asarray(q_eq, dtype=float)
+        leaf_joints = list(range(p.getNumJoints(self.leaves_id, physicsClientId=self.cid)))
+        k, c = self.leaf_k, self.leaf_c
+        q, qdot = self.state()
+        for _ in range(n):
+            tau = Kp * (q_eq - q) - Kd * qdot + arm.gravity_compensation(q)
+            p.setJointMotorControlArray(self.arm_id, self.joints, p.TORQUE_CONTROL,
+                                        forces=tau.tolist(), physicsClientId=self.cid)
+            ls = p.getJointStates(self.leaves_id, leaf_joints, physicsClientId=self.cid)
+            p.setJointMotorControlArray(self.leaves_id, leaf_joints, p.TORQUE_CONTROL,
+                                        forces=[-k * s[0] - c * s[1] for s in ls],
+                                        physicsClientId=self.cid)
+            p.stepSimulation(physicsClientId=self.cid)
+            q, qdot = self.state()
+        return q, qdot
+
+    def contact_forces(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Contacts of the arm with anything: link (n,), point on the arm (n, 3) [m], force
+        the other body exerts on the arm (n, 3) [N] (normal and both friction parts)."""
+        pts = p.getContactPoints(bodyA=self.arm_id, physicsClientId=self.cid)
+        if not pts:
+            return np.zeros(0, dtype=int), np.zeros((0, 3)), np.zeros((0, 3))
+        link = np.array([c[3] for c in pts])
+        point = np.array([c[5] for c in pts])
+        force = np.array([c[9] * np.asarray(c[7]) + c[10] * np.asarray(c[11])
+                          + c[12] * np.asarray(c[13]) for c in pts])
+        return link, point, force
+
+    def leaf_angles(self) -> np.ndarray:
+        """Each leaf's tip angles about x and y, (n_l, 2) [rad]."""
+        if self.leaves_id is None:
+            return np.zeros((0, 2))
+        nj = p.getNumJoints(self.leaves_id, physicsClientId=self.cid)
+        s = p.getJointStates(self.leaves_id, list(range(nj)), physicsClientId=self.cid)
+        return np.array([x[0] for x in s]).reshape(-1, 2)

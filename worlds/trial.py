@@ -47,16 +47,16 @@ class StuckRule:
     570-575: a flag set by each command on /sim_arm/command/jep, polled at 100 Hz).
     """
 
-    def __init__(self, task: TaskParams, control_dt: float, n_max: int) -> None:
+    def __init__(self, task: TaskParams, control_dt: float, n_max: int, d: int = 2) -> None:
         self.on = task.stuck_window > 0
         self.A = max(1, int(round(task.stuck_average / control_dt)))
         self.W = max(2, int(round(task.stuck_window / control_dt)))
         self.d2 = task.stuck_distance**2
-        # Running sum of positions: csum[k + 1] = Σ_{j ≤ k} x_j, shape (n_max + 2, 2).
-        self._csum = np.zeros((n_max + 2, 2)) if self.on else np.zeros((0, 2))
+        # Running sum of positions: csum[k + 1] = Σ_{j ≤ k} x_j, shape (n_max + 2, d).
+        self._csum = np.zeros((n_max + 2, d)) if self.on else np.zeros((0, d))
 
     def __call__(self, k: int, x_ee: np.ndarray) -> bool:
-        """Record sample ``k``'s end-effector position (2,) [m]; True when stuck."""
+        """Record sample ``k``'s end-effector position (d,) [m]; True when stuck."""
         if not self.on:
             return False
         cs = self._csum
