@@ -97,7 +97,7 @@ def plan_cell(cfg: DictConfig | Any, store_path: str | Path) -> CellPlan:
     for i in range(campaign.first_trial, campaign.first_trial + campaign.n_trials):
         # Grid goals: consecutive trials share a layout (trial i: layout i // g, goal i % g).
         layout_index, goal_index = divmod(i, per_layout)
-        seed = layout_seed(campaign.seed, world.n_objects, layout_index)
+        seed = layout_seed(campaign.seed, world.obstacle_count, layout_index)
         key = trial_key({"trial_index": i, "layout_seed": seed, "goal_index": goal_index,
                          "controller": ctrl.name, "controller_kind": kind, **ident})
         specs.append(TrialSpec(
@@ -107,7 +107,8 @@ def plan_cell(cfg: DictConfig | Any, store_path: str | Path) -> CellPlan:
             identity_json=ident, fault=faults.get(i, ""), inflight_dir=str(store.inflight_dir),
             parent=owner_tag(),
         ))
-    label = (f"{ctrl.name} | {world.n_objects} obj{' movable' if world.movable else ''} | "
+    label = (f"{ctrl.name} | {world.obstacle_count} obj{' movable' if world.movable else ''}"
+             f"{' 3-D' if world.spatial else ''} | "
              f"{task.f_threshold:g} N")
     return CellPlan(label, store, store_conf, executor, campaign, specs)
 

@@ -33,9 +33,9 @@ DOCUMENTED_TRIALS = {
                      "attempts"], pa.int64()),
     **dict.fromkeys(["movable", "success"], pa.bool_()),
     **dict.fromkeys(["f_threshold", "duration", "time_to_complete", "path_length",
-                     "final_distance", "max_force", "step_time_median", "step_time_p99",
-                     "step_time_max", "build_time_median", "solve_time_median", "wall_time"],
-                    pa.float64()),
+                     "final_distance", "max_force", "max_force_truth", "step_time_median",
+                     "step_time_p99", "step_time_max", "build_time_median",
+                     "solve_time_median", "wall_time"], pa.float64()),
 }
 
 

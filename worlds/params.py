@@ -162,6 +162,14 @@ class WorldParams:
         return world
 
     @property
+    def obstacle_count(self) -> int:
+        """The obstacles of a layout: ``n_objects`` in the plane, trunks and leaves in 3-D
+        (the trials' ``n_objects`` column, and part of their layout seeds)."""
+        if self.spatial:
+            return int(self.space.n_trunks + self.space.n_leaves)
+        return self.n_objects
+
+    @property
     def spatial(self) -> bool:
         """Whether the arm is a spatial one (a 3-D world)."""
         return isinstance(self.arm, SpatialArmParams)

@@ -92,6 +92,7 @@ class TrialRow:
     path_length: float  # [m]
     final_distance: float  # [m]
     max_force: float  # [N]
+    max_force_truth: float  # [N] the simulator's largest resultant on the arm; NaN if unmeasured
     n_force_samples: int  # rows of this trial in the forces table
     n_steps: int
     solver_failures: int

@@ -1,0 +1,117 @@
+"""What a spatial trial's tick costs, beside a planar one's.
+
+    python benchmarks/bench_spatial.py [--ticks 400] [--repeats 5] [--controller naive]
+
+On the 7-DoF arm (``arm=darci``) in its default 3-D world (4 trunks, 30 leaves) and on the
+planar arm at 80 objects, one core, in one run, it prints medians over ``--repeats`` of:
+
+- physics: one control tick's physics steps with the arm's impedance loop (10 steps of
+  1 ms; the spatial loop also computes Ĝ(q) by Pinocchio and the leaves' spring torques);
+- skin: one reading of the contacts into taxels (contact points queried and assigned);
+- model: the spatial arm's quantities a controller asks for each tick (M, C, J_ee, and
+  five point Jacobians), computed by Pinocchio;
+- controller: ``--controller``'s step, as the trial measures it (from real trials);
+- the real-time factor of whole trials (simulated / wall time).
+
+The arm is driven into the clutter (the goal's trial) so that the skin has contacts.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+from hydra import compose, initialize_config_module
+from omegaconf import OmegaConf
+
+from campaign.config import register_configs
+from campaign.identity import layout_seed
+from controllers.registry import compile_kernels, make_controller
+from worlds.clutter import make_layout
+from worlds.foliage import make_space_layout
+from worlds.params import TaskParams, WorldParams
+from worlds.scene import Scene
+from worlds.skin3d import Skin3D
+from worlds.spatial_scene import SpatialScene
+from worlds.spatial_trial import run_spatial_trial
+
+
+def _world(arm: str) -> WorldParams:
+    register_configs()
+    with initialize_config_module(config_module="conf", version_base="1.3"):
+        cfg = compose("config", overrides=[f"arm={arm}"])
+    world = OmegaConf.to_object(cfg.world)
+    assert isinstance(world, WorldParams)
+    return world
+
+
+def _median_us(f, n: int) -> float:
+    times = []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        f()
+        times.append(time.perf_counter() - t0)
+    return 1e6 * statistics.median(times)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--ticks", type=int, default=400, help="ticks timed per figure")
+    ap.add_argument("--repeats", type=int, default=5, help="trials for the real-time factor")
+    ap.add_argument("--controller", default="naive")
+    args = ap.parse_args()
+
+    world = _world("darci")
+    arm = world.validate_spatial()
+    layout = make_space_layout(world.space, arm, layout_seed(0, 30, 1))
+    scene = SpatialScene.build_world(world, arm, layout)
+    q0 = arm.params.q0
+    scene.reset_arm(q0)
+    phys = _median_us(lambda: scene.step(q0, world.substeps), args.ticks)
+    skin = Skin3D.build(arm, world.taxel_spacing, world.noise_threshold)
+    q, _ = scene.state()
+    pos, rot = arm.link_frames(q)
+    contacts = scene.contact_forces()
+    skin_us = _median_us(lambda: skin.measure_at(*arm.link_frames(q), *scene.contact_forces()),
+                         args.ticks)
+    pts = np.array([pos[4] + rot[4] @ (arm.segments[4] * f) for f in (0.2, 0.4, 0.6, 0.8, 1)])
+    links = np.full(5, 4)
+    model_us = _median_us(lambda: (arm.mass_and_coriolis(q, np.zeros(arm.m)),
+                                   arm.jacobian_ee(q), arm.point_jacobians(q, links, pts)),
+                          args.ticks)
+
+    task = TaskParams(timeout=20.0, success_radius=0.04, f_threshold=5.0, max_force=100.0)
+    # Unset modelled gains are the arm's own (controllers.params.model_gain).
+    ctrl = make_controller(args.controller, None, arm, task.f_threshold, world.control_dt)
+    compile_kernels(arm)
+    rtf, steps = [], []
+    for i in range(args.repeats):
+        lay = make_space_layout(world.space, arm, layout_seed(0, 30, i))
+        rec = run_spatial_trial(world, task, lay, ctrl, arm=arm)
+        rtf.append(rec.duration / rec.wall_time)
+        steps.append(np.median(rec.step_times) * 1e6 if rec.n_steps else float("nan"))
+
+    planar = WorldParams(n_objects=80)
+    parm = planar.validate()
+    pscene = Scene.build(planar, parm, make_layout(planar, parm, layout_seed(0, 80, 0)))
+    pscene.reset_arm(planar.arm.q0)
+    pphys = _median_us(lambda: pscene.step(planar.arm.q0, planar.substeps), args.ticks)
+
+    print(f"spatial arm darci ({arm.m} joints, {len(skin)} taxels, "
+          f"{len(layout.trunks)} trunks, {len(layout.anchors)} leaves; "
+          f"{len(contacts[0])} contact points at the start pose)")
+    print(f"  physics + impedance loop per tick ({world.substeps} steps): {phys:8.1f} µs")
+    print(f"  skin reading per tick:                          {skin_us:8.1f} µs")
+    print(f"  model (M, C, J_ee, 5 point Jacobians):          {model_us:8.1f} µs")
+    print(f"  {args.controller} step, median over trials:             "
+          f"{statistics.median(steps):8.1f} µs")
+    print(f"  whole trials' real-time factor, median of {args.repeats}:    "
+          f"{statistics.median(rtf):8.1f}x")
+    print(f"planar arm, 80 objects: physics + impedance loop per tick: {pphys:8.1f} µs "
+          f"(spatial / planar: {phys / pphys:.2f})")
+
+
+if __name__ == "__main__":
+    main()
