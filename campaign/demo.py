@@ -42,6 +42,54 @@ def _check_args(args: argparse.Namespace) -> None:
         raise ConfigError("--out", args.out, f"{probe} is not writable")
 
 
+def _world(arm: str, n_objects: int) -> WorldParams:
+    """The world of ``arm`` (an option of the ``arm`` config group), composed and checked
+    as the campaign composes it."""
+    from hydra import compose, initialize_config_module
+    from hydra.errors import HydraException
+    from omegaconf import OmegaConf
+
+    from campaign.config import register_configs
+
+    register_configs()
+    try:
+        with initialize_config_module(config_module="conf", version_base="1.3"):
+            cfg = compose("config", overrides=[f"arm={arm}", f"world.n_objects={n_objects}"])
+    except HydraException as err:
+        raise ConfigError("--arm", arm, f"no such arm in conf/arm ({err})") from None
+    world = OmegaConf.to_object(cfg.world)
+    assert isinstance(world, WorldParams)
+    return world
+
+
+def _spatial(args: argparse.Namespace, world: WorldParams, task: TaskParams) -> int:
+    """One trial of a spatial arm in its 3-D world, and its two projections."""
+    from worlds.foliage import make_space_layout
+    from worlds.picture3d import save_spatial_picture
+    from worlds.spatial_scene import SpatialScene
+    from worlds.spatial_trial import run_spatial_trial
+
+    task = TaskParams(f_threshold=args.threshold, success_radius=0.04, timeout=20.0)
+    with exit_on_error("clutter-trial"):
+        _check_args(args)
+        arm = world.validate_spatial()
+        task.validate()
+        layout = make_space_layout(world.space, arm, args.seed)
+        controller = make_controller(args.controller, {}, arm, task.f_threshold,
+                                     world.control_dt)
+    scene = SpatialScene.build_world(world, arm, layout)
+    rec = run_spatial_trial(world, task, layout, controller, arm=arm, log=True, scene=scene)
+    print(f"{args.controller} | {args.arm} | {world.obstacle_count} trunks and leaves | seed "
+          f"{args.seed} | {rec.outcome} in {rec.duration:.2f} s | max force {rec.max_force:.1f} N"
+          f" (ground truth {rec.max_force_truth:.1f} N) | {rec.force_samples.size} force "
+          f"samples | real-time factor {rec.duration / rec.wall_time:.1f}×")
+    # The picture asks the scene's client what it holds at the trial's end.
+    out = save_spatial_picture(args.out, scene.cid, scene.arm_id, arm, layout.goal, rec,
+                               task.success_radius)
+    print(f"picture: {out}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="clutter-trial", description=__doc__.splitlines()[0])
     ap.add_argument("--objects", type=int, default=20, help="number of obstacles")
@@ -49,10 +97,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--threshold", type=float, default=5.0, help="force threshold [N]")
     ap.add_argument("--controller", default="naive", help="controller name")
     ap.add_argument("--out", default="trial.png", help="PNG to write")
+    ap.add_argument("--arm", default="planar3",
+                    help="arm (conf/arm/NAME.yaml): planar3, or a spatial arm (darci) in its "
+                         "3-D world (then --objects is unused)")
     args = ap.parse_args(argv)
 
-    world = WorldParams(n_objects=args.objects)
     task = TaskParams(f_threshold=args.threshold)
+    with exit_on_error("clutter-trial"):
+        world = _world(args.arm, args.objects)
+    if world.spatial:
+        return _spatial(args, world, task)
     with exit_on_error("clutter-trial"):
         _check_args(args)
         arm = world.validate()

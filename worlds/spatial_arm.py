@@ -94,10 +94,8 @@ class SpatialArm:
     def link_frames(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Each link frame's origin and orientation in the world: (m, 3) [m], (m, 3, 3)."""
         pin.forwardKinematics(self.model, self.data, np.asarray(q, dtype=float))
-        oMi = self.data.oMi
-        pos = np.array([oMi[j + 1].translation for j in range(self.m)])
-        rot = np.array([oMi[j + 1].rotation for j in range(self.m)])
-        return pos, rot
+        H = np.array([M.homogeneous for M in self.data.oMi[1:]])  # one conversion a joint
+        return H[:, :3, 3], H[:, :3, :3]
 
     def fk(self, q: np.ndarray) -> np.ndarray:
         """The hand's tip (``tip_offset`` on the last link) in the world, (3,) [m]."""

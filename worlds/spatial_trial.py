@@ -44,7 +44,7 @@ def truth_forces(scene: SpatialScene) -> np.ndarray:
 
 def run_spatial_trial(world: WorldParams, task: TaskParams, layout: SpaceLayout,
                       controller: Controller, *, arm: SpatialArm | None = None,
-                      log: bool = False) -> TrialRecord:
+                      log: bool = False, scene: SpatialScene | None = None) -> TrialRecord:
     """Run one spatial trial in this process's PyBullet client and return its record.
 
     Args:
@@ -53,11 +53,13 @@ def run_spatial_trial(world: WorldParams, task: TaskParams, layout: SpaceLayout,
         controller: any :class:`controllers.base.Controller` for a 3-D arm; reset first.
         arm: the arm model, when the caller already built it.
         log: keep a per-tick :class:`StepLog` in the record.
+        scene: the world already built from ``layout`` (the caller keeps it, e.g. to
+            picture the end state); None builds it.
     """
     wall0 = time.perf_counter()
     arm = world.validate_spatial() if arm is None else arm
     skin = Skin3D.build(arm, world.taxel_spacing, world.noise_threshold)
-    scene = SpatialScene.build_world(world, arm, layout)
+    scene = SpatialScene.build_world(world, arm, layout) if scene is None else scene
     q_eq = arm.params.q0.copy()
     scene.reset_arm(q_eq)
     q, qdot = scene.state()
