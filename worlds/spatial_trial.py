@@ -1,10 +1,7 @@
-"""The trial loop of a spatial arm: one reach through 3-D clutter (§7.3 in simulation).
+"""A spatial arm's trial: one reach through 3-D clutter (§7.3 in simulation).
 
-The same loop as the planar one (:func:`worlds.trial.run_trial`): at every control tick it
-reads the joint state and the 3-D skin, records every taxel force above the noise
-threshold, checks the ending rules (success within ``success_radius``; failure above
-``max_force``, at ``timeout``, or by the stuck rule), asks the controller for Δq_eq and
-advances the physics ``substeps`` steps with q_eq held. Beside the skin it keeps the
+The loop is the planar one (:func:`worlds.trial.run_loop`) on a spatial world: the 3-D
+scene, skin and arm frames (:class:`SpatialWorld`). Beside the skin it keeps the
 simulator's own contact forces as ground truth: the largest resultant force any one body
 (trunk, leaf, ground) exerts on the arm (:attr:`TrialRecord.max_force_truth`).
 """
@@ -16,16 +13,16 @@ import time
 import numpy as np
 import pybullet as p
 
-from controllers.base import Controller, Observation
+from controllers.base import Contacts, Controller
 from worlds.foliage import SpaceLayout
 from worlds.params import TaskParams, WorldParams
-from worlds.record import Outcome, StepLog, TrialRecord
+from worlds.record import TrialRecord
 from worlds.skin3d import Skin3D
 from worlds.spatial_arm import SpatialArm
 from worlds.spatial_scene import SpatialScene
-from worlds.trial import StuckRule
+from worlds.trial import run_loop
 
-__all__ = ["run_spatial_trial", "truth_forces"]
+__all__ = ["run_spatial_trial", "truth_forces", "SpatialWorld"]
 
 
 def truth_forces(scene: SpatialScene) -> np.ndarray:
@@ -40,6 +37,34 @@ def truth_forces(scene: SpatialScene) -> np.ndarray:
         key = (c[2], c[4] if c[2] == scene.leaves_id else -1)  # a leaf is its own body
         per[key] = per.get(key, 0.0) + f
     return np.array([np.linalg.norm(v) for v in per.values()])
+
+
+class SpatialWorld:
+    """A spatial arm's built world as the trial loop sees it (:class:`worlds.trial.TrialWorld`)."""
+
+    d = 3
+    measures_truth = True
+
+    def __init__(self, scene: SpatialScene, skin: Skin3D, arm: SpatialArm) -> None:
+        self.scene, self.skin, self.arm = scene, skin, arm
+
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.scene.state()
+
+    def sense(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, Contacts]:
+        pos, rot = self.arm.link_frames(q)
+        reading, contacts = self.skin.measure_at(pos, rot, *self.scene.contact_forces())
+        return pos[-1] + rot[-1] @ self.arm.tip, reading, contacts
+
+    def truth(self) -> float:
+        forces = truth_forces(self.scene)
+        return float(forces.max()) if forces.size else 0.0
+
+    def step(self, q_eq: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+        return self.scene.step(q_eq, n)
+
+    def distance(self, a: np.ndarray, b: np.ndarray) -> float:
+        return float(np.linalg.norm(a - b))
 
 
 def run_spatial_trial(world: WorldParams, task: TaskParams, layout: SpaceLayout,
@@ -62,82 +87,6 @@ def run_spatial_trial(world: WorldParams, task: TaskParams, layout: SpaceLayout,
     scene = SpatialScene.build_world(world, arm, layout) if scene is None else scene
     q_eq = arm.params.q0.copy()
     scene.reset_arm(q_eq)
-    q, qdot = scene.state()
-    controller.reset()
-
-    n_max = int(np.floor(task.timeout / world.control_dt + 1e-9))
-    substeps = world.substeps
-    goal = np.asarray(layout.goal, dtype=float)
-    samples: list[np.ndarray] = []
-    step_t, build_t, solve_t = (np.zeros(n_max) for _ in range(3))
-    failures = 0
-    path = 0.0
-    x_prev = arm.fk(q_eq)
-    logs: dict[str, list] = {k: [] for k in ("t", "q", "qdot", "q_eq", "x_ee", "dq_eq", "c")}
-    outcome = Outcome.TIMEOUT
-    stuck = StuckRule(task, world.control_dt, n_max, d=3)
-    n_samples = k = 0
-    max_force = truth_max = 0.0
-    while True:
-        t = k * world.control_dt
-        pos, rot = arm.link_frames(q)
-        x_ee = pos[-1] + rot[-1] @ arm.tip
-        path += float(np.linalg.norm(x_ee - x_prev))
-        x_prev = x_ee
-        reading, contacts = skin.measure_at(pos, rot, *scene.contact_forces())
-        if len(contacts):
-            samples.append(contacts.force.astype(np.float32))
-            max_force = max(max_force, float(contacts.force.max()))
-            truth = truth_forces(scene)
-            if truth.size:
-                truth_max = max(truth_max, float(truth.max()))
-        if np.linalg.norm(x_ee - goal) < task.success_radius:
-            outcome = Outcome.SUCCESS
-            break
-        if reading.size and reading.max() > task.max_force:
-            outcome = Outcome.FORCE_LIMIT
-            break
-        if k >= n_max:
-            break
-        obs = Observation(t=t, q=q, qdot=qdot, q_eq=q_eq.copy(), x_ee=x_ee, goal=goal,
-                          contacts=contacts)
-        c0 = time.perf_counter()
-        cmd = controller.step(obs)
-        step_t[k] = time.perf_counter() - c0
-        if cmd.issued:
-            if stuck(n_samples, x_ee):
-                outcome = Outcome.STUCK
-                break
-            n_samples += 1
-        build_t[k], solve_t[k] = cmd.build_time, cmd.solve_time
-        if not cmd.solved:
-            failures += 1
-        else:
-            q_eq = q_eq + cmd.dq_eq
-        if log:
-            for key, v in zip(logs, (t, q, qdot, obs.q_eq, x_ee, cmd.dq_eq, contacts),
-                              strict=True):
-                logs[key].append(v)
-        q, qdot = scene.step(q_eq, substeps)
-        k += 1
-
-    duration = k * world.control_dt
-    step_log = None
-    if log:
-        step_log = StepLog(
-            t=np.array(logs["t"]), q=np.array(logs["q"]).reshape(-1, arm.m),
-            qdot=np.array(logs["qdot"]).reshape(-1, arm.m),
-            q_eq=np.array(logs["q_eq"]).reshape(-1, arm.m),
-            x_ee=np.array(logs["x_ee"]).reshape(-1, 3),
-            dq_eq=np.array(logs["dq_eq"]).reshape(-1, arm.m), contacts=logs["c"],
-        )
-    return TrialRecord(
-        outcome=outcome, duration=duration,
-        time_to_complete=duration if outcome == Outcome.SUCCESS else float("nan"),
-        path_length=path, final_distance=float(np.linalg.norm(x_prev - goal)),
-        force_samples=np.concatenate(samples) if samples else np.zeros(0, np.float32),
-        max_force=max_force, n_steps=k, solver_failures=failures,
-        step_times=step_t[:k].copy(), build_times=build_t[:k].copy(),
-        solve_times=solve_t[:k].copy(), wall_time=time.perf_counter() - wall0,
-        physics_steps=k * substeps, log=step_log, max_force_truth=truth_max,
-    )
+    return run_loop(SpatialWorld(scene, skin, arm), world, task, controller, q_eq,
+                    arm.fk(q_eq), np.asarray(layout.goal, dtype=float), m=arm.m, log=log,
+                    wall0=wall0)

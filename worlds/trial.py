@@ -12,10 +12,11 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from typing import Protocol
 
 import numpy as np
 
-from controllers.base import Command, Controller, Observation
+from controllers.base import Command, Contacts, Controller, Observation
 from worlds.arm import PlanarArm
 from worlds.clutter import Layout
 from worlds.params import TaskParams, WorldParams
@@ -23,7 +24,7 @@ from worlds.record import Outcome, StepLog, TrialRecord
 from worlds.scene import Scene
 from worlds.taxels import TaxelSkin
 
-__all__ = ["run_trial", "StuckRule", "TickProbe"]
+__all__ = ["run_trial", "run_loop", "StuckRule", "TickProbe", "TrialWorld", "PlanarWorld"]
 
 #: Called at every control tick after the controller's step and before its command is
 #: applied, with the tick index, the observation, the command and the scene: the §5
@@ -69,6 +70,64 @@ class StuckRule:
         return float(delta @ delta) < self.d2 * A * A
 
 
+class TrialWorld(Protocol):
+    """What the trial loop needs of a built world: its senses, its physics and its metric
+    (the planar one, :class:`PlanarWorld`; the spatial one,
+    :class:`worlds.spatial_trial.SpatialWorld`)."""
+
+    d: int  # Cartesian dimensions of positions
+    measures_truth: bool  # whether :meth:`truth` measures (else the record says NaN)
+
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        """The arm's joint angles q (m,) [rad] and rates q̇ (m,) [rad/s]."""
+        ...
+
+    def sense(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, Contacts]:
+        """The hand's position (d,) [m], every taxel's reading (T,) [N] and the taxels in
+        contact, at joint angles q (the arm's present state)."""
+        ...
+
+    def truth(self) -> float:
+        """The largest resultant force one body exerts on the arm now [N] (the skin's
+        ground truth; 0 without contact)."""
+        ...
+
+    def step(self, q_eq: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Advance n physics steps holding q_eq; the arm's q and q̇ after them."""
+        ...
+
+    def distance(self, a: np.ndarray, b: np.ndarray) -> float:
+        """Euclidean distance of two positions [m], as this world has always computed it."""
+        ...
+
+
+class PlanarWorld:
+    """The planar testbed as the loop sees it: the scene, the skin and the arm's frames."""
+
+    d = 2
+    measures_truth = False
+
+    def __init__(self, scene: Scene, skin: TaxelSkin, arm: PlanarArm) -> None:
+        self.scene, self.skin, self.arm = scene, skin, arm
+
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.scene.state()
+
+    def sense(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, Contacts]:
+        P, U = self.arm.link_frames(q)  # once a tick: the hand and the skin's frames
+        reading, contacts = self.skin.measure_at(P, U, *self.scene.contact_forces())
+        return P[-1], reading, contacts
+
+    def truth(self) -> float:
+        return float("nan")
+
+    def step(self, q_eq: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+        return self.scene.step(q_eq, n)
+
+    def distance(self, a: np.ndarray, b: np.ndarray) -> float:
+        return float(np.hypot(*(a - b)))
+
+
 def run_trial(
     world: WorldParams,
     task: TaskParams,
@@ -97,34 +156,49 @@ def run_trial(
     scene = Scene.build(world, arm, layout)
     q_eq = (world.arm.q0 if q_start is None else np.asarray(q_start, dtype=float)).copy()
     scene.reset_arm(q_eq)
-    q, qdot = scene.state()
+    tick_probe = None if probe is None else (
+        lambda k, obs, cmd: probe(k, obs, cmd, scene))
+    return run_loop(PlanarWorld(scene, skin, arm), world, task, controller, q_eq,
+                    arm.fk(q_eq), np.asarray(layout.goal, dtype=float), m=arm.m, log=log,
+                    probe=tick_probe, wall0=wall0)
+
+
+def run_loop(tw: TrialWorld, world: WorldParams, task: TaskParams, controller: Controller,
+             q_eq: np.ndarray, x_start: np.ndarray, goal: np.ndarray, *, m: int,
+             log: bool = False,
+             probe: Callable[[int, Observation, Command], None] | None = None,
+             wall0: float | None = None) -> TrialRecord:
+    """The loop itself, on a built world whose arm rests at ``q_eq`` (its hand at
+    ``x_start``); see the module's docstring for what a tick does."""
+    wall0 = time.perf_counter() if wall0 is None else wall0
+    q, qdot = tw.state()
     controller.reset()
 
     n_max = int(np.floor(task.timeout / world.control_dt + 1e-9))
     substeps = world.substeps
-    goal = np.asarray(layout.goal, dtype=float)
     samples: list[np.ndarray] = []
     step_t, build_t, solve_t = (np.zeros(n_max) for _ in range(3))
     failures = 0
     path = 0.0
-    x_prev = arm.fk(q_eq)
+    x_prev = x_start
     logs: dict[str, list] = {k: [] for k in ("t", "q", "qdot", "q_eq", "x_ee", "dq_eq", "c")}
     outcome = Outcome.TIMEOUT
-    stuck = StuckRule(task, world.control_dt, n_max)
+    stuck = StuckRule(task, world.control_dt, n_max, d=tw.d)
     n_samples = 0  # the stuck rule's samples: one per issued command
     k = 0
     max_force = 0.0
+    truth_max = 0.0 if tw.measures_truth else float("nan")
     while True:
         t = k * world.control_dt
-        P, U = arm.link_frames(q)  # once a tick: the hand and the skin's frames
-        x_ee = P[-1]
-        path += float(np.hypot(*(x_ee - x_prev)))
+        x_ee, reading, contacts = tw.sense(q)
+        path += tw.distance(x_ee, x_prev)
         x_prev = x_ee
-        reading, contacts = skin.measure_at(P, U, *scene.contact_forces())
         if len(contacts):
             samples.append(contacts.force.astype(np.float32))
             max_force = max(max_force, float(contacts.force.max()))
-        if np.hypot(*(x_ee - goal)) < task.success_radius:
+            if tw.measures_truth:
+                truth_max = max(truth_max, tw.truth())
+        if tw.distance(x_ee, goal) < task.success_radius:
             outcome = Outcome.SUCCESS
             break
         if reading.size and reading.max() > task.max_force:
@@ -146,7 +220,7 @@ def run_trial(
             n_samples += 1
         build_t[k], solve_t[k] = cmd.build_time, cmd.solve_time
         if probe is not None:
-            probe(k, obs, cmd, scene)
+            probe(k, obs, cmd)
         if not cmd.solved:
             failures += 1
         else:
@@ -155,25 +229,25 @@ def run_trial(
             for key, v in zip(logs, (t, q, qdot, obs.q_eq, x_ee, cmd.dq_eq, contacts),
                               strict=True):
                 logs[key].append(v)
-        q, qdot = scene.step(q_eq, substeps)
+        q, qdot = tw.step(q_eq, substeps)
         k += 1
 
     duration = k * world.control_dt
     step_log = None
     if log:
         step_log = StepLog(
-            t=np.array(logs["t"]), q=np.array(logs["q"]).reshape(-1, arm.m),
-            qdot=np.array(logs["qdot"]).reshape(-1, arm.m),
-            q_eq=np.array(logs["q_eq"]).reshape(-1, arm.m),
-            x_ee=np.array(logs["x_ee"]).reshape(-1, 2),
-            dq_eq=np.array(logs["dq_eq"]).reshape(-1, arm.m), contacts=logs["c"],
+            t=np.array(logs["t"]), q=np.array(logs["q"]).reshape(-1, m),
+            qdot=np.array(logs["qdot"]).reshape(-1, m),
+            q_eq=np.array(logs["q_eq"]).reshape(-1, m),
+            x_ee=np.array(logs["x_ee"]).reshape(-1, tw.d),
+            dq_eq=np.array(logs["dq_eq"]).reshape(-1, m), contacts=logs["c"],
         )
     return TrialRecord(
         outcome=outcome,
         duration=duration,
         time_to_complete=duration if outcome == Outcome.SUCCESS else float("nan"),
         path_length=path,
-        final_distance=float(np.hypot(*(x_prev - goal))),
+        final_distance=tw.distance(x_prev, goal),
         force_samples=np.concatenate(samples) if samples else np.zeros(0, np.float32),
         max_force=max_force,
         n_steps=k,
@@ -184,4 +258,5 @@ def run_trial(
         wall_time=time.perf_counter() - wall0,
         physics_steps=k * substeps,
         log=step_log,
+        max_force_truth=truth_max,
     )
