@@ -38,6 +38,12 @@ class ArmModel(Protocol):
     def m(self) -> int: ...
 
     @property
+    def d(self) -> int:
+        """Cartesian dimensions of positions, Jacobian rows and normals: 2 for a planar
+        arm, 3 for a spatial one."""
+        ...
+
+    @property
     def Kp(self) -> np.ndarray | None:
         """Diagonal of the joint stiffness K_p its impedance controller runs with (Eq. 1),
         (m,) [N·m/rad]; None when the arm does not say."""
@@ -71,9 +77,10 @@ class Contacts:
 
     Attributes:
         link: index of the link carrying each taxel, shape (n,), int.
-        point: taxel position on the arm surface in world coordinates, shape (n, 2) [m].
+        point: taxel position on the arm surface in world coordinates, shape (n, d) [m]
+            (d = 2 for a planar arm, 3 for a spatial one).
         normal: unit normal n̂ of the arm surface at the taxel, pointing out of the arm into
-            the object, shape (n, 2). The force on the arm is ``-force * normal``.
+            the object, shape (n, d). The force on the arm is ``-force * normal``.
         force: measured normal force magnitude f ≥ 0, shape (n,) [N].
     """
 
@@ -83,11 +90,13 @@ class Contacts:
     force: np.ndarray
 
     @staticmethod
-    def empty() -> Contacts:
+    def empty(d: int = 2) -> Contacts:
+        """No contact, for an arm of d Cartesian dimensions (the planar testbed's 2 unless
+        told: the controllers read n = 0 contacts of any d the same way)."""
         return Contacts(
             link=np.zeros(0, dtype=int),
-            point=np.zeros((0, 2)),
-            normal=np.zeros((0, 2)),
+            point=np.zeros((0, d)),
+            normal=np.zeros((0, d)),
             force=np.zeros(0),
         )
 
@@ -104,8 +113,8 @@ class Observation:
         q: joint angles, shape (m,) [rad].
         qdot: joint rates, shape (m,) [rad/s].
         q_eq: current equilibrium angles of the impedance controller, shape (m,) [rad].
-        x_ee: end-effector position, shape (2,) [m].
-        goal: goal position, shape (2,) [m].
+        x_ee: end-effector position, shape (d,) [m].
+        goal: goal position, shape (d,) [m].
         contacts: taxels above the noise threshold.
     """
 
@@ -167,7 +176,7 @@ class Controller(ABC):
 
     @staticmethod
     def waypoint(x_ee: np.ndarray, goal: np.ndarray, size: float) -> np.ndarray:
-        """Δx_des: a step of at most ``size`` [m] from x_ee toward the goal, shape (2,).
+        """Δx_des: a step of at most ``size`` [m] from x_ee toward the goal, shape (d,).
 
         The whole remaining vector when it is shorter than ``size`` (paper §3.4).
         """
@@ -177,9 +186,15 @@ class Controller(ABC):
 
 @numba.njit(cache=True)
 def waypoint_step(x_ee: np.ndarray, goal: np.ndarray, size: float) -> np.ndarray:
-    """:meth:`Controller.waypoint` as a kernel, callable from the controllers' kernels."""
+    """:meth:`Controller.waypoint` as a kernel, callable from the controllers' kernels.
+
+    The distance is hypot folded over the d components, hypot(hypot(|e_0|, e_1), e_2):
+    for d = 2 exactly the planar hypot(e_0, e_1) the stored trials were made with
+    (hypot ignores signs), and overflow-safe like it for any d."""
     err = goal - x_ee
-    dist = np.hypot(err[0], err[1])
+    dist = abs(err[0])
+    for a in range(1, err.size):
+        dist = np.hypot(dist, err[a])
     if dist <= size or dist == 0.0:
         return err
     return err * (size / dist)

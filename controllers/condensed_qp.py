@@ -45,7 +45,13 @@ class Horizon(NamedTuple):
         alpha, mu, beta, zeta: weights α [1/m²], μ [1/rad²], β, ζ [1/N] of Eqs. 26-29.
         f_thr: force threshold [N]. df_rate: allowed force change per step Δf_rate [N].
         waypoint: waypoint step size for Δx_des [m].
-        u_max: Δq_max for every entry of u, (nu·m,) [rad].
+        u_max: Δq_max for every entry of u, (nu·m,) [rad] (Eq. 34); inf when Eq. 36
+            replaces it.
+        tau_limit: Eq. 36's joint-torque rows τ_min ≤ K_p(q_eq[k+1] − q[k]) − K_d q̇[k] ≤
+            τ_max, k = 0..N−1, with τ_max = −τ_min = ``tau_max`` (m,) [N·m], in A.
+        impulse_soft: Eq. 35 as a hinge penalty ``impulse_weight`` [1/(N·m·s)] on
+            |2 M q̇[k+1]| − impulse_max in place of its constraint rows.
+        dgrav: add the tick's d_grav (Eq. 37, Algorithm 1) to the α term's target.
     """
 
     K_p: np.ndarray
@@ -65,6 +71,11 @@ class Horizon(NamedTuple):
     df_rate: float
     waypoint: float
     u_max: np.ndarray
+    tau_limit: bool
+    tau_max: np.ndarray
+    impulse_soft: bool
+    impulse_weight: float
+    dgrav: bool
 
 
 class Tick(NamedTuple):
@@ -73,10 +84,12 @@ class Tick(NamedTuple):
     Attributes:
         M: mass matrix M(q), (m, m) [kg·m²]. C: Coriolis matrix C(q, q̇), (m, m) [kg·m²/s].
         J_all: Jacobians of the n contact points and, last, of the end effector,
-            (n + 1, 2, m) [m/rad].
-        normals: contact normals n̂ᵢ, (n, 2). forces: measured forces f_i, (n,) [N].
+            (n + 1, d, m) [m/rad]; d = 2 (planar) or 3 (spatial).
+        normals: contact normals n̂ᵢ, (n, d). forces: measured forces f_i, (n,) [N].
         q, qdot, q_eq: joint angles [rad], rates [rad/s] and equilibrium angles [rad], (m,).
-        x_ee, goal: end-effector and goal positions, (2,) [m].
+        x_ee, goal: end-effector and goal positions, (d,) [m].
+        d_grav: the integral term of Eq. 37 (Algorithm 1), (d,) [m]; read only when
+            :attr:`Horizon.dgrav`.
     """
 
     M: np.ndarray
@@ -89,6 +102,7 @@ class Tick(NamedTuple):
     q_eq: np.ndarray
     x_ee: np.ndarray
     goal: np.ndarray
+    d_grav: np.ndarray
 
 
 class Condensed(NamedTuple):
@@ -113,10 +127,11 @@ def condensed_qp(model: DiscreteModel, tick: Tick, hz: Horizon) -> Condensed:
     q_eq[k+1] = q_eq[0] + Σ_{j ≤ min(k, H_u)} Δq_eq[j], so x[k+1] = x_free[k+1] + Γ[k] u with
     block j of Γ[k] equal to Φ[k−j] = Σ_{l ≤ k−j} A_d^l B_q, B_q = B_tau_d K_p.
 
-    The QP's constraint rows A (2Nm, nu·m) hold the q[k+1] limits first, then 2 M q̇[k+1];
-    its hinge rows H (3·nu·n, nu·m) are [f_i[k+1] − f_thr; f_i[k+1] − f_i[k] − Δf_rate;
-    −(f_i[k+1] − f_i[k]) − Δf_rate], k-major within each block; its radius r ≥ ‖u*‖₂ is inf
-    when none is known.
+    The QP's constraint rows A (r, nu·m) hold the q[k+1] limits first (N·m), then
+    2 M q̇[k+1] (N·m, unless Eq. 35 is soft), then Eq. 36's torques (N·m, when on); its
+    hinge rows H (3·nu·n [+ 2·N·m], nu·m) are [f_i[k+1] − f_thr; f_i[k+1] − f_i[k] −
+    Δf_rate; −(f_i[k+1] − f_i[k]) − Δf_rate], k-major within each block, then (Eq. 35 soft)
+    ±2 M q̇[k+1] − impulse_max; its radius r ≥ ‖u*‖₂ is inf when none is known.
     """
     A_d, B_tau_d, K_p, K_sum = model.A_d, model.B_tau_d, hz.K_p, model.K_sum
     N, nu, M, f0, f_thr, df_rate = hz.N, hz.nu, tick.M, tick.forces, hz.f_thr, hz.df_rate
@@ -143,34 +158,47 @@ def condensed_qp(model: DiscreteModel, tick: Tick, hz: Horizon) -> Condensed:
             Gam[k, :, j * m:(j + 1) * m] = Phi[k - j]
 
     # Eqs. 26 + 29: α‖e_x − T u‖² + μ‖u‖² with T = J_ee Γ_q[N−1], as ½uᵀPu + cᵀu.
+    # Eq. 37 (§7.2): the target Δx_des + d_grav, the integral pushing against the error the
+    # model cannot see (gravity compensation's).
     T = matmul(J_ee, Gam[N - 1, m:, :])
     e_x = dx_des - J_ee @ (x_free[N, m:] - q0)
+    if hz.dgrav:
+        e_x = e_x + tick.d_grav
     P = 2.0 * hz.alpha * matmul(T.T, T)
     c = -2.0 * hz.alpha * (T.T @ e_x)
     for i in range(nU):
         P[i, i] += 2.0 * hz.mu
 
-    # Eqs. 32-33 and 35 for k = 0..N−1: rows on q[k+1] and 2 M q̇[k+1].
-    A = np.empty((2 * N * m, nU))
-    lo = np.empty(2 * N * m)
-    hi = np.empty(2 * N * m)
+    # Eqs. 32-33 and 35 for k = 0..N−1: rows on q[k+1] and 2 M q̇[k+1]; Eq. 36 after them.
+    n_imp = 0 if hz.impulse_soft else N * m
+    n_tau = N * m if hz.tau_limit else 0
+    n_A = N * m + n_imp + n_tau
+    A = np.empty((n_A, nU))
+    lo = np.empty(n_A)
+    hi = np.empty(n_A)
     M2 = 2.0 * M
     for k in range(N):
         A[k * m:(k + 1) * m] = Gam[k, m:, :]
-        A[(N + k) * m:(N + k + 1) * m] = matmul(M2, Gam[k, :m, :])
-        impulse = M2 @ x_free[k + 1, :m]
         for i in range(m):
             lo[k * m + i] = q_min[i] - x_free[k + 1, m + i]
             hi[k * m + i] = q_max[i] - x_free[k + 1, m + i]
-            lo[(N + k) * m + i] = -impulse_max - impulse[i]
-            hi[(N + k) * m + i] = impulse_max - impulse[i]
+        if not hz.impulse_soft:
+            A[(N + k) * m:(N + k + 1) * m] = matmul(M2, Gam[k, :m, :])
+            impulse = M2 @ x_free[k + 1, :m]
+            for i in range(m):
+                lo[(N + k) * m + i] = -impulse_max - impulse[i]
+                hi[(N + k) * m + i] = impulse_max - impulse[i]
+    if hz.tau_limit:
+        _torque_rows(tick.q_eq, x_free, Gam, hz, A[N * m + n_imp:], lo[N * m + n_imp:],
+                     hi[N * m + n_imp:])
 
     # Eq. 27: β max(f_i[k+1] − f_thr, 0); Eq. 28: ζ max(±(f_i[k+1] − f_i[k]) − Δf_rate, 0)
     # (with Δf_rate ≥ 0 the two signs never both bite, so |·| splits exactly), k = 0..H_u.
     nh = nu * n
-    H = np.empty((3 * nh, nU))
-    b = np.empty(3 * nh)
-    w = np.empty(3 * nh)
+    n_ih = 2 * N * m if hz.impulse_soft else 0
+    H = np.empty((3 * nh + n_ih, nU))
+    b = np.empty(3 * nh + n_ih)
+    w = np.empty(3 * nh + n_ih)
     for k in range(nu):
         fG = matmul(F, Gam[k, m:, :])  # f_i[k+1] − f_i per unit u, (n, nU)
         f_rel = F @ (x_free[k + 1, m:] - q0)         # free response of f_i[k+1] − f_i
@@ -190,6 +218,8 @@ def condensed_qp(model: DiscreteModel, tick: Tick, hz: Horizon) -> Condensed:
             b[nh + r] -= df_rate
             w[nh + r] = hz.zeta
             w[2 * nh + r] = hz.zeta
+    if hz.impulse_soft:
+        _impulse_hinges(M2, x_free, Gam, hz, H[3 * nh:], b[3 * nh:], w[3 * nh:])
 
     # Every term of Eqs. 26-29 is ≥ 0 and μ‖u‖² is one of them, so when u = 0 is feasible
     # the minimiser has μ‖u*‖² ≤ J(u*) ≤ J(0): a radius that tightens the presolve
@@ -197,11 +227,54 @@ def condensed_qp(model: DiscreteModel, tick: Tick, hz: Horizon) -> Condensed:
     radius = np.inf
     if np.all(lo <= 0.0) and np.all(hi >= 0.0):
         J0 = hz.alpha * (e_x @ e_x)
-        for r in range(3 * nh):
+        for r in range(b.size):
             if b[r] > 0.0:
                 J0 += w[r] * b[r]
         radius = max(np.sqrt(J0 / hz.mu) * (1.0 + 1e-9), 1e-6)
     return Condensed(x_free, Gam, HingeQP(P, c, A, lo, hi, H, b, w, hz.u_max, radius))
+
+
+@numba.njit(cache=True)
+def _torque_rows(q_eq: np.ndarray, x_free: np.ndarray, Gam: np.ndarray, hz: Horizon,
+                 A: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
+    """Eq. 36 for k = 0..N−1 into A (N·m, nu·m), lo, hi (N·m,): the impedance torque of
+    step k, τ[k] = K_p(q_eq[k+1] − q[k]) − K_d q̇[k] [N·m], within ±τ_max.
+
+    q_eq[k+1] = q_eq[0] + Σ_{j ≤ min(k, H_u)} Δq_eq[j]; x[k] = x_free[k] + Γ[k−1] u for
+    k ≥ 1 and x[0] = x_free[0] (no u)."""
+    K_p, K_d, tau_max = hz.K_p, hz.K_d, hz.tau_max
+    N, nu = hz.N, hz.nu
+    m = K_p.shape[0]
+    for k in range(N):
+        rows = np.zeros((m, nu * m))
+        for j in range(min(k, nu - 1) + 1):
+            rows[:, j * m:(j + 1) * m] = K_p
+        if k > 0:
+            rows -= matmul(K_p, Gam[k - 1, m:, :]) + matmul(K_d, Gam[k - 1, :m, :])
+        tau0 = K_p @ (q_eq - x_free[k, m:]) - K_d @ x_free[k, :m]
+        A[k * m:(k + 1) * m] = rows
+        for i in range(m):
+            lo[k * m + i] = -tau_max[i] - tau0[i]
+            hi[k * m + i] = tau_max[i] - tau0[i]
+
+
+@numba.njit(cache=True)
+def _impulse_hinges(M2: np.ndarray, x_free: np.ndarray, Gam: np.ndarray, hz: Horizon,
+                    H: np.ndarray, b: np.ndarray, w: np.ndarray) -> None:
+    """Eq. 35 in the cost (§7.2): hinges ±(2 M q̇[k+1])_i − impulse_max with weight
+    ``impulse_weight``, k = 0..N−1, into H (2·N·m, nu·m), b, w: the + rows (k-major), then
+    the − rows. With impulse_max > 0 the two signs never both bite, as for Eq. 28."""
+    N, m = hz.N, M2.shape[0]
+    for k in range(N):
+        G = matmul(M2, Gam[k, :m, :])
+        impulse = M2 @ x_free[k + 1, :m]
+        for i in range(m):
+            r = k * m + i
+            H[r] = G[i]
+            b[r] = impulse[i] - hz.impulse_max
+            H[N * m + r] = -G[i]
+            b[N * m + r] = -impulse[i] - hz.impulse_max
+    w[:] = hz.impulse_weight
 
 
 @numba.njit(cache=True)

@@ -26,6 +26,28 @@ The QP is assembled in one place, the kernel :func:`controllers.condensed_qp.ass
 :meth:`DynamicMPC.step` runs it and the presolve in one kernel call straight to piqp's data,
 :meth:`DynamicMPC.build` runs it alone and returns the QP with what it was built from, for
 the prediction and the tests.
+
+The arm may be planar (d = 2 Cartesian dimensions, ``arm.d``) or spatial (d = 3): x_ee,
+the goal, contact points and normals are d-vectors, Jacobians have d rows; one code path.
+
+Paper §7.2 (DARCI) options, each off (None) by default and then absent from the parameters'
+dict (:func:`controllers.params.off_when_none`), so that the trial keys of the existing
+configurations stay as they were:
+
+- ``tau_max``: Eq. 36's joint-torque limit −τ_max ≤ K_p(q_eq[k+1] − q[k]) − K_d q̇[k] ≤ τ_max
+  for k = 0..N−1, *in place of* Eq. 34's bound Δq_max;
+- ``impulse_weight``: Eq. 35 moved into the cost as the hinge
+  w Σ_k Σ_j max(|2 M q̇[k+1]|_j − d_impact f_thr Δt_impact, 0);
+- ``grav_k_i`` with ``grav_x_th``: the integral term d_grav of Eq. 37 (Algorithm 1,
+  :func:`gravity_integral`), updated once per step and forgotten by :meth:`DynamicMPC.reset`.
+  Eq. 37 as printed subtracts d_grav inside the norm, ‖Δx_des − J_ee(q[N] − q[0]) − d_grav‖²,
+  which would aim the hand *short* of a persistent error e_o = x_des − x_ee; an integral
+  that counters a sagging arm must lengthen the step, so the target here is
+  Δx_des + d_grav (the sign is the one open reading of the paper; see
+  tests/test_controllers_spatial.py).
+
+H_u = 2, H_y = 3 at 25 Hz (dt = 0.04 s, ``dt_d`` = 0.04 s) is a setting of the existing
+parameters.
 """
 
 from __future__ import annotations
@@ -36,13 +58,15 @@ from typing import NamedTuple
 
 import numpy as np
 
+from clutterbench.errors import ConfigError
 from controllers.base import ArmModel, Command, Controller, Observation
 from controllers.condensed_qp import Horizon, Tick, assemble, step_form
 from controllers.linear_model import FrozenState, LinearModel, jacobians_with_ee
-from controllers.params import check_fields, gains, param
+from controllers.params import check_fields, gains, off_when_none, param
 from controllers.qp import HingeQP, dense_solver, solve_piqp_form
 
-__all__ = ["Build", "DynamicMPC", "DynamicMPCParams", "Prediction", "impact_dt"]
+__all__ = ["Build", "DynamicMPC", "DynamicMPCParams", "Prediction", "gravity_integral",
+           "impact_dt"]
 
 #: Smallest impact duration Δt_impact [s]: a + b·f_thr turns negative for large thresholds
 #: when b < 0, which would make Eq. 35 infeasible for any motion.
@@ -66,6 +90,11 @@ class Build(NamedTuple):
     Gam: np.ndarray
 
 
+#: The §7.2 options: off (None) by default, and then not part of the parameters' dict.
+OPTIONS_7_2 = ("tau_max", "impulse_weight", "grav_k_i", "grav_x_th")
+
+
+@off_when_none(*OPTIONS_7_2)
 @dataclass
 class DynamicMPCParams:
     """Parameters of :class:`DynamicMPC` (paper §3.4 and SPEC §3).
@@ -92,6 +121,14 @@ class DynamicMPCParams:
             (:func:`controllers.params.model_gain`).
         Kd: joint damping diagonal K_d, Eq. 1 [N·m·s/rad]; likewise.
         dt_d: model discretisation step Δt_d, Eqs. 18-19 [s].
+        tau_max: §7.2, Eq. 36: joint-torque bound τ_max = −τ_min per joint [N·m], in place
+            of Eq. 34's Δq_max; None (default): off, Eq. 34 holds.
+        impulse_weight: §7.2: weight of Eq. 35's impulse excess in the cost (a hinge)
+            [1/(N·m·s)], in place of its constraint; None (default): the constraint.
+        grav_k_i: §7.2, Algorithm 1: integral gain k_i of d_grav (Eq. 37) [-]; None
+            (default): no integral term. Needs ``grav_x_th``.
+        grav_x_th: Algorithm 1's threshold x_th [m]: the integral runs while ‖x_des − x_ee‖
+            < x_th and is saturated at ‖e_int‖ ≤ x_th; None (default) with grav_k_i.
     """
 
     alpha: float = param(239.0, lo=0.0)
@@ -110,9 +147,38 @@ class DynamicMPCParams:
     Kp: list[float] | None = param(None, lo=0.0, lo_open=True, kind=list)
     Kd: list[float] | None = param(None, lo=0.0, kind=list)
     dt_d: float = param(0.01, lo=0.0, lo_open=True)
+    tau_max: list[float] | None = param(None, lo=0.0, lo_open=True, kind=list)
+    impulse_weight: float | None = param(None, lo=0.0)
+    grav_k_i: float | None = param(None, lo=0.0)
+    grav_x_th: float | None = param(None, lo=0.0, lo_open=True)
 
     def __post_init__(self) -> None:
         check_fields(self)
+        if (self.grav_k_i is None) != (self.grav_x_th is None):
+            raise ConfigError("controller.params.grav_x_th", self.grav_x_th,
+                              "the integral term d_grav (Eq. 37) needs both grav_k_i and "
+                              f"grav_x_th, or neither (grav_k_i={self.grav_k_i})")
+
+
+def gravity_integral(e_int: np.ndarray, e_o: np.ndarray, k_i: float, x_th: float
+                     ) -> np.ndarray:
+    """One step of Algorithm 1 (paper §7.2): the new e_int = d_grav, (d,) [m].
+
+    Args:
+        e_int: the previous step's e_int[k−1], (d,) [m].
+        e_o: the position error x_des − x_ee[k], (d,) [m].
+        k_i: integral gain [-]. x_th: threshold distance [m].
+
+    Accumulate k_i e_o while ‖e_o‖ < x_th, else start from zero; saturate ‖e_int‖ at x_th;
+    zero every component whose sign differs from e_o's (anti-windup against overshoot).
+    """
+    e_o = np.asarray(e_o, dtype=float)
+    e = e_int + k_i * e_o if np.linalg.norm(e_o) < x_th else np.zeros_like(e_o)
+    size = np.linalg.norm(e)
+    if size > x_th:
+        e = e / size * x_th
+    e[e * e_o < 0.0] = 0.0
+    return e
 
 
 @dataclass(frozen=True)
@@ -167,9 +233,22 @@ class DynamicMPC(Controller):
         self.N = p.H_u + p.H_y + 1
         self.nu = p.H_u + 1
         N, nu, m = self.N, self.nu, arm.m
+        #: Cartesian dimensions of the arm's positions (2 planar, 3 spatial).
+        self.d = int(getattr(arm, "d", 2))
+        tau_limit, impulse_soft = p.tau_max is not None, p.impulse_weight is not None
         self._col_step = np.arange(nu * m) // m  # horizon step of each entry of u
-        self._mask_A = self._col_step[None, :] <= np.tile(np.repeat(np.arange(N), m), 2)[:, None]
+        # Rows of A, each a block of N·m rows on step k = 0..N−1 (u_j reaches it for j ≤ k):
+        # q limits, 2 M q̇ (Eq. 35 as a constraint), torques (Eq. 36).
+        blocks = 1 + (not impulse_soft) + tau_limit
+        self._mask_A = (self._col_step[None, :]
+                        <= np.tile(np.repeat(np.arange(N), m), blocks)[:, None])
         self._mask_H: dict[int, np.ndarray] = {}
+        if tau_limit and len(p.tau_max or ()) != m:
+            raise ConfigError("controller.params.tau_max", p.tau_max,
+                              f"needs {m} entries, one per joint of the arm")
+        # Eq. 36 replaces Eq. 34's box on Δq_eq.
+        u_max = np.full(nu * m, np.inf if tau_limit else p.dq_max)
+        self.e_int = np.zeros(self.d)  # Algorithm 1's e_int, d_grav of Eq. 37 [m]
         #: The kernels' fixed inputs; ``_hz`` is its plain tuple (see :mod:`controllers.qp`).
         self.horizon = Horizon(
             K_p=self.K_p, K_d=self.K_d, k_c=float(p.k_c), dt_d=float(p.dt_d),
@@ -177,8 +256,12 @@ class DynamicMPC(Controller):
             q_max=np.ascontiguousarray(arm.q_max, dtype=float),
             impulse_max=float(self.impulse_max), N=N, nu=nu, alpha=float(p.alpha),
             mu=float(p.mu), beta=float(p.beta), zeta=float(p.zeta), f_thr=self.f_threshold,
-            df_rate=float(p.df_rate), waypoint=float(p.waypoint),
-            u_max=np.full(nu * m, p.dq_max))
+            df_rate=float(p.df_rate), waypoint=float(p.waypoint), u_max=u_max,
+            tau_limit=tau_limit,
+            tau_max=np.asarray(p.tau_max if tau_limit else np.zeros(m), dtype=float),
+            impulse_soft=impulse_soft,
+            impulse_weight=float(p.impulse_weight) if impulse_soft else 0.0,
+            dgrav=p.grav_k_i is not None)
         self._hz = tuple(self.horizon)
         self._solver = dense_solver()  # set up afresh every tick; kept to save its creation
         self._last: tuple | None = None
@@ -188,6 +271,7 @@ class DynamicMPC(Controller):
     def reset(self) -> None:
         self._last = self._prediction = None
         self.n_failures = 0
+        self.e_int = np.zeros(self.d)
 
     @property
     def last_prediction(self) -> Prediction | None:
@@ -212,16 +296,25 @@ class DynamicMPC(Controller):
 
     # ------------------------------------------------------------------ step
     def tick(self, obs: Observation) -> Tick:
-        """The kernels' view of an observation: the arm model's M, C and Jacobians at q."""
-        arm, vec = self.arm, np.ascontiguousarray
+        """The kernels' view of an observation: the arm model's M, C and Jacobians at q,
+        and the current d_grav (:attr:`e_int`)."""
+        arm, vec, d = self.arm, np.ascontiguousarray, self.d
         q, qdot = vec(obs.q, dtype=float), vec(obs.qdot, dtype=float)
         M, C = arm.mass_and_coriolis(q, qdot)
         contacts, x_ee = obs.contacts, vec(obs.x_ee, dtype=float)
         n = len(contacts)
         return Tick(M=M, C=C, J_all=jacobians_with_ee(arm, q, contacts, x_ee),
-                    normals=vec(contacts.normal, dtype=float).reshape(n, 2),
+                    normals=vec(contacts.normal, dtype=float).reshape(n, d),
                     forces=vec(contacts.force, dtype=float), q=q, qdot=qdot,
-                    q_eq=vec(obs.q_eq, dtype=float), x_ee=x_ee, goal=vec(obs.goal, dtype=float))
+                    q_eq=vec(obs.q_eq, dtype=float), x_ee=x_ee, goal=vec(obs.goal, dtype=float),
+                    d_grav=self.e_int)
+
+    def update_integral(self, obs: Observation) -> None:
+        """Algorithm 1 once per step, x_des = the goal (when ``grav_k_i`` is set)."""
+        p = self.params
+        if p.grav_k_i is not None and p.grav_x_th is not None:
+            e_o = np.asarray(obs.goal, dtype=float) - np.asarray(obs.x_ee, dtype=float)
+            self.e_int = gravity_integral(self.e_int, e_o, p.grav_k_i, p.grav_x_th)
 
     def build(self, obs: Observation) -> Build:
         """The QP of Eqs. 26-35 over u = [Δq_eq[0]; …; Δq_eq[H_u]] (nu·m,) [rad], as
@@ -240,15 +333,19 @@ class DynamicMPC(Controller):
 
     def _causal(self, n: int) -> np.ndarray:
         """Structural non-zeros of the hinge rows for n contacts: Δq_eq[j] reaches the
-        states from step j on (cached per n)."""
+        states from step j on (cached per n); the impulse hinges (Eq. 35 soft) last."""
         if n not in self._mask_H:
             step = np.tile(np.repeat(np.arange(self.nu), n), 3)
+            if self.horizon.impulse_soft:
+                m = self.arm.m
+                step = np.concatenate((step, np.tile(np.repeat(np.arange(self.N), m), 2)))
             self._mask_H[n] = self._col_step[None, :] <= step[:, None]
         return self._mask_H[n]
 
     def step(self, obs: Observation) -> Command:
         t0 = time.perf_counter()
         m = self.arm.m
+        self.update_integral(obs)
         t = self.tick(obs)
         form = step_form(tuple(t), self._hz)
         sol = solve_piqp_form(form, self.nu * m, self._mask_A, self._causal(t.forces.size),

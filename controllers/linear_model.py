@@ -54,8 +54,9 @@ class FrozenState(NamedTuple):
     Attributes:
         M: mass matrix M(q[0]), (m, m) [kg·m²].
         C: Coriolis matrix C(q[0], q̇[0]), (m, m) [kg·m²/s].
-        J_c: contact Jacobians J_ci at q[0], (n, 2, m) [m/rad]; n may be 0.
-        normals: unit normals n̂ᵢ out of the arm, (n, 2).
+        J_c: contact Jacobians J_ci at q[0], (n, d, m) [m/rad]; n may be 0; d = 2 (planar)
+            or 3 (spatial).
+        normals: unit normals n̂ᵢ out of the arm, (n, d).
         forces: measured normal force magnitudes f_i ≥ 0, (n,) [N].
     """
 
@@ -107,7 +108,7 @@ def contact_rows(J_c: np.ndarray, normals: np.ndarray, k_c: float) -> np.ndarray
     """Force sensitivities k_c n̂ᵢᵀ J_ci of every contact, shape (n, m) [N/rad].
 
     Row i maps a joint change Δq [rad] to the predicted change of contact i's normal force
-    [N] (Eqs. 6, 9). ``J_c`` has shape (n, 2, m), ``normals`` (n, 2).
+    [N] (Eqs. 6, 9). ``J_c`` has shape (n, d, m), ``normals`` (n, d).
     """
     return k_c * np.einsum("na,nam->nm", normals, J_c)
 
@@ -117,11 +118,16 @@ def _contact_model(state: FrozenState, K_p: np.ndarray, K_d: np.ndarray,
                    k_c: float) -> ContactModel:
     """A (2m, 2m), B_τ = [M⁻¹; 0] (2m, m), τ_c0 (m,), K_Σ (m, m) and n̂ᵢᵀJ_ci (n, m)."""
     M, C, J_c, normals, forces = state.M, state.C, state.J_c, state.normals, state.forces
-    m, n = M.shape[0], forces.size
+    m, n, d = M.shape[0], forces.size, normals.shape[1]
     Jn = np.zeros((n, m))  # n̂ᵢᵀ J_ci [m/rad]
     for i in range(n):
         for j in range(m):
-            Jn[i, j] = normals[i, 0] * J_c[i, 0, j] + normals[i, 1] * J_c[i, 1, j]
+            # Summed from the first product, not from 0.0: for d = 2 the planar arithmetic
+            # n_0 J_0 + n_1 J_1 of the stored trials, bit for bit.
+            acc = normals[i, 0] * J_c[i, 0, j]
+            for a in range(1, d):
+                acc += normals[i, a] * J_c[i, a, j]
+            Jn[i, j] = acc
     K_sum = np.zeros((m, m))  # Σ J_ciᵀ (k_c n̂ᵢ n̂ᵢᵀ) J_ci
     tau_c0 = np.zeros(m)      # Σ J_ciᵀ (−f_i n̂ᵢ)
     for i in range(n):
@@ -165,8 +171,8 @@ def continuous_model(
         C: Coriolis matrix C(q[0], q̇[0]), (m, m) [kg·m²/s].
         K_p: joint stiffness, (m, m) [N·m/rad].
         K_d: joint damping, (m, m) [N·m·s/rad].
-        J_c: contact Jacobians at q[0], (n, 2, m) [m/rad]; n may be 0.
-        normals: unit normals n̂ᵢ out of the arm, (n, 2).
+        J_c: contact Jacobians at q[0], (n, d, m) [m/rad]; n may be 0.
+        normals: unit normals n̂ᵢ out of the arm, (n, d).
         forces: measured normal force magnitudes f_i ≥ 0, (n,) [N].
         k_c: contact stiffness [N/m].
 
@@ -181,11 +187,14 @@ def continuous_model(
 
 def frozen_state(M: np.ndarray, C: np.ndarray, J_c: np.ndarray, normals: np.ndarray,
                  forces: np.ndarray) -> FrozenState:
-    """A :class:`FrozenState` of float arrays in the kernels' shapes (any n, also 0)."""
+    """A :class:`FrozenState` of float arrays in the kernels' shapes (any n, also 0); d is
+    read from ``J_c`` (n, d, m)."""
     m = np.shape(M)[0]
+    J_c = np.asarray(J_c, dtype=float)
+    d = J_c.shape[1] if J_c.ndim == 3 else 2
     return FrozenState(M=np.asarray(M, dtype=float), C=np.asarray(C, dtype=float),
-                       J_c=np.asarray(J_c, dtype=float).reshape(-1, 2, m),
-                       normals=np.asarray(normals, dtype=float).reshape(-1, 2),
+                       J_c=J_c.reshape(-1, d, m),
+                       normals=np.asarray(normals, dtype=float).reshape(-1, d),
                        forces=np.asarray(forces, dtype=float).reshape(-1))
 
 
@@ -239,7 +248,7 @@ class LinearModel:
         M: frozen mass matrix, (m, m) [kg·m²].
         K_p: joint stiffness, (m, m) [N·m/rad].
         K_sum: contact stiffness in joint space K_Σ = Σ J_ciᵀ K_ci J_ci, (m, m) [N·m/rad].
-        J_ee: frozen end-effector Jacobian, (2, m) [m/rad].
+        J_ee: frozen end-effector Jacobian, (d, m) [m/rad].
         f_rows: contact force sensitivities k_c n̂ᵢᵀ J_ci, (n, m) [N/rad].
         forces: measured normal forces f_i, (n,) [N].
         tau_c0: measured contact torque Σ J_ciᵀ(-f_i n̂ᵢ), (m,) [N·m].
@@ -265,7 +274,7 @@ class LinearModel:
     def of(cls, model: DiscreteModel, state: FrozenState, K_p: np.ndarray, J_ee: np.ndarray,
            x0: np.ndarray, k_c: float, dt_d: float) -> LinearModel:
         """The linear model of a :func:`discrete_model` result; ``state`` and the rest are
-        its inputs, J_ee (2, m), x0 = [q̇[0]; q[0]] (2m,)."""
+        its inputs, J_ee (d, m), x0 = [q̇[0]; q[0]] (2m,)."""
         return cls(A_d=model.A_d, B_tau_d=model.B_tau_d, A=model.A, B_tau=model.B_tau,
                    M=state.M, K_p=K_p, K_sum=model.K_sum, J_ee=J_ee, f_rows=k_c * model.Jn,
                    forces=state.forces, tau_c0=model.tau_c0, x0=x0, dt_d=float(dt_d))
@@ -315,12 +324,14 @@ class LinearModel:
 def jacobians_with_ee(arm: ArmModel, q: np.ndarray, contacts: Contacts,
                       x_ee: np.ndarray) -> np.ndarray:
     """Jacobians of the n contact points and, last, of the end effector x_ee = fk(q):
-    (n + 1, 2, m). The end effector is a point on the last link, so one call serves all."""
+    (n + 1, d, m), d = ``x_ee.size``. The end effector is a point on the last link, so one
+    call serves all."""
     n = len(contacts)
+    x_ee = np.asarray(x_ee, dtype=float)
     links = np.empty(n + 1, dtype=np.int64)
     links[:n], links[n] = contacts.link, arm.m - 1
-    points = np.empty((n + 1, 2))
-    points[:n], points[n] = contacts.point, x_ee
+    points = np.empty((n + 1, x_ee.size))
+    points[:n], points[n] = np.reshape(contacts.point, (n, x_ee.size)), x_ee
     return arm.point_jacobians(q, links, points)
 
 
@@ -344,7 +355,7 @@ def linearise(
         K_p, K_d: joint stiffness [N·m/rad] and damping [N·m·s/rad], (m, m).
         k_c: contact stiffness of the model springs [N/m].
         dt_d: discretisation step Δt_d [s].
-        x_ee: end-effector position fk(q) when the caller knows it, (2,) [m]; J_ee then comes
+        x_ee: end-effector position fk(q) when the caller knows it, (d,) [m]; J_ee then comes
             from the same ``point_jacobians`` call as the contact Jacobians.
     """
     q = np.asarray(q, dtype=float)

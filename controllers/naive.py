@@ -53,7 +53,8 @@ class NaiveController(Controller):
         pr = self.params
         dx = self.waypoint(obs.x_ee, obs.goal, pr.speed * self.dt)
         J = self.arm.jacobian_ee(obs.q)
-        dq = J.T @ np.linalg.solve(J @ J.T + pr.damping**2 * np.eye(2), dx)
+        # J is (d, m): d = 2 for a planar arm, 3 for a spatial one.
+        dq = J.T @ np.linalg.solve(J @ J.T + pr.damping**2 * np.eye(J.shape[0]), dx)
         dq = np.clip(dq, -pr.dq_max, pr.dq_max)
         dq = np.clip(obs.q_eq + dq, self.arm.q_min, self.arm.q_max) - obs.q_eq
         return Command(dq_eq=dq, build_time=time.perf_counter() - t0)

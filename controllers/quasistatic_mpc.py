@@ -82,7 +82,7 @@ class QuasistaticModel:
         K_j: joint stiffness, (m, m) [N·m/rad].
         P2: (Σ J_ciᵀK_ciJ_ci + K_j)⁻¹, (m, m) [rad/(N·m)].
         dq: Δq = P2 K_j Δφ map, (m, m).
-        dx: Δx = J_ee P2 K_j Δφ map, (2, m) [m/rad].
+        dx: Δx = J_ee P2 K_j Δφ map, (d, m) [m/rad] (d = 2 planar, 3 spatial).
         df: Δf_i = n̂ᵢᵀK_ciJ_ci P2 K_j Δφ map, (n, m) [N/rad].
     """
 
@@ -106,21 +106,24 @@ def _step_form(J: np.ndarray, normals: np.ndarray, f: np.ndarray, q: np.ndarray,
     (tests/test_quasistatic_mpc.py); in numpy the build cost ~100 µs of call overhead.
 
     Args:
-        J: Jacobians of the contacts then the hand, (n + 1, 2, m).
-        normals, f: contact normals (n, 2) and forces (n,) [N].
-        q, x_ee, goal: joint angles (m,) [rad], hand and goal (2,) [m].
+        J: Jacobians of the contacts then the hand, (n + 1, d, m).
+        normals, f: contact normals (n, d) and forces (n,) [N].
+        q, x_ee, goal: joint angles (m,) [rad], hand and goal (d,) [m].
         K_j, q_min, q_max: joint stiffness (m, m), joint limits (m,).
         consts: k_c, w, δ, ḟ_max Δt, f_thr, δf_max and δf_min above f_thr, s.
         box_lo, box_hi: bounds of extra rows s·I z (the paper loop's box on Δφ), (m,) each,
             or empty for none.
     """
     k_c, w, delta, rate, f_thr, df_above_max, df_above_min, s = consts
-    n, m = f.size, q.size
-    # model(): F = k_c n̂ᵢᵀJ_ci (the einsum's sum over a, from zero), P2, the maps.
+    n, m, d = f.size, q.size, J.shape[1]
+    # model(): F = k_c n̂ᵢᵀJ_ci (the einsum's sum over a, from zero, in order), P2, the maps.
     F = np.empty((n, m))
     for i in range(n):
         for j in range(m):
-            F[i, j] = k_c * (0.0 + normals[i, 0] * J[i, 0, j] + normals[i, 1] * J[i, 1, j])
+            acc = 0.0
+            for a in range(d):
+                acc += normals[i, a] * J[i, a, j]
+            F[i, j] = k_c * acc
     K_sum = np.dot(F.T, F / k_c) if n else np.zeros((m, m))
     P2 = np.linalg.solve(K_sum + K_j, np.eye(m))
     dq = np.dot(P2, K_j)
@@ -231,7 +234,7 @@ class QuasistaticMPC(Controller):
         J = jacobians_with_ee(self.arm, q, c, obs.x_ee)
         no_box = self._no_box
         form = _step_form(
-            J, np.asarray(c.normal, dtype=float).reshape(n, 2),
+            J, np.asarray(c.normal, dtype=float).reshape(n, J.shape[1]),
             np.asarray(c.force, dtype=float), q, np.asarray(obs.x_ee, dtype=float),
             np.asarray(obs.goal, dtype=float), self.K_j, self.arm.q_min, self.arm.q_max,
             self._consts, no_box if box_lo is None else box_lo,

@@ -17,7 +17,7 @@ from clutterbench.errors import ConfigError
 from controllers.base import ArmModel, Contacts, Controller, Observation
 from controllers.dynamic_mpc import DynamicMPC, DynamicMPCParams
 from controllers.naive import NaiveController, NaiveParams
-from controllers.params import PREFIX
+from controllers.params import PREFIX, all_fields
 from controllers.qp import solve_hinge_qp
 from controllers.quasistatic_mpc import QuasistaticMPC, QuasistaticMPCParams
 from controllers.quasistatic_paper import QuasistaticMPCPaper, QuasistaticMPCPaperParams
@@ -45,7 +45,7 @@ def make_params(name: str, params: dict[str, Any] | None = None) -> Any:
         raise ConfigError("controller.name", name,
                           f"unknown controller; choose one of {sorted(CONTROLLERS)}")
     cls = CONTROLLERS[name][1]
-    known = {f.name for f in dataclasses.fields(cls)}
+    known = {f.name for f in all_fields(cls)}
     params = dict(params or {})
     for key, value in params.items():
         if key not in known:
@@ -87,13 +87,14 @@ def compile_kernels(arm: ArmModel) -> None:
     The first call on a machine compiles (~30 s, once); later processes load the cache in
     well under a second. Call it in a parent process before starting many workers, so that
     they do not all compile at once. The observations are synthetic: contacts on the end
-    effector, pushing along +y.
+    effector, pushing along +y, in the arm's d Cartesian dimensions (planar or spatial).
     """
     q = 0.5 * (np.asarray(arm.q_min) + np.asarray(arm.q_max))
-    x_ee = arm.fk(q)
+    x_ee = np.asarray(arm.fk(q), dtype=float)
+    y = np.eye(x_ee.size)[1]  # the unit normal +y, (d,)
     for n in (0, 2, 40):
         contacts = Contacts(link=np.full(n, arm.m - 1), point=np.tile(x_ee, (n, 1)),
-                            normal=np.tile([0.0, 1.0], (n, 1)), force=np.full(n, 10.0))
+                            normal=np.tile(y, (n, 1)), force=np.full(n, 10.0))
         obs = Observation(t=0.0, q=q, qdot=np.zeros(arm.m), q_eq=q, x_ee=x_ee,
                           goal=x_ee + 0.1, contacts=contacts)
         for name in CONTROLLERS:

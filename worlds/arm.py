@@ -144,6 +144,7 @@ class PlanarArm:
     The paper's arm is :func:`worlds.params.paper_arm`.
     """
 
+    d = 2  # Cartesian dimensions of positions, Jacobian rows and contact normals
     link_lengths: np.ndarray
     masses: np.ndarray
     com: np.ndarray
