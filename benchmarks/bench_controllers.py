@@ -3,6 +3,12 @@
     python benchmarks/bench_controllers.py                 # 300 steps per cell
     python benchmarks/bench_controllers.py --solves 20000  # long run for the failure rate
     python benchmarks/bench_controllers.py --tuned results/tune/NAME/dynamic_mpc_tuned.yaml
+    python benchmarks/bench_controllers.py --arm darci --closed-loop 0  # the 7-DoF arm
+
+With ``--arm darci`` the controllers run on the spatial 7-DoF arm (conf/arm/darci.yaml,
+d = 3) with synthetic contacts (no 3-D world yet, so no closed loop), dynamic MPC also
+with paper §7.2's settings (``dynamic_mpc_7.2``: H_u = 2, H_y = 3, Δt_d = 40 ms at 25 Hz,
+the torque limit of Eq. 36, Eq. 35 in the cost, d_grav).
 
 The contact counts are timed in interleaved rounds (``--rounds``), so that the slow spells
 of a shared machine spread over all of them.
@@ -37,10 +43,11 @@ import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from controllers.base import Contacts, Observation  # noqa: E402
+from controllers.base import ArmModel, Contacts, Observation  # noqa: E402
 from controllers.registry import make_controller  # noqa: E402
 from worlds.arm import PlanarArm  # noqa: E402
 from worlds.params import paper_arm  # noqa: E402
+from worlds.spatial_arm import SpatialArm  # noqa: E402
 
 CONTACT_BINS = ((0, 0), (1, 2), (3, 5), (6, 10), (11, 20), (21, 10**6))
 
@@ -71,6 +78,54 @@ def random_observation(arm: PlanarArm, n: int, impulse_max: float,
                        contacts=Contacts(link, point, normal, force))
 
 
+def darci_arm() -> SpatialArm:
+    """The 7-DoF arm of conf/arm/darci.yaml."""
+    import pathlib
+
+    import yaml
+
+    from worlds.spatial_params import SpatialArmParams
+
+    path = pathlib.Path(__file__).resolve().parents[1] / "conf" / "arm" / "darci.yaml"
+    doc = yaml.safe_load(path.read_text())
+    doc.pop("defaults")  # Hydra's: the schema it is composed under
+    return SpatialArm(SpatialArmParams(**doc))
+
+
+def random_spatial_observation(arm: SpatialArm, n: int, impulse_max: float,
+                               rng: np.random.Generator) -> Observation:
+    """As :func:`random_observation` on a spatial arm: q around the start pose, taxels on the
+    links' capsules (normal perpendicular to the link axis, any way round it), forces
+    0.5-30 N, q_eq balancing them, a goal 5-30 cm away."""
+    q0 = np.deg2rad(np.asarray(arm.params.q0_deg, dtype=float))
+    q = np.clip(q0 + rng.normal(0.0, 0.3, arm.m), arm.q_min + 0.05, arm.q_max - 0.05)
+    qdot = np.linalg.solve(2.0 * arm.mass_matrix(q), rng.uniform(-0.8, 0.8, arm.m) * impulse_max)
+    pos, rot = arm.link_frames(q)
+    bodies = np.flatnonzero(np.linalg.norm(arm.segments, axis=1) > 1e-9)
+    link = rng.choice(bodies, n)
+    point, normal = np.empty((n, 3)), np.empty((n, 3))
+    for i, j in enumerate(link):
+        axis = rot[j] @ arm.segments[j]
+        v = rng.normal(size=3)
+        v -= (v @ axis) / (axis @ axis) * axis
+        normal[i] = v / np.linalg.norm(v)
+        point[i] = pos[j] + rng.uniform(0.05, 0.95) * axis + arm.radius * normal[i]
+    force = rng.uniform(0.5, 30.0, n)
+    J = arm.point_jacobians(q, link, point)
+    tau_c0 = -np.einsum("nam,na,n->m", J, normal, force)
+    q_eq = q - tau_c0 / arm.Kp + rng.normal(0.0, 0.005, arm.m)
+    x_ee = arm.fk(q)
+    step = rng.normal(size=3)
+    goal = x_ee + rng.uniform(0.05, 0.3) * step / np.linalg.norm(step)
+    return Observation(t=0.0, q=q, qdot=qdot, q_eq=q_eq, x_ee=x_ee, goal=goal,
+                       contacts=Contacts(link, point, normal, force))
+
+
+#: Paper §7.2's dynamic MPC on the 7-DoF arm (``--arm darci``), at 25 Hz.
+SETTINGS_7_2 = {"H_u": 2, "H_y": 3, "dt_d": 0.04, "tau_max": [30.0, 30.0, 20.0, 20.0, 5.0,
+                                                               5.0, 5.0],
+                "impulse_weight": 100.0, "grav_k_i": 0.05, "grav_x_th": 0.05}
+
 #: Controllers to time: label → (registry kind, parameters; {} for the defaults).
 Setups = dict[str, tuple[str, dict]]
 
@@ -87,26 +142,33 @@ def tuned_params(path: str) -> dict:
 
 
 def bench(name: str, solves: int, f_threshold: float, seed: int, rounds: int,
-          setup: tuple[str, dict] | None = None) -> list[dict]:
-    """Time ``solves`` steps per contact count. The counts are visited in ``rounds``
-    interleaved passes, so that a slow spell of a shared machine does not land on one
-    count only."""
-    arm = paper_arm()
+          setup: tuple[str, dict] | None = None, arm: ArmModel | None = None,
+          counts: tuple[int, ...] = CONTACT_COUNTS) -> list[dict]:
+    """Time ``solves`` steps per contact count on ``arm`` (default: the paper's planar arm).
+    The counts are visited in ``rounds`` interleaved passes, so that a slow spell of a
+    shared machine does not land on one count only."""
+    arm = arm or paper_arm()
     kind, params = setup or (name, {})
-    ctl = make_controller(kind, params, arm, f_threshold, 0.01)
+    dt = 0.04 if params.get("dt_d") == 0.04 else 0.01
+    ctl = make_controller(kind, params, arm, f_threshold, dt)
     dyn = make_controller("dynamic_mpc", {}, arm, f_threshold, 0.01)
     obs = {}
-    for n in CONTACT_COUNTS:
+    for n in counts:
         rng = np.random.default_rng([seed, n])
-        obs[n] = [random_observation(arm, n, dyn.impulse_max, rng) for _ in range(solves)]
+        if isinstance(arm, SpatialArm):
+            obs[n] = [random_spatial_observation(arm, n, dyn.impulse_max, rng)
+                      for _ in range(solves)]
+        else:
+            assert isinstance(arm, PlanarArm)
+            obs[n] = [random_observation(arm, n, dyn.impulse_max, rng) for _ in range(solves)]
         for o in obs[n][: min(20, solves)]:  # warm caches, lazy imports and the kernels
             ctl.step(o)
-    times = {n: np.empty((solves, 4)) for n in CONTACT_COUNTS}  # total, build, solve, cpu
+    times = {n: np.empty((solves, 4)) for n in counts}  # total, build, solve, cpu
     failures: dict[int, collections.Counter[str]] = {n: collections.Counter()
-                                                    for n in CONTACT_COUNTS}
+                                                    for n in counts}
     chunks = np.array_split(np.arange(solves), rounds)
     for chunk in chunks:
-        for n in CONTACT_COUNTS:
+        for n in counts:
             for i in chunk:
                 c0, t0 = time.thread_time(), time.perf_counter()
                 cmd = ctl.step(obs[n][i])
@@ -115,7 +177,7 @@ def bench(name: str, solves: int, f_threshold: float, seed: int, rounds: int,
                 if not cmd.solved:
                     failures[n][cmd.status] += 1
     out = []
-    for n in CONTACT_COUNTS:
+    for n in counts:
         t = times[n]
         out.append({"controller": name, "n": n, "median": np.median(t[:, 0]),
                     "p99": np.percentile(t[:, 0], 99), "build": np.median(t[:, 1]),
@@ -167,11 +229,22 @@ def main() -> None:
     parser.add_argument("--controllers", nargs="+", default=["dynamic_mpc", "quasistatic_mpc"])
     parser.add_argument("--closed-loop", type=int, default=6, metavar="TRIALS",
                         help="real trials per controller for the closed-loop table (0: none)")
+    parser.add_argument("--arm", choices=("planar3", "darci"), default="planar3",
+                        help="the paper's planar arm, or the 7-DoF spatial arm (synthetic "
+                             "contacts only: no closed loop)")
     parser.add_argument("--tuned", metavar="YAML",
                         help="also time dynamic MPC with this config's parameters "
                              "(as dynamic_mpc_tuned)")
     args = parser.parse_args()
     setups: Setups = {n: (n, {}) for n in args.controllers}
+    arm: ArmModel = paper_arm()
+    counts = CONTACT_COUNTS
+    if args.arm == "darci":
+        arm, counts = darci_arm(), (0, 2, 5, 10)
+        args.closed_loop = 0  # no 3-D world to run trials in yet
+        if "dynamic_mpc" in setups:
+            setups["dynamic_mpc_7.2"] = ("dynamic_mpc", SETTINGS_7_2)
+        print(f"arm: darci (m = {arm.m}, d = 3)")
     if args.tuned:
         setups["dynamic_mpc_tuned"] = ("dynamic_mpc", tuned_params(args.tuned))
         print(f"dynamic_mpc_tuned: {setups['dynamic_mpc_tuned'][1]}")
@@ -179,7 +252,8 @@ def main() -> None:
     print(f"{'controller':<16} {'contacts':>8} {'median':>8} {'p99':>8} {'build':>8} "
           f"{'solve':>8} {'cpu':>8}  failures")
     for name, setup in setups.items():
-        for r in bench(name, args.solves, args.f_threshold, args.seed, args.rounds, setup):
+        for r in bench(name, args.solves, args.f_threshold, args.seed, args.rounds, setup,
+                       arm, counts):
             n = r["n"]
             fails = sum(r["failures"].values())
             detail = ", ".join(f"{k}: {v}" for k, v in sorted(r["failures"].items()))

@@ -260,7 +260,7 @@ class DynamicMPC(Controller):
             tau_limit=tau_limit,
             tau_max=np.asarray(p.tau_max if tau_limit else np.zeros(m), dtype=float),
             impulse_soft=impulse_soft,
-            impulse_weight=float(p.impulse_weight) if impulse_soft else 0.0,
+            impulse_weight=0.0 if p.impulse_weight is None else float(p.impulse_weight),
             dgrav=p.grav_k_i is not None)
         self._hz = tuple(self.horizon)
         self._solver = dense_solver()  # set up afresh every tick; kept to save its creation

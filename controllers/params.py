@@ -151,7 +151,8 @@ def off_when_none(*names: str) -> Callable[[type[T]], type[T]]:
             if every[name].default is not None:
                 raise TypeError(f"{cls.__name__}.{name}: an option that is off when None "
                                 "needs the default None")
-        setattr(cls, "__dataclass_fields__", _FieldsOffWhenNone(every, tuple(names)))
+        # A descriptor in place of dataclasses' dict: fields() reads the attribute.
+        type.__setattr__(cls, "__dataclass_fields__", _FieldsOffWhenNone(every, tuple(names)))
         return cls
     return wrap
 

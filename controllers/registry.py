@@ -7,7 +7,6 @@ controller class and its parameter dataclass. Every controller class takes
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable
 from typing import Any
 

@@ -20,3 +20,8 @@ params:
   Kp: ${world.arm.Kp}     # K_p diagonal, joint stiffness of the impedance controller, Eq. 1 [N·m/rad]: the simulated arm's
   Kd: ${world.arm.Kd}     # K_d diagonal, joint damping of the impedance controller, Eq. 1 [N·m·s/rad]: the simulated arm's
   dt_d: 0.01          # Δt_d, discretisation step of the model, Eqs. 18-19 [s]
+  # Paper §7.2 (DARCI) options, all off (null); off, they are left out of the trial key.
+  tau_max: null       # τ_max = −τ_min per joint, Eq. 36's torque limit in place of Eq. 34's dq_max [N·m]
+  impulse_weight: null  # Eq. 35 moved into the cost: weight of the impulse excess (a hinge) [1/(N·m·s)]
+  grav_k_i: null      # k_i of the integral term d_grav, Eq. 37 / Algorithm 1 [-]; needs grav_x_th
+  grav_x_th: null     # x_th of Algorithm 1: integrate while ‖goal − x_ee‖ < x_th, ‖e_int‖ ≤ x_th [m]
