@@ -4,7 +4,7 @@ The MPC's matrices are tiny (3 to 9 rows). Inside a kernel a BLAS call costs mor
 overhead than its few hundred multiply-adds, and ``scipy.linalg.expm`` cannot be called at
 all, so the two operations the kernels need are written here:
 
-- :func:`matmul`: C = A B by three loops.
+- :func:`matmul`: C = A B by three loops (BLAS for the larger products of a 7-joint arm).
 - :func:`expm`: e^A by scaling and squaring with the degree-13 Padé approximant, the
   algorithm of Higham (2005), "The scaling and squaring method for the matrix exponential
   revisited", SIAM J. Matrix Anal. Appl. 26(4), the one ``scipy.linalg.expm`` uses for
@@ -30,11 +30,20 @@ PADE13 = np.array([
 THETA13 = 5.371920351148152
 
 
+#: From this size on in every dimension (rows, inner, columns) :func:`matmul` calls BLAS:
+#: a 7-joint arm's 21 × 21 exponential costs 3× less so. Below it, the loops: every
+#: product of the planar 3-joint arm (at most 9 in one of its dimensions, 2 or 3 inner)
+#: stays the loops' arithmetic, bit for bit that of its stored trials.
+BLAS_MIN_DIM = 10
+
+
 @numba.njit(cache=True)
 def matmul(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     """A B for A (r, k) and B (k, c), any memory layout."""
     r, k = A.shape
     c = B.shape[1]
+    if min(r, k, c) >= BLAS_MIN_DIM:
+        return np.dot(np.ascontiguousarray(A), np.ascontiguousarray(B))
     out = np.zeros((r, c))
     for i in range(r):
         for l in range(k):
