@@ -59,9 +59,15 @@ def canonical_json(obj: Any) -> str:
 def identity_json(world: Any, task: Any, controller_params: dict[str, Any]) -> dict[str, str]:
     """The canonical JSON of what a trial runs: ``world`` (as
     :meth:`worlds.params.WorldParams.identity` gives it), ``task`` (a dataclass) and
-    ``controller_params``; stored in the trial's row and part of its key."""
+    ``controller_params``; stored in the trial's row and part of its key.
+
+    Controller parameters that are None are left out: None always means "not set" (an
+    option that is off, a gain taken from the arm), so a parameter added later with the
+    default None leaves every existing trial key as it was.
+    """
+    params = {k: v for k, v in controller_params.items() if v is not None}
     return {"world": canonical_json(world.identity()), "task": canonical_json(task),
-            "controller_params": canonical_json(controller_params)}
+            "controller_params": canonical_json(params)}
 
 
 def _versioned(identity: dict[str, Any]) -> dict[str, Any]:

@@ -30,9 +30,9 @@ the prediction and the tests.
 The arm may be planar (d = 2 Cartesian dimensions, ``arm.d``) or spatial (d = 3): x_ee,
 the goal, contact points and normals are d-vectors, Jacobians have d rows; one code path.
 
-Paper §7.2 (DARCI) options, each off (None) by default and then absent from the parameters'
-dict (:func:`controllers.params.off_when_none`), so that the trial keys of the existing
-configurations stay as they were:
+Paper §7.2 (DARCI) options, each off (None) by default; a trial's identity leaves out
+parameters that are None (:func:`campaign.identity.identity_json`), so that the trial keys
+of the existing configurations stay as they were:
 
 - ``tau_max``: Eq. 36's joint-torque limit −τ_max ≤ K_p(q_eq[k+1] − q[k]) − K_d q̇[k] ≤ τ_max
   for k = 0..N−1, *in place of* Eq. 34's bound Δq_max;
@@ -62,7 +62,7 @@ from clutterbench.errors import ConfigError
 from controllers.base import ArmModel, Command, Controller, Observation
 from controllers.condensed_qp import Horizon, Tick, assemble, step_form
 from controllers.linear_model import FrozenState, LinearModel, jacobians_with_ee
-from controllers.params import check_fields, gains, off_when_none, param
+from controllers.params import check_fields, gains, param
 from controllers.qp import HingeQP, dense_solver, solve_piqp_form
 
 __all__ = ["Build", "DynamicMPC", "DynamicMPCParams", "Prediction", "gravity_integral",
@@ -90,11 +90,10 @@ class Build(NamedTuple):
     Gam: np.ndarray
 
 
-#: The §7.2 options: off (None) by default, and then not part of the parameters' dict.
+#: The §7.2 options: off (None) by default.
 OPTIONS_7_2 = ("tau_max", "impulse_weight", "grav_k_i", "grav_x_th")
 
 
-@off_when_none(*OPTIONS_7_2)
 @dataclass
 class DynamicMPCParams:
     """Parameters of :class:`DynamicMPC` (paper §3.4 and SPEC §3).

@@ -16,19 +16,15 @@ simulated one would make every prediction wrong without any error.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import field, fields
-from typing import Any, TypeVar
+from typing import Any
 
 import numpy as np
 
 from clutterbench.errors import ConfigError
 from controllers.base import ArmModel
 
-__all__ = ["MODEL_GAINS", "PREFIX", "param", "check_fields", "gains", "model_gain",
-           "all_fields", "off_when_none"]
-
-T = TypeVar("T")
+__all__ = ["MODEL_GAINS", "PREFIX", "param", "check_fields", "gains", "model_gain"]
 
 #: Dotted prefix of controller parameters in the configuration (conf/controller/*.yaml).
 PREFIX = "controller.params"
@@ -119,49 +115,3 @@ def gains(params: Any, arm: ArmModel, prefix: str = PREFIX) -> tuple[np.ndarray,
     return (np.diag(model_gain(params, arm, "Kp", prefix)),
             np.diag(model_gain(params, arm, "Kd", prefix)))
 
-
-class _FieldsOffWhenNone:
-    """A parameter class's ``__dataclass_fields__`` that leaves out the optional fields
-    (``names``) while they are None: on the class always, on an instance while its value is
-    None (see :func:`off_when_none`)."""
-
-    def __init__(self, every: dict[str, Any], names: tuple[str, ...]) -> None:
-        self.every, self.names = every, names
-
-    def __get__(self, obj: Any, owner: type | None = None) -> dict[str, Any]:
-        return {k: f for k, f in self.every.items()
-                if k not in self.names or (obj is not None and getattr(obj, k) is not None)}
-
-
-def off_when_none(*names: str) -> Callable[[type[T]], type[T]]:
-    """Class decorator for a parameter dataclass: the optional fields ``names`` (default
-    None, meaning "off") are part of the parameters only when they are set.
-
-    ``dataclasses.fields`` and ``dataclasses.asdict`` of an instance then list an option only
-    when it is not None, and ``fields`` of the class never: the parameters' dict, which the
-    campaign hashes into the trial keys (campaign/identity.py) and the tuner reads, stays
-    what it was before the option existed as long as the option is off, and names it once
-    it is on (a new trial key, as a new value of any parameter makes). Construction,
-    equality and ``repr`` are the dataclass's own, over every field;
-    :func:`all_fields` lists every field.
-    """
-    def wrap(cls: type[T]) -> type[T]:
-        every = dict(cls.__dict__["__dataclass_fields__"])
-        for name in names:
-            if every[name].default is not None:
-                raise TypeError(f"{cls.__name__}.{name}: an option that is off when None "
-                                "needs the default None")
-        # A descriptor in place of dataclasses' dict: fields() reads the attribute.
-        type.__setattr__(cls, "__dataclass_fields__", _FieldsOffWhenNone(every, tuple(names)))
-        return cls
-    return wrap
-
-
-def all_fields(cls: type) -> tuple[Any, ...]:
-    """Every field of parameter dataclass ``cls``, those of :func:`off_when_none` included."""
-    for klass in cls.__mro__:
-        own = klass.__dict__.get("__dataclass_fields__")
-        if isinstance(own, _FieldsOffWhenNone):
-            keep = {f.name for f in fields(cls)} | set(own.names)
-            return tuple(f for f in own.every.values() if f.name in keep)
-    return fields(cls)

@@ -7,6 +7,7 @@ controller class and its parameter dataclass. Every controller class takes
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from typing import Any
 
@@ -16,7 +17,7 @@ from clutterbench.errors import ConfigError
 from controllers.base import ArmModel, Contacts, Controller, Observation
 from controllers.dynamic_mpc import DynamicMPC, DynamicMPCParams
 from controllers.naive import NaiveController, NaiveParams
-from controllers.params import PREFIX, all_fields
+from controllers.params import PREFIX
 from controllers.qp import solve_hinge_qp
 from controllers.quasistatic_mpc import QuasistaticMPC, QuasistaticMPCParams
 from controllers.quasistatic_paper import QuasistaticMPCPaper, QuasistaticMPCPaperParams
@@ -44,7 +45,7 @@ def make_params(name: str, params: dict[str, Any] | None = None) -> Any:
         raise ConfigError("controller.name", name,
                           f"unknown controller; choose one of {sorted(CONTROLLERS)}")
     cls = CONTROLLERS[name][1]
-    known = {f.name for f in all_fields(cls)}
+    known = {f.name for f in dataclasses.fields(cls)}
     params = dict(params or {})
     for key, value in params.items():
         if key not in known:

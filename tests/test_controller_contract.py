@@ -24,7 +24,7 @@ from conftest import controller_conf, random_contacts
 
 from clutterbench.errors import ConfigError
 from controllers.base import Command, Controller, Observation
-from controllers.params import MODEL_GAINS, all_fields
+from controllers.params import MODEL_GAINS
 from controllers.registry import CONTROLLERS, make_controller, make_params
 from worlds.params import ArmParams, paper_arm
 
@@ -75,8 +75,7 @@ def test_yaml_lists_every_parameter_with_its_default(name: str) -> None:
     assert all(raw["params"][g] == f"${{world.arm.{g}}}" for g in gains)
     assert all(getattr(params, g) == getattr(ArmParams(), g) for g in gains)
     assert dataclasses.replace(params, **dict.fromkeys(gains)) == CONTROLLERS[name][1]()
-    # all_fields: also the options left out of the parameters' dict while off (None).
-    assert set(conf["params"]) == {f.name for f in all_fields(type(params))}
+    assert set(conf["params"]) == {f.name for f in dataclasses.fields(type(params))}
 
 
 def test_every_controller_config_selects_a_registered_controller() -> None:

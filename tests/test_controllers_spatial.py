@@ -6,6 +6,7 @@ and solved by scipy, Algorithm 1 computed by hand, Eq. 36 from its definition.""
 from __future__ import annotations
 
 import dataclasses
+import json
 
 import numpy as np
 import piqp
@@ -15,14 +16,15 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import Bounds, LinearConstraint, minimize
 from spatial_helpers import darci, random_observation, start_pose
 
+from campaign.identity import identity_json
 from clutterbench.errors import ConfigError
 from controllers.base import Contacts, Controller, Observation
 from controllers.dynamic_mpc import OPTIONS_7_2, DynamicMPC, DynamicMPCParams, gravity_integral
 from controllers.linear_model import linearise
-from controllers.params import all_fields
 from controllers.qp import piqp_form
 from controllers.quasistatic_mpc import QuasistaticMPC
 from controllers.registry import CONTROLLERS, compile_kernels, make_controller, make_params
+from worlds.params import TaskParams, WorldParams
 
 ARM = darci()
 M_J = ARM.m
@@ -529,17 +531,17 @@ def test_quasistatic_step_kernel_is_the_numpy_build(n: int) -> None:
 
 
 # ------------------------------------------------------------------ the §7.2 parameters
-def test_options_are_off_and_outside_the_parameters_dict_by_default() -> None:
-    """Off (None), the §7.2 options leave the parameters' dict (hashed into trial keys) as
-    it was; set, they are in it."""
-    before = {f.name for f in all_fields(DynamicMPCParams)} - set(OPTIONS_7_2)
-    assert set(dataclasses.asdict(DynamicMPCParams())) == before
-    assert {f.name for f in dataclasses.fields(DynamicMPCParams)} == before
-    on = make_params("dynamic_mpc", {"impulse_weight": 2.0, "tau_max": None})
-    as_dict = dataclasses.asdict(on)
-    assert as_dict["impulse_weight"] == 2.0 and "tau_max" not in as_dict
-    assert make_params("dynamic_mpc", dataclasses.asdict(on)) == on
-    assert on != DynamicMPCParams()
+def test_options_are_off_by_default_and_outside_the_trial_identity_while_off() -> None:
+    """Off (None), the §7.2 options leave the identity hashed into trial keys as it was;
+    set, they are in it."""
+    params = dataclasses.asdict(DynamicMPCParams())
+    assert all(params[k] is None for k in OPTIONS_7_2)
+    ident = json.loads(identity_json(WorldParams(), TaskParams(), params)["controller_params"])
+    assert not set(OPTIONS_7_2) & set(ident)
+    on = dataclasses.asdict(make_params("dynamic_mpc", {"impulse_weight": 2.0}))
+    ident = json.loads(identity_json(WorldParams(), TaskParams(), on)["controller_params"])
+    assert ident["impulse_weight"] == 2.0 and "tau_max" not in ident
+    assert make_params("dynamic_mpc", on) == DynamicMPCParams(impulse_weight=2.0)
 
 
 @pytest.mark.parametrize(("params", "key"), [
