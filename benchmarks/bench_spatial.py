@@ -2,7 +2,7 @@
 
     python benchmarks/bench_spatial.py [--ticks 400] [--repeats 5] [--controller naive]
 
-On the 7-DoF arm (``arm=darci``) in its default 3-D world (4 trunks, 30 leaves) and on the
+On the 7-DoF arm (``arm=darci``) in its default 3-D world (6 trunks, 50 leaves) and on the
 planar arm at 80 objects, one core, in one run, it prints medians over ``--repeats`` of:
 
 - physics: one control tick's physics steps with the arm's impedance loop (10 steps of
@@ -65,7 +65,7 @@ def main() -> None:
 
     world = _world("darci")
     arm = world.validate_spatial()
-    layout = make_space_layout(world.space, arm, layout_seed(0, 30, 1))
+    layout = make_space_layout(world.space, arm, layout_seed(0, 56, 1))
     scene = SpatialScene.build_world(world, arm, layout)
     q0 = arm.params.q0
     scene.reset_arm(q0)
@@ -88,7 +88,7 @@ def main() -> None:
     compile_kernels(arm)
     rtf, steps = [], []
     for i in range(args.repeats):
-        lay = make_space_layout(world.space, arm, layout_seed(0, 30, i))
+        lay = make_space_layout(world.space, arm, layout_seed(0, 56, i))
         rec = run_spatial_trial(world, task, lay, ctrl, arm=arm)
         rtf.append(rec.duration / rec.wall_time)
         steps.append(np.median(rec.step_times) * 1e6 if rec.n_steps else float("nan"))

@@ -4,9 +4,11 @@ keep their keys) or ``arm=darci`` (a spatial arm), each type-checked by its own 
 from __future__ import annotations
 
 import dataclasses
+import json
 
 import pytest
 import yaml
+from campaign_helpers import run_app, stored
 from hydra import compose, initialize_config_module
 from hydra.errors import ConfigCompositionException
 from omegaconf import OmegaConf
@@ -68,3 +70,19 @@ def test_the_tuner_refuses_a_spatial_arm_naming_the_key(tmp_path):
         run(cfg, command="pytest")
     assert err.value.key == "arm" and "planar arms only" in str(err.value)
     assert not (tmp_path / "out").exists()
+
+
+def test_a_spatial_campaign_runs_and_ignores_the_planar_knobs(tmp_path):
+    store = tmp_path / "s"
+    cell = ["arm=darci", "controller=naive", "task.f_threshold=5", "task.timeout=2",
+            "campaign.progress=false", "campaign.n_trials=2"]
+    res = run_app(store, *cell, "world.n_objects=20")
+    assert "naive | 56 obj 3-D | 5 N: 2 run" in res.stdout, res.stdout
+    trials, _ = stored(store)
+    assert len(trials) == 2 and set(trials["n_objects"]) == {56}  # 6 trunks + 50 leaves
+    world = json.loads(trials["world_params"].iloc[0])
+    assert world["arm"]["name"] == "darci" and "space" in world and "n_objects" not in world
+    assert set(trials["outcome"]) <= {"success", "timeout", "force_limit", "stuck"}
+    # world.n_objects is the planar clutter's knob: the same spatial trials, already stored.
+    res = run_app(store, *cell, "world.n_objects=80")
+    assert "0 run, 2 already stored" in res.stdout, res.stdout

@@ -106,6 +106,13 @@ def paper_arm() -> PlanarArm:
     return ArmParams().build()
 
 
+#: The world fields of the planar clutter and goals, which a spatial arm's world (its
+#: ``space``) does not use.
+PLANAR_ONLY = ("n_objects", "obstacle_radius", "region_x", "region_y", "spacing_radii",
+               "movable", "movable_mass", "movable_friction", "goal_r", "goal_theta_deg",
+               "goal_mode", "goal_grid", "goal_clearance", "max_placement_draws")
+
+
 @dataclass
 class WorldParams:
     """Clutter, goals, contact and simulation rates (SPEC §1)."""
@@ -188,11 +195,13 @@ class WorldParams:
         return self.validate_spatial() if self.spatial else self._validate_planar()
 
     def identity(self) -> dict[str, Any]:
-        """The world as its trials' identity hashes it: every field, but ``space`` only for
-        a spatial arm (a planar trial does not depend on it, and its key must not either)."""
+        """The world as its trials' identity hashes it: the fields its trials depend on.
+        A planar arm's world leaves out ``space``; a spatial arm's leaves out the planar
+        clutter and goals (:data:`PLANAR_ONLY`), so that neither kind of trial changes key
+        with a knob it does not use (and a sweep of one runs the other's trials once)."""
         doc = dataclasses.asdict(self)
-        if not self.spatial:
-            del doc["space"]
+        for key in (PLANAR_ONLY if self.spatial else ("space",)):
+            del doc[key]
         return doc
 
     @classmethod

@@ -142,10 +142,10 @@ class SpaceParams:
     ground_z: float = 0.0  # height of the ground plane [m]
     region_x: list[float] = field(default_factory=lambda: [0.15, 0.75])  # clutter [m]
     region_y: list[float] = field(default_factory=lambda: [-0.75, 0.3])  # [m]
-    n_trunks: int = 4
+    n_trunks: int = 6
     trunk_radius: float = 0.02  # [m]
     trunk_height: float = 0.6  # above the ground [m]
-    n_leaves: int = 30
+    n_leaves: int = 50
     # A leaf: a thin box (full sizes [m]) on a stem of stem_length rising from an anchor on
     # the ground, free to tip about two horizontal axes against torsional springs.
     leaf_size: list[float] = field(default_factory=lambda: [0.10, 0.05, 0.004])
