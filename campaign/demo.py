@@ -85,7 +85,9 @@ def _spatial(args: argparse.Namespace, world: WorldParams, task: TaskParams) -> 
           f"samples | real-time factor {rec.duration / rec.wall_time:.1f}×")
     # The picture asks the scene's client what it holds at the trial's end.
     out = save_spatial_picture(args.out, scene.cid, scene.arm_id, arm, layout.goal, rec,
-                               task.success_radius)
+                               task.success_radius,
+                               title=f"{args.controller} | {args.arm} | seed {args.seed} | "
+                                     f"f_thr {args.threshold:g} N")
     print(f"picture: {out}")
     return 0
 

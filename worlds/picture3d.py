@@ -88,8 +88,10 @@ def _hull(pts: np.ndarray) -> np.ndarray:
 
 
 def save_spatial_picture(path: str | Path, cid: int, arm_id: int, arm: SpatialArm,
-                         goal: np.ndarray, rec: TrialRecord, success_radius: float) -> Path:
-    """Write the picture of a spatial trial just run in client ``cid`` (its end state)."""
+                         goal: np.ndarray, rec: TrialRecord, success_radius: float,
+                         title: str = "") -> Path:
+    """Write the picture of a spatial trial just run in client ``cid`` (its end state);
+    ``title`` names the trial (controller, seed, threshold) above its outcome."""
     path = Path(path)
     shapes = simulator_shapes(cid)
     fig, axs = plt.subplots(1, 2, figsize=(11, 5.2))
@@ -107,9 +109,12 @@ def save_spatial_picture(path: str | Path, cid: int, arm_id: int, arm: SpatialAr
         ax.set_xlabel("xyz"[i] + " [m]")
         ax.set_ylabel("xyz"[j] + " [m]")
     axs[1].axhline(0.0, color="0.5", lw=0.8)
-    fig.suptitle(f"{rec.outcome} in {rec.duration:.2f} s; skin max {rec.max_force:.1f} N, "
-                 f"ground truth max {rec.max_force_truth:.1f} N (start pose grey, end blue, "
-                 "hand path orange)")
+    fig.suptitle((f"{title}\n" if title else "")
+                 + f"{rec.outcome} in {rec.duration:.2f} s, {rec.final_distance * 100:.1f} cm "
+                 f"from the goal; skin max {rec.max_force:.1f} N, ground truth max "
+                 f"{rec.max_force_truth:.1f} N\n(start pose grey, end blue, hand path orange, "
+                 f"goal and its {success_radius * 100:g} cm radius red; trunks grey, leaves "
+                 "green, as the simulator holds them)", fontsize=9)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
