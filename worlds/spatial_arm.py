@@ -60,6 +60,7 @@ class SpatialArm:
         self.segments = link_segments(params)  # (m, 3) body axis of each link, link frame
         self.tip = np.asarray(params.tip_offset, dtype=float)
         self.gravity_model_scale = float(params.gravity_model_scale)
+        self._lower = np.tril_indices(params.m, -1)
 
     # ------------------------------------------------------------------ the protocol
     @property
@@ -133,9 +134,10 @@ class SpatialArm:
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """M(q), (m, m) [kg·m²], symmetric (CRBA fills the upper triangle)."""
-        M = np.asarray(pin.crba(self.model, self.data, np.asarray(q, dtype=float))
-                       ).reshape(self.m, self.m)
-        return np.triu(M) + np.triu(M, 1).T
+        M = np.array(pin.crba(self.model, self.data, np.asarray(q, dtype=float))
+                     ).reshape(self.m, self.m)
+        M[self._lower] = M.T[self._lower]  # mirror the upper triangle (np.triu is slower)
+        return M
 
     def coriolis(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
         """C(q, q̇), (m, m), Christoffel form."""
