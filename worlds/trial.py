@@ -2,10 +2,11 @@
 
 At every control tick (``control_dt``, 100 Hz by default) the loop reads the joint state and
 the tactile skin, records every taxel force above the noise threshold, checks the ending
-rules (success within ``success_radius`` of the goal; failure when a taxel measures more
-than ``max_force``, at ``timeout``, or, with the stuck rule on, when the end effector has
-stopped moving), asks the controller for Δq_eq and advances the physics ``substeps`` steps
-with q_eq held.
+rules (:mod:`worlds.rules`: success within ``success_radius`` of the goal; failure when a
+taxel measures more than ``max_force``, at ``timeout``, or, with the stuck rule on, when
+the end effector has stopped moving), asks the controller for Δq_eq and advances the
+physics ``substeps`` steps with q_eq held. The loop (:func:`run_loop`) runs on any built
+world (:class:`TrialWorld`): the planar testbed's, or a spatial arm's.
 """
 
 from __future__ import annotations
@@ -21,53 +22,17 @@ from worlds.arm import PlanarArm
 from worlds.clutter import Layout
 from worlds.params import TaskParams, WorldParams
 from worlds.record import Outcome, StepLog, TrialRecord
+from worlds.rules import TickView, ending_rules
 from worlds.scene import Scene
 from worlds.taxels import TaxelSkin
 
-__all__ = ["run_trial", "run_loop", "StuckRule", "TickProbe", "TrialWorld", "PlanarWorld"]
+__all__ = ["run_trial", "run_loop", "TickProbe", "TrialWorld", "PlanarWorld"]
 
 #: Called at every control tick after the controller's step and before its command is
 #: applied, with the tick index, the observation, the command and the scene: the §5
 #: experiment looks ahead from there (:meth:`worlds.scene.Scene.look_ahead`). It must leave
 #: the scene's state as it found it.
 TickProbe = Callable[[int, Observation, Command, Scene], None]
-
-
-class StuckRule:
-    """The original campaign's "end-effector not moving" rule (``task.stuck_*``).
-
-    At every sample the mean of the last ``A`` end-effector positions is kept; the trial is
-    stuck when the latest mean lies less than ``d`` from the mean ``W − 1`` samples earlier,
-    with A = stuck_average / control_dt and W = stuck_window / control_dt. That is the
-    original code's comparison of the newest and the W-th newest entry of its buffer of
-    50-sample means (W = 1000, d = 1 mm; docs/campaign_rules.md); it first applies once W
-    means exist, A + W − 1 samples into the trial. The trial loop takes one sample per
-    command the controller issues (every tick for a controller that commands at every tick,
-    so the window is then ``stuck_window`` seconds), as the original monitor did
-    (QS:sandbox_advait_darpa_m3/src/mid_level_control/log_and_monitor_node.py:477-479, 556,
-    570-575: a flag set by each command on /sim_arm/command/jep, polled at 100 Hz).
-    """
-
-    def __init__(self, task: TaskParams, control_dt: float, n_max: int, d: int = 2) -> None:
-        self.on = task.stuck_window > 0
-        self.A = max(1, int(round(task.stuck_average / control_dt)))
-        self.W = max(2, int(round(task.stuck_window / control_dt)))
-        self.d2 = task.stuck_distance**2
-        # Running sum of positions: csum[k + 1] = Σ_{j ≤ k} x_j, shape (n_max + 2, d).
-        self._csum = np.zeros((n_max + 2, d)) if self.on else np.zeros((0, d))
-
-    def __call__(self, k: int, x_ee: np.ndarray) -> bool:
-        """Record sample ``k``'s end-effector position (d,) [m]; True when stuck."""
-        if not self.on:
-            return False
-        cs = self._csum
-        cs[k + 1] = cs[k] + x_ee
-        j = k - (self.W - 1)  # the sample whose mean is compared with sample k's
-        if j < self.A - 1:
-            return False
-        A = self.A
-        delta = (cs[k + 1] - cs[k + 1 - A]) - (cs[j + 1] - cs[j + 1 - A])
-        return float(delta @ delta) < self.d2 * A * A
 
 
 class TrialWorld(Protocol):
@@ -182,9 +147,10 @@ def run_loop(tw: TrialWorld, world: WorldParams, task: TaskParams, controller: C
     path = 0.0
     x_prev = x_start
     logs: dict[str, list] = {k: [] for k in ("t", "q", "qdot", "q_eq", "x_ee", "dq_eq", "c")}
+    rules = ending_rules(task, world.control_dt, n_max, tw.d)
+    sensed = [r for r in rules if r.phase == "sensed"]
+    commanded = [r for r in rules if r.phase == "commanded"]
     outcome = Outcome.TIMEOUT
-    stuck = StuckRule(task, world.control_dt, n_max, d=tw.d)
-    n_samples = 0  # the stuck rule's samples: one per issued command
     k = 0
     max_force = 0.0
     truth_max = 0.0 if tw.measures_truth else float("nan")
@@ -198,26 +164,21 @@ def run_loop(tw: TrialWorld, world: WorldParams, task: TaskParams, controller: C
             max_force = max(max_force, float(contacts.force.max()))
             if tw.measures_truth:
                 truth_max = max(truth_max, tw.truth())
-        if tw.distance(x_ee, goal) < task.success_radius:
-            outcome = Outcome.SUCCESS
-            break
-        if reading.size and reading.max() > task.max_force:
-            outcome = Outcome.FORCE_LIMIT
-            break
-        if k >= n_max:
+        tick = TickView(k, x_ee, tw.distance(x_ee, goal), reading)
+        ended = next((r for r in sensed if r(tick)), None)
+        if ended is not None:
+            outcome = ended.outcome
             break
         obs = Observation(t=t, q=q, qdot=qdot, q_eq=q_eq.copy(), x_ee=x_ee, goal=goal,
                           contacts=contacts)
         c0 = time.perf_counter()
         cmd = controller.step(obs)
         step_t[k] = time.perf_counter() - c0
-        # The original monitor sampled the hand once per command it received (so a 50 Hz
-        # controller had a 20 s window of 1000 samples); held ticks are not samples.
-        if cmd.issued:
-            if stuck(n_samples, x_ee):
-                outcome = Outcome.STUCK
-                break
-            n_samples += 1
+        tick.issued = cmd.issued
+        ended = next((r for r in commanded if r(tick)), None)
+        if ended is not None:
+            outcome = ended.outcome
+            break
         build_t[k], solve_t[k] = cmd.build_time, cmd.solve_time
         if probe is not None:
             probe(k, obs, cmd)
