@@ -10,7 +10,8 @@ overrides replace any of its sweeps, e.g.::
 
 All jobs write into one dataset (``store.path``), which the summary at the end reads.
 Exit status (:mod:`campaign.status`): 0 success, 1 some trials stored as error rows, 2
-invalid configuration (nothing written), 3 internal failure, 128 + signal when stopped.
+invalid configuration (nothing written), 3 internal failure, 4 trials left to another live
+process, 5 a full disk, 128 + signal when stopped.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from omegaconf import DictConfig
 from campaign.cell import plan_cell, run_cell
 from campaign.config import register_configs
 from campaign.signals import StoppedError
-from campaign.status import BAD_CONFIG, INTERNAL, STATUS
+from campaign.status import BAD_CONFIG, INTERNAL, LEFT_TO_OTHERS, STATUS
 from clutterbench.entry import refuse
 from clutterbench.errors import ConfigError, DatasetError
 
@@ -46,6 +47,15 @@ def run(cfg: DictConfig) -> dict:
     """Run one cell; returns counts for the summary callback."""
     plan = plan_cell(cfg, store_path(cfg))
     rep = run_cell(plan)
+    if plan.store.taken_over:
+        shown = "; ".join(plan.store.taken_over[:3])
+        more = (f"; and {len(plan.store.taken_over) - 3} more"
+                if len(plan.store.taken_over) > 3 else "")
+        print(f"{PROG}: {rep.label}: took over {len(plan.store.taken_over)} claim(s) in "
+              f"{plan.store.claims_dir} that no live process can hold ({shown}{more})",
+              file=sys.stderr, flush=True)
+    if rep.busy:
+        STATUS.note(LEFT_TO_OTHERS)
     busy = (f", {rep.busy} left to another live process running this cell (rerun after it "
             "ends to check)" if rep.busy else "")
     print(
@@ -54,7 +64,8 @@ def run(cfg: DictConfig) -> dict:
         f"{rep.wall_time:.1f} s",
         flush=True,
     )
-    return {"errors": rep.errors, "store": str(plan.store.path), "campaign": plan.campaign.name}
+    return {"errors": rep.errors, "busy": rep.busy, "store": str(plan.store.path),
+            "campaign": plan.campaign.name}
 
 
 @hydra.main(version_base="1.3", config_path="../conf", config_name="config")

@@ -21,7 +21,7 @@ from hydra.experimental.callback import Callback
 from hydra.utils import to_absolute_path
 from omegaconf import DictConfig
 
-from campaign.status import BAD_CONFIG, INTERNAL, OK, STATUS, TRIAL_ERRORS
+from campaign.status import BAD_CONFIG, INTERNAL, LEFT_TO_OTHERS, OK, STATUS, TRIAL_ERRORS, worse
 from clutterbench.entry import refuse
 from clutterbench.errors import ClutterbenchError
 
@@ -73,6 +73,7 @@ def check_sweep(config: DictConfig) -> int:
 class SummaryCallback(Callback):
     def __init__(self) -> None:
         self.errors = 0
+        self.busy = 0
         self.failed_jobs = 0
         self.stores: dict[str, str] = {}
 
@@ -83,6 +84,7 @@ class SummaryCallback(Callback):
         value = getattr(job_return, "_return_value", None)
         if isinstance(value, dict):
             self.errors += int(value.get("errors", 0))
+            self.busy += int(value.get("busy", 0))
             self.stores[value["store"]] = value["campaign"]
         elif isinstance(value, BaseException):  # Hydra kept a job's exception
             self.failed_jobs += 1
@@ -115,7 +117,12 @@ class SummaryCallback(Callback):
         if self.errors:
             print(f"clutter-campaign: {self.errors} trial(s) ended in an error; see the "
                   "'error' column of the trials table", file=sys.stderr, flush=True)
-            code = max(code, TRIAL_ERRORS)
+            code = worse(code, TRIAL_ERRORS)
+        if self.busy:
+            print(f"clutter-campaign: {self.busy} trial(s) were left to another live process "
+                  "that claimed them and are not stored yet; rerun the same command after it "
+                  "ends to check (exit status 4)", file=sys.stderr, flush=True)
+            code = worse(code, LEFT_TO_OTHERS)
         STATUS.note(code)
         if code:
             sys.exit(code)

@@ -9,7 +9,9 @@ Two kinds of marker, one liveness rule:
   the parent can tell which trial killed a worker that died.
 
 An owner tag is ``host pid start``: the start time tells a reused pid from the process that
-wrote the tag. Processes of other hosts cannot be checked and count as alive.
+wrote the tag. Processes of other hosts cannot be checked and count as alive. Text that is
+not such a tag (:func:`parse_tag` gives None: garbage, a truncated write) cannot name a
+live process and counts as dead.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ import os
 import socket
 from pathlib import Path
 
-__all__ = ["CLAIMS", "INFLIGHT", "owner_tag", "owner_alive", "inflight_name",
+__all__ = ["CLAIMS", "INFLIGHT", "owner_tag", "parse_tag", "owner_alive", "inflight_name",
            "write_inflight", "dead_inflight", "clear_dead_inflight"]
 
 #: Folder of a store's claims, one file per claimed trial key.
@@ -54,19 +56,35 @@ def owner_tag(pid: int | None = None) -> str:
     return f"{socket.gethostname()} {pid} {_proc_start(pid) or '?'}"
 
 
+def parse_tag(tag: str) -> tuple[str, int, str] | None:
+    """(host, pid, start) of an :func:`owner_tag`, or None when ``tag`` is not one: exactly
+    three fields, a non-empty host, a decimal pid, a decimal start time or ``?``."""
+    fields = tag.strip().split(" ")
+    if len(fields) != 3:
+        return None
+    host, pid, start = fields
+    if not host or not (pid.isascii() and pid.isdigit()):
+        return None
+    if start != "?" and not (start.isascii() and start.isdigit()):
+        return None
+    return host, int(pid), start
+
+
 def owner_alive(tag: str) -> bool:
     """Whether the process named by an :func:`owner_tag` may still run: a tag of another
     host counts as alive; one of this host is dead when its pid is gone or now belongs to a
-    process started at another time (a malformed one of this host: dead)."""
-    host, _, rest = tag.strip().partition(" ")
-    pid_s, _, start = rest.partition(" ")
-    if host != socket.gethostname() or not pid_s.isdigit():
-        return host != socket.gethostname()
-    pid = int(pid_s)
+    process started at another time. Text that is no tag (:func:`parse_tag`) is dead: no
+    process of any version writes such a tag."""
+    parsed = parse_tag(tag)
+    if parsed is None:
+        return False
+    host, pid, start = parsed
+    if host != socket.gethostname():
+        return True
     if not _pid_alive(pid):
         return False
     now = _proc_start(pid)
-    return start in ("?", "") or now is None or now == start
+    return start == "?" or now is None or now == start
 
 
 def inflight_name(pid: int | None = None) -> str:

@@ -6,15 +6,18 @@ A crash loses at most the batch in flight, and a forces part left without its tr
 by such a crash is removed by the next run (:meth:`ResultStore.remove_orphans`).
 
 Several processes may run the same cell at once (a re-launched sweep, a requeued Slurm
-job): before running a trial a writer *claims* it, creating ``.claims/<trial_key>`` with
-``O_EXCL``, and releases the claim once the trial's batch is stored. A claim held by a live
-process makes every other writer skip that trial; a claim whose process is gone (same host,
-pid no longer running or reused) is taken over (:mod:`campaign.markers`).
+job): before running a trial a writer *claims* it, linking a whole ``.claims/<trial_key>``
+into place (:meth:`ResultStore.claim`), and releases the claim once the trial's batch is
+stored. A claim held by a live process makes every other writer skip that trial; a claim
+whose process is gone (same host, pid no longer running or reused) is taken over
+(:mod:`campaign.markers`), and so is one that holds no owner tag at all (empty past a grace
+period, unparsable, unreadable).
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import fcntl
 import os
 import stat
@@ -26,13 +29,24 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 
-from campaign.markers import CLAIMS, INFLIGHT, owner_alive, owner_tag
+from campaign.markers import CLAIMS, INFLIGHT, inflight_name, owner_alive, owner_tag, parse_tag
 from clutterbench import dataset
-from clutterbench.errors import ConfigError
+from clutterbench.errors import ConfigError, DatasetError
 
 __all__ = ["ResultStore"]
 
 _ORPHAN_AGE = 120.0  # [s] a lone forces part younger than this may belong to a live writer
+#: [s] An empty claim younger than this may be one being written (by an earlier version,
+#: which created claims before writing them); older, it is taken over.
+CLAIM_GRACE = 60.0
+
+
+def _age(seconds: float) -> str:
+    if seconds >= 2 * 86400:
+        return f"{seconds / 86400:.0f} days"
+    if seconds >= 2 * 3600:
+        return f"{seconds / 3600:.0f} h"
+    return f"{seconds:.0f} s"
 
 
 class ResultStore:
@@ -45,6 +59,9 @@ class ResultStore:
         self.inflight_dir = self.path / INFLIGHT
         self.claims_dir = self.path / CLAIMS
         self._parts = dataset.PartWriter(self.path, metadata)
+        #: Claims the last :meth:`claim` took over because they held no owner tag, each as
+        #: ``<key>: <why>``.
+        self.taken_over: list[str] = []
 
     # ------------------------------------------------------------------ reading
     def parts(self, table: str = dataset.TRIALS) -> list[Path]:
@@ -135,43 +152,129 @@ class ResultStore:
     def claim(self, keys: Iterable[str]) -> tuple[set[str], dict[str, str]]:
         """Claim trials for this process.
 
+        A claim is written whole or not at all: the owner tag goes into a temporary file,
+        which is then hard-linked to ``.claims/<key>`` (the link fails when the claim
+        exists). An existing claim that holds no owner tag is taken over, and said so in
+        :attr:`taken_over`: at once when its content cannot be a live process's
+        (unparsable, not UTF-8, unreadable), after :data:`CLAIM_GRACE` seconds when it is
+        empty (a writer of an earlier version creates it, then writes it).
+
         Returns the keys claimed (including those this process already held) and, for the
         others, the owner tag of the live process holding each.
         """
-        mine, busy = set(), {}
+        mine: set[str] = set()
+        busy: dict[str, str] = {}
+        self.taken_over = []
         tag = owner_tag()
         with self._claims_lock():
-            for key in keys:
-                f = self.claims_dir / key
-                for _ in range(2):
-                    try:
-                        fd = os.open(f, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-                    except FileExistsError:
-                        try:
-                            owner = f.read_text()
-                        except FileNotFoundError:  # released meanwhile: try again
+            self._remove_stale_claim_tmp()
+            tmp = self.claims_dir / f".tmp-{inflight_name()}"
+            tmp.unlink(missing_ok=True)  # of an earlier process with this pid
+            try:
+                for key in keys:
+                    f = self.claims_dir / key
+                    for _ in range(3):
+                        if self._create_claim(f, tmp, tag):
+                            mine.add(key)
+                            break
+                        owner = self._judge_claim(f, tag)
+                        if owner is None:  # gone meanwhile, or taken over: try again
                             continue
                         if owner == tag:
                             mine.add(key)
-                        elif owner_alive(owner):
+                        else:
                             busy[key] = owner
-                        else:  # its process is gone: take the claim over
-                            f.unlink(missing_ok=True)
-                            continue
                         break
-                    with os.fdopen(fd, "w") as fh:
-                        fh.write(tag)
-                    mine.add(key)
-                    break
+            finally:
+                tmp.unlink(missing_ok=True)
         return mine, busy
+
+    def _create_claim(self, f: Path, tmp: Path, tag: str) -> bool:
+        """Create claim ``f`` holding ``tag``, whole; False when it exists already."""
+        try:
+            if not tmp.exists():  # written once, linked for every key
+                with open(tmp, "wb") as fh:
+                    fh.write(tag.encode())
+                    fh.flush()
+                    os.fsync(fh.fileno())
+            os.link(tmp, f)
+            return True
+        except FileExistsError:
+            return False
+        except OSError as err:
+            if err.errno not in (errno.EPERM, errno.ENOTSUP, errno.EOPNOTSUPP, errno.EMLINK):
+                raise
+        # A file system without hard links: create, then write (an empty claim left by a
+        # crash in between is taken over after CLAIM_GRACE seconds).
+        try:
+            fd = os.open(f, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            return False
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(tag.encode())
+        except BaseException:
+            f.unlink(missing_ok=True)
+            raise
+        return True
+
+    def _judge_claim(self, f: Path, tag: str) -> str | None:
+        """The owner tag of existing claim ``f`` when it is this process's or a live
+        one's; None after removing a dead or broken claim (or when it vanished)."""
+        reason = None
+        try:
+            raw = f.read_bytes()
+            age = time.time() - f.stat().st_mtime
+        except FileNotFoundError:  # released meanwhile
+            return None
+        except OSError as err:
+            raw, age, reason = b"", 0.0, f"unreadable ({err.strerror or err})"
+        if reason is None and not raw:
+            if age < CLAIM_GRACE:
+                return "(a claim being written)"
+            reason = f"empty, {_age(age)} old"
+        if reason is None:
+            try:
+                owner = raw.decode()
+            except UnicodeDecodeError:
+                owner, reason = "", "not text"
+            if reason is None and parse_tag(owner) is None:
+                reason = f"not an owner tag ({raw[:40]!r})"
+            if reason is None:
+                if owner == tag:
+                    return owner
+                if owner_alive(owner):
+                    return owner
+                f.unlink(missing_ok=True)  # its process is gone: take the claim over
+                return None
+        try:
+            if f.is_dir() and not f.is_symlink():
+                f.rmdir()
+            else:
+                f.unlink(missing_ok=True)
+        except OSError as err:
+            raise DatasetError(
+                f"{f}: a claim that is no owner tag ({reason}) cannot be removed "
+                f"({err.strerror or err}); delete it when no campaign runs on this store"
+            ) from err
+        self.taken_over.append(f"{f.name}: {reason}")
+        return None
+
+    def _remove_stale_claim_tmp(self) -> None:
+        """Temporary claim files of writers killed before they linked them."""
+        now = time.time()
+        for f in self.claims_dir.glob(".tmp-*"):
+            with contextlib.suppress(OSError):
+                if now - f.lstat().st_mtime > _ORPHAN_AGE:
+                    f.unlink()
 
     def release(self, keys: Iterable[str]) -> None:
         """Give up this process's claims on ``keys`` (after their trials are stored)."""
-        tag = owner_tag()
+        tag = owner_tag().encode()
         for key in keys:
             f = self.claims_dir / key
             try:
-                if f.read_text() == tag:
+                if f.read_bytes() == tag:
                     f.unlink()
             except FileNotFoundError:
                 pass

@@ -21,11 +21,13 @@ from typing import NoReturn
 
 from clutterbench.errors import ClutterbenchError, DatasetError
 
-__all__ = ["REFUSED", "refuse", "exit_on_error"]
+__all__ = ["REFUSED", "DISK_FULL", "refuse", "exit_on_error"]
 
 #: Exit status of a command that refused its configuration, command line or dataset
 #: before running anything (README, "Faults").
 REFUSED = 2
+#: Exit status of every command that stopped because a device was full (README, "Faults").
+DISK_FULL = 5
 
 
 def refuse(prog: str, err: ClutterbenchError, code: int = REFUSED, *,

@@ -2,17 +2,22 @@
 
 from __future__ import annotations
 
+import errno
 import os
 import re
+import socket
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import pytest
 from campaign_helpers import FAST, run_app, stored
 
 from analysis import load_dataset
 from campaign.markers import owner_tag
-from campaign.store import ResultStore
+from campaign.status import LEFT_TO_OTHERS
+from campaign.store import CLAIM_GRACE, ResultStore
 
 CELL = [*FAST, "campaign.n_trials=6", "executor.n_jobs=1", "store.flush_every=1"]
 
@@ -57,9 +62,12 @@ def test_a_trial_claimed_by_a_live_process_is_left_to_it(tmp_path):
     try:
         claims = store / ".claims"
         (claims / key).write_text(owner_tag(sleeper.pid))
-        out = run_app(store, *FAST, "campaign.n_trials=3")
+        out = run_app(store, *FAST, "campaign.n_trials=3", check=False)
         assert "2 run, 0 already stored" in out.stdout
         assert "1 left to another live process" in out.stdout
+        # Not every trial of the run is stored: a status of its own, not 0.
+        assert out.returncode == LEFT_TO_OTHERS == 4, out.stderr
+        assert "1 trial(s) were left to another live process" in out.stderr
         assert key not in set(stored(store)[0]["trial_key"])
         assert (claims / key).read_text() == owner_tag(sleeper.pid)  # not ours to release
     finally:
@@ -67,8 +75,98 @@ def test_a_trial_claimed_by_a_live_process_is_left_to_it(tmp_path):
         sleeper.wait()
     # Once its owner is gone the claim is stale: the next run takes it over and runs it.
     out = run_app(store, *FAST, "campaign.n_trials=3")
+    assert out.returncode == 0
     assert "1 run, 2 already stored" in out.stdout
     assert not any(p.name != ".lock" for p in (store / ".claims").iterdir())
+
+
+def _aged(path, seconds):
+    t = time.time() - seconds
+    os.utime(path, (t, t))
+
+
+def test_claim_is_linked_whole_into_place(tmp_path, monkeypatch):
+    store = ResultStore(tmp_path / "ds")
+    links = []
+    real_link = os.link
+
+    def link(src, dst):  # the claim appears only by the link, already holding its tag
+        links.append((Path(src).read_text(), Path(dst).exists()))
+        real_link(src, dst)
+
+    monkeypatch.setattr(os, "link", link)
+    mine, _ = store.claim(["a", "b"])
+    assert mine == {"a", "b"}
+    assert links == [(owner_tag(), False), (owner_tag(), False)]
+    assert sorted(p.name for p in store.claims_dir.iterdir()) == [".lock", "a", "b"]
+
+
+def test_a_claim_whose_write_fails_leaves_nothing(tmp_path, monkeypatch):
+    store = ResultStore(tmp_path / "ds")
+    real_fsync = os.fsync
+
+    def full(fd):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(os, "fsync", full)
+    with pytest.raises(OSError, match="No space"):
+        store.claim(["a"])
+    monkeypatch.setattr(os, "fsync", real_fsync)
+    assert sorted(p.name for p in store.claims_dir.iterdir()) == [".lock"]  # no empty claim
+    assert store.claim(["a"])[0] == {"a"}  # space back: the trial is claimed as usual
+
+
+def test_claims_without_an_owner_tag_are_taken_over_and_named(tmp_path):
+    store = ResultStore(tmp_path / "ds")
+    c = store.claims_dir
+    c.mkdir(parents=True)
+    (c / "garbage").write_text("garbage!!")  # once read as another host's, alive forever
+    (c / "binary").write_bytes(b"\x00\xff\xfe")  # once a UnicodeDecodeError
+    (c / "two-fields").write_text(f"{socket.gethostname()} 12")
+    (c / "old-empty").write_bytes(b"")
+    _aged(c / "old-empty", 2 * 86400)
+    (c / "young-empty").write_bytes(b"")  # may be being written by an older version
+    _aged(c / "young-empty", CLAIM_GRACE / 2)
+    (c / "other-host").write_text("elsewhere.example 123 456")  # unknowable: alive
+    mine, busy = store.claim(["garbage", "binary", "two-fields", "old-empty", "young-empty",
+                              "other-host"])
+    assert mine == {"garbage", "binary", "two-fields", "old-empty"}
+    assert set(busy) == {"young-empty", "other-host"}
+    notes = dict(n.split(": ", 1) for n in store.taken_over)
+    assert set(notes) == {"garbage", "binary", "two-fields", "old-empty"}
+    assert notes["old-empty"] == "empty, 2 days old"
+    assert notes["binary"] == "not text"
+    assert notes["garbage"].startswith("not an owner tag (b'garbage!!')")
+    for key in mine:  # now ours, whole
+        assert (c / key).read_text() == owner_tag()
+    store.release(mine | {"young-empty"})  # never releases another's claim
+    assert sorted(p.name for p in c.iterdir()) == [".lock", "other-host", "young-empty"]
+
+
+def test_release_ignores_a_claim_that_is_not_text(tmp_path):
+    store = ResultStore(tmp_path / "ds")
+    store.claims_dir.mkdir(parents=True)
+    (store.claims_dir / "k").write_bytes(b"\xff\xfe")
+    store.release(["k"])
+    assert (store.claims_dir / "k").exists()
+
+
+def test_a_broken_claim_no_longer_blocks_its_trial(tmp_path):
+    store = tmp_path / "ds"
+    run_app(store, *FAST, "campaign.n_trials=2")  # learn the keys
+    keys = sorted(stored(store)[0]["trial_key"])
+    ResultStore(store).drop_keys(set(keys))
+    claims = store / ".claims"
+    (claims / keys[0]).write_text("garbage!!")
+    (claims / keys[1]).write_bytes(b"")  # what a full disk left: created, never written
+    _aged(claims / keys[1], 2 * 86400)
+    out = run_app(store, *FAST, "campaign.n_trials=2", check=False)
+    assert out.returncode == 0, out.stderr
+    assert "2 run, 0 already stored" in out.stdout
+    assert "took over 2 claim(s)" in out.stderr and "that no live process can hold" in out.stderr
+    assert f"{keys[1]}: empty, 2 days old" in out.stderr
+    assert sorted(stored(store)[0]["trial_key"]) == keys
+    assert not any(p.name != ".lock" for p in claims.iterdir())
 
 
 @pytest.mark.slow

@@ -11,7 +11,9 @@ from campaign.markers import (
     clear_dead_inflight,
     dead_inflight,
     inflight_name,
+    owner_alive,
     owner_tag,
+    parse_tag,
     write_inflight,
 )
 
@@ -52,3 +54,15 @@ def test_reused_pid_of_this_host_is_dead(tmp_path):
     finally:
         sleeper.kill()
         sleeper.wait()
+
+
+def test_text_that_is_no_owner_tag_names_no_live_process():
+    host = socket.gethostname()
+    assert parse_tag(owner_tag()) is not None
+    assert parse_tag("elsewhere.example 12 ?") == ("elsewhere.example", 12, "?")
+    for bad in ["", "garbage!!", f"{host} 12", f"{host} x 1", "a 1 2 3", f"{host} 12 x",
+                "h ١٢ 1"]:  # the last: non-ASCII digits
+        assert parse_tag(bad) is None, bad
+        assert not owner_alive(bad), bad
+    assert owner_alive("elsewhere.example 12 34")  # another host's: cannot be checked
+    assert owner_alive(owner_tag())
