@@ -151,3 +151,44 @@ def test_interrupted_report_leaves_the_old_one_untouched(tmp_path, monkeypatch):
         build_report(root, ReportOptions(figures=False))
     assert {p.name: p.read_bytes() for p in (root / "report").iterdir()} == before
     assert [p.name for p in root.iterdir() if p.name.startswith(".")] == []
+
+
+def _with_schema_version(part: Path, version) -> None:
+    t = pq.read_table(part)
+    doc = dataset.read_provenance(t.schema) or {}
+    meta = dataset.provenance({**doc, "schema_version": version})
+    pq.write_table(t.replace_schema_metadata(meta), part, write_page_checksum=True)
+
+
+@pytest.mark.parametrize("table", ["trials", "forces"])
+def test_a_part_of_a_newer_schema_version_is_refused_naming_it_and_the_version(tmp_path,
+                                                                               table):
+    from campaign.store import ResultStore
+
+    trials, forces = tiny_frames()
+    root = write_dataset(tmp_path / "ds", trials, forces, n_parts=2)
+    newer = sorted((root / table).glob("part-*.parquet"))[1]
+    _with_schema_version(newer, dataset.SCHEMA_VERSION + 98)
+    with pytest.raises(DatasetError) as err:
+        _forces(root)  # the report
+    msg = str(err.value)
+    assert str(newer) in msg and f"schema version {dataset.SCHEMA_VERSION + 98}" in msg
+    assert f"newer than this code's {dataset.SCHEMA_VERSION}" in msg
+    if table == "trials":  # a resuming campaign reads the trials table: refused too
+        with pytest.raises(DatasetError, match=newer.name):
+            ResultStore(root).stored_outcomes()
+
+
+def test_parts_of_older_schema_versions_read_as_today(tmp_path):
+    trials, forces = tiny_frames()
+    root = write_dataset(tmp_path / "ds", trials, forces, n_parts=2)
+    ref_ds, ref = _forces(root)
+    for part in sorted((root / "trials").glob("part-*.parquet")):
+        _with_schema_version(part, 0)
+    part = sorted((root / "forces").glob("part-*.parquet"))[0]
+    _with_schema_version(part, "1")  # not a number: a note, never a refusal
+    got_ds, got = _forces(root)
+    assert got_ds.trials.equals(ref_ds.trials)
+    assert len(got.force) == len(ref.force)
+    for a, b in zip(got.force, ref.force, strict=True):
+        np.testing.assert_array_equal(a, b)

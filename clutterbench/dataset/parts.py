@@ -34,16 +34,19 @@ from .schema import (
     FORCES_SCHEMA,
     PREDICTION,
     PREDICTION_SCHEMA,
+    SCHEMA_VERSION,
     TRIALS,
     TRIALS_SCHEMA,
     FeasibilityRow,
     PredictionRow,
     TrialRow,
     dataset_provenance,
+    read_provenance,
 )
 
 __all__ = [
-    "PART_RE", "TMP_RE", "list_parts", "committed_forces", "read_part", "read_part_schema",
+    "PART_RE", "TMP_RE", "list_parts", "committed_forces", "check_version", "read_part",
+    "read_part_schema",
     "iter_part_batches", "read_parts", "read_trials", "first_of_each", "read_forces",
     "atomic_path",
     "write_parquet", "write_text", "forces_table", "write_part", "PartWriter",
@@ -88,27 +91,47 @@ def _damaged(f: Path, err: Exception) -> DatasetError:
         "readers then read the rest, and rerunning the campaign runs those trials again")
 
 
+def check_version(f: Path, schema: pa.Schema) -> pa.Schema:
+    """``schema`` (of part ``f``) when this code can read it: a part whose provenance names
+    a schema version newer than :data:`SCHEMA_VERSION` is refused (DatasetError naming the
+    part and both versions); older versions, and parts without provenance, read as today.
+    """
+    doc = read_provenance(schema) or {}
+    version = doc.get("schema_version")
+    if isinstance(version, int) and not isinstance(version, bool) and version > SCHEMA_VERSION:
+        raise DatasetError(
+            f"{f}: written with dataset schema version {version}, newer than this code's "
+            f"{SCHEMA_VERSION}; read it with the clutterbench that wrote it (its provenance "
+            f"names version {doc.get('version')!r}), or move it out of the store")
+    return schema
+
+
 def read_part(f: Path, columns: Sequence[str] | None = None,
               filters: pc.Expression | None = None) -> pa.Table:
     """One part file (only ``columns``, only rows matching ``filters``), its page checksums
     verified (parts written before checksums existed are read unchecked).
 
     Raises:
-        DatasetError: the part is damaged or unreadable, naming it and what to do.
+        DatasetError: the part is damaged or unreadable, or of a newer schema version
+            (:func:`check_version`), naming it and what to do.
     """
     try:
-        return pq.read_table(f, columns=None if columns is None else list(columns),
-                             filters=filters, page_checksum_verification=True)
+        table = pq.read_table(f, columns=None if columns is None else list(columns),
+                              filters=filters, page_checksum_verification=True)
     except (OSError, pa.ArrowException) as err:
         raise _damaged(f, err) from err
+    check_version(f, table.schema)
+    return table
 
 
 def read_part_schema(f: Path) -> pa.Schema:
-    """The schema of one part (its footer only); a damaged part raises DatasetError."""
+    """The schema of one part (its footer only); a damaged part, or one of a newer schema
+    version, raises DatasetError."""
     try:
-        return pq.read_schema(f)
+        schema = pq.read_schema(f)
     except (OSError, pa.ArrowException) as err:
         raise _damaged(f, err) from err
+    return check_version(f, schema)
 
 
 def iter_part_batches(f: Path, columns: Sequence[str], batch_size: int
@@ -117,6 +140,10 @@ def iter_part_batches(f: Path, columns: Sequence[str], batch_size: int
     forces table's millions of rows); a damaged part raises DatasetError."""
     try:
         pf = pq.ParquetFile(f, page_checksum_verification=True)
+    except (OSError, pa.ArrowException) as err:
+        raise _damaged(f, err) from err
+    check_version(f, pf.schema_arrow)
+    try:
         yield from pf.iter_batches(batch_size=batch_size, columns=list(columns))
     except (OSError, pa.ArrowException) as err:
         raise _damaged(f, err) from err
