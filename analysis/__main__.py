@@ -17,7 +17,7 @@ import hydra
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, OmegaConf
 
-from clutterbench.entry import exit_on_error
+from clutterbench.entry import exit_on_error, run_hydra_app
 from clutterbench.errors import ConfigError
 
 from .options import ReportOptions
@@ -76,7 +76,7 @@ def _app(cfg: DictConfig) -> None:
 
 def main() -> None:
     """Console-script entry point (``clutter-report``)."""
-    _app()
+    run_hydra_app("clutter-report", _app)
 
 
 if __name__ == "__main__":

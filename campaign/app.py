@@ -28,7 +28,7 @@ from campaign.cell import plan_cell, run_cell
 from campaign.config import register_configs
 from campaign.signals import StoppedError
 from campaign.status import BAD_CONFIG, INTERNAL, LEFT_TO_OTHERS, STATUS
-from clutterbench.entry import refuse
+from clutterbench.entry import refuse, run_hydra_app
 from clutterbench.errors import ConfigError, DatasetError
 
 __all__ = ["main", "run"]
@@ -90,7 +90,7 @@ def _hydra_main(cfg: DictConfig) -> dict:
 def main() -> None:
     """Console entry point; exits with the status documented in :mod:`campaign.status`."""
     try:
-        _hydra_main()
+        run_hydra_app(PROG, _hydra_main, BAD_CONFIG)
         code = 0
     except SystemExit as exc:
         code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)

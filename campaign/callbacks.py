@@ -22,7 +22,7 @@ from hydra.utils import to_absolute_path
 from omegaconf import DictConfig
 
 from campaign.status import BAD_CONFIG, INTERNAL, LEFT_TO_OTHERS, OK, STATUS, TRIAL_ERRORS, worse
-from clutterbench.entry import refuse
+from clutterbench.entry import refuse, short_path
 from clutterbench.errors import ClutterbenchError
 
 __all__ = ["SummaryCallback", "sweep_configs", "check_sweep"]
@@ -65,7 +65,8 @@ def check_sweep(config: DictConfig) -> int:
             plan_cell(cfg, _store_path(cfg))
         except ClutterbenchError as err:
             refuse("clutter-campaign", err, STATUS.note(BAD_CONFIG),
-                   context=f" (in the sweep's cell {' '.join(overrides) or '(no overrides)'}; "
+                   context=f" (in the sweep's cell "
+                   f"{' '.join(map(short_path, overrides)) or '(no overrides)'}; "
                    "no cell was run)")
     return len(jobs)
 

@@ -15,7 +15,6 @@ layout ``l`` carries trials ``l·g .. l·g + g − 1`` (goal ``i % g``, see camp
 
 from __future__ import annotations
 
-import argparse
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,7 +26,7 @@ from tqdm.auto import tqdm
 from campaign.identity import layout_seed
 from clutterbench import dataset
 from clutterbench.dataset import FeasibilityRow
-from clutterbench.entry import exit_on_error
+from clutterbench.entry import CommandParser, exit_on_error
 from clutterbench.errors import ConfigError, DatasetError
 from worlds.clutter import grid_goals, make_layout
 from worlds.feasibility import (
@@ -178,7 +177,7 @@ def answer_store(path: str | Path, resolution_deg: float = 1.5, n_jobs: int = 2,
 
 def main(argv: list[str] | None = None) -> None:
     """Console-script entry point (``clutter-feasibility``)."""
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = CommandParser(prog="clutter-feasibility", description=__doc__.splitlines()[0])
     ap.add_argument("--store", required=True, help="the campaign's store.path")
     ap.add_argument("--resolution", type=float, default=1.5, help="grid step [deg]")
     ap.add_argument("--n-jobs", type=int, default=2)

@@ -17,8 +17,6 @@ first step is applied (§5.1). The rows go into the store's ``prediction`` table
 
 from __future__ import annotations
 
-import argparse
-import sys
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -28,7 +26,8 @@ from tqdm.auto import tqdm
 
 from clutterbench import dataset
 from clutterbench.dataset import PredictionRow
-from clutterbench.errors import ClutterbenchError, ConfigError, PlacementError
+from clutterbench.entry import CommandParser, exit_on_error
+from clutterbench.errors import ConfigError, PlacementError
 from controllers.base import Command, Observation
 from controllers.dynamic_mpc import DynamicMPC
 from controllers.registry import make_controller
@@ -199,8 +198,9 @@ def summarise(table: pd.DataFrame) -> pd.DataFrame:
 def main(argv: list[str] | None = None) -> None:
     """Console-script entry point (``clutter-prediction``)."""
     d = PredictionSetup()
-    ap = argparse.ArgumentParser(description="Paper §5: accuracy of the linear prediction; "
-                                 "writes the store's prediction table.")
+    ap = CommandParser(prog="clutter-prediction",
+                       description="Paper §5: accuracy of the linear prediction; writes the "
+                       "store's prediction table.")
     ap.add_argument("--store", required=True, help="the store.path to write into")
     ap.add_argument("--starts", type=int, default=d.n_starts)
     ap.add_argument("--goals", type=int, default=d.n_goals)
@@ -214,11 +214,8 @@ def main(argv: list[str] | None = None) -> None:
     args = ap.parse_args(argv)
     setup = PredictionSetup(n_starts=args.starts, n_goals=args.goals, n_objects=args.objects,
                             seed=args.seed, every=args.every, max_ticks=args.max_ticks)
-    try:
+    with exit_on_error("clutter-prediction"):
         table = run_experiment(args.store, setup, replace=args.replace)
-    except ClutterbenchError as exc:
-        print(f"clutter-prediction: {exc}", file=sys.stderr)
-        sys.exit(2)
     print(summarise(table).to_string(index=False, float_format=lambda x: f"{x:.5f}"))
     print(f"clutter-prediction: {len(table)} rows in {Path(args.store) / dataset.PREDICTION}")
 

@@ -31,6 +31,7 @@ import pyarrow as pa
 
 from campaign.markers import CLAIMS, INFLIGHT, inflight_name, owner_alive, owner_tag, parse_tag
 from clutterbench import dataset
+from clutterbench.entry import short_path
 from clutterbench.errors import ConfigError, DatasetError
 
 __all__ = ["ResultStore"]
@@ -282,6 +283,13 @@ class ResultStore:
     # ------------------------------------------------------------------ checks
     def check_writable(self) -> None:
         """Raise ConfigError naming ``store.path`` unless the store can be written here."""
+        try:
+            self._check_writable()
+        except OSError as err:  # e.g. a name too long for the file system
+            raise ConfigError("store.path", short_path(self.path),
+                              f"cannot be used: {err.strerror}") from err
+
+    def _check_writable(self) -> None:
         p = self.path
         if p.exists() and not p.is_dir():
             raise ConfigError("store.path", str(p), "is a file, not a folder; choose a "

@@ -10,18 +10,27 @@ keeps its traceback.
 
     with exit_on_error("clutter-tune"):
         run(cfg)
+
+Hydra's own refusals (an override that does not parse, an unknown key, a value of the wrong
+type, a missing config group option) end the same way, through :func:`run_hydra_app`:
+status :data:`REFUSED` and one line, instead of Hydra's several lines and status 1. The
+argparse commands use :class:`CommandParser`, whose usage errors are one line too.
 """
 
 from __future__ import annotations
 
+import argparse
 import contextlib
+import errno
+import os
 import sys
-from collections.abc import Iterator
-from typing import NoReturn
+from collections.abc import Callable, Iterator
+from typing import Any, NoReturn
 
 from clutterbench.errors import ClutterbenchError, DatasetError
 
-__all__ = ["REFUSED", "DISK_FULL", "refuse", "exit_on_error"]
+__all__ = ["REFUSED", "DISK_FULL", "DISK_FULL_ERRORS", "refuse", "disk_full",
+           "exit_on_error", "hydra_message", "short_path", "run_hydra_app", "CommandParser"]
 
 #: Exit status of a command that refused its configuration, command line or dataset
 #: before running anything (README, "Faults").
@@ -45,11 +54,140 @@ def refuse(prog: str, err: ClutterbenchError, code: int = REFUSED, *,
     sys.exit(code)
 
 
+def disk_full(prog: str, err: OSError, kept: str = "") -> NoReturn:
+    """End the process on a full device: one line naming the path and what was kept and
+    lost, status :data:`DISK_FULL`, no traceback.
+
+    Args:
+        kept: what was kept and lost, e.g. "the 40 trials of earlier batches are stored;
+            the batch of 10 being written was not".
+    """
+    path = short_path(err.filename) if err.filename else "(unknown path)"
+    what = f"; {kept}" if kept else ""
+    print(f"{prog}: error: no space left on the device of {path} ({err.strerror}){what}; "
+          "free some space and run the same command again", file=sys.stderr, flush=True)
+    sys.exit(DISK_FULL)
+
+
 @contextlib.contextmanager
 def exit_on_error(prog: str, code: int = REFUSED) -> Iterator[None]:
     """Run the ``with`` block; a :class:`ClutterbenchError` raised in it ends the process
-    through :func:`refuse` (one line, exit status ``code``). Other exceptions pass."""
+    through :func:`refuse` (one line, exit status ``code``), and so does an OSError on a
+    path that cannot be used (not writable, a name too long...); a full device ends it
+    through :func:`disk_full`. Other exceptions pass."""
     try:
         yield
     except ClutterbenchError as err:
         refuse(prog, err, code)
+    except OSError as err:
+        _end_on_os_error(prog, err, code)
+        raise
+
+
+_HYDRA_NOTES = ("full_key:", "reference_type=", "object_type=",
+                "Set the environment variable HYDRA_FULL_ERROR")
+
+
+def hydra_message(err: BaseException) -> str:
+    """One line from a Hydra or OmegaConf error and its causes: their lines joined, without
+    the bookkeeping lines (``full_key: ...``, ``object_type=...``, the config search path).
+    """
+    from hydra.errors import OverrideParseException
+
+    if isinstance(err, OverrideParseException):
+        first = str(err).splitlines()[0].split(":")[0] if str(err) else "syntax error"
+        return (f"cannot parse the override {err.override!r} ({first}); quote a value with "
+                "characters other than letters, digits and ._-/ (e.g. "
+                "'store.path=\"results/é\"'), see "
+                "https://hydra.cc/docs/advanced/override_grammar/basic/")
+    lines: list[str] = []
+    seen: BaseException | None = err
+    while seen is not None and len(lines) < 40:
+        for line in str(seen).splitlines():
+            line = line.strip()
+            if line.startswith("Config search path"):
+                break
+            if line and not line.startswith(_HYDRA_NOTES) and line not in lines:
+                lines.append(line)
+        seen = seen.__cause__
+    out, listing = "", False
+    for line in lines:
+        if not out:
+            out = line
+        elif listing:
+            out += ", " + line
+        elif out.endswith(":"):
+            out += " " + line
+            listing = True
+        else:
+            out += (" " if out.endswith((".", ";")) else "; ") + line
+    return out or type(err).__name__
+
+
+def short_path(path: object, keep: int = 80) -> str:
+    """``path`` as text, its middle elided when longer than ``2 * keep`` characters."""
+    text = str(path)
+    if len(text) <= 2 * keep:
+        return text
+    return f"{text[:keep]}...{text[-keep:]} ({len(text)} characters)"
+
+
+#: OSError numbers that mean a path given by the user cannot be used: a refusal, not a bug.
+_PATH_ERRORS = {errno.ENAMETOOLONG, errno.ENOTDIR, errno.EACCES, errno.EPERM, errno.EROFS,
+                errno.ELOOP, errno.EEXIST, errno.EISDIR}
+#: OSError numbers of a full device (or quota).
+DISK_FULL_ERRORS = {errno.ENOSPC, errno.EDQUOT}
+
+
+def _end_on_os_error(prog: str, err: OSError, code: int) -> None:
+    """End the process for an OSError that is no bug: a full device (:func:`disk_full`)
+    or a path that cannot be used (one line naming it, status ``code``); return otherwise.
+    """
+    if err.errno in DISK_FULL_ERRORS:
+        disk_full(prog, err)
+    if err.errno in _PATH_ERRORS and err.filename:
+        print(f"{prog}: error: {short_path(err.filename)}: {err.strerror}", file=sys.stderr,
+              flush=True)
+        sys.exit(code)
+
+
+def _is_hydra_refusal(err: BaseException) -> bool:
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    return isinstance(err, HydraException | OmegaConfBaseException)
+
+
+def run_hydra_app(prog: str, app: Callable[[], Any], code: int = REFUSED) -> Any:
+    """Call a ``@hydra.main`` function; a refusal of Hydra's (the command line or the config
+    composed from it, found before or while the app runs) ends the process with one line,
+    ``<prog>: error: ...``, and status ``code``. With ``HYDRA_FULL_ERROR=1`` set by the
+    user, Hydra's full traceback is kept instead. Other exceptions pass, as do the app's own
+    exits.
+    """
+    user_full = os.environ.get("HYDRA_FULL_ERROR")
+    if user_full is None:
+        # Hydra then raises its errors instead of printing them and exiting with 1.
+        os.environ["HYDRA_FULL_ERROR"] = "1"
+    try:
+        return app()
+    except Exception as err:
+        if isinstance(err, OSError) and not _is_hydra_refusal(err):
+            _end_on_os_error(prog, err, code)  # Hydra's folders: a full disk, a bad path
+        if user_full is not None or not _is_hydra_refusal(err):
+            raise
+        print(f"{prog}: error: {hydra_message(err)}", file=sys.stderr, flush=True)
+        sys.exit(code)
+    finally:
+        if user_full is None:
+            os.environ.pop("HYDRA_FULL_ERROR", None)
+
+
+class CommandParser(argparse.ArgumentParser):
+    """An argparse parser whose usage errors are one line, ``<prog>: error: <what>``, and
+    status :data:`REFUSED` (argparse prints its usage first)."""
+
+    def error(self, message: str) -> NoReturn:
+        print(f"{self.prog}: error: {message} (see {self.prog} --help)", file=sys.stderr,
+              flush=True)
+        sys.exit(REFUSED)

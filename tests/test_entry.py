@@ -2,9 +2,20 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+
 import pytest
 
-from clutterbench.entry import REFUSED, exit_on_error, refuse
+from clutterbench.entry import (
+    REFUSED,
+    CommandParser,
+    exit_on_error,
+    hydra_message,
+    refuse,
+    run_hydra_app,
+)
 from clutterbench.errors import ConfigError, DatasetError, PlacementError
 
 
@@ -40,3 +51,82 @@ def test_refuse_appends_the_context(capsys: pytest.CaptureFixture[str]) -> None:
         refuse("clutter-campaign", ConfigError("k", 1, "bad"), 2, context=" (in cell c)")
     assert exc.value.code == 2
     assert capsys.readouterr().err == "clutter-campaign: error: k=1: bad (in cell c)\n"
+
+
+# ---------------------------------------------------------------- Hydra's refusals, one line
+def _lines(stderr: str) -> list[str]:
+    """stderr's lines but PyBullet's banner, printed by the library when imported."""
+    return [ln for ln in stderr.splitlines() if not ln.startswith("pybullet build time")]
+
+
+BAD_COMMAND_LINES = [
+    # (module, prog, arguments, what the line must say)
+    ("campaign", "clutter-campaign", ["campaign.n_trials=abc"], "campaign.n_trials=abc"),
+    ("campaign", "clutter-campaign", ["campaign.nosuch=1"], "Key 'nosuch' not in"),
+    ("campaign", "clutter-campaign", ["controller=nosuch"], "Could not find 'controller/nosuch'"),
+    ("campaign.tune", "clutter-tune", ["anneal.maxfun=abc"], "anneal.maxfun=abc"),
+    ("campaign.tune", "clutter-tune", ["tune.nme=tx"], "Key 'nme' not in 'TuneRunConf'"),
+    ("analysis", "clutter-report", ["report.nosuch=1", "store.path=x"],
+     "Key 'nosuch' not in 'ReportOptions'"),
+    ("analysis", "clutter-report", ["store.path=résultats"], "cannot parse the override"),
+    ("campaign.feasibility", "clutter-feasibility", ["--nope"], "--store"),
+    ("campaign.prediction", "clutter-prediction", ["--store", "x", "--starts", "abc"],
+     "invalid int value: 'abc'"),
+]
+
+
+@pytest.mark.parametrize(("module", "prog", "args", "says"), BAD_COMMAND_LINES,
+                         ids=[f"{m}-{a[0]}" for m, _, a, _ in BAD_COMMAND_LINES])
+def test_every_command_refuses_a_bad_command_line_with_one_line_and_status_2(
+        tmp_path, module, prog, args, says):
+    env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
+    res = subprocess.run([sys.executable, "-m", module, *args], capture_output=True,
+                         text=True, timeout=120, cwd=tmp_path, env=env)
+    assert res.returncode == REFUSED, res.stderr
+    lines = _lines(res.stderr)
+    assert len(lines) == 1, res.stderr
+    assert lines[0].startswith(f"{prog}: error: ") and says in lines[0], lines[0]
+    assert "Traceback" not in res.stderr and "HYDRA_FULL_ERROR" not in res.stderr
+    assert not list(tmp_path.iterdir())  # nothing written, not even Hydra's folder
+
+
+def test_a_store_path_too_long_for_the_file_system_is_one_line(tmp_path):
+    long = str(tmp_path / ("a/" * 2100))
+    res = subprocess.run([sys.executable, "-m", "campaign", f"store.path={long}"],
+                         capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert res.returncode == REFUSED, res.stderr
+    lines = _lines(res.stderr)
+    assert len(lines) == 1 and "File name too long" in lines[0], res.stderr
+    assert lines[0].startswith("clutter-campaign: error: store.path=")
+    assert len(lines[0]) < 1000  # the path is shortened, not printed whole
+
+
+def test_run_hydra_app_restores_the_environment_and_lets_other_errors_pass(monkeypatch):
+    monkeypatch.delenv("HYDRA_FULL_ERROR", raising=False)
+    with pytest.raises(ZeroDivisionError):
+        run_hydra_app("clutter-x", lambda: 1 / 0)
+    assert "HYDRA_FULL_ERROR" not in os.environ
+    assert run_hydra_app("clutter-x", lambda: 7) == 7
+
+
+def test_hydra_message_keeps_what_matters_on_one_line():
+    from hydra.errors import ConfigCompositionException
+    from omegaconf.errors import ConfigKeyError
+
+    cause = ConfigKeyError("Key 'nme' not in 'TuneRunConf'\n    full_key: tune.nme\n"
+                           "    object_type=TuneRunConf")
+    err = ConfigCompositionException("Could not override 'tune.nme'.\n"
+                                     "To append to your config use +tune.nme=tx")
+    err.__cause__ = cause
+    assert hydra_message(err) == ("Could not override 'tune.nme'. To append to your config "
+                                  "use +tune.nme=tx; Key 'nme' not in 'TuneRunConf'")
+
+
+def test_command_parser_errors_are_one_line(capsys):
+    ap = CommandParser(prog="clutter-x")
+    ap.add_argument("--n", type=int)
+    with pytest.raises(SystemExit) as exc:
+        ap.parse_args(["--n", "x"])
+    assert exc.value.code == REFUSED
+    assert capsys.readouterr().err == (
+        "clutter-x: error: argument --n: invalid int value: 'x' (see clutter-x --help)\n")

@@ -37,7 +37,7 @@ from campaign.tune.report import markdown, tuned_config_text, write_pareto, writ
 from campaign.tune.schedule import original_annealing
 from campaign.tune.space import SearchSpace
 from clutterbench import dataset
-from clutterbench.entry import exit_on_error
+from clutterbench.entry import exit_on_error, run_hydra_app
 from controllers.dynamic_mpc import DynamicMPCParams
 from controllers.params import MODEL_GAINS
 from controllers.registry import make_controller
@@ -277,5 +277,5 @@ def _hydra_main(cfg: DictConfig) -> None:
 
 def main() -> None:
     """Console entry point (``clutter-tune``)."""
-    _hydra_main()
+    run_hydra_app("clutter-tune", _hydra_main)
 
