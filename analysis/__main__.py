@@ -64,7 +64,11 @@ register_configs()
 
 @hydra.main(version_base="1.3", config_path="pkg://conf", config_name="report")
 def _app(cfg: DictConfig) -> None:
-    with exit_on_error("clutter-report"):
+    store_path = "?" if OmegaConf.is_missing(cfg.store, "path") else cfg.store.path
+    out = cfg.report.get("out") or f"{store_path}/report"
+    with exit_on_error("clutter-report", where=out,
+                       kept="the previous report, if any, is intact (the new one was being "
+                       "written beside it and is removed); the store was not changed"):
         store, options = options_from_config(cfg)
         result = build_report(store, options)
     stages = ", ".join(f"{k} {v:.1f} s" for k, v in result.seconds.items())

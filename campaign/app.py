@@ -24,11 +24,11 @@ import hydra
 from hydra.utils import to_absolute_path
 from omegaconf import DictConfig
 
-from campaign.cell import plan_cell, run_cell
+from campaign.cell import CellPlan, plan_cell, run_cell
 from campaign.config import register_configs
 from campaign.signals import StoppedError
-from campaign.status import BAD_CONFIG, INTERNAL, LEFT_TO_OTHERS, STATUS
-from clutterbench.entry import refuse, run_hydra_app
+from campaign.status import BAD_CONFIG, DISK_FULL, INTERNAL, LEFT_TO_OTHERS, STATUS
+from clutterbench.entry import DISK_FULL_ERRORS, disk_full, refuse, run_hydra_app
 from clutterbench.errors import ConfigError, DatasetError
 
 __all__ = ["main", "run"]
@@ -46,7 +46,13 @@ def store_path(cfg: DictConfig) -> Path:
 def run(cfg: DictConfig) -> dict:
     """Run one cell; returns counts for the summary callback."""
     plan = plan_cell(cfg, store_path(cfg))
-    rep = run_cell(plan)
+    try:
+        rep = run_cell(plan)
+    except OSError as err:
+        if err.errno not in DISK_FULL_ERRORS:
+            raise
+        STATUS.note(DISK_FULL)
+        disk_full(PROG, err, kept=_kept_and_lost(plan))
     if plan.store.taken_over:
         shown = "; ".join(plan.store.taken_over[:3])
         more = (f"; and {len(plan.store.taken_over) - 3} more"
@@ -66,6 +72,19 @@ def run(cfg: DictConfig) -> dict:
     )
     return {"errors": rep.errors, "busy": rep.busy, "store": str(plan.store.path),
             "campaign": plan.campaign.name}
+
+
+def _kept_and_lost(plan: CellPlan) -> str:
+    """What a cell stopped by a full disk kept and lost, for the one line that says so."""
+    try:
+        stored = plan.store.stored_outcomes()
+    except Exception:  # noqa: BLE001 - the line must be printed whatever the store says
+        return (f"cell '{plan.label}': the batch being written and the trials not yet run "
+                "are lost; every batch written before is stored whole")
+    n = sum(s.key in stored for s in plan.specs)
+    return (f"cell '{plan.label}': {n} of its {len(plan.specs)} trials are stored (every "
+            f"batch written before is whole); the batch being written and the "
+            f"{len(plan.specs) - n} trials not stored are lost, no part is half-written")
 
 
 @hydra.main(version_base="1.3", config_path="../conf", config_name="config")

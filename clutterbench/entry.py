@@ -25,6 +25,7 @@ import errno
 import os
 import sys
 from collections.abc import Callable, Iterator
+from pathlib import Path
 from typing import Any, NoReturn
 
 from clutterbench.errors import ClutterbenchError, DatasetError
@@ -64,23 +65,28 @@ def disk_full(prog: str, err: OSError, kept: str = "") -> NoReturn:
     """
     path = short_path(err.filename) if err.filename else "(unknown path)"
     what = f"; {kept}" if kept else ""
-    print(f"{prog}: error: no space left on the device of {path} ({err.strerror}){what}; "
-          "free some space and run the same command again", file=sys.stderr, flush=True)
+    print(f"{prog}: error: {path}: {err.strerror or 'no space left on device'} (disk full)"
+          f"{what}; free some space and run the same command again", file=sys.stderr,
+          flush=True)
     sys.exit(DISK_FULL)
 
 
 @contextlib.contextmanager
-def exit_on_error(prog: str, code: int = REFUSED) -> Iterator[None]:
+def exit_on_error(prog: str, code: int = REFUSED, *, kept: str = "",
+                  where: str | Path = "") -> Iterator[None]:
     """Run the ``with`` block; a :class:`ClutterbenchError` raised in it ends the process
     through :func:`refuse` (one line, exit status ``code``), and so does an OSError on a
     path that cannot be used (not writable, a name too long...); a full device ends it
-    through :func:`disk_full`. Other exceptions pass."""
+    through :func:`disk_full`, its line saying ``kept`` (what was kept and lost) and naming
+    ``where`` when the error names no file. Other exceptions pass."""
     try:
         yield
     except ClutterbenchError as err:
         refuse(prog, err, code)
     except OSError as err:
-        _end_on_os_error(prog, err, code)
+        if err.filename is None and where and err.errno is not None:
+            err = OSError(err.errno, os.strerror(err.errno), str(where))
+        _end_on_os_error(prog, err, code, kept)
         raise
 
 
@@ -139,12 +145,12 @@ _PATH_ERRORS = {errno.ENAMETOOLONG, errno.ENOTDIR, errno.EACCES, errno.EPERM, er
 DISK_FULL_ERRORS = {errno.ENOSPC, errno.EDQUOT}
 
 
-def _end_on_os_error(prog: str, err: OSError, code: int) -> None:
+def _end_on_os_error(prog: str, err: OSError, code: int, kept: str = "") -> None:
     """End the process for an OSError that is no bug: a full device (:func:`disk_full`)
     or a path that cannot be used (one line naming it, status ``code``); return otherwise.
     """
     if err.errno in DISK_FULL_ERRORS:
-        disk_full(prog, err)
+        disk_full(prog, err, kept)
     if err.errno in _PATH_ERRORS and err.filename:
         print(f"{prog}: error: {short_path(err.filename)}: {err.strerror}", file=sys.stderr,
               flush=True)
@@ -173,7 +179,8 @@ def run_hydra_app(prog: str, app: Callable[[], Any], code: int = REFUSED) -> Any
         return app()
     except Exception as err:
         if isinstance(err, OSError) and not _is_hydra_refusal(err):
-            _end_on_os_error(prog, err, code)  # Hydra's folders: a full disk, a bad path
+            # Hydra's own folders (run folder, its config copies): a full disk, a bad path.
+            _end_on_os_error(prog, err, code, "Hydra's run folder could not be written")
         if user_full is not None or not _is_hydra_refusal(err):
             raise
         print(f"{prog}: error: {hydra_message(err)}", file=sys.stderr, flush=True)

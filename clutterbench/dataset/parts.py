@@ -198,7 +198,8 @@ def atomic_path(dest: Path) -> Iterator[Path]:
     """A hidden temporary path beside ``dest`` to write to; once the block ends without an
     exception its data is flushed to disk and the file renamed to ``dest`` in one step (the
     data must be on disk before the name is, or a power cut could leave a named empty file).
-    On an exception the temporary file is removed and ``dest`` left as it was."""
+    On an exception the temporary file is removed and ``dest`` left as it was; an OSError
+    that names no file (pyarrow's) is raised again naming ``dest``."""
     dest.parent.mkdir(parents=True, exist_ok=True)
     tmp = dest.with_name(f".tmp-{dest.name}")
     try:
@@ -206,6 +207,11 @@ def atomic_path(dest: Path) -> Iterator[Path]:
         with open(tmp, "rb") as fh:
             os.fsync(fh.fileno())
         os.replace(tmp, dest)
+    except OSError as err:
+        tmp.unlink(missing_ok=True)
+        if err.filename is None and err.errno is not None:  # pyarrow names no file
+            raise OSError(err.errno, os.strerror(err.errno), str(dest)) from err
+        raise
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
