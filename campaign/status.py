@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from clutterbench.entry import BUSY as _BUSY
 from clutterbench.entry import DISK_FULL as _DISK_FULL
 
 __all__ = ["OK", "TRIAL_ERRORS", "BAD_CONFIG", "INTERNAL", "LEFT_TO_OTHERS", "DISK_FULL",
@@ -20,7 +21,7 @@ BAD_CONFIG = 2  #: invalid configuration or command line; nothing was written
 INTERNAL = 3  #: an internal failure (a bug, a damaged store, a failing summary)
 #: the run completed, but some trials were left to another live process that claimed them
 #: (not stored yet: rerun after it ends to check)
-LEFT_TO_OTHERS = 4
+LEFT_TO_OTHERS = _BUSY
 #: no space left on a device (shared by every command, :data:`clutterbench.entry.DISK_FULL`)
 DISK_FULL = _DISK_FULL
 # 128 + signal number (130 SIGINT, 143 SIGTERM): stopped by a signal; finished trials kept.

@@ -30,12 +30,15 @@ from typing import Any, NoReturn
 
 from clutterbench.errors import ClutterbenchError, DatasetError
 
-__all__ = ["REFUSED", "DISK_FULL", "DISK_FULL_ERRORS", "refuse", "disk_full",
+__all__ = ["REFUSED", "BUSY", "DISK_FULL", "DISK_FULL_ERRORS", "refuse", "disk_full",
            "exit_on_error", "hydra_message", "short_path", "run_hydra_app", "CommandParser"]
 
 #: Exit status of a command that refused its configuration, command line or dataset
 #: before running anything (README, "Faults").
 REFUSED = 2
+#: Exit status of a command that left work to another live process holding it (a claimed
+#: trial, a tuning run's lock) (README, "Faults").
+BUSY = 4
 #: Exit status of every command that stopped because a device was full (README, "Faults").
 DISK_FULL = 5
 

@@ -43,11 +43,13 @@ class Tuner:
         self.tuned = self.conf_dir / "controller" / f"{NAME}.yaml"
         self.sims = 0   # training trials simulated
         self.vsims = 0  # validation trials simulated
+        self.parents: set[str] = set()  # the owner tags the trials' workers watch
 
     def __call__(self, *overrides: str) -> dict:
         real = campaign.execute.run_spec
 
         def counting(spec):
+            self.parents.add(spec.parent)
             if spec.campaign.endswith("/validation"):
                 self.vsims += 1
             else:
@@ -138,6 +140,26 @@ def test_resume_repeats_no_evaluation_and_extends_the_budget(tuned):
     assert list(log["eval_index"]) == [0, 1, 2, 3]
     assert log.loc[2, "eval_key"] == key2  # the same point was proposed again
     assert not list((tuner.out / "evaluations").glob(".tmp-*"))
+
+
+def test_a_lost_evaluation_run_again_keeps_its_index(tuned):
+    tuner, _ = tuned
+    evals = tuner.out / "evaluations"
+    before = pd.read_parquet(evals)
+    lost = evals / "eval-000001.parquet"  # damaged, then moved out as the error says
+    lost.unlink()
+    again = tuner("anneal.maxfun=4")
+    assert again["simulated"] == 1 and again["replayed"] == 3
+    log = pd.read_parquet(evals)
+    assert list(log["eval_index"]) == [0, 1, 2, 3]  # not appended as evaluation 4
+    pd.testing.assert_series_equal(log["eval_key"], before["eval_key"])
+
+
+def test_the_tuners_workers_watch_it(tuned):
+    from campaign.markers import owner_tag
+
+    tuner, _ = tuned
+    assert tuner.parents == {owner_tag()}  # so they exit soon after it is killed
 
 
 def test_a_different_training_setting_is_refused(tuned):

@@ -31,13 +31,13 @@ from scipy.optimize import dual_annealing
 from campaign.execute import backend
 from campaign.markers import INFLIGHT, clear_dead_inflight
 from campaign.tune.config import TrainingConf, TuneConfig, check_tune, register_tune_configs
-from campaign.tune.log import EvaluationLog
+from campaign.tune.log import EvaluationLog, TuneBusyError, run_lock
 from campaign.tune.objective import Objective, setting_key, training_trials
 from campaign.tune.report import markdown, tuned_config_text, write_pareto, write_text_atomic
 from campaign.tune.schedule import original_annealing
 from campaign.tune.space import SearchSpace
 from clutterbench import dataset
-from clutterbench.entry import exit_on_error, run_hydra_app
+from clutterbench.entry import BUSY, exit_on_error, refuse, run_hydra_app
 from controllers.dynamic_mpc import DynamicMPCParams
 from controllers.params import MODEL_GAINS
 from controllers.registry import make_controller
@@ -197,82 +197,86 @@ def run(cfg: DictConfig, command: str | None = None) -> dict[str, Any]:
                     c.world.control_dt)
     trials = training_trials(c.training, c.world.goals_per_layout)
     out = Path(to_absolute_path(c.output.path))
-    meta = {"config": OmegaConf.to_container(cfg, resolve=True)}
-    log = EvaluationLog(out, setting_key(c.world, c.task, trials, c.cost, space.base),
-                        space.names, metadata=meta)
-    inflight = out / INFLIGHT
-    clear_dead_inflight(inflight)
-    objective = Objective(space, trials, c.world, c.task, c.cost, log,
-                          campaign=f"tune/{c.tune.name}", inflight=inflight,
-                          energy_scale=c.anneal.energy_scale, progress=c.tune.progress)
-    a = c.anneal
-    with backend(c.executor) as n_workers:
+    with run_lock(out, c.tune.name):  # one tuner per output folder at a time
+        meta = {"config": OmegaConf.to_container(cfg, resolve=True)}
+        log = EvaluationLog(out, setting_key(c.world, c.task, trials, c.cost, space.base),
+                            space.names, metadata=meta)
+        inflight = out / INFLIGHT
+        clear_dead_inflight(inflight)
+        objective = Objective(space, trials, c.world, c.task, c.cost, log,
+                              campaign=f"tune/{c.tune.name}", inflight=inflight,
+                              energy_scale=c.anneal.energy_scale, progress=c.tune.progress)
+        a = c.anneal
+        with backend(c.executor) as n_workers:
+            if c.tune.progress:
+                budget = a.maxfun if a.method == "dual_annealing" else a.schedule().budget
+                print(f"clutter-tune: {len(trials)} trials per evaluation, {a.method}, budget "
+                      f"{budget} evaluations, {n_workers} workers, {len(log.frame)} already "
+                      f"logged in {out}", flush=True)
+            if a.method == "original":
+                result = original_annealing(objective, space.x0_unit(), a.schedule(), seed=a.seed)
+            else:
+                result = dual_annealing(objective, space.bounds, maxfun=a.maxfun, seed=a.seed,
+                                        x0=space.x0_unit(), no_local_search=True,
+                                        initial_temp=a.initial_temp, visit=a.visit,
+                                        accept=a.accept, restart_temp_ratio=a.restart_temp_ratio)
+        evals = log.frame
+        best = evals.loc[evals["cost_total"].astype(float).idxmin()].to_dict()
+        x0_key = objective.eval_key(space.params(space.values(space.x0_unit())))
+        start_rows = evals[evals["eval_key"] == x0_key]
+        start = start_rows.iloc[0].to_dict() if len(start_rows) else None
+        front = write_pareto(evals, space.names, c.output.success_tolerance,
+                             int(best["eval_index"]), out)
+        dataset.write_parquet(pa.Table.from_pandas(evals, preserve_index=False),
+                              out / "evaluations.parquet")
+        chosen, validation = best, None
+        if c.validation.candidates:
+            with backend(c.executor):
+                validation = validate(c, space, evals, front, start, out, inflight)
+            pick = validation.loc[validation["chosen"]].iloc[0]
+            chosen = evals.loc[evals["eval_index"] == pick["eval_index"]].iloc[0].to_dict()
+        stored = json.loads(chosen["params_json"])
+        params = {f.name: stored[f.name] for f in dataclasses.fields(DynamicMPCParams)}
+        # The modelled gains are the arm's: refer to world.arm, as conf/controller/dynamic_mpc.yaml
+        # does (the values tuned with are in the evaluation log).
+        params |= {g: f"${{world.arm.{g}}}" for g in MODEL_GAINS}
+        header = _header(c, command or command_line(), best, start, space, len(evals), n_workers,
+                         chosen)
+        if validation is not None:
+            header += _validation_lines(c, validation, chosen)
+        text = tuned_config_text(c.output.tuned_name, params, header)
+        dest = (Path(to_absolute_path(c.output.tuned_config)) if c.output.tuned_config
+                else out / "conf" / "controller" / f"{c.output.tuned_name}.yaml")
+        write_text_atomic(dest, text)
+        if dest != out / f"{c.output.tuned_name}.yaml":
+            write_text_atomic(out / f"{c.output.tuned_name}.yaml", text)
+        report = {
+            "calls": objective.calls, "simulated": objective.simulated,
+            "replayed": objective.replayed, "trials_run": objective.trials_run,
+            "evaluations": len(evals), "best": best, "start": start, "front": front,
+            "chosen": chosen, "validation": validation,
+            "tuned_config": dest, "output": out, "message": list(result.message),
+        }
         if c.tune.progress:
-            budget = a.maxfun if a.method == "dual_annealing" else a.schedule().budget
-            print(f"clutter-tune: {len(trials)} trials per evaluation, {a.method}, budget "
-                  f"{budget} evaluations, {n_workers} workers, {len(log.frame)} already "
-                  f"logged in {out}", flush=True)
-        if a.method == "original":
-            result = original_annealing(objective, space.x0_unit(), a.schedule(), seed=a.seed)
-        else:
-            result = dual_annealing(objective, space.bounds, maxfun=a.maxfun, seed=a.seed,
-                                    x0=space.x0_unit(), no_local_search=True,
-                                    initial_temp=a.initial_temp, visit=a.visit,
-                                    accept=a.accept, restart_temp_ratio=a.restart_temp_ratio)
-    evals = log.frame
-    best = evals.loc[evals["cost_total"].astype(float).idxmin()].to_dict()
-    x0_key = objective.eval_key(space.params(space.values(space.x0_unit())))
-    start_rows = evals[evals["eval_key"] == x0_key]
-    start = start_rows.iloc[0].to_dict() if len(start_rows) else None
-    front = write_pareto(evals, space.names, c.output.success_tolerance,
-                         int(best["eval_index"]), out)
-    dataset.write_parquet(pa.Table.from_pandas(evals, preserve_index=False),
-                          out / "evaluations.parquet")
-    chosen, validation = best, None
-    if c.validation.candidates:
-        with backend(c.executor):
-            validation = validate(c, space, evals, front, start, out, inflight)
-        pick = validation.loc[validation["chosen"]].iloc[0]
-        chosen = evals.loc[evals["eval_index"] == pick["eval_index"]].iloc[0].to_dict()
-    stored = json.loads(chosen["params_json"])
-    params = {f.name: stored[f.name] for f in dataclasses.fields(DynamicMPCParams)}
-    # The modelled gains are the arm's: refer to world.arm, as conf/controller/dynamic_mpc.yaml
-    # does (the values tuned with are in the evaluation log).
-    params |= {g: f"${{world.arm.{g}}}" for g in MODEL_GAINS}
-    header = _header(c, command or command_line(), best, start, space, len(evals), n_workers,
-                     chosen)
-    if validation is not None:
-        header += _validation_lines(c, validation, chosen)
-    text = tuned_config_text(c.output.tuned_name, params, header)
-    dest = (Path(to_absolute_path(c.output.tuned_config)) if c.output.tuned_config
-            else out / "conf" / "controller" / f"{c.output.tuned_name}.yaml")
-    write_text_atomic(dest, text)
-    if dest != out / f"{c.output.tuned_name}.yaml":
-        write_text_atomic(out / f"{c.output.tuned_name}.yaml", text)
-    report = {
-        "calls": objective.calls, "simulated": objective.simulated,
-        "replayed": objective.replayed, "trials_run": objective.trials_run,
-        "evaluations": len(evals), "best": best, "start": start, "front": front,
-        "chosen": chosen, "validation": validation,
-        "tuned_config": dest, "output": out, "message": list(result.message),
-    }
-    if c.tune.progress:
-        print(f"clutter-tune: {objective.calls} calls ({objective.simulated} simulated, "
-              f"{objective.replayed} from the log); best evaluation {int(best['eval_index'])} "
-              f"cost {best['cost_total']:.1f}" + (f" (start {start['cost_total']:.1f})"
-                                                   if start else "")
-              + f", {int(best['n_success'])}/{int(best['n_trials'])} successes; Pareto front "
-              f"of {len(front)} in {out / 'pareto.md'}; "
-              + (f"chosen by validation: evaluation {int(chosen['eval_index'])} "
-                 f"({out / 'validation.md'}); " if validation is not None else "")
-              + f"tuned config {dest}", flush=True)
-    return report
+            print(f"clutter-tune: {objective.calls} calls ({objective.simulated} simulated, "
+                  f"{objective.replayed} from the log); best evaluation {int(best['eval_index'])} "
+                  f"cost {best['cost_total']:.1f}" + (f" (start {start['cost_total']:.1f})"
+                                                       if start else "")
+                  + f", {int(best['n_success'])}/{int(best['n_trials'])} successes; Pareto front "
+                  f"of {len(front)} in {out / 'pareto.md'}; "
+                  + (f"chosen by validation: evaluation {int(chosen['eval_index'])} "
+                     f"({out / 'validation.md'}); " if validation is not None else "")
+                  + f"tuned config {dest}", flush=True)
+        return report
 
 
 @hydra.main(version_base="1.3", config_path="../../conf", config_name="tune")
 def _hydra_main(cfg: DictConfig) -> None:
     with exit_on_error("clutter-tune"):
-        run(cfg)
+        try:
+            run(cfg)
+        except TuneBusyError as err:  # not a bad value: the work is another process's
+            refuse("clutter-tune", err, BUSY)
 
 
 def main() -> None:

@@ -15,6 +15,11 @@ The log is the tuner's memory: an evaluation whose key is in it is never run aga
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
+import os
+import socket
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -24,9 +29,46 @@ import pyarrow.parquet as pq
 
 from campaign.tune.cost import TERMS
 from clutterbench import dataset
-from clutterbench.errors import ConfigError, DatasetError
+from clutterbench.errors import ClutterbenchError, ConfigError, DatasetError
 
-__all__ = ["EvaluationLog", "log_schema"]
+__all__ = ["EvaluationLog", "TuneBusyError", "log_schema", "run_lock"]
+
+#: Lock file of a tuning run's output folder (held by the running tuner, flock).
+LOCK = ".lock"
+
+
+class TuneBusyError(ClutterbenchError):
+    """Another tuner is running in the same output folder."""
+
+
+@contextlib.contextmanager
+def run_lock(out: Path, name: str) -> Iterator[None]:
+    """Hold the lock of tuning run folder ``out`` for the ``with`` block: a second tuner of
+    the same ``tune.name`` (output folder) on this host, or on another one sharing the
+    folder over a file system with working ``flock``, is refused, naming the holder.
+
+    Raises:
+        TuneBusyError: the lock is held by another process.
+    """
+    out.mkdir(parents=True, exist_ok=True)
+    fh = open(out / LOCK, "a+")
+    try:
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            fh.seek(0)
+            holder = fh.read().strip() or "another process"
+            raise TuneBusyError(
+                f"tune.name={name!r}: another clutter-tune ({holder}) is running in {out}; "
+                "wait for it to end (then rerun: it continues from the log) or choose "
+                "another tune.name") from None
+        fh.seek(0)
+        fh.truncate()
+        fh.write(f"pid {os.getpid()} on {socket.gethostname()}")
+        fh.flush()
+        yield
+    finally:
+        fh.close()  # releases the lock
 
 
 def log_schema(names: list[str]) -> pa.Schema:
@@ -84,12 +126,21 @@ class EvaluationLog:
         files = self.files()
         if not files:
             return pd.DataFrame(columns=["eval_index", "eval_key", "setting_key", "cost_total"])
-        try:
-            frames = [pq.read_table(f).to_pandas() for f in files]
-        except (OSError, pa.ArrowInvalid) as err:
-            raise DatasetError(f"cannot read the tuning log {self.dir}: {err}") from err
+        frames = [self._read_file(f).to_pandas() for f in files]
         df = pd.concat(frames, ignore_index=True)
         return df.sort_values("eval_index", kind="stable").reset_index(drop=True)
+
+    def _read_file(self, f: Path) -> pa.Table:
+        """One evaluation file, its page checksums verified."""
+        try:
+            table = pq.read_table(f, page_checksum_verification=True)
+        except (OSError, pa.ArrowException) as err:
+            raise DatasetError(
+                f"{f}: damaged or unreadable evaluation file ({err}). Move it out of "
+                f"{self.dir} (or delete it) and rerun the same command: the tuner runs that "
+                "evaluation again, under the same index, when the search reaches it") from err
+        dataset.check_version(f, table.schema)
+        return table
 
     def memo(self) -> dict[str, dict[str, Any]]:
         """eval_key → logged record, for evaluations that may be reused (no error trials:
@@ -103,6 +154,10 @@ class EvaluationLog:
             return None
         hit = self.frame.loc[self.frame["eval_key"] == key, "eval_index"]
         return int(hit.iloc[0]) if len(hit) else None
+
+    def has_index(self, index: int) -> bool:
+        """Whether an evaluation of index ``index`` is logged."""
+        return bool(len(self.frame)) and bool((self.frame["eval_index"] == index).any())
 
     def next_index(self) -> int:
         return int(self.frame["eval_index"].max()) + 1 if len(self.frame) else 0

@@ -31,6 +31,7 @@ from campaign.identity import (
     trial_key,
     tuning_setting_key,
 )
+from campaign.markers import owner_tag
 from campaign.tune.config import CostConf, TrainingConf
 from campaign.tune.cost import TrialCost, summarise, trial_cost
 from campaign.tune.log import EvaluationLog
@@ -92,7 +93,11 @@ class Objective:
         self.energy_scale, self.progress = energy_scale, progress
         self.memo = log.memo()
         self.calls = self.replayed = self.simulated = self.trials_run = 0
+        # eval_key -> its place among the distinct evaluations this run asked for: the
+        # index a first run gave it, so one run again (its file lost) keeps its index.
+        self.order: dict[str, int] = {}
         self.best: dict[str, Any] | None = None
+        self.parent = owner_tag()
 
     def eval_key(self, params: dict[str, Any]) -> str:
         return evaluation_key(self.log.setting_key, params)
@@ -102,6 +107,7 @@ class Objective:
         values = self.space.values(u)
         params = self.space.params(values)
         key = self.eval_key(params)
+        self.order.setdefault(key, len(self.order))
         rec = self.memo.get(key)
         if rec is None:
             rec = self._evaluate(np.asarray(u, float), values, params, key)
@@ -135,6 +141,7 @@ class Objective:
                 world=world, task=task, controller="dynamic_mpc_tuning",
                 controller_kind="dynamic_mpc", controller_params=params, identity_json=ident,
                 inflight_dir=str(self.inflight), goal_index=t.goal_index,
+                parent=self.parent,  # workers exit soon after this tuner is gone
             ))
         return out
 
@@ -156,8 +163,12 @@ class Objective:
                             "n_over": c.n_over, "cost": c.total,
                             "error": (res.row["error"] or "")[:500] or None})
         index = self.log.index_of(key)  # an errored evaluation run again keeps its index
+        if index is None:  # new, or its file was lost: its place in the search, if free
+            place = self.order.get(key)
+            index = (place if place is not None and not self.log.has_index(place)
+                     else self.log.next_index())
         rec = {
-            "eval_index": self.log.next_index() if index is None else index,
+            "eval_index": index,
             "eval_key": key, "setting_key": self.log.setting_key, **values,
             "unit": [float(x) for x in u], "params_json": canonical_json(params),
             **summarise(costs),
