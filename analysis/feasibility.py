@@ -9,6 +9,8 @@ in principle; a failure on an infeasible one was not avoidable without pushing t
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
 
@@ -70,8 +72,22 @@ def compute_feasibility(trials: pd.DataFrame, cells: Cells, feasible: pd.Series,
     return pd.DataFrame(rows)
 
 
-def feasibility_display(frame: pd.DataFrame, method: str) -> DisplayTable:
-    """The feasibility table for people: one block per setting, one row per controller."""
+def unanswered_note(frame: pd.DataFrame, store: str | Path) -> str | None:
+    """The note saying how many valid trials have no feasibility answer (stored after the
+    last ``clutter-feasibility`` run) and the command that answers them; None when all do."""
+    missing = int((frame["n_valid"] - frame["n_known"]).sum())
+    if not missing:
+        return None
+    return (f"{missing:,} of the {int(frame['n_valid'].sum()):,} valid trials have no "
+            "feasibility answer (stored after the last clutter-feasibility run, or it was "
+            "interrupted): the feasible shares are over the answered trials only (the "
+            f"\"known\" count). Run `clutter-feasibility --store {store}` to answer them.")
+
+
+def feasibility_display(frame: pd.DataFrame, method: str, store: str | Path = "DIR"
+                        ) -> DisplayTable:
+    """The feasibility table for people: one block per setting, one row per controller;
+    a note says how many trials lack an answer (:func:`unanswered_note`)."""
     header = ["Controller", "Feasible share [95 % CI] (feasible/known)", "Success rate",
               "Success on feasible [95 % CI]", "Failures on feasible: "
               + ", ".join(FAILURE_OUTCOMES), "Successes on infeasible"]
@@ -97,5 +113,8 @@ def feasibility_display(frame: pd.DataFrame, method: str) -> DisplayTable:
         "Failures on feasible problems were avoidable in principle; a success on an "
         "infeasible problem means the arm pushed its way through (compliant contact).",
     ]
+    missing = unanswered_note(frame, store)
+    if missing:
+        notes.insert(0, missing)
     return DisplayTable(header, blocks, "Feasibility reference: which failures were avoidable",
                         notes)

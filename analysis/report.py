@@ -264,7 +264,7 @@ def _write_all(out: Path, ds: Dataset, cells: Cells, forces: GroupedForces,
     feas = feas_md = None
     if ds.feasible is not None:
         feas = compute_feasibility(ds.trials, cells, ds.feasible, options.confidence)
-        feas_display = feasibility_display(feas, ds.feasibility_method)
+        feas_display = feasibility_display(feas, ds.feasibility_method, ds.path)
         _write_table(feas_display, feas, out, "feasibility", files)
         feas_md = feas_display.to_markdown()
     write_csv(curves, str(out / "fig12_exceedance.csv"))

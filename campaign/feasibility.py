@@ -15,18 +15,24 @@ layout ``l`` carries trials ``l·g .. l·g + g − 1`` (goal ``i % g``, see camp
 
 from __future__ import annotations
 
+import hashlib
 import json
+import sys
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from joblib import Parallel, delayed
 from tqdm.auto import tqdm
 
 from campaign.identity import layout_seed
+from campaign.markers import owner_tag
+from campaign.store import ResultStore
+from campaign.worker import _watch_parent as watch_parent
 from clutterbench import dataset
 from clutterbench.dataset import FeasibilityRow
-from clutterbench.entry import CommandParser, exit_on_error
+from clutterbench.entry import BUSY, CommandParser, exit_on_error
 from clutterbench.errors import ConfigError, DatasetError
 from worlds.clutter import grid_goals, make_layout
 from worlds.feasibility import (
@@ -38,7 +44,7 @@ from worlds.feasibility import (
 from worlds.params import WorldParams
 
 __all__ = ["TrialFeasibility", "feasibility_for_campaign", "feasible_share",
-           "LayoutProblem", "solve_layout", "answer_store", "main"]
+           "LayoutProblem", "solve_layout", "answer_store", "Answered", "main"]
 
 
 @dataclass(frozen=True)
@@ -146,9 +152,42 @@ def _problems(root: Path) -> tuple[list[LayoutProblem], int]:
     return problems, len(trials) - len(todo)
 
 
+class Answered(NamedTuple):
+    """What :func:`answer_store` did."""
+
+    trials: int  # trials answered
+    layouts: int  # layouts searched
+    busy: int  # layouts left to another live run that claimed them
+
+
+#: Layouts answered per part of the feasibility table: a kill loses at most this many.
+BATCH_LAYOUTS = 8
+
+
+def layout_claim(problem: LayoutProblem) -> str:
+    """The claim name of one layout's search (``.claims/feasibility-<hash>``), so that
+    concurrent runs on one store never search the same layout twice."""
+    doc = json.dumps([problem.world_json, problem.layout_seed, problem.success_radius])
+    return "feasibility-" + hashlib.sha256(doc.encode()).hexdigest()[:32]
+
+
+def _solve_watched(problem: LayoutProblem, resolution_deg: float, parent: str
+                   ) -> list[FeasibilityRow]:
+    """:func:`solve_layout` in a worker that exits soon after its parent is gone."""
+    watch_parent(parent)
+    return solve_layout(problem, resolution_deg)
+
+
 def answer_store(path: str | Path, resolution_deg: float = 1.5, n_jobs: int = 2,
-                 progress: bool = True) -> tuple[int, int]:
-    """Answer every unanswered trial of a store; returns (trials answered, layouts searched).
+                 progress: bool = True, batch_layouts: int = BATCH_LAYOUTS
+                 ) -> Answered:
+    """Answer every unanswered trial of a store; returns the trials answered, the layouts
+    searched and the layouts left to a concurrent run.
+
+    Answers are written every ``batch_layouts`` layouts (one part each), so a killed run
+    keeps the finished batches and a rerun searches only the rest. Each layout is claimed
+    in the store first (:meth:`campaign.store.ResultStore.claim`): layouts answered or
+    being answered by a concurrent run are skipped (``busy`` says how many).
 
     Raises:
         DatasetError: the store has no trials.
@@ -161,18 +200,49 @@ def answer_store(path: str | Path, resolution_deg: float = 1.5, n_jobs: int = 2,
         raise DatasetError(f"{root}: no trials to answer (is --store a campaign's store?)")
     problems, _ = _problems(root)
     if not problems:
-        return 0, 0
+        return Answered(0, 0, 0)
     _world(problems[0].world_json).validate()  # an unsupported arm fails before any work
-    bar = tqdm(total=len(problems), desc="feasibility", unit="layout", disable=not progress)
+    store = ResultStore(root)
+    store.check_writable()
+    names = {layout_claim(pr): pr for pr in problems}
+    mine, busy = store.claim(names)
+    # Read again: a run that answered a layout between our read and our claim has written
+    # it before releasing its claim.
+    fresh = {layout_claim(pr) for pr in _problems(root)[0]} if mine else set()
+    store.release(mine - fresh)
+    todo = [pr for name, pr in names.items() if name in mine and name in fresh]
+    claimed = {layout_claim(pr) for pr in todo}
+    writer = dataset.PartWriter(root)
+    bar = tqdm(total=len(todo), desc="feasibility", unit="layout",
+               disable=not progress or not todo)
     rows: list[FeasibilityRow] = []
-    batch = Parallel(n_jobs=n_jobs, return_as="generator")(
-        delayed(solve_layout)(pr, resolution_deg) for pr in problems)
-    for out in batch:
-        rows.extend(out)
-        bar.update(1)
-    bar.close()
-    dataset.PartWriter(root).write(dataset.FEASIBILITY, rows)
-    return len(rows), len(problems)
+    done: list[str] = []
+    n_rows = 0
+
+    def flush() -> None:
+        nonlocal n_rows
+        if rows:
+            writer.write(dataset.FEASIBILITY, rows)
+            n_rows += len(rows)
+            rows.clear()
+        store.release(done)
+        done.clear()
+
+    try:
+        parent = owner_tag()
+        batch = Parallel(n_jobs=n_jobs, return_as="generator")(
+            delayed(_solve_watched)(pr, resolution_deg, parent) for pr in todo)
+        for pr, out in zip(todo, batch, strict=True):
+            rows.extend(out)
+            done.append(layout_claim(pr))
+            bar.update(1)
+            if len(done) >= batch_layouts:
+                flush()
+        flush()
+    finally:
+        bar.close()
+        store.release(claimed)  # after an interruption: the unanswered ones are free again
+    return Answered(n_rows, len(todo), len(busy))
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -182,10 +252,15 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--resolution", type=float, default=1.5, help="grid step [deg]")
     ap.add_argument("--n-jobs", type=int, default=2)
     args = ap.parse_args(argv)
-    with exit_on_error("clutter-feasibility"):
-        n, layouts = answer_store(args.store, args.resolution, args.n_jobs)
+    with exit_on_error("clutter-feasibility", kept="the answers of the layouts finished "
+                       "before are stored (one part per batch); rerun to answer the rest"):
+        n, layouts, busy = answer_store(args.store, args.resolution, args.n_jobs)
     print(f"clutter-feasibility: {n} trials answered from {layouts} layouts ({METHOD}, "
-          f"{args.resolution:g}°) in {args.store}/feasibility")
+          f"{args.resolution:g}°) in {args.store}/feasibility"
+          + (f"; {busy} layouts left to another live clutter-feasibility run (rerun after "
+             "it ends to check)" if busy else ""))
+    if busy:
+        sys.exit(BUSY)
 
 
 if __name__ == "__main__":

@@ -41,7 +41,7 @@ def _store_of_unrun_trials(tmp_path: Path) -> tuple[Path, list]:
 
 def test_answers_match_a_direct_search_of_each_trials_layout(tmp_path):
     store, specs = _store_of_unrun_trials(tmp_path)
-    n, layouts = answer_store(store, n_jobs=1, progress=False)
+    n, layouts, _ = answer_store(store, n_jobs=1, progress=False)
     assert (n, layouts) == (16, 2)  # one search per layout answers its eight goals
     table = dataset.read_parts(store, dataset.FEASIBILITY).to_pandas().set_index("trial_key")
     world = specs[0].world
@@ -54,7 +54,7 @@ def test_answers_match_a_direct_search_of_each_trials_layout(tmp_path):
             if s.layout_seed == seed:
                 assert table.at[s.key, "feasible"] == direct[s.goal_index].feasible
     # A rerun answers nothing new and leaves the table as it was.
-    assert answer_store(store, n_jobs=1, progress=False) == (0, 0)
+    assert answer_store(store, n_jobs=1, progress=False) == (0, 0, 0)
     assert len(dataset.list_parts(store, dataset.FEASIBILITY)) == 1
 
 
@@ -84,8 +84,77 @@ def test_report_shows_feasible_share_and_avoidable_failures(tmp_path):
     assert unanswered.n_known == 0 and np.isnan(unanswered.feasible_share)
     md = (res.out / "report.md").read_text()
     assert "Which failures were avoidable" in md and "grid at 1.5°" in md
+    # The trials without an answer are counted, and the command that answers them named.
+    missing = int((frame["n_valid"] - frame["n_known"]).sum())
+    assert missing > 0
+    assert f"{missing:,} of the {int(frame['n_valid'].sum()):,} valid trials have no " \
+        "feasibility answer" in md
+    assert f"clutter-feasibility --store {root}" in md
 
 
 def test_bad_resolution_is_refused_before_any_work(tmp_path):
     with pytest.raises(ConfigError, match="--resolution"):
         answer_store(tmp_path, resolution_deg=0.0)
+
+
+def test_answers_are_written_per_batch_so_a_kill_keeps_the_finished_layouts(tmp_path,
+                                                                           monkeypatch):
+    import campaign.feasibility as feas
+
+    store, _ = _store_of_unrun_trials(tmp_path)
+    real = feas.solve_layout
+    calls = []
+
+    def killed_on_the_second(problem, resolution_deg):
+        calls.append(problem.layout_seed)
+        if len(calls) == 2:
+            raise KeyboardInterrupt  # what SIGINT does; SIGKILL keeps the same parts
+        return real(problem, resolution_deg)
+
+    monkeypatch.setattr(feas, "solve_layout", killed_on_the_second)
+    with pytest.raises(KeyboardInterrupt):
+        answer_store(store, n_jobs=1, progress=False, batch_layouts=1)
+    kept = dataset.read_parts(store, dataset.FEASIBILITY)
+    assert kept is not None and kept.num_rows == 8  # the first layout's eight goals
+    assert sorted(p.name for p in (store / ".claims").iterdir()) == [".lock"]  # released
+    monkeypatch.setattr(feas, "solve_layout", real)
+    n, layouts, busy = answer_store(store, n_jobs=1, progress=False, batch_layouts=1)
+    assert (n, layouts, busy) == (8, 1, 0)  # only the rest
+    table = dataset.read_parts(store, dataset.FEASIBILITY)
+    assert table.num_rows == 16 and len(set(table["trial_key"].to_pylist())) == 16
+
+
+def test_a_layout_being_answered_by_another_run_is_skipped(tmp_path):
+    import subprocess
+    import sys
+
+    from campaign.feasibility import _problems, layout_claim
+    from campaign.markers import owner_tag
+
+    store, _ = _store_of_unrun_trials(tmp_path)
+    problems, _ = _problems(store)
+    other = layout_claim(problems[0])
+    sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        (store / ".claims").mkdir(exist_ok=True)
+        (store / ".claims" / other).write_text(owner_tag(sleeper.pid))
+        n, layouts, busy = answer_store(store, n_jobs=1, progress=False)
+        assert (n, layouts, busy) == (8, 1, 1)
+        answered = set(dataset.read_parts(store, dataset.FEASIBILITY)["trial_key"].to_pylist())
+        assert answered.isdisjoint(problems[0].keys)
+        assert (store / ".claims" / other).read_text() == owner_tag(sleeper.pid)
+    finally:
+        sleeper.kill()
+        sleeper.wait()
+    assert answer_store(store, n_jobs=1, progress=False) == (8, 1, 0)  # its owner gone
+
+
+def test_clutter_feasibility_workers_watch_their_parent(tmp_path, monkeypatch):
+    import campaign.feasibility as feas
+    from campaign.markers import owner_tag
+
+    store, _ = _store_of_unrun_trials(tmp_path)
+    seen = []
+    monkeypatch.setattr(feas, "watch_parent", seen.append)
+    answer_store(store, n_jobs=1, progress=False)
+    assert seen == [owner_tag(), owner_tag()]  # each layout's worker watches this process
