@@ -60,17 +60,22 @@ def run(cfg: DictConfig) -> dict:
         print(f"{PROG}: {rep.label}: took over {len(plan.store.taken_over)} claim(s) in "
               f"{plan.store.claims_dir} that no live process can hold ({shown}{more})",
               file=sys.stderr, flush=True)
-    if rep.busy:
+    busy = rep.busy
+    if busy:  # left to another process: those it has stored meanwhile are stored
+        stored = plan.store.stored_outcomes()
+        busy = min(busy, sum(s.key not in stored for s in plan.specs))
+    if busy:
         STATUS.note(LEFT_TO_OTHERS)
-    busy = (f", {rep.busy} left to another live process running this cell (rerun after it "
-            "ends to check)" if rep.busy else "")
+    busy_note = (f", {rep.busy} left to another live process running this cell"
+                 + (" (rerun after it ends to check)" if busy else " (stored by it since)")
+                 if rep.busy else "")
     print(
         f"{rep.label}: {rep.ran} run, {rep.skipped} already stored, {rep.succeeded} succeeded, "
-        f"{rep.errors} errors, {rep.worker_deaths} worker deaths{busy}, "
+        f"{rep.errors} errors, {rep.worker_deaths} worker deaths{busy_note}, "
         f"{rep.wall_time:.1f} s",
         flush=True,
     )
-    return {"errors": rep.errors, "busy": rep.busy, "store": str(plan.store.path),
+    return {"errors": rep.errors, "busy": busy, "store": str(plan.store.path),
             "campaign": plan.campaign.name}
 
 

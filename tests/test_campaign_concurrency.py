@@ -177,8 +177,11 @@ def test_two_campaigns_on_the_same_cell_run_every_trial_once(tmp_path):
     procs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                               env=env) for _ in range(2)]
     outs = [p.communicate(timeout=600) for p in procs]
-    for p, (_out, err) in zip(procs, outs, strict=True):
-        assert p.returncode == 0, err
+    for p, (out, err) in zip(procs, outs, strict=True):
+        # 4: it left trials to the other, not yet stored when it ended.
+        assert p.returncode in (0, LEFT_TO_OTHERS), err
+        if p.returncode == LEFT_TO_OTHERS:
+            assert "left to another live process" in out and "rerun after it" in out
     trials, forces = stored(store)
     assert sorted(trials["trial_index"]) == list(range(6))  # each trial exactly once
     assert not trials["trial_key"].duplicated().any()
@@ -186,3 +189,5 @@ def test_two_campaigns_on_the_same_cell_run_every_trial_once(tmp_path):
     # Each process reports how many trials it ran: between them, every trial exactly once.
     ran = [int(re.search(r"(\d+) run, ", out).group(1)) for out, _ in outs]
     assert sum(ran) == 6, outs
+    again = run_app(store, *CELL)  # both ended: all is stored, status 0
+    assert "0 run, 6 already stored" in again.stdout
