@@ -10,7 +10,8 @@ overrides replace any of its sweeps, e.g.::
 
 All jobs write into one dataset (``store.path``), which the summary at the end reads.
 Exit status (:mod:`campaign.status`): 0 success, 1 some trials stored as error rows, 2
-invalid configuration (nothing written), 3 internal failure, 128 + signal when stopped.
+invalid configuration (nothing written), 3 internal failure, 4 trials left to another live
+process, 5 a full disk, 128 + signal when stopped.
 """
 
 from __future__ import annotations
@@ -23,11 +24,11 @@ import hydra
 from hydra.utils import to_absolute_path
 from omegaconf import DictConfig
 
-from campaign.cell import plan_cell, run_cell
+from campaign.cell import CellPlan, plan_cell, run_cell
 from campaign.config import register_configs
 from campaign.signals import StoppedError
-from campaign.status import BAD_CONFIG, INTERNAL, STATUS
-from clutterbench.entry import refuse
+from campaign.status import BAD_CONFIG, DISK_FULL, INTERNAL, LEFT_TO_OTHERS, STATUS
+from clutterbench.entry import DISK_FULL_ERRORS, disk_full, refuse, run_hydra_app
 from clutterbench.errors import ConfigError, DatasetError
 
 __all__ = ["main", "run"]
@@ -45,16 +46,50 @@ def store_path(cfg: DictConfig) -> Path:
 def run(cfg: DictConfig) -> dict:
     """Run one cell; returns counts for the summary callback."""
     plan = plan_cell(cfg, store_path(cfg))
-    rep = run_cell(plan)
-    busy = (f", {rep.busy} left to another live process running this cell (rerun after it "
-            "ends to check)" if rep.busy else "")
+    try:
+        rep = run_cell(plan)
+    except OSError as err:
+        if err.errno not in DISK_FULL_ERRORS:
+            raise
+        STATUS.note(DISK_FULL)
+        disk_full(PROG, err, kept=_kept_and_lost(plan))
+    if plan.store.taken_over:
+        shown = "; ".join(plan.store.taken_over[:3])
+        more = (f"; and {len(plan.store.taken_over) - 3} more"
+                if len(plan.store.taken_over) > 3 else "")
+        print(f"{PROG}: {rep.label}: took over {len(plan.store.taken_over)} claim(s) in "
+              f"{plan.store.claims_dir} that no live process can hold ({shown}{more})",
+              file=sys.stderr, flush=True)
+    busy = rep.busy
+    if busy:  # left to another process: those it has stored meanwhile are stored
+        stored = plan.store.stored_outcomes()
+        busy = min(busy, sum(s.key not in stored for s in plan.specs))
+    if busy:
+        STATUS.note(LEFT_TO_OTHERS)
+    busy_note = (f", {rep.busy} left to another live process running this cell"
+                 + (" (rerun after it ends to check)" if busy else " (stored by it since)")
+                 if rep.busy else "")
     print(
         f"{rep.label}: {rep.ran} run, {rep.skipped} already stored, {rep.succeeded} succeeded, "
-        f"{rep.errors} errors, {rep.worker_deaths} worker deaths{busy}, "
+        f"{rep.errors} errors, {rep.worker_deaths} worker deaths{busy_note}, "
         f"{rep.wall_time:.1f} s",
         flush=True,
     )
-    return {"errors": rep.errors, "store": str(plan.store.path), "campaign": plan.campaign.name}
+    return {"errors": rep.errors, "busy": busy, "store": str(plan.store.path),
+            "campaign": plan.campaign.name}
+
+
+def _kept_and_lost(plan: CellPlan) -> str:
+    """What a cell stopped by a full disk kept and lost, for the one line that says so."""
+    try:
+        stored = plan.store.stored_outcomes()
+    except Exception:  # noqa: BLE001 - the line must be printed whatever the store says
+        return (f"cell '{plan.label}': the batch being written and the trials not yet run "
+                "are lost; every batch written before is stored whole")
+    n = sum(s.key in stored for s in plan.specs)
+    return (f"cell '{plan.label}': {n} of its {len(plan.specs)} trials are stored (every "
+            f"batch written before is whole); the batch being written and the "
+            f"{len(plan.specs) - n} trials not stored are lost, no part is half-written")
 
 
 @hydra.main(version_base="1.3", config_path="../conf", config_name="config")
@@ -79,7 +114,7 @@ def _hydra_main(cfg: DictConfig) -> dict:
 def main() -> None:
     """Console entry point; exits with the status documented in :mod:`campaign.status`."""
     try:
-        _hydra_main()
+        run_hydra_app(PROG, _hydra_main, BAD_CONFIG)
         code = 0
     except SystemExit as exc:
         code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)

@@ -21,8 +21,8 @@ from hydra.experimental.callback import Callback
 from hydra.utils import to_absolute_path
 from omegaconf import DictConfig
 
-from campaign.status import BAD_CONFIG, INTERNAL, OK, STATUS, TRIAL_ERRORS
-from clutterbench.entry import refuse
+from campaign.status import BAD_CONFIG, INTERNAL, LEFT_TO_OTHERS, OK, STATUS, TRIAL_ERRORS, worse
+from clutterbench.entry import refuse, short_path
 from clutterbench.errors import ClutterbenchError
 
 __all__ = ["SummaryCallback", "sweep_configs", "check_sweep"]
@@ -65,7 +65,8 @@ def check_sweep(config: DictConfig) -> int:
             plan_cell(cfg, _store_path(cfg))
         except ClutterbenchError as err:
             refuse("clutter-campaign", err, STATUS.note(BAD_CONFIG),
-                   context=f" (in the sweep's cell {' '.join(overrides) or '(no overrides)'}; "
+                   context=f" (in the sweep's cell "
+                   f"{' '.join(map(short_path, overrides)) or '(no overrides)'}; "
                    "no cell was run)")
     return len(jobs)
 
@@ -73,6 +74,7 @@ def check_sweep(config: DictConfig) -> int:
 class SummaryCallback(Callback):
     def __init__(self) -> None:
         self.errors = 0
+        self.busy = 0
         self.failed_jobs = 0
         self.stores: dict[str, str] = {}
 
@@ -83,6 +85,7 @@ class SummaryCallback(Callback):
         value = getattr(job_return, "_return_value", None)
         if isinstance(value, dict):
             self.errors += int(value.get("errors", 0))
+            self.busy += int(value.get("busy", 0))
             self.stores[value["store"]] = value["campaign"]
         elif isinstance(value, BaseException):  # Hydra kept a job's exception
             self.failed_jobs += 1
@@ -115,7 +118,12 @@ class SummaryCallback(Callback):
         if self.errors:
             print(f"clutter-campaign: {self.errors} trial(s) ended in an error; see the "
                   "'error' column of the trials table", file=sys.stderr, flush=True)
-            code = max(code, TRIAL_ERRORS)
+            code = worse(code, TRIAL_ERRORS)
+        if self.busy:
+            print(f"clutter-campaign: {self.busy} trial(s) were left to another live process "
+                  "that claimed them and are not stored yet; rerun the same command after it "
+                  "ends to check (exit status 4)", file=sys.stderr, flush=True)
+            code = worse(code, LEFT_TO_OTHERS)
         STATUS.note(code)
         if code:
             sys.exit(code)
