@@ -15,7 +15,7 @@ import argparse
 import os
 from pathlib import Path
 
-from clutterbench.entry import exit_on_error
+from clutterbench.entry import CommandParser, exit_on_error
 from clutterbench.errors import ConfigError
 from controllers.registry import make_controller
 from worlds.clutter import make_layout
@@ -93,7 +93,7 @@ def _spatial(args: argparse.Namespace, world: WorldParams, task: TaskParams) -> 
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="clutter-trial", description=__doc__.splitlines()[0])
+    ap = CommandParser(prog="clutter-trial", description=__doc__.splitlines()[0])
     ap.add_argument("--objects", type=int, default=20, help="number of obstacles")
     ap.add_argument("--seed", type=int, default=0, help="layout and goal seed")
     ap.add_argument("--threshold", type=float, default=5.0, help="force threshold [N]")

@@ -27,9 +27,8 @@ from joblib import Parallel, delayed
 from tqdm.auto import tqdm
 
 from campaign.identity import layout_seed
-from campaign.markers import owner_tag
+from campaign.markers import owner_tag, watch_parent
 from campaign.store import ResultStore
-from campaign.worker import _watch_parent as watch_parent
 from clutterbench import dataset
 from clutterbench.dataset import FeasibilityRow
 from clutterbench.entry import BUSY, CommandParser, exit_on_error

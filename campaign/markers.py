@@ -19,6 +19,8 @@ from __future__ import annotations
 import contextlib
 import os
 import socket
+import threading
+import time
 from pathlib import Path
 
 __all__ = ["CLAIMS", "INFLIGHT", "owner_tag", "parse_tag", "owner_alive", "inflight_name",
@@ -134,3 +136,23 @@ def clear_dead_inflight(folder: Path) -> None:
     for f in dead_inflight(folder).values():
         with contextlib.suppress(OSError):
             f.unlink()
+
+
+_watching: set[str] = set()  # parents this process already watches (one thread each)
+_WATCH_PERIOD = 1.0  # [s]
+
+
+def watch_parent(parent: str) -> None:
+    """Exit this worker process soon after the process named by the owner tag ``parent``
+    (the campaign, tuner or feasibility run that started it) is gone, e.g. killed with
+    SIGKILL: nobody would store its results, and it would hold a core. "" watches nothing."""
+    if not parent or parent in _watching:
+        return
+    _watching.add(parent)
+
+    def loop() -> None:
+        while owner_alive(parent):
+            time.sleep(_WATCH_PERIOD)
+        os._exit(70)
+
+    threading.Thread(target=loop, name="clutterbench-parent-watch", daemon=True).start()

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import os
 import signal
-import threading
 import time
 import traceback
 from dataclasses import dataclass
@@ -20,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from campaign.markers import owner_alive, write_inflight
+from campaign.markers import watch_parent, write_inflight
 from clutterbench import __version__
 from clutterbench.dataset import Outcome, TrialRow
 from clutterbench.environment import environment_json
@@ -133,27 +132,6 @@ def error_result(spec: TrialSpec, message: str, wall: float = 0.0) -> TrialResul
     return TrialResult(trial_row(spec, None, message, wall), np.zeros(0, np.float32))
 
 
-_watching: set[str] = set()
-
-
-def _watch_parent(parent: str) -> None:
-    """Exit this worker soon after the campaign process that started it is gone (killed
-    with SIGKILL, say): nobody would store its results, and it would hold a core."""
-    if not parent or parent in _watching:
-        return
-    _watching.add(parent)
-
-    def loop() -> None:
-        while owner_alive(parent):
-            time.sleep(_WATCH_PERIOD)
-        os._exit(70)
-
-    threading.Thread(target=loop, name="clutterbench-parent-watch", daemon=True).start()
-
-
-_WATCH_PERIOD = 1.0  # [s]
-
-
 def _run(spec: TrialSpec) -> TrialRecord:
     """Build the trial's world, layout and controller and run it: the planar loop, or the
     spatial one for a spatial arm."""
@@ -170,7 +148,7 @@ def _run(spec: TrialSpec) -> TrialRecord:
 
 def run_spec(spec: TrialSpec) -> TrialResult:
     """Run one trial; never raises for a trial's own failure."""
-    _watch_parent(spec.parent)
+    watch_parent(spec.parent)
     marker = write_inflight(Path(spec.inflight_dir), spec.key) if spec.inflight_dir else None
     t0 = time.perf_counter()
     try:
