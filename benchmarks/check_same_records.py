@@ -3,9 +3,9 @@
     python benchmarks/check_same_records.py --save before.npz      # on the old code
     python benchmarks/check_same_records.py --compare before.npz   # on the new code
 
-The set: every controller of ``+preset=paper`` and SPEC §2's quasistatic MPC, at 20 and 80
-objects and 5 and 25 N, ``--per-cell`` trials each (grid goals, the paper's rules), run in
-this process. Saved per trial: outcome, duration, ticks, solver failures, maximum force
+The set: every controller of ``+preset=paper`` and docs/design.md §2's quasistatic MPC, at
+20 and 80 objects and 5 and 25 N, ``--per-cell`` trials each (grid goals, the paper's rules),
+run in this process. Saved per trial: outcome, duration, ticks, solver failures, maximum force
 and every recorded force sample. The comparison passes when outcomes, durations, ticks
 and failure counts are equal and every force sample is within ``--tol`` N (1e-6); it
 prints the largest force difference and exits 1 on any mismatch.

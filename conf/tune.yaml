@@ -1,6 +1,6 @@
 # clutter-tune's primary config (python -m campaign.tune). Every key is typed by
 # campaign/tune/config.py: a typo or a wrong type fails at start-up, naming the key.
-# Simulated annealing of dynamic MPC's nine parameters (paper §6, SPEC §3).
+# Simulated annealing of dynamic MPC's nine parameters (paper §6, docs/design.md §3).
 defaults:
   - tune_schema
   - arm: planar3
@@ -14,7 +14,7 @@ tune:
 
 # The searched parameters: range [lo, hi], scale, start x0 (null: the base controller's
 # value, conf/controller/dynamic_mpc.yaml = the original values with dq_max 0.1 rad).
-# Ranges are the original ones (SPEC §3). The annealer works on [0, 1] per parameter;
+# Ranges are the original ones (docs/design.md §3). The annealer works on [0, 1] per parameter;
 # log: true searches log(value) uniformly. Log scale for the parameters spanning two to four
 # decades whose effect is multiplicative: the weights ζ and μ (the QP's solution depends on
 # ratios of weights), Δf_rate, the waypoint step, and Δq_max (above ~0.1 rad per tick it no
@@ -60,7 +60,7 @@ validation:
   thresholds: [5.0, 15.0, 25.0]
   candidates: 5
 
-# Per-trial cost (SPEC §3, the original): 10·duration [s] + 0.1·#(force samples ≥ f_thr)
+# Per-trial cost (docs/design.md §3, the original): 10·duration [s] + 0.1·#(force samples ≥ f_thr)
 # + 100·max(0, max force − f_thr) + 25000 if the goal was not reached.
 cost:
   time: 10.0
@@ -82,7 +82,7 @@ anneal:
   accept: -5.0
   restart_temp_ratio: 2.0e-5
   energy_scale: null
-  # The original schedule (anneal.method=original; SPEC §3, DYN:sandbox_marc_darpa_m3/src/
+  # The original schedule (anneal.method=original; docs/design.md §3, DYN:sandbox_marc_darpa_m3/src/
   # haptic_controllers/three_link_mpc_lin_dyn/anneal.py): 1 + cycles × moves = 226 evaluations.
   cycles: 15
   moves: 15

@@ -96,9 +96,9 @@ OPTIONS_7_2 = ("tau_max", "impulse_weight", "grav_k_i", "grav_x_th")
 
 @dataclass
 class DynamicMPCParams:
-    """Parameters of :class:`DynamicMPC` (paper §3.4 and SPEC §3).
+    """Parameters of :class:`DynamicMPC` (paper §3.4 and docs/design.md §3).
 
-    Defaults are the original simulation values except Δq_max = 0.1 rad (SPEC §7).
+    Defaults are the original simulation values except Δq_max = 0.1 rad (docs/design.md §7).
     Out-of-range values raise :class:`~clutterbench.errors.ConfigError` at construction.
 
     Attributes:

@@ -31,7 +31,7 @@ called from Python takes the plain tuple of a record's fields instead (``tuple(q
 numba's dispatcher types a plain tuple argument in C but a NamedTuple in Python, which
 costs ~4 µs per call, a tenth of the dynamic MPC's whole build.
 
-piqp 0.7 facts (SPEC §4): ``update()`` breaks silently when the pattern changes, so since
+piqp 0.7 facts (docs/design.md §4): ``update()`` breaks silently when the pattern changes, so since
 the presolved pattern changes every step we always set up afresh (cheap); CSC matrices
 are built from structural masks, never with ``csc_matrix(dense)`` (which drops zeros); the
 status is always checked.

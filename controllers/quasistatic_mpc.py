@@ -1,4 +1,4 @@
-"""Quasistatic MPC (Jain et al. 2013), the paper's baseline (SPEC §2, facts from the
+"""Quasistatic MPC (Jain et al. 2013), the paper's baseline (docs/design.md §2, facts from the
 original code).
 
 A single-step, quasistatic model: the arm is a set of joint springs K_j = K_p, contacts are

@@ -1,8 +1,8 @@
 """Quasistatic MPC as the lab ran it for Table 1 (docs/quasistatic_original.md).
 
-The QP of every step is the one of :mod:`controllers.quasistatic_mpc` (SPEC §2), built by an
-inner :class:`~controllers.quasistatic_mpc.QuasistaticMPC`; this controller only changes
-what the step is built on and when it is applied, as the lab's loop did:
+The QP of every step is the one of :mod:`controllers.quasistatic_mpc` (docs/design.md §2),
+built by an inner :class:`~controllers.quasistatic_mpc.QuasistaticMPC`; this controller only
+changes what the step is built on and when it is applied, as the lab's loop did:
 
 - **Equilibrium-echo lag** (``ep_lag_ticks`` = L). The lab built each command on the
   simulator's echo of the equilibrium angles, which (most likely) still held the command

@@ -231,7 +231,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--report", required=True,
                     help="report of dynamic MPC and the quasistatic baseline")
     ap.add_argument("--single-step", default=None,
-                    help="report of dynamic MPC and SPEC §2's single-step quasistatic_mpc")
+                    help="report of dynamic MPC and docs/design.md §2's single-step "
+                         "quasistatic_mpc")
     ap.add_argument("--store", required=True, help="the dataset both reports read")
     ap.add_argument("--out", default="docs/results.md")
     ap.add_argument("--discussion", default="docs/results_discussion.md")
@@ -253,12 +254,12 @@ def main(argv: list[str] | None = None) -> None:
     text = [
         "# Reproduction of the paper's simulation study (§6, Table 1, Fig. 12, §5)", "",
         "Produced by:", "", "```bash",
-        "# the paper's eight cells (dynamic MPC and the lab's quasistatic loop), and SPEC §2's",
-        "# single-step quasistatic MPC on the same trials:",
+        "# the paper's eight cells (dynamic MPC and the lab's quasistatic loop), and",
+        "# docs/design.md §2's single-step quasistatic MPC on the same trials:",
         "clutter-campaign +preset=paper campaign.n_trials=400 store.path=results/paper",
         "clutter-campaign +preset=paper campaign.n_trials=400 controller=quasistatic_mpc \\",
         "    store.path=results/paper  # its 20-object 25 N cell: the first 200 (a finished step)",
-        "# the density sweep (issue 15), dynamic MPC at 5 N, 13 layouts x 8 goals per density:",
+        "# the density sweep, dynamic MPC at 5 N, 13 layouts x 8 goals per density:",
         "clutter-campaign +preset=paper campaign.n_trials=104 controller=dynamic_mpc \\",
         "    world.n_objects=10,40,60,100 task.f_threshold=5 store.path=results/paper",
         PREDICTION_COMMAND,
@@ -292,9 +293,9 @@ def main(argv: list[str] | None = None) -> None:
     ]
     if single is not None:
         text += [
-            "## SPEC §2's single-step quasistatic MPC on the same trials", "",
+            "## docs/design.md §2's single-step quasistatic MPC on the same trials", "",
             "`quasistatic_mpc`: one greedy QP step per 10 ms tick at the nominal 5 cm/s hand "
-            "speed, what SPEC §2 describes (times on the trials it and dynamic MPC both "
+            "speed, what docs/design.md §2 describes (times on the trials it and dynamic MPC both "
             "completed).", "",
             side_by_side(single, trials, "quasistatic_mpc", "single-step quasistatic MPC"), "",
             "### Its speed-ups", "",

@@ -1,5 +1,5 @@
 """The report on a damaged or inconsistent store: lost forces, repeated trials, damaged
-pages, an interrupted report (issue 11)."""
+pages, an interrupted report."""
 
 from __future__ import annotations
 

@@ -28,7 +28,7 @@ def scene(arm):
 
 
 def test_start_pose_matches_spec(arm):
-    # SPEC §1: at q0 = (-50°, 70°, 145°) the end effector sits near (0.039, -0.163) m.
+    # docs/design.md §1: at q0 = (-50°, 70°, 145°) the end effector sits near (0.039, -0.163) m.
     np.testing.assert_allclose(arm.fk(np.deg2rad([-50, 70, 145])), [0.039, -0.163], atol=2e-3)
     # q = 0 lies along -y.
     np.testing.assert_allclose(arm.fk(np.zeros(3)), [0.0, -arm.reach], atol=1e-12)

@@ -1,4 +1,4 @@
-"""Several processes on the same cell: claims keep every trial to one writer (issue 11)."""
+"""Several processes on the same cell: claims keep every trial to one writer."""
 
 from __future__ import annotations
 

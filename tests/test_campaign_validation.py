@@ -1,5 +1,5 @@
 """Bad input is refused at start-up naming the key, before anything is written; the exit
-status tells what happened (issue 11)."""
+status tells what happened."""
 
 from __future__ import annotations
 

@@ -165,9 +165,9 @@ def closed_loop(name: str, f_thr: float, seconds: float) -> tuple[float, int, fl
 @pytest.mark.parametrize(("name", "f_thr", "progress"), [
     ("dynamic_mpc", 5.0, 0.12), ("dynamic_mpc", 25.0, 0.13), ("quasistatic_mpc", 5.0, 0.06)])
 def test_closed_loop_free_space_progress(name: str, f_thr: float, progress: float) -> None:
-    """2 s of reaching (SPEC §7: the goal takes ≈11.9 s for dynamic MPC at 5 N, ≈13.1 s for
-    quasistatic MPC): steady progress, no failures, and dynamic MPC keeps the real arm's
-    |2 M q̇| at its bound (Eq. 35) within 1 %."""
+    """2 s of reaching (docs/design.md §7: an earlier prototype's goal took ≈11.9 s for
+    dynamic MPC at 5 N, ≈13.1 s for quasistatic MPC): steady progress, no failures, and
+    dynamic MPC keeps the real arm's |2 M q̇| at its bound (Eq. 35) within 1 %."""
     moved, fails, impulse = closed_loop(name, f_thr, 2.0)
     assert moved > progress and fails == 0
     if name == "dynamic_mpc":

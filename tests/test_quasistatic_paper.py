@@ -1,6 +1,6 @@
 """quasistatic_mpc_paper: the lab's loop around the quasistatic QP (docs/quasistatic_original.md).
 
-Expected steps are worked out from the free-space solution of SPEC §2's QP,
+Expected steps are worked out from the free-space solution of docs/design.md §2's QP,
 Δφ* = (JᵀJ + w K_jᵀK_j)⁻¹ Jᵀ Δx_g (P2 = K_j⁻¹ without contacts), and from the lag rule
 q_eq[k+1] = q_eq[k−L] + Δφ_k, never from the controller's own code.
 """
@@ -34,7 +34,7 @@ def ctl(**kw) -> QuasistaticMPCPaper:
 
 
 def free_step(q: np.ndarray, goal: np.ndarray, size: float = 5e-4) -> np.ndarray:
-    """Δφ* of SPEC §2 in free space for a hand step of ``size`` [m] toward ``goal``."""
+    """Δφ* of docs/design.md §2 in free space for a hand step of ``size`` [m] toward ``goal``."""
     D, x = ARM.jacobian_ee(q), ARM.fk(q)
     step = size * (goal - x) / np.linalg.norm(goal - x)
     return np.linalg.solve(D.T @ D + 1e-5 * K_J.T @ K_J, D.T @ step)

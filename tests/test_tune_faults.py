@@ -1,4 +1,4 @@
-"""The tuner's faults (issue 30): one run per name at a time, damaged evaluation files
+"""The tuner's faults: one run per name at a time, damaged evaluation files
 named with what to do."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Random clutter and goals (SPEC §1, paper §6 and Jain et al. 2013).
+"""Random clutter and goals (docs/design.md §1, paper §6 and Jain et al. 2013).
 
 Obstacles are vertical cylinders of radius ``r`` whose centres are uniform in a rectangle,
 at least ``spacing_radii·r`` apart, clear of the arm in its start pose and (unless

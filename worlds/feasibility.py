@@ -4,7 +4,7 @@ For one layout (fixed obstacle centres and radius) and one or more goals, this m
 whether a collision-free path exists from the arm's start pose to the goal region (end
 effector strictly within ``task.success_radius`` of the goal) for the configured arm: its
 link lengths, capsule radius, joint limits and start pose. It is the reference against which
-a controller's failures can be called avoidable or not (issue 15), in the manner of the
+a controller's failures can be called avoidable or not, in the manner of the
 original lab's planner (OpenRAVE, movable obstacles ignored).
 
 Geometry. The arm moves in the plane z = 0; link k is a capsule of radius ``arm.radius``

@@ -48,7 +48,7 @@ def _positive(key: str, value: float) -> None:
 
 @dataclass
 class ArmParams:
-    """The arm: a serial planar chain (SPEC §1). Angles in degrees here, radians in code.
+    """The arm: a serial planar chain (docs/design.md §1). Angles in degrees here, radians in code.
 
     The defaults are the paper's arm and the one place its numbers are written
     (:func:`paper_arm`). ``Kp`` and ``Kd`` are the gains of the joint impedance controller
@@ -101,7 +101,7 @@ class ArmParams:
 
 
 def paper_arm() -> PlanarArm:
-    """The 3-link arm of the paper's testbed (SPEC §1; Jain et al. 2013) with its joint
+    """The 3-link arm of the paper's testbed (docs/design.md §1; Jain et al. 2013) with its joint
     impedance gains: the model of :class:`ArmParams`'s defaults."""
     return ArmParams().build()
 
@@ -115,7 +115,7 @@ PLANAR_ONLY = ("n_objects", "obstacle_radius", "region_x", "region_y", "spacing_
 
 @dataclass
 class WorldParams:
-    """Clutter, goals, contact and simulation rates (SPEC §1)."""
+    """Clutter, goals, contact and simulation rates (docs/design.md §1)."""
 
     n_objects: int = 20  # number of obstacles (paper: 20 low, 80 high clutter)
     obstacle_radius: float = 0.01  # [m]
@@ -127,7 +127,7 @@ class WorldParams:
     movable_friction: float = 2.0  # sliding friction force of a movable obstacle [N]
     goal_r: list[float] = field(default_factory=lambda: [0.5, 0.7])  # from joint 0 [m]
     goal_theta_deg: list[float] = field(default_factory=lambda: [-30.0, 30.0])  # about +x
-    # "uniform": one goal per layout, uniform in goal_r x goal_theta_deg (SPEC §1).
+    # "uniform": one goal per layout, uniform in goal_r x goal_theta_deg (docs/design.md §1).
     # "grid": the original campaign's goals, len(goal_grid) trials per layout (trial i
     # uses layout i // len(goal_grid) and goal i % len(goal_grid)).
     goal_mode: str = "uniform"
@@ -141,7 +141,7 @@ class WorldParams:
     # arm's radius; the original campaign did not.
     goal_clearance: bool = True
     contact_stiffness: float = 48000.0  # effective arm-object stiffness [N/m]
-    contact_damping: float = 20.0  # [N·s/m] (SPEC §7 prototype value; ODE's was ~1)
+    contact_damping: float = 20.0  # [N·s/m] (docs/design.md §7 prototype value; ODE's was ~1)
     friction: float = 0.4  # arm-object friction coefficient
     taxel_spacing: float = 0.01  # [m] (100 taxels per metre)
     noise_threshold: float = 0.5  # taxel reports contact above this force [N]

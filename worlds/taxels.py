@@ -1,4 +1,4 @@
-"""The simulated tactile skin (paper §4.1, Fig. 5; SPEC §1).
+"""The simulated tactile skin (paper §4.1, Fig. 5; docs/design.md §1).
 
 Taxels sit every ``spacing`` metres along both sides of every link, on the capsule surface,
 plus one at the end-effector tip. Each contact force is assigned to its nearest taxel on the

@@ -1,6 +1,6 @@
 """``clutter-tune`` (also ``python -m campaign.tune``): simulated annealing of dynamic MPC.
 
-Tunes the nine parameters of SPEC §3 with ``scipy.optimize.dual_annealing`` (local search
+Tunes the nine parameters of docs/design.md §3 with ``scipy.optimize.dual_annealing`` (local search
 off: the cost comes from simulation) over the unit cube, on a training set of environments
 disjoint from every evaluation campaign, e.g.::
 

@@ -88,7 +88,7 @@ class ValidationConf:
 
 @dataclass
 class CostConf:
-    """Per-trial cost (SPEC §3): ``time``·duration [1/s] + ``force_sample``·#(samples ≥
+    """Per-trial cost (docs/design.md §3): ``time``·duration [1/s] + ``force_sample``·#(samples ≥
     f_thr) + ``max_force``·max(0, f_max − f_thr) [1/N] + ``failure`` if the goal was not
     reached. A trial that raised counts as a failure lasting the whole timeout."""
 
@@ -109,8 +109,8 @@ class AnnealConf:
     ``energy_scale``: the annealer minimises cost / energy_scale; ``null`` uses the cost of
     the starting point, which makes ``initial_temp`` mean the same for any training set.
     ``cycles``, ``moves``, ``p_start``, ``p_end``, ``step``: the original schedule's
-    (SPEC §3: 15 × 15, acceptance 0.2 → 1e-5, moves of ±20 % of each range); its budget is
-    1 + cycles · moves evaluations.
+    (docs/design.md §3: 15 × 15, acceptance 0.2 → 1e-5, moves of ±20 % of each range); its
+    budget is 1 + cycles · moves evaluations.
     """
 
     method: str = "dual_annealing"

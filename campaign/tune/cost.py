@@ -1,6 +1,7 @@
 """The tuning cost of one trial and of one evaluation (a parameter vector on the training set).
 
-Per trial (SPEC §3, the original simulated-annealing cost; weights from :class:`CostConf`):
+Per trial (docs/design.md §3, the original simulated-annealing cost; weights from
+:class:`CostConf`):
 
 .. math::
 

@@ -1,4 +1,4 @@
-"""The original simulated-annealing schedule of the paper's tuning run (SPEC §3).
+"""The original simulated-annealing schedule of the paper's tuning run (docs/design.md §3).
 
 The lab tuned dynamic MPC with a textbook annealer
 (DYN:sandbox_marc_darpa_m3/src/haptic_controllers/three_link_mpc_lin_dyn/anneal.py:35-141,
@@ -36,7 +36,7 @@ __all__ = ["OriginalSchedule", "original_annealing"]
 
 @dataclass(frozen=True)
 class OriginalSchedule:
-    """The original schedule's constants (SPEC §3; anneal.py:42-56).
+    """The original schedule's constants (docs/design.md §3; anneal.py:42-56).
 
     Attributes:
         cycles: temperature levels n (15).

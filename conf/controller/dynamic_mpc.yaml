@@ -1,5 +1,5 @@
 # Dynamic MPC (Killpack, Kapusta, Kemp 2016, §3.4, Eqs. 26-35); controllers/dynamic_mpc.py.
-# Defaults: the original simulation values (SPEC §3) with dq_max = 0.1 rad (SPEC §7).
+# Defaults: the original simulation values (docs/design.md §3) with dq_max = 0.1 rad (docs/design.md §7).
 # Kp, Kd are the simulated arm's (world.arm), named here so that the trial key records the
 # model's gains; a controller.params value other than the arm's is refused.
 name: dynamic_mpc

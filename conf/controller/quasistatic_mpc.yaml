@@ -1,5 +1,5 @@
 # Quasistatic MPC (Jain et al. 2013), the paper's baseline; controllers/quasistatic_mpc.py.
-# Defaults: the values of the original code (SPEC §2). Kp is the simulated arm's (world.arm),
+# Defaults: the values of the original code (docs/design.md §2). Kp is the simulated arm's (world.arm),
 # named here so that the trial key records it; a controller.params value other than the arm's
 # is refused.
 name: quasistatic_mpc

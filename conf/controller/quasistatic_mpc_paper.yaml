@@ -1,5 +1,5 @@
 # Quasistatic MPC (Jain et al. 2013) as the lab ran it for Table 1: the QP of quasistatic_mpc
-# (SPEC §2) inside the lab's loop; controllers/quasistatic_paper.py, docs/quasistatic_original.md.
+# (docs/design.md §2) inside the lab's loop; controllers/quasistatic_paper.py, docs/quasistatic_original.md.
 # Sources: hrl-haptic-manip, branch mpc_quasi-static_three_link_tests (QS) at 5436e2e;
 #   ES = hrl_haptic_controllers_darpa_m3/src/hrl_haptic_controllers_darpa_m3/epc_skin.py,
 #   ESM = .../epc_skin_math.py, SW = sandbox_advait_darpa_m3/src/mid_level_control/
@@ -13,7 +13,7 @@ params:
   hand_speed: 0.05    # v_hand, hand step Δx_g = min(‖goal − x_ee‖, v_hand·Δt), 0.5 mm per 10 ms [m/s] (SW:640; ES:686, 460-473)
   df_above_max: -0.01 # δf_max for a contact already above f_thr: the force must drop [N] (ES:941)
   df_above_min: -10.0 # δf_min for a contact already above f_thr [N] (ES:942)
-  Kp: ${world.arm.Kp}     # K_j = K_p diagonal, joint stiffness [N·m/rad]: the simulated arm's (three_link_planar_common.py:26 b_jt_kp; SPEC §1)
+  Kp: ${world.arm.Kp}     # K_j = K_p diagonal, joint stiffness [N·m/rad]: the simulated arm's (three_link_planar_common.py:26 b_jt_kp; docs/design.md §1)
   ep_lag_ticks: 1     # L, command built on the equilibrium of L ticks ago, q_eq[k+1] = q_eq[k−L] + Δφ_k [ticks] (stale echo: ES:880-883, 1000; gen_sim_arms.py:44,51-53,73-76; SIM:101-105, 127-142; inference, ~60 %)
   obs_delay_ticks: 1  # d, QP built on the observation of d ticks ago: q, skin and echo came in one 10 ms publication [ticks] (SIM:101-105, simulator.h:445-450; inference)
   control_period_ticks: 1  # N, a new command every N ticks (N = 2 with L = 0 is the other explanation, a 20 ms loop) [ticks] (SW:649 'time_step': 0.01)

@@ -3,7 +3,7 @@
 # dynamic MPC and the quasistatic baseline as the lab ran it (quasistatic_mpc_paper,
 # docs/quasistatic_original.md), 1200 matched trials per cell, under the rules of the code
 # that produced the paper's numbers (docs/campaign_rules.md gives each rule's source).
-# SPEC §2's single-step quasistatic_mpc is one override away (controller=...):
+# docs/design.md §2's single-step quasistatic_mpc is one override away (controller=...):
 #   clutter-campaign +preset=paper [campaign.n_trials=400]
 campaign:
   name: paper
