@@ -180,7 +180,10 @@ def test_campaign_accepts_the_tuned_config(tuned, tmp_path):
     assert list(trials["controller_kind"]) == ["dynamic_mpc"]
     assert trials["outcome"].iloc[0] != "error"
     params = json.loads(trials["controller_params"].iloc[0])
-    assert params == controller_conf(tuner.tuned)["params"]
+    # The stored identity leaves out parameters that are None (options off).
+    conf = controller_conf(tuner.tuned)["params"]
+    assert params == {k: v for k, v in conf.items() if v is not None}
+    assert any(v is None for v in conf.values())  # the tuned config names the options
     assert params["Kp"] == [30.0, 20.0, 15.0]  # the arm's (world.arm.Kp), resolved
 
 
