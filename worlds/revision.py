@@ -9,7 +9,9 @@ History:
        every fixed layout of more than 16 obstacles ran among 16 (void results).
     2: fixed clutter as compounds of at most 16 obstacles, checked against the
        simulator's shape count when the scene is built; the original campaign's rules
-       (stuck rule, goal grid, goal clearance switch) available as options.
+       (stuck rule, goal grid, goal clearance switch) available as options. The spatial
+       testbed (``arm=darci``: 3-D worlds, skin, trial loop) first appeared under this
+       revision; it has no earlier results to keep apart.
 """
 
 from __future__ import annotations
