@@ -56,7 +56,8 @@ def _world(arm: str, n_objects: int) -> WorldParams:
         with initialize_config_module(config_module="conf", version_base="1.3"):
             cfg = compose("config", overrides=[f"arm={arm}", f"world.n_objects={n_objects}"])
     except HydraException as err:
-        raise ConfigError("--arm", arm, f"no such arm in conf/arm ({err})") from None
+        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        raise ConfigError("--arm", arm, f"not an arm of conf/arm ({first})") from None
     world = OmegaConf.to_object(cfg.world)
     assert isinstance(world, WorldParams)
     return world

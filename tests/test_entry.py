@@ -72,6 +72,8 @@ BAD_COMMAND_LINES = [
     ("campaign.feasibility", "clutter-feasibility", ["--nope"], "--store"),
     ("campaign.prediction", "clutter-prediction", ["--store", "x", "--starts", "abc"],
      "invalid int value: 'abc'"),
+    ("campaign.demo", "clutter-trial", ["--objects", "many"], "invalid int value: 'many'"),
+    ("campaign.demo", "clutter-trial", ["--arm", "nosuch"], "--arm='nosuch'"),
 ]
 
 
