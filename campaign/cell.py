@@ -15,7 +15,14 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 from tqdm.auto import tqdm
 
-from campaign.config import CampaignConf, ControllerConf, ExecutorConf, StoreConf, check_campaign
+from campaign.config import (
+    CampaignConf,
+    ControllerConf,
+    ExecutorConf,
+    StoreConf,
+    check_campaign,
+    check_known_keys,
+)
 from campaign.execute import backend, execute, stop_workers
 from campaign.identity import identity_json, layout_seed, trial_key
 from campaign.markers import clear_dead_inflight, owner_tag
@@ -71,6 +78,7 @@ def plan_cell(cfg: DictConfig | Any, store_path: str | Path) -> CellPlan:
     Raises:
         ConfigError: naming the first bad key; nothing has been written.
     """
+    check_known_keys(cfg)
     campaign: CampaignConf = _as(CampaignConf, cfg.campaign)
     store_conf: StoreConf = _as(StoreConf, cfg.store)
     executor: ExecutorConf = _as(ExecutorConf, cfg.executor)

@@ -154,3 +154,20 @@ def test_a_failing_summary_after_error_rows_still_exits_non_zero(tmp_path):
                   check=False)
     assert res.returncode == 3, res.stderr
     assert "1 trial(s) ended in an error" in res.stderr
+
+
+@pytest.mark.parametrize(("override", "says"), [
+    ("+campaign.n_trail=2", "campaign.n_trail=2: is not a key of the configuration; did you "
+                            "mean campaign.n_trials?"),
+    ("+world.arm.radiuss=1", "did you mean world.arm.radius?"),
+    ("+task.nosuch=3", "task.nosuch=3: is not a key of the configuration; task has "
+                       "f_threshold"),
+])
+def test_a_key_added_with_plus_that_no_schema_declares_is_refused(tmp_path, override, says):
+    """Hydra's '+key' adds a key even to a structured config (and Hydra's own refusal of a
+    typo suggests it): the campaign must refuse it, not run with the default."""
+    store = tmp_path / "s"
+    res = run_app(store, *FAST, "campaign.n_trials=1", override, check=False)
+    assert res.returncode == 2, res.stderr
+    assert says in res.stderr, res.stderr
+    assert not store.exists()

@@ -28,6 +28,7 @@ from hydra.utils import to_absolute_path
 from omegaconf import DictConfig, OmegaConf
 from scipy.optimize import dual_annealing
 
+from campaign.config import check_known_keys
 from campaign.execute import backend
 from campaign.markers import INFLIGHT, clear_dead_inflight
 from campaign.tune.config import TrainingConf, TuneConfig, check_tune, register_tune_configs
@@ -183,6 +184,7 @@ def run(cfg: DictConfig, command: str | None = None) -> dict[str, Any]:
     Raises:
         ConfigError: naming the first bad key; nothing has been run or written.
     """
+    check_known_keys(cfg)
     c: TuneConfig = OmegaConf.to_object(cfg)  # type: ignore[assignment]
     check_tune(c)
     c.task.validate()
