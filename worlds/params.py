@@ -222,6 +222,7 @@ class WorldParams:
         return world
 
     def _check_common(self) -> None:
+        """The values both kinds of world use: contact, skin and rates."""
         for key in ("contact_stiffness", "taxel_spacing", "physics_dt", "control_dt"):
             _positive(f"world.{key}", getattr(self, key))
         for key in ("contact_damping", "friction", "noise_threshold"):
@@ -269,15 +270,12 @@ class WorldParams:
             raise ConfigError("world.max_placement_draws", self.max_placement_draws,
                               f"must be a whole number ≥ world.n_objects={self.n_objects} "
                               "(and ≥ 1: the goal needs a draw too)")
-        for key in (
-            "obstacle_radius", "contact_stiffness", "taxel_spacing", "physics_dt",
-            "control_dt", "movable_mass", "spacing_radii",
-        ):
+        self._check_common()
+        for key in ("obstacle_radius", "movable_mass", "spacing_radii"):
             _positive(f"world.{key}", getattr(self, key))
-        for key in ("contact_damping", "friction", "noise_threshold", "movable_friction"):
-            v = getattr(self, key)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
-                raise ConfigError(f"world.{key}", v, "must be a number ≥ 0")
+        v = self.movable_friction
+        if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
+            raise ConfigError("world.movable_friction", v, "must be a number ≥ 0")
         x0, x1 = _pair("world.region_x", self.region_x)
         y0, y1 = _pair("world.region_y", self.region_y)
         r0, r1 = _pair("world.goal_r", self.goal_r)
@@ -292,12 +290,6 @@ class WorldParams:
             ):
                 raise ConfigError("world.goal_grid", grid,
                                   "needs one or more [r, theta_deg] pairs of finite numbers")
-        ratio = self.control_dt / self.physics_dt
-        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-            raise ConfigError(
-                "world.control_dt", self.control_dt,
-                f"must be a whole multiple of world.physics_dt={self.physics_dt}",
-            )
         arm = self.arm.build()
         if r0 <= 0:
             raise ConfigError("world.goal_r", list(self.goal_r), "radii must be positive")

@@ -89,12 +89,16 @@ class Skin3D:
     def __len__(self) -> int:
         return int(self.link.size)
 
-    def frames(self, pos: np.ndarray, rot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """World positions (T, 3) [m] and outward normals (T, 3) of every taxel, from the
-        link frames (:meth:`worlds.spatial_arm.SpatialArm.link_frames`)."""
-        R = rot[self.link]
-        return (pos[self.link] + np.einsum("tij,tj->ti", R, self.local),
-                np.einsum("tij,tj->ti", R, self.normal))
+    def frames(self, pos: np.ndarray, rot: np.ndarray, taxels: np.ndarray | None = None
+               ) -> tuple[np.ndarray, np.ndarray]:
+        """World positions (k, 3) [m] and outward normals (k, 3) of the taxels ``taxels``
+        (every taxel when None, k = T), from the link frames
+        (:meth:`worlds.spatial_arm.SpatialArm.link_frames`)."""
+        t = slice(None) if taxels is None else taxels
+        link = self.link[t]
+        R = rot[link]
+        return (pos[link] + np.einsum("tij,tj->ti", R, self.local[t]),
+                np.einsum("tij,tj->ti", R, self.normal[t]))
 
     def nearest(self, pos: np.ndarray, rot: np.ndarray, links: np.ndarray,
                 points: np.ndarray) -> np.ndarray:
@@ -140,11 +144,11 @@ class Skin3D:
         total = np.zeros((len(self), 3))
         np.add.at(total, idx, np.asarray(forces, dtype=float))
         touched = np.unique(idx)
-        wpos, wnormal = self.frames(pos, rot)
+        wpos, wnormal = self.frames(pos, rot, touched)  # only the taxels pressed
         # The force pushes into the arm: its component along the inward normal (−n̂).
-        f = np.maximum(0.0, -np.einsum("ij,ij->i", total[touched], wnormal[touched]))
+        f = np.maximum(0.0, -np.einsum("ij,ij->i", total[touched], wnormal))
         reading[touched] = f
         on = f > self.noise_threshold
         t = touched[on]
-        return reading, Contacts(link=self.link[t], point=wpos[t], normal=wnormal[t],
+        return reading, Contacts(link=self.link[t], point=wpos[on], normal=wnormal[on],
                                  force=f[on])

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import os
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pybullet as p
@@ -71,6 +71,16 @@ def load_arm(cid: int, arm: SpatialArm, *, friction: float = 0.4,
     return body
 
 
+def _reset_client(cid: int | None, arm: SpatialArm, physics_dt: float) -> int:
+    """Empty the process's client (or ``cid``) and set its gravity and time step."""
+    cid = client() if cid is None else cid
+    p.resetSimulation(physicsClientId=cid)
+    p.setGravity(0, 0, -arm.params.gravity, physicsClientId=cid)
+    p.setTimeStep(physics_dt, physicsClientId=cid)
+    p.setPhysicsEngineParameter(deterministicOverlappingPairs=1, physicsClientId=cid)
+    return cid
+
+
 @dataclass
 class SpatialArmScene:
     """The arm alone in the process's client (clutter comes with the 3-D worlds)."""
@@ -82,11 +92,7 @@ class SpatialArmScene:
     @staticmethod
     def build(arm: SpatialArm, physics_dt: float = 0.001, cid: int | None = None
               ) -> SpatialArmScene:
-        cid = client() if cid is None else cid
-        p.resetSimulation(physicsClientId=cid)
-        p.setGravity(0, 0, -arm.params.gravity, physicsClientId=cid)
-        p.setTimeStep(physics_dt, physicsClientId=cid)
-        p.setPhysicsEngineParameter(deterministicOverlappingPairs=1, physicsClientId=cid)
+        cid = _reset_client(cid, arm, physics_dt)
         return SpatialArmScene(cid, load_arm(cid, arm), arm)
 
     @property
@@ -112,9 +118,13 @@ class SpatialArmScene:
             tau = Kp * (q_eq - q) - Kd * qdot + arm.gravity_compensation(q)
             p.setJointMotorControlArray(self.arm_id, self.joints, p.TORQUE_CONTROL,
                                         forces=tau.tolist(), physicsClientId=self.cid)
+            self._before_step()
             p.stepSimulation(physicsClientId=self.cid)
             q, qdot = self.state()
         return q, qdot
+
+    def _before_step(self) -> None:
+        """What the world applies before each physics step besides the arm's torques."""
 
 
 def _static(cid: int, shape: int, position: list[float], friction: float) -> int:
@@ -187,6 +197,7 @@ class SpatialScene(SpatialArmScene):
     ground_id: int = -1
     trunk_ids: tuple[int, ...] = ()
     leaves_id: int | None = None
+    leaf_joints: list[int] = field(default_factory=list)
     leaf_k: float = 0.0
     leaf_c: float = 0.0
 
@@ -198,12 +209,8 @@ class SpatialScene(SpatialArmScene):
         Raises:
             SceneError: the simulator does not hold every body and shape the layout has.
         """
-        cid = client() if cid is None else cid
+        cid = _reset_client(cid, arm, world.physics_dt)
         space = world.space
-        p.resetSimulation(physicsClientId=cid)
-        p.setGravity(0, 0, -arm.params.gravity, physicsClientId=cid)
-        p.setTimeStep(world.physics_dt, physicsClientId=cid)
-        p.setPhysicsEngineParameter(deterministicOverlappingPairs=1, physicsClientId=cid)
         arm_id = load_arm(cid, arm, friction=world.friction,
                           contact_stiffness=world.contact_stiffness,
                           contact_damping=world.contact_damping)
@@ -215,7 +222,8 @@ class SpatialScene(SpatialArmScene):
         trunks = tuple(_static(cid, cyl, [float(x), float(y), float(space.ground_z) + h / 2],
                                world.friction) for x, y in layout.trunks)
         leaves = _build_leaves(cid, layout, space, world.friction)
-        scene = SpatialScene(cid, arm_id, arm, ground, trunks, leaves,
+        leaf_joints = [] if leaves is None else list(range(2 * len(layout.anchors)))
+        scene = SpatialScene(cid, arm_id, arm, ground, trunks, leaves, leaf_joints,
                              float(space.leaf_stiffness), float(space.leaf_damping))
         scene.check_built(layout, space)
         return scene
@@ -262,39 +270,34 @@ class SpatialScene(SpatialArmScene):
                              "leaves does not hit them: the simulator does not hold them "
                              f"where the layout put them (first: obstacle {missing[0]})")
 
-    def step(self, q_eq: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
-        """Advance ``n`` physics steps: the arm's impedance control with gravity
-        compensation (Eq. 1) and the leaves' springs; returns the arm's q and q̇."""
+    def _before_step(self) -> None:
+        """The leaves' springs, τ = −k θ − c θ̇ on every stem axis."""
         if self.leaves_id is None:
-            return super().step(q_eq, n)
-        Kp, Kd, arm = self.arm.Kp, self.arm.Kd, self.arm
-        q_eq = np.asarray(q_eq, dtype=float)
-        leaf_joints = list(range(p.getNumJoints(self.leaves_id, physicsClientId=self.cid)))
+            return
         k, c = self.leaf_k, self.leaf_c
-        q, qdot = self.state()
-        for _ in range(n):
-            tau = Kp * (q_eq - q) - Kd * qdot + arm.gravity_compensation(q)
-            p.setJointMotorControlArray(self.arm_id, self.joints, p.TORQUE_CONTROL,
-                                        forces=tau.tolist(), physicsClientId=self.cid)
-            ls = p.getJointStates(self.leaves_id, leaf_joints, physicsClientId=self.cid)
-            p.setJointMotorControlArray(self.leaves_id, leaf_joints, p.TORQUE_CONTROL,
-                                        forces=[-k * s[0] - c * s[1] for s in ls],
-                                        physicsClientId=self.cid)
-            p.stepSimulation(physicsClientId=self.cid)
-            q, qdot = self.state()
-        return q, qdot
+        ls = p.getJointStates(self.leaves_id, self.leaf_joints, physicsClientId=self.cid)
+        p.setJointMotorControlArray(self.leaves_id, self.leaf_joints, p.TORQUE_CONTROL,
+                                    forces=[-k * s[0] - c * s[1] for s in ls],
+                                    physicsClientId=self.cid)
 
-    def contact_forces(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def contacts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[tuple[int, int]]]:
         """Contacts of the arm with anything: link (n,), point on the arm (n, 3) [m], force
-        the other body exerts on the arm (n, 3) [N] (normal and both friction parts)."""
+        the other body exerts on the arm (n, 3) [N] (normal and both friction parts), and
+        which body that is: (body, link) with -1 for a body of one piece, a leaf's link
+        for a leaf (each leaf is a body of its own for the ground truth)."""
         pts = p.getContactPoints(bodyA=self.arm_id, physicsClientId=self.cid)
         if not pts:
-            return np.zeros(0, dtype=int), np.zeros((0, 3)), np.zeros((0, 3))
+            return np.zeros(0, dtype=int), np.zeros((0, 3)), np.zeros((0, 3)), []
         link = np.array([c[3] for c in pts])
         point = np.array([c[5] for c in pts])
         force = np.array([c[9] * np.asarray(c[7]) + c[10] * np.asarray(c[11])
                           + c[12] * np.asarray(c[13]) for c in pts])
-        return link, point, force
+        bodies = [(c[2], c[4] if c[2] == self.leaves_id else -1) for c in pts]
+        return link, point, force, bodies
+
+    def contact_forces(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`contacts` without the bodies: link, point and force of each contact."""
+        return self.contacts()[:3]
 
     def leaf_angles(self) -> np.ndarray:
         """Each leaf's tip angles about x and y, (n_l, 2) [rad]."""

@@ -11,7 +11,6 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import pybullet as p
 
 from controllers.base import Contacts, Controller
 from worlds.foliage import SpaceLayout
@@ -25,16 +24,16 @@ from worlds.trial import run_loop
 __all__ = ["run_spatial_trial", "truth_forces", "SpatialWorld"]
 
 
-def truth_forces(scene: SpatialScene) -> np.ndarray:
-    """The resultant force each body in contact exerts on the arm now, (b,) [N]: what a
-    force–torque sensor under that body would read (normal and friction parts)."""
-    pts = p.getContactPoints(bodyA=scene.arm_id, physicsClientId=scene.cid)
-    if not pts:
-        return np.zeros(0)
+def truth_forces(force: np.ndarray, bodies: list[tuple[int, int]]) -> np.ndarray:
+    """The resultant force each body in contact exerts on the arm, (b,) [N]: what a
+    force–torque sensor under that body would read (normal and friction parts).
+
+    Args:
+        force: each contact's force on the arm, (n, 3) [N]; bodies: each contact's body
+            (:meth:`worlds.spatial_scene.SpatialScene.contacts`).
+    """
     per: dict[tuple[int, int], np.ndarray] = {}
-    for c in pts:
-        f = c[9] * np.asarray(c[7]) + c[10] * np.asarray(c[11]) + c[12] * np.asarray(c[13])
-        key = (c[2], c[4] if c[2] == scene.leaves_id else -1)  # a leaf is its own body
+    for f, key in zip(force, bodies, strict=True):
         per[key] = per.get(key, 0.0) + f
     return np.array([np.linalg.norm(v) for v in per.values()])
 
@@ -47,17 +46,22 @@ class SpatialWorld:
 
     def __init__(self, scene: SpatialScene, skin: Skin3D, arm: SpatialArm) -> None:
         self.scene, self.skin, self.arm = scene, skin, arm
+        # The last tick's contact forces and bodies: the ground truth reads what the skin
+        # read, without asking the simulator again.
+        self._force: np.ndarray = np.zeros((0, 3))
+        self._bodies: list[tuple[int, int]] = []
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         return self.scene.state()
 
     def sense(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, Contacts]:
         pos, rot = self.arm.link_frames(q)
-        reading, contacts = self.skin.measure_at(pos, rot, *self.scene.contact_forces())
+        link, point, self._force, self._bodies = self.scene.contacts()
+        reading, contacts = self.skin.measure_at(pos, rot, link, point, self._force)
         return pos[-1] + rot[-1] @ self.arm.tip, reading, contacts
 
     def truth(self) -> float:
-        forces = truth_forces(self.scene)
+        forces = truth_forces(self._force, self._bodies)
         return float(forces.max()) if forces.size else 0.0
 
     def step(self, q_eq: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
