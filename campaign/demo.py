@@ -102,7 +102,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default="trial.png", help="PNG to write")
     ap.add_argument("--arm", default="planar3",
                     help="arm (conf/arm/NAME.yaml): planar3, or a spatial arm (darci) in its "
-                         "3-D world (then --objects is unused)")
+                         "3-D world, reaching under the paper's §7.3 rules (4 cm, 20 s; "
+                         "--objects is then unused)")
     args = ap.parse_args(argv)
 
     task = TaskParams(f_threshold=args.threshold)

@@ -59,18 +59,19 @@ def arm_segments(arm: SpatialArm, q: np.ndarray) -> tuple[np.ndarray, np.ndarray
     return pos[keep], ends[keep]
 
 
-def _vertical_clearance(xy: np.ndarray, top: np.ndarray, ground: float, a: np.ndarray,
-                        b: np.ndarray) -> np.ndarray:
-    """Distance from each vertical segment (x–y ``xy``, from ``ground`` to ``top``) to the
-    nearest of the segments a→b, (n,) [m], by sampling both densely (5 mm)."""
-    out = np.full(len(xy), np.inf)
+def _segment_points(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """41 points along each segment a→b (a, b: (s, 3)), (41 s, 3) [m]: dense enough (under
+    1 cm apart on the arm's links) for the clearance test."""
     ts = np.linspace(0.0, 1.0, 41)
-    pts = (a[:, None, :] + ts[None, :, None] * (b - a)[:, None, :]).reshape(-1, 3)
-    for i, (c, h) in enumerate(zip(xy, top, strict=True)):
-        zs = np.linspace(ground, h, max(2, int((h - ground) / 0.005)))
-        col = np.column_stack([np.full_like(zs, c[0]), np.full_like(zs, c[1]), zs])
-        out[i] = np.min(np.linalg.norm(col[:, None, :] - pts[None, :, :], axis=-1))
-    return out
+    return (a[:, None, :] + ts[None, :, None] * (b - a)[:, None, :]).reshape(-1, 3)
+
+
+def _column_gap(c: np.ndarray, top: float, ground: float, pts: np.ndarray) -> float:
+    """Distance from the vertical segment at x–y ``c`` (from ``ground`` to ``top``, sampled
+    every 5 mm) to the nearest of the points ``pts`` (k, 3) [m]."""
+    zs = np.linspace(ground, top, max(2, int((top - ground) / 0.005)))
+    col = np.column_stack([np.full_like(zs, c[0]), np.full_like(zs, c[1]), zs])
+    return float(np.min(np.linalg.norm(col[:, None, :] - pts[None, :, :], axis=-1)))
 
 
 def make_space_layout(space: SpaceParams, arm: SpatialArm, seed: int) -> SpaceLayout:
@@ -82,11 +83,10 @@ def make_space_layout(space: SpaceParams, arm: SpatialArm, seed: int) -> SpaceLa
     rng = np.random.default_rng(seed)
     base = np.asarray(arm.params.base_xyz, dtype=float)
     goal = sample_space_goal(rng, space, base)
-    a, b = arm_segments(arm, arm.params.q0)
+    arm_pts = _segment_points(*arm_segments(arm, arm.params.q0))  # the start pose, once
     leaf_reach = 0.5 * float(np.hypot(space.leaf_size[0], space.leaf_size[1]))
     n = space.n_trunks + space.n_leaves
     placed = np.zeros((n, 2))
-    tops = np.zeros(n)
     count = draws = 0
     (x0, x1), (y0, y1) = space.region_x, space.region_y
     s0, s1 = space.stem_length
@@ -106,11 +106,10 @@ def make_space_layout(space: SpaceParams, arm: SpatialArm, seed: int) -> SpaceLa
         # Clear of the goal (horizontally, within the obstacle's height) and of the arm.
         if goal[2] <= top + size and np.hypot(*(c - goal[:2])) < size + space.goal_clearance:
             continue
-        gap = _vertical_clearance(c[None], np.array([top]), space.ground_z, a, b)[0]
+        gap = _column_gap(c, top, space.ground_z, arm_pts)
         if gap < size + arm.radius + space.start_clearance:
             continue
         placed[count] = c
-        tops[count] = top
         count += 1
     return SpaceLayout(trunks=placed[:space.n_trunks], anchors=placed[space.n_trunks:],
                        stems=stems, yaw=rng.uniform(0, np.pi, space.n_leaves), goal=goal)
