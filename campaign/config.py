@@ -162,8 +162,10 @@ def check_known_keys(node: Any, prefix: str = "") -> None:
             raise ConfigError(f"{prefix}{key}", value, "is not a key of the configuration"
                               + hint)
     for key in keys:
-        check_known_keys(node[key] if isinstance(node[key], DictConfig) else None,
-                         f"{prefix}{key}.")
+        # The node itself, unresolved: a leaf's interpolation or ??? is not this check's.
+        child = node._get_node(key)
+        if isinstance(child, DictConfig):
+            check_known_keys(child, f"{prefix}{key}.")
 
 
 def check_folder_name(key: str, name: str) -> None:
