@@ -26,7 +26,7 @@ def format_setting_value(column: str, value: object) -> str:
         return f"{float(value):g} N"  # type: ignore[arg-type]
     if column == "movable":
         return "movable" if bool(value) else "fixed"
-    if column == "campaign":
+    if column in ("campaign", "world"):
         return str(value)
     return f"{column}={value}"
 

@@ -61,7 +61,8 @@ REQUIRED_SETTING_COLUMNS: tuple[str, ...] = ("n_objects", "movable", "f_threshol
 
 #: Columns that define a setting (a cell is a setting and a controller), in label order.
 #: Columns of this list that a dataset lacks are skipped, unless they are required.
-DEFAULT_SETTING_COLUMNS: tuple[str, ...] = ("campaign", "n_objects", "movable", "f_threshold")
+DEFAULT_SETTING_COLUMNS: tuple[str, ...] = ("campaign", "world", "n_objects", "movable",
+                                            "f_threshold")
 
 FORCE_COLUMNS: tuple[str, ...] = tuple(dataset.FORCES_SCHEMA.names)
 

@@ -145,6 +145,7 @@ def run_cell(plan: CellPlan) -> CellReport:
     store.release(mine - {s.key for s in pending})
     rows: list[dict] = []
     forces: list = []
+    truth: list = []
     counts = {"ok": 0, "err": 0, "done": 0, "kept": 0, "trial": 0.0, "write": 0.0}
     last_flush = time.monotonic()
 
@@ -153,11 +154,12 @@ def run_cell(plan: CellPlan) -> CellReport:
         if rows:
             w0 = time.perf_counter()
             with guard.critical():  # a signal now waits until the batch is whole
-                store.write_batch(rows, forces)
+                store.write_batch(rows, forces, truth)
                 store.release(r["trial_key"] for r in rows)
                 counts["kept"] += len(rows)
                 rows.clear()
                 forces.clear()
+                truth.clear()
             counts["write"] += time.perf_counter() - w0
         last_flush = time.monotonic()
 
@@ -167,6 +169,7 @@ def run_cell(plan: CellPlan) -> CellReport:
     def on_result(res: TrialResult) -> None:
         rows.append(res.row)
         forces.append(res.forces)
+        truth.append(res.truth)
         counts["ok"] += bool(res.row["success"])
         counts["err"] += res.row["outcome"] == Outcome.ERROR
         counts["trial"] += res.row["wall_time"] or 0.0

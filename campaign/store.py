@@ -86,10 +86,11 @@ class ResultStore:
         return dataset.read_forces(self.path, keys)
 
     # ------------------------------------------------------------------ writing
-    def write_batch(self, rows: Sequence[Mapping[str, Any]], forces: Sequence[np.ndarray]
-                    ) -> Path:
-        """Write one batch of trials and their force samples; returns the trials part."""
-        return self._parts.write_batch(rows, forces)
+    def write_batch(self, rows: Sequence[Mapping[str, Any]], forces: Sequence[np.ndarray],
+                    truth: Sequence[Any] | None = None) -> Path:
+        """Write one batch of trials, their force samples and their ground truth (where a
+        trial measured it); returns the trials part."""
+        return self._parts.write_batch(rows, forces, truth)
 
     def drop_keys(self, keys: set[str]) -> None:
         """Rewrite (atomically) every part holding one of ``keys`` without those trials,
@@ -101,12 +102,13 @@ class ResultStore:
             keep = ~np.isin(np.asarray(t["trial_key"].to_pylist(), dtype=object), list(keys))
             if keep.all():
                 continue
-            fpart = self.forces_dir / tpart.name
-            if fpart.exists():
-                f = dataset.read_part(fpart)
-                fkeep = ~np.isin(np.asarray(f["trial_key"].to_pylist(), dtype=object),
-                                 list(keys))
-                dataset.write_parquet(f.filter(pa.array(fkeep)), fpart)
+            for table in dataset.SAMPLE_TABLES:
+                fpart = self.path / table / tpart.name
+                if fpart.exists():
+                    f = dataset.read_part(fpart)
+                    fkeep = ~np.isin(np.asarray(f["trial_key"].to_pylist(), dtype=object),
+                                     list(keys))
+                    dataset.write_parquet(f.filter(pa.array(fkeep)), fpart)
             dataset.write_parquet(t.filter(pa.array(keep)), tpart)
 
     def remove_orphans(self, min_age: float = _ORPHAN_AGE) -> list[Path]:
@@ -118,12 +120,13 @@ class ResultStore:
         removed = []
         committed = {p.name for p in self.parts(dataset.TRIALS)}
         now = time.time()
-        for folder in (self.forces_dir, self.trials_dir):
+        samples = [self.path / t for t in dataset.SAMPLE_TABLES]
+        for folder in (*samples, self.trials_dir):
             if not folder.is_dir():
                 continue
             for f in folder.iterdir():
                 tmp = dataset.TMP_RE.fullmatch(f.name) is not None
-                lone = (folder == self.forces_dir
+                lone = (folder in samples
                         and dataset.PART_RE.fullmatch(f.name) is not None
                         and f.name not in committed)
                 if not (tmp or lone):

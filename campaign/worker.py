@@ -27,7 +27,7 @@ from controllers.registry import make_controller
 from worlds.clutter import make_layout
 from worlds.foliage import make_space_layout
 from worlds.params import TaskParams, WorldParams
-from worlds.record import TrialRecord
+from worlds.record import TrialRecord, TruthSamples
 from worlds.revision import TESTBED_REVISION
 from worlds.spatial_trial import run_spatial_trial
 from worlds.trial import run_trial
@@ -58,10 +58,12 @@ class TrialSpec:
 
 @dataclass
 class TrialResult:
-    """A row of the trials table and the trial's force samples (float32, [N])."""
+    """A row of the trials table, the trial's force samples (float32, [N]) and its ground
+    truth (None where the world measures none)."""
 
     row: dict[str, Any]
     forces: np.ndarray
+    truth: TruthSamples | None = None
 
 
 def _error_record(wall: float) -> TrialRecord:
@@ -94,6 +96,7 @@ def trial_row(spec: TrialSpec, rec: TrialRecord | None, error: str | None, wall:
         layout_seed=spec.layout_seed,
         goal_index=spec.goal_index,
         testbed_revision=TESTBED_REVISION,
+        world=spec.world.name,
         n_objects=spec.world.obstacle_count,
         movable=spec.world.movable,
         f_threshold=float(spec.task.f_threshold),
@@ -159,7 +162,7 @@ def run_spec(spec: TrialSpec) -> TrialResult:
         rec = _run(spec)
         # The trial's wall time includes its own set-up (layout, controller), not just the loop.
         result = TrialResult(trial_row(spec, rec, None, time.perf_counter() - t0),
-                             rec.force_samples)
+                             rec.force_samples, rec.truth if len(rec.truth) else None)
     except Exception as err:  # a failing trial must not end the campaign
         tb = traceback.format_exc(limit=8)
         result = error_result(spec, f"{type(err).__name__}: {err}\n{tb}",

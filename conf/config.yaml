@@ -3,6 +3,7 @@
 defaults:
   - clutterbench_schema
   - arm: planar3
+  - space: foliage    # the 3-D world of a spatial arm (conf/space/); unused by planar arms
   - controller: dynamic_mpc
   - executor: local
   - _self_

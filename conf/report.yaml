@@ -10,7 +10,7 @@ report:
   n_resamples: 1000    # bootstrap replicates; 0 disables the bootstrap intervals
   seed: 0              # base seed of the bootstrap
   percentiles: [99.0, 99.9]
-  setting_columns: [campaign, n_objects, movable, f_threshold]
+  setting_columns: [campaign, world, n_objects, movable, f_threshold]
   controllers: [dynamic_mpc, quasistatic_mpc_paper, quasistatic_mpc]  # listed first, in this order; others follow
   exceedance_points: 1000
   only: []             # report only these controllers (e.g. [dynamic_mpc, quasistatic_mpc_paper]); []: all

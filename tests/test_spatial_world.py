@@ -78,7 +78,7 @@ def test_the_simulator_holds_every_trunk_and_leaf(world, arm):
     scene = SpatialScene.build_world(world, arm, lay)
     n_bodies = p.getNumBodies(physicsClientId=scene.cid)
     assert n_bodies == 1 + 1 + world.space.n_trunks + 1  # arm, ground, trunks, leaves
-    assert p.getNumJoints(scene.leaves_id, physicsClientId=scene.cid) == 2 * world.space.n_leaves
+    assert p.getNumJoints(scene.leaf_ids[0], physicsClientId=scene.cid) == 2 * world.space.n_leaves
     # A layout naming one more trunk than was built is caught by the rays and counts.
     extra = dataclasses.replace(lay, trunks=np.vstack([lay.trunks, [[0.5, 0.25]]]))
     with pytest.raises(SceneError, match="trunk"):
@@ -101,8 +101,8 @@ def test_a_pushed_leaf_bends_to_its_springs_balance(world, arm):
     scene.reset_arm(arm.params.q0)
     F, k, m, g = 0.3, space.leaf_stiffness, space.leaf_mass, arm.params.gravity
     for _ in range(4000):
-        pos = p.getLinkState(scene.leaves_id, 1, physicsClientId=scene.cid)[0]
-        p.applyExternalForce(scene.leaves_id, 1, [0.0, F, 0.0], pos, p.WORLD_FRAME,
+        pos = p.getLinkState(scene.leaf_ids[0], 1, physicsClientId=scene.cid)[0]
+        p.applyExternalForce(scene.leaf_ids[0], 1, [0.0, F, 0.0], pos, p.WORLD_FRAME,
                              physicsClientId=scene.cid)
         scene.step(arm.params.q0, 1)
     theta = -scene.leaf_angles()[0, 0]  # +y pushes the top toward +y: a turn about −x

@@ -1,23 +1,29 @@
-"""Seeded 3-D clutter for a spatial arm: fixed trunks, compliant leaves and a goal (§7.1, §7.3).
+"""Seeded 3-D worlds for a spatial arm: foliage (§7.1, §7.3) or posts (§8).
 
-Trunks are vertical cylinders standing on the ground; each leaf is a thin box on a stem
-rising from an anchor on the ground, free to tip about two horizontal axes against
-torsional springs (:mod:`worlds.spatial_scene` builds them). Placement is rejection
-sampling with a fixed budget: trunk and anchor centres at least ``spacing`` apart in x–y,
-every obstacle clear of the goal and of the arm in its start pose.
+Foliage (``world.space.kind=foliage``): trunks are vertical cylinders standing on the
+ground; each leaf is a thin box on a stem rising from an anchor on the ground, free to tip
+about two horizontal axes against torsional springs (:mod:`worlds.spatial_scene` builds
+them). Placement is rejection sampling with a fixed budget: trunk and anchor centres at
+least ``spacing`` apart in x–y, every obstacle clear of the goal and of the arm in its start
+pose.
+
+Posts (``kind=posts``): the paper's force–torque posts, each placed against a point of the
+arm in its start pose (``world.space.posts``), so that "in contact mid-forearm on the right"
+is a line of config; a seed perturbs the start pose and each post's place along the arm.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from clutterbench.errors import PlacementError
+from clutterbench.errors import ConfigError, PlacementError
 from worlds.spatial_arm import SpatialArm
 from worlds.spatial_params import SpaceParams
 
-__all__ = ["SpaceLayout", "make_space_layout", "sample_space_goal", "arm_segments"]
+__all__ = ["SpaceLayout", "make_space_layout", "make_foliage_layout", "make_post_layout",
+           "sample_space_goal", "arm_segments", "check_posts"]
 
 
 @dataclass(frozen=True)
@@ -30,6 +36,8 @@ class SpaceLayout:
         stems: each leaf's stem length, (n_l,) [m].
         yaw: each leaf's orientation about z, (n_l,) [rad].
         goal: the goal, (3,) [m].
+        posts: posts' x–y positions, (n_p, 2) [m].
+        q_start: the arm's start pose, (m,) [rad]; None: the arm's ``q0``.
     """
 
     trunks: np.ndarray
@@ -37,6 +45,8 @@ class SpaceLayout:
     stems: np.ndarray
     yaw: np.ndarray
     goal: np.ndarray
+    posts: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    q_start: np.ndarray | None = None
 
 
 def sample_space_goal(rng: np.random.Generator, space: SpaceParams, base: np.ndarray
@@ -75,7 +85,84 @@ def _column_gap(c: np.ndarray, top: float, ground: float, pts: np.ndarray) -> fl
 
 
 def make_space_layout(space: SpaceParams, arm: SpatialArm, seed: int) -> SpaceLayout:
-    """The environment of one trial from one seed: the goal, then trunks and leaves.
+    """The environment of one trial from one seed, of the world's kind (foliage or posts)."""
+    if space.kind == "posts":
+        return make_post_layout(space, arm, seed)
+    return make_foliage_layout(space, arm, seed)
+
+
+def check_posts(space: SpaceParams, arm: SpatialArm, prefix: str = "world.space") -> None:
+    """Each post names a link of ``arm`` with a body and a fraction in [0, 1]; raises
+    ConfigError naming ``<prefix>.posts``."""
+    lengths = np.linalg.norm(arm.segments, axis=1)
+    for post in space.posts:
+        link, along = int(post[0]), float(post[1])
+        if post[0] != link or not 0 <= link < arm.m or lengths[link] < 1e-9:
+            bodies = [i for i in range(arm.m) if lengths[i] >= 1e-9]
+            raise ConfigError(f"{prefix}.posts", [list(x) for x in space.posts],
+                              f"link {post[0]} is not one of the arm's links with a body "
+                              f"{bodies}")
+        if not 0.0 <= along <= 1.0:
+            raise ConfigError(f"{prefix}.posts", [list(x) for x in space.posts],
+                              f"'along' {along} is not a fraction of the link in [0, 1]")
+
+
+def make_post_layout(space: SpaceParams, arm: SpatialArm, seed: int) -> SpaceLayout:
+    """The §8 arrangement of one trial: the start pose perturbed (uniform ±
+    ``start_jitter_deg`` per joint, inside the limits), each post placed against it as
+    ``space.posts`` says and shifted uniformly ± ``post_jitter`` along its link; the goal
+    is ``goal_offset`` from the hand in the unperturbed pose (the same for every trial)."""
+    rng = np.random.default_rng(seed)
+    params = arm.params
+    q0 = params.q0
+    jitter = np.deg2rad(space.start_jitter_deg)
+    lo, hi = np.deg2rad(params.q_min_deg), np.deg2rad(params.q_max_deg)
+    q_start = np.clip(q0 + rng.uniform(-jitter, jitter, arm.m), lo, hi)
+    pos, rot = arm.link_frames(q_start)
+    posts = np.zeros((len(space.posts), 2))
+    for i, (link, along, side, gap, ahead) in enumerate(space.posts):
+        li = int(link)
+        axis = rot[li] @ arm.segments[li]
+        point = pos[li] + along * axis
+        u = axis[:2] / max(float(np.hypot(*axis[:2])), 1e-9)  # the link's heading in x–y
+        left = np.array([-u[1], u[0]])  # ẑ × u
+        shift = ahead + rng.uniform(-space.post_jitter, space.post_jitter)
+        posts[i] = (point[:2] + shift * u
+                    + side * (arm.radius + space.post_radius + gap) * left)
+    # A post may touch the link it stands beside (gap ≥ 0), or press in by -gap, but no
+    # more, and nowhere else: a misplaced post would start the trial pressed into the arm.
+    pts = _segment_points(*arm_segments(arm, q_start))
+    for i, post in enumerate(space.posts):
+        allowed = arm.radius + space.post_radius + min(float(post[3]), 0.0) - 0.005
+        gap = _column_gap(posts[i], space.ground_z + space.post_height, space.ground_z, pts)
+        if gap < allowed:
+            raise ConfigError("world.space.posts", [list(x) for x in space.posts],
+                              f"post {i} at {posts[i].round(3).tolist()} cuts into the arm "
+                              f"in its start pose by {allowed + 0.005 - gap:.3f} m (layout "
+                              f"seed {seed}); lower world.space.post_height or move it")
+    goal = arm.fk(q0) + np.asarray(space.goal_offset, dtype=float)
+    none = np.zeros((0, 2))
+    return SpaceLayout(trunks=none, anchors=none, stems=np.zeros(0), yaw=np.zeros(0),
+                       goal=goal, posts=posts, q_start=q_start)
+
+
+def _cuts_into(c: np.ndarray, stem: float, placed: np.ndarray, stems: np.ndarray,
+               space: SpaceParams, leaf_reach: float) -> bool:
+    """Whether a leaf at x–y ``c`` on a stem of ``stem`` would start inside a trunk or
+    another leaf (their footprints overlap and their heights differ by less than a leaf's
+    thickness and 1 cm). Bodies that start interpenetrating are pushed apart by the
+    simulator at the first step (and, within one leaf body, never collide at all)."""
+    d = np.hypot(*(placed - c).T) if len(placed) else np.zeros(0)
+    nt = min(space.n_trunks, len(placed))
+    if np.any(d[:nt] < leaf_reach + space.trunk_radius + 0.005):
+        return True
+    near = d[nt:] < 2 * leaf_reach
+    close = np.abs(stems[:len(placed) - nt] - stem) < space.leaf_size[2] + 0.01
+    return bool(np.any(near & close))
+
+
+def make_foliage_layout(space: SpaceParams, arm: SpatialArm, seed: int) -> SpaceLayout:
+    """The foliage of one trial from one seed: the goal, then trunks and leaves.
 
     Raises:
         PlacementError: the budget of draws ran out (too dense for the spacing).
@@ -108,6 +195,9 @@ def make_space_layout(space: SpaceParams, arm: SpatialArm, seed: int) -> SpaceLa
             continue
         gap = _column_gap(c, top, space.ground_z, arm_pts)
         if gap < size + arm.radius + space.start_clearance:
+            continue
+        if not trunk and _cuts_into(c, stems[count - space.n_trunks], placed[:count],
+                                    stems, space, leaf_reach):
             continue
         placed[count] = c
         count += 1

@@ -170,11 +170,19 @@ class WorldParams:
 
     @property
     def obstacle_count(self) -> int:
-        """The obstacles of a layout: ``n_objects`` in the plane, trunks and leaves in 3-D
-        (the trials' ``n_objects`` column, and part of their layout seeds)."""
+        """The obstacles of a layout: ``n_objects`` in the plane, trunks and leaves (or
+        posts) in 3-D (the trials' ``n_objects`` column, and part of their layout seeds)."""
+        if self.spatial and self.space.kind == "posts":
+            return len(self.space.posts)
         if self.spatial:
             return int(self.space.n_trunks + self.space.n_leaves)
         return self.n_objects
+
+    @property
+    def name(self) -> str:
+        """The world's label in the trials table: ``planar``, or the 3-D arrangement's
+        ``space.name``."""
+        return str(self.space.name) if self.spatial else "planar"
 
     @property
     def spatial(self) -> bool:
@@ -250,6 +258,22 @@ class WorldParams:
             raise ConfigError("world.goal_mode", self.goal_mode,
                               "a spatial arm's goals are drawn in world.space (uniform only)")
         arm = SpatialArm(self.arm)
+        if self.space.kind == "posts":
+            import dataclasses as dc
+
+            from worlds.foliage import check_posts, make_post_layout
+
+            check_posts(self.space, arm)
+            # The unperturbed arrangement, so that a post cutting into the arm is refused
+            # before any trial runs (a perturbed one is checked per trial).
+            make_post_layout(dc.replace(self.space, start_jitter_deg=0.0, post_jitter=0.0),
+                             arm, 0)
+            goal = arm.fk(self.arm.q0) + np.asarray(self.space.goal_offset, dtype=float)
+            if np.linalg.norm(goal - self.arm.base_xyz) > arm.reach:
+                raise ConfigError("world.space.goal_offset", list(self.space.goal_offset),
+                                  f"puts the goal {goal.round(3).tolist()} outside the "
+                                  f"arm's reach of {arm.reach:.3f} m")
+            return arm
         base = np.asarray(self.arm.base_xyz, dtype=float)
         r1 = self.space.goal_r[1]
         z0, z1 = self.space.goal_z

@@ -10,7 +10,7 @@ import numpy as np
 # testbed, which sets all of them but ``ERROR``.
 from clutterbench.dataset import Outcome
 
-__all__ = ["Outcome", "TrialRecord", "StepLog"]
+__all__ = ["Outcome", "TrialRecord", "StepLog", "TruthSamples"]
 
 
 @dataclass
@@ -25,6 +25,30 @@ class StepLog:
     x_ee: np.ndarray
     dq_eq: np.ndarray
     contacts: list = field(default_factory=list)
+
+
+@dataclass
+class TruthSamples:
+    """The simulator's contact forces by body (ground truth), one sample per body in
+    contact per control tick whose resultant exceeds the noise threshold.
+
+    Attributes:
+        tick: the control tick of each sample, (n,) int32.
+        body: the body pressing on the arm, (n,) str: ``post0``, ``leaf12``, ``ground``...
+        force: the magnitude of its resultant force on the arm, (n,) float32 [N].
+    """
+
+    tick: np.ndarray
+    body: np.ndarray
+    force: np.ndarray
+
+    @staticmethod
+    def empty() -> TruthSamples:
+        return TruthSamples(np.zeros(0, np.int32), np.zeros(0, dtype=object),
+                            np.zeros(0, np.float32))
+
+    def __len__(self) -> int:
+        return int(self.force.size)
 
 
 @dataclass
@@ -50,6 +74,8 @@ class TrialRecord:
         max_force_truth: largest resultant force one body exerted on the arm, from the
             simulator's contacts (the skin's ground truth) [N]; NaN where not measured
             (the planar loop).
+        truth: the ground truth's samples (:class:`TruthSamples`; empty where not
+            measured).
     """
 
     outcome: str
@@ -68,6 +94,7 @@ class TrialRecord:
     physics_steps: int
     log: StepLog | None = None
     max_force_truth: float = float("nan")
+    truth: TruthSamples = field(default_factory=TruthSamples.empty)
 
     @property
     def success(self) -> bool:

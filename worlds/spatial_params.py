@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -139,6 +140,11 @@ class SpaceParams:
     the ground). Lengths in metres, in the world frame (z up, the arm's base at
     ``world.arm.base_xyz``)."""
 
+    # Which world: "foliage" (seeded trunks and leaves, §7.1) or "posts" (fixed posts placed
+    # against the arm's start pose, the §8 tests). ``name`` labels the arrangement: the
+    # report groups trials by it (conf/space/*.yaml).
+    name: str = "foliage"
+    kind: str = "foliage"
     ground_z: float = 0.0  # height of the ground plane [m]
     region_x: list[float] = field(default_factory=lambda: [0.15, 0.75])  # clutter [m]
     region_y: list[float] = field(default_factory=lambda: [-0.75, 0.3])  # [m]
@@ -163,9 +169,50 @@ class SpaceParams:
     goal_clearance: float = 0.06  # obstacles' surfaces at least this far from the goal [m]
     start_clearance: float = 0.04  # and from the arm in its start pose [m]
     max_placement_draws: int = 20000
+    # kind="posts": each post [link, along, side, gap, ahead] stands beside link ``link``'s
+    # body axis at fraction ``along`` of its length, in the (perturbed) start pose: on the
+    # link's left (side +1: +ẑ × the link's horizontal direction) or right (−1), its surface
+    # ``gap`` from the arm's (0: touching; < 0: pressed in), moved ``ahead`` along the
+    # link's horizontal direction [m]. Vertical foam-covered rods standing on the ground.
+    posts: list[Any] = field(default_factory=list)  # of [int, float, int, float, float]
+    post_radius: float = 0.03  # rod and foam cover [m]
+    post_height: float = 0.35  # above the ground: below the shoulder, above the hand [m]
+    # The foam cover's contact stiffness and damping [N/m], [N·s/m] (in series with the
+    # arm's world.contact_stiffness, as PyBullet combines two soft bodies).
+    post_stiffness: float = 3000.0
+    post_damping: float = 30.0
+    post_jitter: float = 0.01  # each post's uniform ± shift along the link [m]
+    start_jitter_deg: float = 0.0  # each start-pose joint's uniform ± perturbation [deg]
+    # kind="posts": the goal, from the hand's position in the unperturbed start pose [m].
+    goal_offset: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+    #: The values of :attr:`kind`.
+    KINDS = ("foliage", "posts")
 
     def check(self, prefix: str = "world.space") -> None:
         """Raise ConfigError naming the first bad key."""
+        if self.kind not in self.KINDS:
+            raise ConfigError(f"{prefix}.kind", self.kind,
+                              f"choose one of {', '.join(self.KINDS)}")
+        if not isinstance(self.name, str) or not self.name:
+            raise ConfigError(f"{prefix}.name", self.name, "needs a non-empty label")
+        _numbers(f"{prefix}.goal_offset", self.goal_offset, (3,))
+        posts = [list(x) for x in self.posts]
+        if posts:
+            arr = _numbers(f"{prefix}.posts", posts, (len(posts), 5))
+            if np.any(np.abs(arr[:, 2]) != 1):
+                raise ConfigError(f"{prefix}.posts", posts,
+                                  "each post's third entry (side) must be +1 or -1")
+        if self.kind == "posts" and not posts:
+            raise ConfigError(f"{prefix}.posts", posts, "a world of kind 'posts' needs posts")
+        for key in ("post_radius", "post_height", "post_stiffness"):
+            v = getattr(self, key)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+                raise ConfigError(f"{prefix}.{key}", v, "must be a positive number")
+        for key in ("post_damping", "post_jitter", "start_jitter_deg"):
+            v = getattr(self, key)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
+                raise ConfigError(f"{prefix}.{key}", v, "must be a number ≥ 0")
         for key in ("region_x", "region_y", "stem_length", "goal_r", "goal_theta_deg",
                     "goal_z"):
             v = _numbers(f"{prefix}.{key}", getattr(self, key), (2,))

@@ -8,9 +8,10 @@ arm's ``gravity_model_scale`` says otherwise), as DARCI's low-level controller d
 The clutter (:class:`worlds.foliage.SpaceLayout`): a ground plane, trunks as static
 cylinders, and the leaves as one multibody whose every leaf hangs on two revolute joints
 (about x, then y) at its anchor, held upright by torsional springs τ = −k θ − c θ̇ applied
-at every physics step. After building, the scene asks the simulator what it holds (shape
-counts, and a ray cast down onto every trunk and leaf) and raises SceneError when anything
-is missing.
+at every physics step; or the §8 posts, static cylinders whose foam cover is a soft contact
+(``world.space.post_stiffness``). After building, the scene asks the simulator what it holds
+(shape counts, and a ray cast down onto every trunk, leaf and post) and raises SceneError
+when anything is missing.
 """
 
 from __future__ import annotations
@@ -134,16 +135,31 @@ def _static(cid: int, shape: int, position: list[float], friction: float) -> int
     return body
 
 
+#: Leaves per multibody. PyBullet truncates a multibody of more than 128 links without a
+#: word (80 leaves, 160 links, came back short and failed later), so the leaves are split
+#: into bodies of at most this many (two links each); :meth:`SpatialScene.check_built`
+#: counts what the simulator holds.
+LEAVES_PER_BODY = 50
+
+
 def _build_leaves(cid: int, layout: SpaceLayout, space: SpaceParams, friction: float
-                  ) -> int | None:
-    """One multibody holding every leaf: per leaf a massless-ish gimbal link (about x) and
-    the leaf link (about y) carrying the box at the stem's top."""
+                  ) -> tuple[int, ...]:
+    """The multibodies holding the leaves, :data:`LEAVES_PER_BODY` each (leaf i in body
+    i // LEAVES_PER_BODY): per leaf a massless-ish gimbal link (about x) and the leaf link
+    (about y) carrying the box at the stem's top."""
     n = len(layout.anchors)
-    if n == 0:
-        return None
+    return tuple(_build_leaf_body(cid, layout, space, friction,
+                                  range(i0, min(n, i0 + LEAVES_PER_BODY)))
+                 for i0 in range(0, n, LEAVES_PER_BODY))
+
+
+def _build_leaf_body(cid: int, layout: SpaceLayout, space: SpaceParams, friction: float,
+                     leaves: range) -> int:
+    """One multibody holding the leaves ``leaves`` (their link 2j, 2j + 1: the j-th)."""
+    n = len(leaves)
     half = [float(x) / 2 for x in space.leaf_size]
     masses, shapes, positions, orientations, parents, axes, inertial = [], [], [], [], [], [], []
-    for i in range(n):
+    for j, i in enumerate(leaves):
         box = p.createCollisionShape(
             p.GEOM_BOX, halfExtents=half,
             collisionFramePosition=[0.0, 0.0, float(layout.stems[i])],
@@ -154,7 +170,7 @@ def _build_leaves(cid: int, layout: SpaceLayout, space: SpaceParams, friction: f
         shapes += [-1, box]
         positions += [[ax, ay, float(space.ground_z)], [0.0, 0.0, 0.0]]
         orientations += [[0.0, 0.0, 0.0, 1.0]] * 2
-        parents += [0, 2 * i + 1]  # the gimbal on the base, the leaf on its gimbal
+        parents += [0, 2 * j + 1]  # the gimbal on the base, the leaf on its gimbal
         axes += [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]
         inertial += [[0.0, 0.0, 0.0], [0.0, 0.0, float(layout.stems[i])]]
     body = p.createMultiBody(
@@ -166,13 +182,16 @@ def _build_leaves(cid: int, layout: SpaceLayout, space: SpaceParams, friction: f
         linkParentIndices=parents, linkJointTypes=[p.JOINT_REVOLUTE] * (2 * n),
         linkJointAxis=axes, physicsClientId=cid)
     lx, ly, lz = space.leaf_size
-    for i in range(n):
+    if p.getNumJoints(body, physicsClientId=cid) != 2 * n:
+        raise SceneError(f"the simulator holds {p.getNumJoints(body, physicsClientId=cid)} "
+                         f"joints of a leaf body, its {n} leaves have {2 * n}")
+    for j, i in enumerate(leaves):
         s2 = float(layout.stems[i]) ** 2
         m = float(space.leaf_mass)
         # A box at the stem's top: its own inertia plus m·s² about the tipping axes.
-        p.changeDynamics(body, 2 * i, localInertiaDiagonal=[1e-6, 1e-6, 1e-6],
+        p.changeDynamics(body, 2 * j, localInertiaDiagonal=[1e-6, 1e-6, 1e-6],
                          physicsClientId=cid)
-        p.changeDynamics(body, 2 * i + 1, lateralFriction=friction, jointDamping=0.0,
+        p.changeDynamics(body, 2 * j + 1, lateralFriction=friction, jointDamping=0.0,
                          linearDamping=0.0, angularDamping=0.0,
                          localInertiaDiagonal=[m * (ly * ly + lz * lz) / 12 + m * s2,
                                                m * (lx * lx + lz * lz) / 12 + m * s2,
@@ -189,17 +208,18 @@ class SpatialScene(SpatialArmScene):
     """A spatial arm among trunks and leaves over a ground plane.
 
     Attributes:
-        ground_id, trunk_ids, leaves_id: the clutter's body ids (leaves_id None without
-            leaves); leaf joint 2i tips leaf i about x, joint 2i + 1 about y.
+        ground_id, trunk_ids, leaf_ids, post_ids: the clutter's body ids; leaf i is in body
+            leaf_ids[i // LEAVES_PER_BODY], whose joint 2j (j = i % LEAVES_PER_BODY) tips it
+            about x, joint 2j + 1 about y.
         leaf_k, leaf_c: the stems' torsional stiffness [N·m/rad] and damping [N·m·s/rad].
     """
 
     ground_id: int = -1
     trunk_ids: tuple[int, ...] = ()
-    leaves_id: int | None = None
-    leaf_joints: list[int] = field(default_factory=list)
+    leaf_ids: tuple[int, ...] = ()
     leaf_k: float = 0.0
     leaf_c: float = 0.0
+    post_ids: tuple[int, ...] = ()
 
     @staticmethod
     def build_world(world: WorldParams, arm: SpatialArm, layout: SpaceLayout,
@@ -222,9 +242,18 @@ class SpatialScene(SpatialArmScene):
         trunks = tuple(_static(cid, cyl, [float(x), float(y), float(space.ground_z) + h / 2],
                                world.friction) for x, y in layout.trunks)
         leaves = _build_leaves(cid, layout, space, world.friction)
-        leaf_joints = [] if leaves is None else list(range(2 * len(layout.anchors)))
-        scene = SpatialScene(cid, arm_id, arm, ground, trunks, leaves, leaf_joints,
-                             float(space.leaf_stiffness), float(space.leaf_damping))
+        posts: tuple[int, ...] = ()
+        if len(layout.posts):
+            hp = float(space.post_height)
+            rod = p.createCollisionShape(p.GEOM_CYLINDER, radius=float(space.post_radius),
+                                         height=hp, physicsClientId=cid)
+            posts = tuple(_static(cid, rod, [float(x), float(y), float(space.ground_z) + hp / 2],
+                                  world.friction) for x, y in layout.posts)
+            for b in posts:  # the foam cover
+                p.changeDynamics(b, -1, contactStiffness=float(space.post_stiffness),
+                                 contactDamping=float(space.post_damping), physicsClientId=cid)
+        scene = SpatialScene(cid, arm_id, arm, ground, trunks, leaves,
+                             float(space.leaf_stiffness), float(space.leaf_damping), posts)
         scene.check_built(layout, space)
         return scene
 
@@ -235,14 +264,19 @@ class SpatialScene(SpatialArmScene):
         trunk_shapes = sum(len(p.getCollisionShapeData(b, -1, physicsClientId=cid))
                            for b in self.trunk_ids)
         n_leaves = len(layout.anchors)
-        leaf_shapes = 0 if self.leaves_id is None else sum(
-            len(p.getCollisionShapeData(self.leaves_id, j, physicsClientId=cid))
-            for j in range(2 * n_leaves))
-        if trunk_shapes != len(layout.trunks) or leaf_shapes != n_leaves:
-            raise SceneError(f"the simulator holds {trunk_shapes} trunk and {leaf_shapes} "
-                             f"leaf shapes, the layout has {len(layout.trunks)} and "
-                             f"{n_leaves}")
-        # Each ray starts 1 cm above its own obstacle's top, so nothing else lies between.
+        leaf_shapes = sum(len(p.getCollisionShapeData(b, j, physicsClientId=cid))
+                          for b in self.leaf_ids
+                          for j in range(p.getNumJoints(b, physicsClientId=cid)))
+        post_shapes = sum(len(p.getCollisionShapeData(b, -1, physicsClientId=cid))
+                          for b in self.post_ids)
+        if (trunk_shapes != len(layout.trunks) or leaf_shapes != n_leaves
+                or post_shapes != len(layout.posts)):
+            raise SceneError(f"the simulator holds {trunk_shapes} trunk, {leaf_shapes} leaf "
+                             f"and {post_shapes} post shapes, the layout has "
+                             f"{len(layout.trunks)}, {n_leaves} and {len(layout.posts)}")
+        # Each ray starts 1 cm above its own trunk's or post's top, or 1 mm above its own
+        # leaf (leaves overlap in x–y, and another may lie a few millimetres above), so
+        # nothing else lies between.
         starts: list[list[float]] = []
         want: list[tuple[int | None, int]] = []
         g = float(space.ground_z)
@@ -251,8 +285,11 @@ class SpatialScene(SpatialArmScene):
             want.append((self.trunk_ids[i], -1))
         for i, (x, y) in enumerate(layout.anchors):
             top = g + float(layout.stems[i]) + float(space.leaf_size[2]) / 2
-            starts.append([float(x), float(y), top + 0.01])
-            want.append((self.leaves_id, 2 * i + 1))
+            starts.append([float(x), float(y), top + 0.001])
+            want.append(self._leaf_link(i))
+        for i, (x, y) in enumerate(layout.posts):
+            starts.append([float(x), float(y), g + float(space.post_height) + 0.01])
+            want.append((self.post_ids[i], -1))
         ends = [[x, y, g - 1.0] for x, y, _ in starts]
         if not starts:
             return
@@ -266,19 +303,24 @@ class SpatialScene(SpatialArmScene):
         missing = [i for i, (h, w) in enumerate(zip(hits, want, strict=True))
                    if (h[0], h[1]) != w]
         if missing:
-            raise SceneError(f"a ray cast down at {len(missing)} of the layout's trunks and "
-                             "leaves does not hit them: the simulator does not hold them "
+            raise SceneError(f"a ray cast down at {len(missing)} of the layout's trunks, "
+                             "leaves and posts does not hit them: the simulator does not hold them "
                              f"where the layout put them (first: obstacle {missing[0]})")
+
+    def _leaf_link(self, i: int) -> tuple[int, int]:
+        """The (body, link) of leaf i's box."""
+        body, j = divmod(i, LEAVES_PER_BODY)
+        return self.leaf_ids[body], 2 * j + 1
 
     def _before_step(self) -> None:
         """The leaves' springs, τ = −k θ − c θ̇ on every stem axis."""
-        if self.leaves_id is None:
-            return
         k, c = self.leaf_k, self.leaf_c
-        ls = p.getJointStates(self.leaves_id, self.leaf_joints, physicsClientId=self.cid)
-        p.setJointMotorControlArray(self.leaves_id, self.leaf_joints, p.TORQUE_CONTROL,
-                                    forces=[-k * s[0] - c * s[1] for s in ls],
-                                    physicsClientId=self.cid)
+        for body in self.leaf_ids:
+            joints = list(range(p.getNumJoints(body, physicsClientId=self.cid)))
+            ls = p.getJointStates(body, joints, physicsClientId=self.cid)
+            p.setJointMotorControlArray(body, joints, p.TORQUE_CONTROL,
+                                        forces=[-k * s[0] - c * s[1] for s in ls],
+                                        physicsClientId=self.cid)
 
     def contacts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[tuple[int, int]]]:
         """Contacts of the arm with anything: link (n,), point on the arm (n, 3) [m], force
@@ -292,8 +334,22 @@ class SpatialScene(SpatialArmScene):
         point = np.array([c[5] for c in pts])
         force = np.array([c[9] * np.asarray(c[7]) + c[10] * np.asarray(c[11])
                           + c[12] * np.asarray(c[13]) for c in pts])
-        bodies = [(c[2], c[4] if c[2] == self.leaves_id else -1) for c in pts]
+        bodies = [(c[2], c[4] if c[2] in self.leaf_ids else -1) for c in pts]
         return link, point, force, bodies
+
+    def body_label(self, body: tuple[int, int]) -> str:
+        """What a contact's (body, link) is, as the ground-truth table names it: ``ground``,
+        ``trunk<i>``, ``leaf<i>`` or ``post<i>`` (i: its index in the layout)."""
+        bid, link = body
+        if bid == self.ground_id:
+            return "ground"
+        if bid in self.leaf_ids:
+            return f"leaf{self.leaf_ids.index(bid) * LEAVES_PER_BODY + link // 2}"
+        if bid in self.post_ids:
+            return f"post{self.post_ids.index(bid)}"
+        if bid in self.trunk_ids:
+            return f"trunk{self.trunk_ids.index(bid)}"
+        return f"body{bid}"
 
     def contact_forces(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`contacts` without the bodies: link, point and force of each contact."""
@@ -301,8 +357,9 @@ class SpatialScene(SpatialArmScene):
 
     def leaf_angles(self) -> np.ndarray:
         """Each leaf's tip angles about x and y, (n_l, 2) [rad]."""
-        if self.leaves_id is None:
-            return np.zeros((0, 2))
-        nj = p.getNumJoints(self.leaves_id, physicsClientId=self.cid)
-        s = p.getJointStates(self.leaves_id, list(range(nj)), physicsClientId=self.cid)
-        return np.array([x[0] for x in s]).reshape(-1, 2)
+        angles = [np.zeros(0)]
+        for body in self.leaf_ids:
+            nj = p.getNumJoints(body, physicsClientId=self.cid)
+            s = p.getJointStates(body, list(range(nj)), physicsClientId=self.cid)
+            angles.append(np.array([x[0] for x in s]))
+        return np.concatenate(angles).reshape(-1, 2)

@@ -3,7 +3,9 @@
 The loop is the planar one (:func:`worlds.trial.run_loop`) on a spatial world: the 3-D
 scene, skin and arm frames (:class:`SpatialWorld`). Beside the skin it keeps the
 simulator's own contact forces as ground truth: the largest resultant force any one body
-(trunk, leaf, ground) exerts on the arm (:attr:`TrialRecord.max_force_truth`).
+(trunk, leaf, post, ground) exerts on the arm (:attr:`TrialRecord.max_force_truth`), and at
+every tick each body's resultant (:attr:`TrialRecord.truth`): what a force–torque sensor
+under that body would read, as the paper's §8 posts measured.
 """
 
 from __future__ import annotations
@@ -24,9 +26,11 @@ from worlds.trial import run_loop
 __all__ = ["run_spatial_trial", "truth_forces", "SpatialWorld"]
 
 
-def truth_forces(force: np.ndarray, bodies: list[tuple[int, int]]) -> np.ndarray:
-    """The resultant force each body in contact exerts on the arm, (b,) [N]: what a
-    force–torque sensor under that body would read (normal and friction parts).
+def truth_forces(force: np.ndarray, bodies: list[tuple[int, int]]
+                 ) -> tuple[list[tuple[int, int]], np.ndarray]:
+    """The bodies in contact and the magnitude of the resultant force each exerts on the
+    arm, (b,) [N]: what a force–torque sensor under that body would read (normal and
+    friction parts), in the order the bodies first appear.
 
     Args:
         force: each contact's force on the arm, (n, 3) [N]; bodies: each contact's body
@@ -35,7 +39,7 @@ def truth_forces(force: np.ndarray, bodies: list[tuple[int, int]]) -> np.ndarray
     per: dict[tuple[int, int], np.ndarray] = {}
     for f, key in zip(force, bodies, strict=True):
         per[key] = per.get(key, 0.0) + f
-    return np.array([np.linalg.norm(v) for v in per.values()])
+    return list(per), np.array([np.linalg.norm(v) for v in per.values()])
 
 
 class SpatialWorld:
@@ -60,9 +64,9 @@ class SpatialWorld:
         reading, contacts = self.skin.measure_at(pos, rot, link, point, self._force)
         return pos[-1] + rot[-1] @ self.arm.tip, reading, contacts
 
-    def truth(self) -> float:
-        forces = truth_forces(self._force, self._bodies)
-        return float(forces.max()) if forces.size else 0.0
+    def truth(self) -> tuple[list[str], np.ndarray]:
+        bodies, forces = truth_forces(self._force, self._bodies)
+        return [self.scene.body_label(b) for b in bodies], forces
 
     def step(self, q_eq: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
         return self.scene.step(q_eq, n)
@@ -78,7 +82,8 @@ def run_spatial_trial(world: WorldParams, task: TaskParams, layout: SpaceLayout,
 
     Args:
         world, task: validated parameters (``world.arm`` a spatial arm).
-        layout: trunks, leaves and goal (:func:`worlds.foliage.make_space_layout`).
+        layout: trunks, leaves or posts, start pose and goal
+            (:func:`worlds.foliage.make_space_layout`).
         controller: any :class:`controllers.base.Controller` for a 3-D arm; reset first.
         arm: the arm model, when the caller already built it.
         log: keep a per-tick :class:`StepLog` in the record.
@@ -89,7 +94,7 @@ def run_spatial_trial(world: WorldParams, task: TaskParams, layout: SpaceLayout,
     arm = world.validate_spatial() if arm is None else arm
     skin = Skin3D.build(arm, world.taxel_spacing, world.noise_threshold)
     scene = SpatialScene.build_world(world, arm, layout) if scene is None else scene
-    q_eq = arm.params.q0.copy()
+    q_eq = (arm.params.q0 if layout.q_start is None else layout.q_start).copy()
     scene.reset_arm(q_eq)
     return run_loop(SpatialWorld(scene, skin, arm), world, task, controller, q_eq,
                     arm.fk(q_eq), np.asarray(layout.goal, dtype=float), m=arm.m, log=log,

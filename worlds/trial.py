@@ -21,7 +21,7 @@ from controllers.base import Command, Contacts, Controller, Observation
 from worlds.arm import PlanarArm
 from worlds.clutter import Layout
 from worlds.params import TaskParams, WorldParams
-from worlds.record import Outcome, StepLog, TrialRecord
+from worlds.record import Outcome, StepLog, TrialRecord, TruthSamples
 from worlds.rules import TickView, ending_rules
 from worlds.scene import Scene
 from worlds.taxels import TaxelSkin
@@ -52,9 +52,9 @@ class TrialWorld(Protocol):
         contact, at joint angles q (the arm's present state)."""
         ...
 
-    def truth(self) -> float:
-        """The largest resultant force one body exerts on the arm now [N] (the skin's
-        ground truth; 0 without contact)."""
+    def truth(self) -> tuple[list[str], np.ndarray]:
+        """The bodies pressing on the arm now and the magnitude of each one's resultant
+        force on it, (b,) [N] (the skin's ground truth; empty without contact)."""
         ...
 
     def step(self, q_eq: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -83,8 +83,8 @@ class PlanarWorld:
         reading, contacts = self.skin.measure_at(P, U, *self.scene.contact_forces())
         return P[-1], reading, contacts
 
-    def truth(self) -> float:
-        return float("nan")
+    def truth(self) -> tuple[list[str], np.ndarray]:
+        return [], np.zeros(0)
 
     def step(self, q_eq: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
         return self.scene.step(q_eq, n)
@@ -142,6 +142,7 @@ def run_loop(tw: TrialWorld, world: WorldParams, task: TaskParams, controller: C
     n_max = int(np.floor(task.timeout / world.control_dt + 1e-9))
     substeps = world.substeps
     samples: list[np.ndarray] = []
+    truth_rows: list[tuple[int, str, float]] = []
     step_t, build_t, solve_t = (np.zeros(n_max) for _ in range(3))
     failures = 0
     path = 0.0
@@ -162,8 +163,13 @@ def run_loop(tw: TrialWorld, world: WorldParams, task: TaskParams, controller: C
         if len(contacts):
             samples.append(contacts.force.astype(np.float32))
             max_force = max(max_force, float(contacts.force.max()))
-            if tw.measures_truth:
-                truth_max = max(truth_max, tw.truth())
+        if tw.measures_truth:
+            bodies, f = tw.truth()
+            if f.size:
+                truth_max = max(truth_max, float(f.max()))
+                for b, fb in zip(bodies, f, strict=True):
+                    if fb > world.noise_threshold:
+                        truth_rows.append((k, b, fb))
         tick = TickView(k, x_ee, tw.distance(x_ee, goal), reading)
         ended = next((r for r in sensed if r(tick)), None)
         if ended is not None:
@@ -220,4 +226,7 @@ def run_loop(tw: TrialWorld, world: WorldParams, task: TaskParams, controller: C
         physics_steps=k * substeps,
         log=step_log,
         max_force_truth=truth_max,
+        truth=TruthSamples(np.array([r[0] for r in truth_rows], np.int32),
+                           np.array([r[1] for r in truth_rows], dtype=object),
+                           np.array([r[2] for r in truth_rows], np.float32)),
     )

@@ -1,10 +1,10 @@
 """The results dataset: the one owner of its format (``docs/dataset.md``).
 
-A dataset is a directory of tables (``trials``, ``forces`` and the optional
+A dataset is a directory of tables (``trials``, ``forces`` and the optional ``truth``,
 ``feasibility`` and ``prediction``), each a folder of Parquet part files. :mod:`.schema`
 declares the tables' columns (as row dataclasses), the outcome values and the provenance
 metadata; :mod:`.parts` names, lists, reads and atomically writes the part files, and keeps
-the rule that a forces part counts only beside its trials twin. Every writer (the campaign's
+the rule that a forces (or truth) part counts only beside its trials twin. Every writer (the campaign's
 store, clutter-feasibility, clutter-prediction, the synthetic test datasets) and every
 reader (the campaign's resume, the report) goes through this package.
 
@@ -14,11 +14,13 @@ reader (the campaign's resume, the report) goes through this package.
 
 from .parts import (
     PART_RE,
+    SAMPLE_TABLES,
     TMP_RE,
     PartWriter,
     atomic_path,
     check_version,
     committed_forces,
+    committed_samples,
     first_of_each,
     forces_table,
     iter_part_batches,
@@ -28,6 +30,8 @@ from .parts import (
     read_part_schema,
     read_parts,
     read_trials,
+    read_truth,
+    truth_table,
     write_parquet,
     write_part,
     write_text,
@@ -45,6 +49,8 @@ from .schema import (
     SCHEMA_VERSION,
     TRIALS,
     TRIALS_SCHEMA,
+    TRUTH,
+    TRUTH_SCHEMA,
     UNVERSIONED_REVISION,
     FeasibilityRow,
     Outcome,
@@ -58,12 +64,13 @@ from .schema import (
 )
 
 __all__ = [
-    "SCHEMA_VERSION", "META_KEY", "TRIALS", "FORCES", "FEASIBILITY", "PREDICTION",
+    "SCHEMA_VERSION", "META_KEY", "TRIALS", "FORCES", "TRUTH", "FEASIBILITY", "PREDICTION",
     "Outcome", "TrialRow", "FeasibilityRow", "PredictionRow", "TRIALS_SCHEMA",
-    "FORCES_SCHEMA", "FEASIBILITY_SCHEMA", "PREDICTION_SCHEMA", "REVISION_COLUMN",
+    "FORCES_SCHEMA", "TRUTH_SCHEMA", "FEASIBILITY_SCHEMA", "PREDICTION_SCHEMA", "REVISION_COLUMN",
     "UNVERSIONED_REVISION", "ENVIRONMENT_COLUMN", "row_schema", "provenance", "dataset_provenance",
     "read_provenance", "source_revision",
-    "PART_RE", "TMP_RE", "list_parts", "committed_forces", "check_version", "read_part",
+    "PART_RE", "TMP_RE", "SAMPLE_TABLES", "list_parts", "committed_forces",
+    "committed_samples", "read_truth", "truth_table", "check_version", "read_part",
     "read_part_schema",
     "iter_part_batches", "read_parts", "read_trials", "first_of_each", "read_forces",
     "atomic_path",

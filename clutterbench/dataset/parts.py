@@ -3,10 +3,11 @@
 A table is a folder of Parquet part files ``part-<writer>-<seq>.parquet``. Every part is
 written to a hidden temporary name beside its place, flushed to disk and renamed into place
 (:func:`atomic_path`), so a reader never sees half a file; every part carries Parquet page
-checksums, verified whenever it is read. A batch of trials is a ``forces`` part and a
-``trials`` part of the same name, renamed in that order: **a forces part counts only beside
-its trials twin** (:func:`committed_forces`); a lone one is what a crash between the two
-renames leaves.
+checksums, verified whenever it is read. A batch of trials is a ``forces`` part (and, where
+the world measures ground truth, a ``truth`` part) and a ``trials`` part of the same name,
+renamed in that order: **a samples part counts only beside its trials twin**
+(:func:`committed_forces`, :func:`committed_samples`); a lone one is what a crash between
+the renames leaves.
 """
 
 from __future__ import annotations
@@ -32,6 +33,8 @@ from .schema import (
     FEASIBILITY_SCHEMA,
     FORCES,
     FORCES_SCHEMA,
+    TRUTH,
+    TRUTH_SCHEMA,
     PREDICTION,
     PREDICTION_SCHEMA,
     SCHEMA_VERSION,
@@ -45,7 +48,8 @@ from .schema import (
 )
 
 __all__ = [
-    "PART_RE", "TMP_RE", "list_parts", "committed_forces", "check_version", "read_part",
+    "PART_RE", "TMP_RE", "SAMPLE_TABLES", "list_parts", "committed_forces",
+    "committed_samples", "check_version", "read_part", "read_truth", "truth_table",
     "read_part_schema",
     "iter_part_batches", "read_parts", "read_trials", "first_of_each", "read_forces",
     "atomic_path",
@@ -75,10 +79,20 @@ def list_parts(root: str | Path, table: str) -> list[Path]:
     return sorted(p for p in folder.glob(_PART_GLOB) if p.is_file())
 
 
+#: The tables whose parts are written with, and count only beside, a trials part.
+SAMPLE_TABLES = (FORCES, TRUTH)
+
+
+def committed_samples(root: str | Path, table: str) -> list[Path]:
+    """The parts of a samples table (:data:`SAMPLE_TABLES`) that count: those whose trials
+    twin (same name) exists."""
+    committed = {p.name for p in list_parts(root, TRIALS)}
+    return [f for f in list_parts(root, table) if f.name in committed]
+
+
 def committed_forces(root: str | Path) -> list[Path]:
     """The forces parts that count: those whose trials twin (same name) exists."""
-    committed = {p.name for p in list_parts(root, TRIALS)}
-    return [f for f in list_parts(root, FORCES) if f.name in committed]
+    return committed_samples(root, FORCES)
 
 
 def _damaged(f: Path, err: Exception) -> DatasetError:
@@ -193,6 +207,17 @@ def read_forces(root: str | Path, keys: Sequence[str] | None = None) -> pa.Table
     return pa.concat_tables([read_part(f, filters=filt) for f in files])
 
 
+def read_truth(root: str | Path, keys: Sequence[str] | None = None) -> pa.Table:
+    """Ground-truth samples of committed trials (:data:`TRUTH_SCHEMA`), only of ``keys`` if
+    given; empty for a store whose worlds measure none (planar)."""
+    files = committed_samples(root, TRUTH)
+    if not files:
+        return TRUTH_SCHEMA.empty_table()
+    filt = None if keys is None else pc.field("trial_key").isin(list(keys))
+    return pa.concat_tables([read_part(f, filters=filt) for f in files],
+                            promote_options="permissive")
+
+
 @contextlib.contextmanager
 def atomic_path(dest: Path) -> Iterator[Path]:
     """A hidden temporary path beside ``dest`` to write to; once the block ends without an
@@ -247,6 +272,29 @@ def forces_table(keys: Sequence[str], samples: Sequence[np.ndarray]) -> pa.Table
         schema=FORCES_SCHEMA)
 
 
+def truth_table(keys: Sequence[str], samples: Sequence[Any]) -> pa.Table:
+    """The truth table of some trials: ``samples[i]`` (a :class:`worlds.record.TruthSamples`
+    or None: no samples) belong to ``keys[i]``."""
+    if len(keys) != len(samples):
+        raise ValueError(f"{len(keys)} trial keys for {len(samples)} truth samples")
+    counts = np.array([0 if s is None else len(s) for s in samples], dtype=np.int64)
+    idx = np.repeat(np.arange(len(keys), dtype=np.int32), counts)
+    real = [s for s in samples if s is not None and len(s)]
+
+    def join(name: str, dtype: Any) -> np.ndarray:
+        return (np.concatenate([np.asarray(getattr(s, name), dtype) for s in real])
+                if real else np.zeros(0, dtype))
+
+    body = pa.array(join("body", object), pa.string()).dictionary_encode()
+    return pa.table(
+        {"trial_key": pa.DictionaryArray.from_arrays(pa.array(idx, pa.int32()),
+                                                     pa.array(list(keys), pa.string())),
+         "tick": pa.array(join("tick", np.int32), pa.int32()),
+         "body": body.cast(TRUTH_SCHEMA.field("body").type),
+         "force": pa.array(join("force", np.float32), pa.float32())},
+        schema=TRUTH_SCHEMA)
+
+
 def write_part(root: str | Path, table_name: str, name: str, table: pa.Table,
                metadata: Mapping[str, str]) -> Path:
     """Write one part ``<root>/<table_name>/<name>`` with schema ``metadata``; returns it."""
@@ -287,15 +335,21 @@ class PartWriter:
         return f"part-{self.writer}-{self._seq:05d}.parquet"
 
     def write_batch(self, rows: Sequence[TrialRow | Mapping[str, Any]],
-                    forces: Sequence[np.ndarray]) -> Path:
-        """One batch of trials and their force samples (``forces[i]`` of ``rows[i]``, [N]):
-        the forces part first, then its trials twin; returns the trials part."""
+                    forces: Sequence[np.ndarray], truth: Sequence[Any] | None = None
+                    ) -> Path:
+        """One batch of trials and their force samples (``forces[i]`` of ``rows[i]``, [N]),
+        and their ground truth (``truth[i]``, a :class:`worlds.record.TruthSamples` or
+        None): the forces part first, the truth part (when any trial has samples), then
+        their trials twin; returns the trials part."""
         if len(rows) != len(forces):
             raise ValueError(f"{len(rows)} trial rows for {len(forces)} force arrays")
         trials = _trials_table(rows)
-        ftable = forces_table(trials.column("trial_key").to_pylist(), forces)
+        keys = trials.column("trial_key").to_pylist()
+        ftable = forces_table(keys, forces)
         name = self._next_name()
         write_part(self.root, FORCES, name, ftable, self.metadata)
+        if truth is not None and any(t is not None and len(t) for t in truth):
+            write_part(self.root, TRUTH, name, truth_table(keys, truth), self.metadata)
         return write_part(self.root, TRIALS, name, trials, self.metadata)
 
     def write(self, table_name: str, rows: Sequence[FeasibilityRow | PredictionRow]) -> Path:

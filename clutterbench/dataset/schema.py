@@ -24,9 +24,9 @@ from clutterbench import __version__
 from clutterbench.environment import numeric_environment
 
 __all__ = [
-    "SCHEMA_VERSION", "META_KEY", "TRIALS", "FORCES", "FEASIBILITY", "PREDICTION",
+    "SCHEMA_VERSION", "META_KEY", "TRIALS", "FORCES", "TRUTH", "FEASIBILITY", "PREDICTION",
     "Outcome", "TrialRow", "FeasibilityRow", "PredictionRow",
-    "TRIALS_SCHEMA", "FORCES_SCHEMA", "FEASIBILITY_SCHEMA", "PREDICTION_SCHEMA",
+    "TRIALS_SCHEMA", "FORCES_SCHEMA", "TRUTH_SCHEMA", "FEASIBILITY_SCHEMA", "PREDICTION_SCHEMA",
     "REVISION_COLUMN", "UNVERSIONED_REVISION", "ENVIRONMENT_COLUMN", "row_schema",
     "provenance", "dataset_provenance", "read_provenance", "source_revision",
 ]
@@ -41,6 +41,7 @@ META_KEY = "clutterbench"
 # The tables, each a folder of part files under the dataset directory.
 TRIALS = "trials"
 FORCES = "forces"
+TRUTH = "truth"  # the simulator's force per body and tick, where a world measures it (3-D)
 FEASIBILITY = "feasibility"  # optional: clutter-feasibility's answers
 PREDICTION = "prediction"  # optional: the §5 experiment (clutter-prediction)
 
@@ -77,6 +78,7 @@ class TrialRow:
     layout_seed: int
     goal_index: int
     testbed_revision: int
+    world: str  # "planar", or the 3-D arrangement's name (world.space.name)
     n_objects: int
     movable: bool
     f_threshold: float  # [N]
@@ -173,6 +175,15 @@ PREDICTION_SCHEMA = row_schema(PredictionRow)
 #: few hundred keys for millions of samples) and one taxel's force at one tick [N].
 FORCES_SCHEMA = pa.schema([("trial_key", pa.dictionary(pa.int32(), pa.string())),
                            ("force", pa.float32())])
+
+
+#: One row per ground-truth sample (worlds.record.TruthSamples): the trial's key, the control
+#: tick, the body pressing on the arm (``post0``, ``leaf12``, ``trunk3``, ``ground``; both
+#: dictionary-encoded) and the magnitude of its resultant force on the arm [N].
+TRUTH_SCHEMA = pa.schema([("trial_key", pa.dictionary(pa.int32(), pa.string())),
+                          ("tick", pa.int32()),
+                          ("body", pa.dictionary(pa.int32(), pa.string())),
+                          ("force", pa.float32())])
 
 
 def source_revision() -> str | None:

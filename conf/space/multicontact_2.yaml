@@ -1,0 +1,12 @@
+# @package world.space
+# Paper §8.2.2, multi-contact test 2 (Fig. 21): in contact with two posts on the right of
+# the forearm, reaching right between them: their gap (8 cm between surfaces, less than the
+# first test's spacing) lies across the arm's way.
+name: multicontact_2
+kind: posts
+posts:
+  - [4, 0.25, -1, 0.0, 0.0]   # forearm, right side, touching
+  - [4, 0.25, -1, 0.0, 0.14]  # 14 cm further along the forearm's heading (centres)
+goal_offset: [-0.07, -0.30, 0.0]
+start_jitter_deg: 1.0
+post_jitter: 0.01
