@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import os
 import tempfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import pybullet as p
@@ -304,8 +304,8 @@ class SpatialScene(SpatialArmScene):
                    if (h[0], h[1]) != w]
         if missing:
             raise SceneError(f"a ray cast down at {len(missing)} of the layout's trunks, "
-                             "leaves and posts does not hit them: the simulator does not hold them "
-                             f"where the layout put them (first: obstacle {missing[0]})")
+                             "leaves and posts does not hit them: the simulator does not hold "
+                             f"them where the layout put them (first: obstacle {missing[0]})")
 
     def _leaf_link(self, i: int) -> tuple[int, int]:
         """The (body, link) of leaf i's box."""

@@ -4,8 +4,8 @@ A dataset is a directory of tables (``trials``, ``forces`` and the optional ``tr
 ``feasibility`` and ``prediction``), each a folder of Parquet part files. :mod:`.schema`
 declares the tables' columns (as row dataclasses), the outcome values and the provenance
 metadata; :mod:`.parts` names, lists, reads and atomically writes the part files, and keeps
-the rule that a forces (or truth) part counts only beside its trials twin. Every writer (the campaign's
-store, clutter-feasibility, clutter-prediction, the synthetic test datasets) and every
+the rule that a forces (or truth) part counts only beside its trials twin. Every writer (the
+campaign's store, clutter-feasibility, clutter-prediction, the synthetic test datasets) and every
 reader (the campaign's resume, the report) goes through this package.
 
     from clutterbench.dataset import PartWriter, TrialRow, read_trials
