@@ -7,12 +7,15 @@
   horizon step, beside the median |actual change|, free space and contact.
 - Success rate against clutter density with the feasible share (the original lab's plots
   of controllers beside their planner's "estimated optimal").
+- Fig. 15: histograms of the skin's and the ground truth's forces reaching in foliage.
+- Fig. 18: the force on the post against f_thr (maximum, 99th and 50th percentile).
 """
 
 from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -24,7 +27,8 @@ import pandas as pd  # noqa: E402
 
 from .stats import wilson_interval  # noqa: E402
 
-__all__ = ["plot_exceedance", "plot_cell_metric", "plot_prediction", "plot_density"]
+__all__ = ["plot_exceedance", "plot_cell_metric", "plot_prediction", "plot_density",
+           "plot_force_histograms", "plot_fig18"]
 
 _DPI = 150
 
@@ -178,6 +182,71 @@ def plot_density(frame: pd.DataFrame, settings: pd.DataFrame, controllers: list[
         ax.grid(True, alpha=0.3)
     axes[0][0].set_ylabel("success rate [%]")
     axes[0][-1].legend(fontsize=8, loc="lower left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=_DPI)
+    plt.close(fig)
+    return path
+
+
+def plot_force_histograms(data: Any, path: Path, safety: float) -> Path:
+    """Fig. 15: histograms of the contact forces of every foliage trial, one panel per
+    controller, skin and ground truth overlaid, log counts; f_thr and the safety threshold
+    marked. ``data``: :class:`analysis.experiments.SpatialData`."""
+    t = data.trials[data.trials["kind"] == "foliage"]
+    ctrls = list(dict.fromkeys(t["controller"]))
+    fig, axes = plt.subplots(1, max(1, len(ctrls)), figsize=(5.0 * max(1, len(ctrls)), 3.6),
+                             squeeze=False, sharey=True)
+    top = max(1.0, float(data.skin["force"].max()) if len(data.skin) else 1.0,
+              float(data.truth["force"].max()) if len(data.truth) else 1.0)
+    bins = np.linspace(0.0, top, 60)
+    for ax, ctrl in zip(axes[0], ctrls, strict=False):
+        keys = set(t.loc[t["controller"] == ctrl, "trial_key"])
+        skin = data.skin.loc[data.skin["trial_key"].isin(keys), "force"].to_numpy()
+        truth = data.truth.loc[data.truth["trial_key"].isin(keys), "force"].to_numpy()
+        ax.hist(skin, bins=bins, color="C0", alpha=0.7, label=f"skin (n={skin.size:,})")
+        ax.hist(truth, bins=bins, histtype="step", color="C3", lw=1.2,
+                label=f"ground truth (n={truth.size:,})")
+        for f_thr in sorted(t.loc[t["controller"] == ctrl, "f_threshold"].unique()):
+            ax.axvline(f_thr, color="k", ls="--", lw=0.8, label=f"f_thr {f_thr:g} N")
+        ax.axvline(safety, color="C1", ls=":", lw=1.0, label=f"safety {safety:g} N")
+        ax.set_yscale("log")
+        ax.set_xlabel("contact force [N]")
+        ax.set_title(f"{ctrl} ({len(keys)} trials)")
+        ax.legend(fontsize=7)
+    axes[0][0].set_ylabel("samples")
+    fig.suptitle("Contact forces reaching in foliage (paper Fig. 15)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=_DPI)
+    plt.close(fig)
+    return path
+
+
+def plot_fig18(stats: pd.DataFrame, path: Path) -> Path:
+    """Fig. 18: maximum, 99th and 50th percentile of the force on the post against f_thr,
+    one panel per direction and pooled, ground truth (solid) and skin (dashed), with their
+    intervals."""
+    directions = list(dict.fromkeys(stats["direction"]))
+    fig, axes = plt.subplots(1, len(directions), figsize=(4.2 * len(directions), 3.6),
+                             squeeze=False, sharey=True)
+    for ax, direction in zip(axes[0], directions, strict=True):
+        for source, ls in (("truth", "-"), ("skin", "--")):
+            g = stats[(stats["direction"] == direction) & (stats["source"] == source)]
+            g = g.sort_values("f_threshold")
+            for i, (name, label) in enumerate((("max", "maximum"), ("p99", "99th pct"),
+                                               ("p50", "50th pct"))):
+                err = np.vstack([g[name] - g[f"{name}_lo"], g[f"{name}_hi"] - g[name]])
+                ax.errorbar(g["f_threshold"], g[name], yerr=np.nan_to_num(err), ls=ls,
+                            marker="o", ms=3, color=_color(i), capsize=2,
+                            label=f"{label} ({source})")
+        xs = np.sort(stats["f_threshold"].unique())
+        ax.plot(xs, xs, color="0.5", ls=":", lw=1.0, label="force = f_thr")
+        n = int(stats.loc[(stats["direction"] == direction)
+                          & (stats["source"] == "truth"), "n_trials"].sum())
+        ax.set_title(f"{direction} ({n} trials)")
+        ax.set_xlabel("f_threshold [N]")
+    axes[0][0].set_ylabel("force [N]")
+    axes[0][-1].legend(fontsize=7)
+    fig.suptitle("Force on the post against the force threshold (paper Fig. 18)")
     fig.tight_layout()
     fig.savefig(path, dpi=_DPI)
     plt.close(fig)

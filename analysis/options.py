@@ -41,6 +41,7 @@ class ReportOptions:
             times on shared successes are over them alone.
         exceedance_points: points of each Fig. 12 curve (at least 2).
         testbed_revision: report only this testbed revision; None requires one revision.
+        safety_threshold: force counted in Table 2 as exceeding safety (paper §7: 15 N) [N].
 
     Raises:
         ConfigError: naming the ``report.<field>`` key of the first bad value.
@@ -58,6 +59,7 @@ class ReportOptions:
     only: tuple[str, ...] = ()
     exceedance_points: int = 1000
     testbed_revision: int | None = None
+    safety_threshold: float = 15.0
 
     def __post_init__(self) -> None:
         if self.out is not None:
@@ -75,6 +77,11 @@ class ReportOptions:
                               "expected values in (0, 100)")
         for key in ("n_resamples", "seed", "testbed_revision"):
             _non_negative_int(key, getattr(self, key), optional=key == "testbed_revision")
+        if not (isinstance(self.safety_threshold, numbers.Real)
+                and not isinstance(self.safety_threshold, bool)
+                and 0 < self.safety_threshold < float("inf")):
+            raise ConfigError("report.safety_threshold", self.safety_threshold,
+                              "expected a positive force [N]")
         _non_negative_int("exceedance_points", self.exceedance_points)
         if self.exceedance_points < 2:
             raise ConfigError("report.exceedance_points", self.exceedance_points,

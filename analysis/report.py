@@ -1,5 +1,7 @@
 """Build the report folder of a results dataset: Table 1 (Markdown, CSV, LaTeX), the
-pairwise tests and speed-ups, the figures, and ``report.md`` putting them together.
+pairwise tests and speed-ups, the figures, the paper's §7-§8 experiments where the store
+holds them (:mod:`analysis.experiments`: Table 2, Figs. 15 and 18, Table 3), and
+``report.md`` putting them together.
 
     from analysis.report import ReportOptions, build_report
     build_report("results/default", ReportOptions())
@@ -23,6 +25,7 @@ from clutterbench.errors import DatasetError
 from .cells import Cells, build_cells
 from .comparisons import compute_comparisons, significance_display, speedup_display
 from .environments import Environments, environments_of
+from .experiments import write_sections
 from .feasibility import compute_feasibility, feasibility_display
 from .forces import exceedance_percent
 from .load import Dataset, GroupedForces, load_dataset, read_grouped_forces
@@ -138,6 +141,8 @@ def _report_md(ds: Dataset, cells: Cells, forces: GroupedForces, tables: dict[st
         for name in figures:
             parts += [f"### {captions.get(name, name)}", "", f"![{captions.get(name, name)}]"
                       f"({name})", ""]
+    if tables.get("experiments"):
+        parts += [tables["experiments"]]
     if pred is not None:
         pooled = pred[pred["joint"] == "all"]
         parts += ["## Prediction accuracy (§5)", "",
@@ -150,7 +155,8 @@ def _report_md(ds: Dataset, cells: Cells, forces: GroupedForces, tables: dict[st
     parts += [
         "## Methods", "",
         "- Percentiles of force: numpy's linear definition over all samples of a cell's valid "
-        "trials (the forces table holds only samples above the 0.5 N noise threshold).",
+        "trials (the forces table holds only samples above each trial's "
+        "world.noise_threshold: 0.5 N by default, 0.2 N in the 3-D presets).",
         f"- Intervals at {100 * options.confidence:g} %: Wilson score for success rates; "
         f"percentile bootstrap with {options.n_resamples} resamples of trials (not samples, "
         "which are correlated within a trial) for force percentiles and mean times, seed "
@@ -303,6 +309,10 @@ def _write_all(out: Path, ds: Dataset, cells: Cells, forces: GroupedForces,
               "speedup": spd.to_markdown()}
     if feas_md is not None:
         tables["feasibility"] = feas_md
+    experiments, written = write_sections(out, ds.path, list(ds.trials["trial_key"]), options)
+    tables["experiments"] = experiments
+    for p in written:
+        files[p.name] = p
     md = _report_md(ds, cells, forces, tables, figures, pred, options)
     (out / "report.md").write_text(md, encoding="utf-8")
     files["report.md"] = out / "report.md"

@@ -52,6 +52,7 @@ def complete_trials(partial: pd.DataFrame | Mapping[str, Sequence]) -> pd.DataFr
         "step_time_median": 1e-3, "step_time_p99": 2e-3, "step_time_max": 3e-3,
         "build_time_median": 4e-4, "solve_time_median": 6e-4, "wall_time": 1.0,
         "attempts": 1, "version": "0.1.0", "goal_index": 0, "testbed_revision": 2,
+        "world": "planar",
     }
     for col, val in defaults.items():
         if col not in df:

@@ -15,6 +15,7 @@ report:
   exceedance_points: 1000
   only: []             # report only these controllers (e.g. [dynamic_mpc, quasistatic_mpc_paper]); []: all
   testbed_revision: null   # report only this testbed revision; null: the store must hold one
+  safety_threshold: 15.0   # [N] Table 2 counts forces above it (paper §7: 15 N)
 
 # The report writes only to report.out: no Hydra output folder, no log file.
 defaults:

@@ -3,6 +3,7 @@ read by one set of rules, and the on-disk format is the documented one."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -20,14 +21,14 @@ from clutterbench import dataset
 from clutterbench.environment import numeric_environment
 from clutterbench.errors import DatasetError
 from worlds.params import TaskParams, WorldParams
-from worlds.record import TrialRecord
+from worlds.record import TrialRecord, TruthSamples
 
 #: The trials and forces columns as docs/dataset.md documents them (schema version 1):
 #: stores written since must keep every one of them, with its type.
 DOCUMENTED_TRIALS = {
     **dict.fromkeys(["trial_key", "campaign", "controller", "controller_kind",
                      "controller_params", "world_params", "task_params", "outcome", "error",
-                     "version", "environment"], pa.string()),
+                     "version", "environment", "world"], pa.string()),
     **dict.fromkeys(["trial_index", "layout_seed", "goal_index", "testbed_revision",
                      "n_objects", "n_force_samples", "n_steps", "solver_failures",
                      "attempts"], pa.int64()),
@@ -133,6 +134,43 @@ def test_forces_count_only_beside_their_trials_twin_and_listing_skips_foreign_fi
     assert dataset.committed_forces(tmp_path) == [tmp_path / dataset.FORCES / part.name]
     assert dataset.read_forces(tmp_path).num_rows == 1  # the lone copy is not counted
     assert ResultStore(tmp_path).read_forces().num_rows == 1
+
+
+def _truth(ticks: list[int], bodies: list[str], forces: list[float]) -> TruthSamples:
+    return TruthSamples(np.array(ticks, np.int32), np.array(bodies, dtype=object),
+                        np.array(forces, np.float32))
+
+
+def test_truth_round_trip_counts_only_beside_its_twin_and_follows_drops(tmp_path):
+    specs = [dataclasses.replace(_spec(), key=k * 32) for k in "ab"]
+    rows = [trial_row(s, _record(), None, 1.0) for s in specs]
+    store = ResultStore(tmp_path)
+    part = store.write_batch(rows, [np.array([1.0], np.float32)] * 2,
+                             [_truth([0, 0, 3], ["post0", "post1", "post0"], [1.5, 2.5, 7.0]),
+                              None])
+    truth = dataset.read_truth(tmp_path)
+    assert truth.schema.equals(dataset.TRUTH_SCHEMA)
+    back = truth.to_pydict()
+    assert back["trial_key"] == ["a" * 32] * 3 and back["tick"] == [0, 0, 3]
+    assert back["body"] == ["post0", "post1", "post0"]
+    assert back["force"] == pytest.approx([1.5, 2.5, 7.0])
+    assert dataset.read_truth(tmp_path, ["b" * 32]).num_rows == 0
+    # A truth part without its trials twin (a crash between the renames) does not count,
+    # and the store removes it once it is old.
+    lone = tmp_path / dataset.TRUTH / "part-crashed-1-abcdef-00001.parquet"
+    lone.write_bytes((tmp_path / dataset.TRUTH / part.name).read_bytes())
+    assert dataset.read_truth(tmp_path).num_rows == 3
+    assert lone in store.remove_orphans(min_age=-1.0)
+    store.drop_keys({"a" * 32})
+    assert dataset.read_truth(tmp_path).num_rows == 0
+    assert dataset.read_trials(tmp_path)["trial_key"].to_pylist() == ["b" * 32]
+
+
+def test_a_batch_without_ground_truth_writes_no_truth_part(tmp_path):
+    dataset.PartWriter(tmp_path).write_batch([trial_row(_spec(), _record(), None, 1.0)],
+                                             [np.zeros(0, np.float32)], [None])
+    assert not (tmp_path / dataset.TRUTH).exists()
+    assert dataset.read_truth(tmp_path).num_rows == 0
 
 
 def test_atomic_write_leaves_the_old_file_when_interrupted(tmp_path):
