@@ -11,7 +11,10 @@ History:
        simulator's shape count when the scene is built; the original campaign's rules
        (stuck rule, goal grid, goal clearance switch) available as options. The spatial
        testbed (``arm=darci``: 3-D worlds, skin, trial loop) first appeared under this
-       revision; it has no earlier results to keep apart.
+       revision; it has no earlier results to keep apart. On 2026-12-21 its worlds gained
+       posts and the ``world.space.name``/``kind`` fields, leaves stopped being placed inside
+       each other and were split into bodies of at most 50: every spatial trial's key changed
+       with the new fields, so spatial trials run before that never mix with later ones.
 """
 
 from __future__ import annotations
