@@ -298,11 +298,30 @@ def table3(data: SpatialData, opts: ReportOptions) -> pd.DataFrame:
             pooled = np.concatenate(per) if per else np.zeros(0)
             f_thr = float(g["f_threshold"].iloc[0])
             within = float(np.mean(pooled <= 2 * f_thr)) if pooled.size else float("nan")
+            above, explained = _two_taxels(samples[samples["trial_key"].isin(keys)], f_thr,
+                                           source == "truth")
             rows.append({"test": world, "source": source, "n_trials": len(keys),
                          "success_rate": float(g["success"].mean()),
                          "p99": p99, "mean": mean, "mean_max": mmax, "max_max": top,
-                         "share_within_2fthr": within, "paper": paper})
+                         "share_within_2fthr": within, "share_above_fthr": above,
+                         "share_explained": explained, "paper": paper})
     return pd.DataFrame(rows)
+
+
+def _two_taxels(samples: pd.DataFrame, f_thr: float, is_truth: bool) -> tuple[float, float]:
+    """§8.2's explanation, on a post's ground-truth samples: the share of samples above
+    f_thr, and of those the share the skin saw as several taxels none of which read more
+    than f_thr (the controller holding each taxel at the threshold while the post, pressed
+    by two or more, reads up to a multiple of it). NaN for the skin's own samples, or for
+    stores whose truth table lacks the taxel columns."""
+    if not is_truth or "taxels" not in samples or samples["taxels"].isna().all():
+        return float("nan"), float("nan")
+    f = samples["force"].to_numpy(float)
+    above = f > f_thr
+    if not above.any():
+        return 0.0, float("nan")
+    several = (samples["taxels"].to_numpy() >= 2) & (samples["taxel_max"].to_numpy() <= f_thr)
+    return float(above.mean()), float((above & several).sum() / above.sum())
 
 
 def _table3_display(t3: pd.DataFrame) -> pd.DataFrame:
@@ -319,9 +338,16 @@ def _table3_display(t3: pd.DataFrame) -> pd.DataFrame:
             "max of maxima [N]": _fmt(r["max_max"]) + (f" (paper {p[3]:g})" if
                                                        r["source"] == "truth" else ""),
             "≤ 2 f_thr": f"{100 * r['share_within_2fthr']:.1f} %",
+            "> f_thr (of which: ≥ 2 taxels, each ≤ f_thr)":
+                (f"{100 * r['share_above_fthr']:.1f} % ({_pct(r['share_explained'])})"
+                 if np.isfinite(r["share_above_fthr"]) else ""),
             "success": f"{100 * r['success_rate']:.0f} %",
         }
     return pd.DataFrame(rows).T
+
+
+def _pct(x: float) -> str:
+    return "n/a" if not np.isfinite(x) else f"{100 * x:.0f} %"
 
 
 def _fig18_display(stats: pd.DataFrame) -> pd.DataFrame:
@@ -422,7 +448,10 @@ def _write_table3(data: SpatialData, out: Path, opts: ReportOptions
           "Ground truth: the resultant force of each post on the arm per control tick "
           "(one force–torque sensor per post, as in §8.2); the paper's values in brackets "
           "are its Table 3. '≤ 2 f_thr': the share of the samples at or below twice the "
-          "threshold, what two taxels each holding f_thr on one post can explain (§8.2)."]
+          "threshold, what two taxels each holding f_thr on one post can explain (§8.2); "
+          "'> f_thr': the share above the threshold, and of those the share the skin saw "
+          "as two or more taxels on that post none above f_thr (the paper's explanation: "
+          "the controller held every taxel's force while the post read more)."]
     return "\n".join(md), files
 
 

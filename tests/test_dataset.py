@@ -138,7 +138,8 @@ def test_forces_count_only_beside_their_trials_twin_and_listing_skips_foreign_fi
 
 def _truth(ticks: list[int], bodies: list[str], forces: list[float]) -> TruthSamples:
     return TruthSamples(np.array(ticks, np.int32), np.array(bodies, dtype=object),
-                        np.array(forces, np.float32))
+                        np.array(forces, np.float32), np.arange(len(ticks), dtype=np.int16),
+                        np.array(forces, np.float32) / 2)
 
 
 def test_truth_round_trip_counts_only_beside_its_twin_and_follows_drops(tmp_path):
@@ -154,6 +155,7 @@ def test_truth_round_trip_counts_only_beside_its_twin_and_follows_drops(tmp_path
     assert back["trial_key"] == ["a" * 32] * 3 and back["tick"] == [0, 0, 3]
     assert back["body"] == ["post0", "post1", "post0"]
     assert back["force"] == pytest.approx([1.5, 2.5, 7.0])
+    assert back["taxels"] == [0, 1, 2] and back["taxel_max"] == pytest.approx([0.75, 1.25, 3.5])
     assert dataset.read_truth(tmp_path, ["b" * 32]).num_rows == 0
     # A truth part without its trials twin (a crash between the renames) does not count,
     # and the store removes it once it is old.

@@ -43,7 +43,11 @@ def _store(root, rng: np.random.Generator, worlds: dict[str, list[float]], n: in
                 ground = np.full(3, 0.7, np.float32)
                 force = np.concatenate([on_post, ground])
                 body = np.array(["post0"] * on_post.size + ["ground"] * 3, dtype=object)
-                truths.append(TruthSamples(np.arange(force.size, dtype=np.int32), body, force))
+                taxels = rng.integers(1, 4, force.size).astype(np.int16)
+                top = (force / taxels).astype(np.float32)
+                truths.append(TruthSamples(np.arange(force.size, dtype=np.int32), body, force,
+                                           taxels, top))
+                kept[key + "taxels"] = (taxels[:on_post.size], top[:on_post.size])
                 skins.append(skin)
                 kept[key] = (skin, on_post)
                 frames.append({"trial_key": key, "controller": "dynamic_mpc_darci",
@@ -70,7 +74,7 @@ def test_fig18_statistics_are_numpys_on_the_post_samples(tmp_path):
     rng = np.random.default_rng(0)
     kept = _store(tmp_path, rng, {"post_left_to_right": [5.0, 10.0, 15.0],
                                   "post_right_to_left": [5.0, 10.0, 15.0]})
-    keys = list(kept)
+    keys = [k for k in kept if not k.endswith("taxels")]
     data = load_spatial(tmp_path, keys)
     stats = fig18(data, ReportOptions(n_resamples=200))
     for _, r in stats.iterrows():
@@ -92,6 +96,7 @@ def test_fig18_statistics_are_numpys_on_the_post_samples(tmp_path):
 def test_table2_rows_from_the_trials_and_samples(tmp_path):
     rng = np.random.default_rng(1)
     kept = _store(tmp_path, rng, {"foliage": [5.0]}, n=9)
+    kept = {k: v for k, v in kept.items() if not k.endswith("taxels")}
     data = load_spatial(tmp_path, list(kept))
     frame = table2(data, ReportOptions(n_resamples=100), safety=15.0)
     col = frame.columns[0]
@@ -113,10 +118,13 @@ def test_table2_rows_from_the_trials_and_samples(tmp_path):
 def test_table3_per_test_from_the_posts_ground_truth(tmp_path):
     rng = np.random.default_rng(2)
     kept = _store(tmp_path, rng, {"multicontact_2": [5.0]})
-    data = load_spatial(tmp_path, list(kept))
+    keys = [k for k in kept if not k.endswith("taxels")]
+    data = load_spatial(tmp_path, keys)
     t3 = table3(data, ReportOptions(n_resamples=50))
     truth = t3[t3.source == "truth"].iloc[0]
-    posts = [kept[k][1] for k in kept]
+    posts = [kept[k][1] for k in keys]
+    taxels = np.concatenate([kept[k + "taxels"][0] for k in keys])
+    top = np.concatenate([kept[k + "taxels"][1] for k in keys])
     pooled = np.concatenate(posts)
     assert truth["p99"][0] == pytest.approx(np.percentile(pooled, 99))
     assert truth["mean"][0] == pytest.approx(pooled.mean())
@@ -124,6 +132,10 @@ def test_table3_per_test_from_the_posts_ground_truth(tmp_path):
     assert truth["max_max"] == pytest.approx(pooled.max())
     assert truth["share_within_2fthr"] == pytest.approx(np.mean(pooled <= 10.0))
     assert truth["paper"] == (15.9, 7.5, 13.8, 25.3)
+    above = pooled > 5.0
+    assert truth["share_above_fthr"] == pytest.approx(above.mean())
+    several = above & (taxels >= 2) & (top <= 5.0)
+    assert truth["share_explained"] == pytest.approx(several.sum() / above.sum())
 
 
 def test_cluster_bootstrap_resamples_trials_not_samples():

@@ -98,10 +98,14 @@ def test_ground_truth_of_a_post_on_a_frictionless_arm_equals_the_skins_reading()
     for _ in range(60):
         q, _ = tw.step(q_eq, 10)
         _, reading, contacts = tw.sense(q)
-        bodies, f = tw.truth()
+        bf = tw.truth()
+        bodies, f = bf.bodies, bf.force
         if f.size:
             seen += 1
             assert bodies == ["post0"]
+            # One body: its taxels are all the skin's pressed ones.
+            on = reading > skin.noise_threshold
+            assert bf.taxels[0] == on.sum() and bf.taxel_max[0] == reading.max()
             normal = sum(c[9] for c in p.getContactPoints(bodyA=scene.arm_id,
                                                            physicsClientId=scene.cid))
             assert 0.98 * normal - 1e-9 <= f[0] <= normal + 1e-9

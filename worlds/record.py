@@ -10,7 +10,7 @@ import numpy as np
 # testbed, which sets all of them but ``ERROR``.
 from clutterbench.dataset import Outcome
 
-__all__ = ["Outcome", "TrialRecord", "StepLog", "TruthSamples"]
+__all__ = ["Outcome", "TrialRecord", "StepLog", "TruthSamples", "BodyForces"]
 
 
 @dataclass
@@ -28,6 +28,27 @@ class StepLog:
 
 
 @dataclass
+class BodyForces:
+    """The bodies pressing on the arm at one tick (the ground truth), b of them.
+
+    Attributes:
+        bodies: their labels (``post0``, ``leaf12``, ``ground``...), b entries.
+        force: the magnitude of each one's resultant force on the arm, (b,) [N].
+        taxels: how many taxels its contacts pressed above the noise threshold, (b,) int.
+        taxel_max: the largest of those taxels' readings, (b,) [N] (0 when none).
+    """
+
+    bodies: list[str]
+    force: np.ndarray
+    taxels: np.ndarray
+    taxel_max: np.ndarray
+
+    @staticmethod
+    def empty() -> BodyForces:
+        return BodyForces([], np.zeros(0), np.zeros(0, np.int32), np.zeros(0))
+
+
+@dataclass
 class TruthSamples:
     """The simulator's contact forces by body (ground truth), one sample per body in
     contact per control tick whose resultant exceeds the noise threshold.
@@ -36,15 +57,22 @@ class TruthSamples:
         tick: the control tick of each sample, (n,) int32.
         body: the body pressing on the arm, (n,) str: ``post0``, ``leaf12``, ``ground``...
         force: the magnitude of its resultant force on the arm, (n,) float32 [N].
+        taxels: how many taxels that body pressed above the noise threshold, (n,) int16.
+        taxel_max: the largest of their readings, (n,) float32 [N] (0 when none): with
+            ``taxels`` it says whether the skin saw the force as several taxels each near
+            the threshold (the paper's §8.2 explanation of posts reading up to 2 f_thr).
     """
 
     tick: np.ndarray
     body: np.ndarray
     force: np.ndarray
+    taxels: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int16))
+    taxel_max: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))
 
     @staticmethod
     def empty() -> TruthSamples:
         return TruthSamples(np.zeros(0, np.int32), np.zeros(0, dtype=object),
+                            np.zeros(0, np.float32), np.zeros(0, np.int16),
                             np.zeros(0, np.float32))
 
     def __len__(self) -> int:

@@ -125,13 +125,16 @@ class Skin3D:
         return out
 
     def measure_at(self, pos: np.ndarray, rot: np.ndarray, links: np.ndarray,
-                   points: np.ndarray, forces: np.ndarray) -> tuple[np.ndarray, Contacts]:
+                   points: np.ndarray, forces: np.ndarray, idx: np.ndarray | None = None
+                   ) -> tuple[np.ndarray, Contacts]:
         """Taxel readings for contact forces on the arm.
 
         Args:
             pos, rot: the link frames, (m, 3) [m] and (m, 3, 3).
             links: link of each contact, (n,); points: contact points on the arm, (n, 3)
                 [m]; forces: force the object exerts on the arm there, (n, 3) [N].
+            idx: each contact's taxel, when the caller has it (:meth:`nearest` of the same
+                contacts); None finds it.
 
         Returns:
             Every taxel's reading, (T,) [N], and the taxels above the noise threshold as
@@ -140,7 +143,8 @@ class Skin3D:
         reading = np.zeros(len(self))
         if not len(links):
             return reading, _NO_CONTACTS
-        idx = self.nearest(pos, rot, links, points)
+        if idx is None:
+            idx = self.nearest(pos, rot, links, points)
         total = np.zeros((len(self), 3))
         np.add.at(total, idx, np.asarray(forces, dtype=float))
         touched = np.unique(idx)

@@ -17,7 +17,7 @@ import numpy as np
 from controllers.base import Contacts, Controller
 from worlds.foliage import SpaceLayout
 from worlds.params import TaskParams, WorldParams
-from worlds.record import TrialRecord
+from worlds.record import BodyForces, TrialRecord
 from worlds.skin3d import Skin3D
 from worlds.spatial_arm import SpatialArm
 from worlds.spatial_scene import SpatialScene
@@ -54,6 +54,8 @@ class SpatialWorld:
         # read, without asking the simulator again.
         self._force: np.ndarray = np.zeros((0, 3))
         self._bodies: list[tuple[int, int]] = []
+        self._taxel: np.ndarray = np.zeros(0, dtype=int)  # each contact's taxel
+        self._reading: np.ndarray = np.zeros(len(skin))
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         return self.scene.state()
@@ -61,12 +63,25 @@ class SpatialWorld:
     def sense(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, Contacts]:
         pos, rot = self.arm.link_frames(q)
         link, point, self._force, self._bodies = self.scene.contacts()
-        reading, contacts = self.skin.measure_at(pos, rot, link, point, self._force)
+        self._taxel = (self.skin.nearest(pos, rot, link, point) if len(link)
+                       else np.zeros(0, dtype=int))
+        reading, contacts = self.skin.measure_at(pos, rot, link, point, self._force,
+                                                 idx=self._taxel)
+        self._reading = reading
         return pos[-1] + rot[-1] @ self.arm.tip, reading, contacts
 
-    def truth(self) -> tuple[list[str], np.ndarray]:
+    def truth(self) -> BodyForces:
         bodies, forces = truth_forces(self._force, self._bodies)
-        return [self.scene.body_label(b) for b in bodies], forces
+        taxels = np.zeros(len(bodies), dtype=np.int32)
+        top = np.zeros(len(bodies))
+        on = self._reading > self.skin.noise_threshold
+        for i, b in enumerate(bodies):
+            # The taxels this body's contacts pressed, and what the skin read there.
+            mine = np.unique(self._taxel[[k for k, c in enumerate(self._bodies) if c == b]])
+            mine = mine[on[mine]]
+            taxels[i] = mine.size
+            top[i] = self._reading[mine].max() if mine.size else 0.0
+        return BodyForces([self.scene.body_label(b) for b in bodies], forces, taxels, top)
 
     def step(self, q_eq: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
         return self.scene.step(q_eq, n)

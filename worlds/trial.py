@@ -21,7 +21,7 @@ from controllers.base import Command, Contacts, Controller, Observation
 from worlds.arm import PlanarArm
 from worlds.clutter import Layout
 from worlds.params import TaskParams, WorldParams
-from worlds.record import Outcome, StepLog, TrialRecord, TruthSamples
+from worlds.record import BodyForces, Outcome, StepLog, TrialRecord, TruthSamples
 from worlds.rules import TickView, ending_rules
 from worlds.scene import Scene
 from worlds.taxels import TaxelSkin
@@ -52,9 +52,10 @@ class TrialWorld(Protocol):
         contact, at joint angles q (the arm's present state)."""
         ...
 
-    def truth(self) -> tuple[list[str], np.ndarray]:
-        """The bodies pressing on the arm now and the magnitude of each one's resultant
-        force on it, (b,) [N] (the skin's ground truth; empty without contact)."""
+    def truth(self) -> BodyForces:
+        """The bodies pressing on the arm now, the magnitude of each one's resultant force
+        on it and what the skin read of each (the skin's ground truth; empty without
+        contact)."""
         ...
 
     def step(self, q_eq: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -83,8 +84,8 @@ class PlanarWorld:
         reading, contacts = self.skin.measure_at(P, U, *self.scene.contact_forces())
         return P[-1], reading, contacts
 
-    def truth(self) -> tuple[list[str], np.ndarray]:
-        return [], np.zeros(0)
+    def truth(self) -> BodyForces:
+        return BodyForces.empty()
 
     def step(self, q_eq: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
         return self.scene.step(q_eq, n)
@@ -142,7 +143,7 @@ def run_loop(tw: TrialWorld, world: WorldParams, task: TaskParams, controller: C
     n_max = int(np.floor(task.timeout / world.control_dt + 1e-9))
     substeps = world.substeps
     samples: list[np.ndarray] = []
-    truth_rows: list[tuple[int, str, float]] = []
+    truth_rows: list[tuple[int, str, float, int, float]] = []
     step_t, build_t, solve_t = (np.zeros(n_max) for _ in range(3))
     failures = 0
     path = 0.0
@@ -164,12 +165,13 @@ def run_loop(tw: TrialWorld, world: WorldParams, task: TaskParams, controller: C
             samples.append(contacts.force.astype(np.float32))
             max_force = max(max_force, float(contacts.force.max()))
         if tw.measures_truth:
-            bodies, f = tw.truth()
-            if f.size:
-                truth_max = max(truth_max, float(f.max()))
-                for b, fb in zip(bodies, f, strict=True):
+            bf = tw.truth()
+            if bf.force.size:
+                truth_max = max(truth_max, float(bf.force.max()))
+                for i, fb in enumerate(bf.force):
                     if fb > world.noise_threshold:
-                        truth_rows.append((k, b, fb))
+                        truth_rows.append((k, bf.bodies[i], fb, bf.taxels[i],
+                                           bf.taxel_max[i]))
         tick = TickView(k, x_ee, tw.distance(x_ee, goal), reading)
         ended = next((r for r in sensed if r(tick)), None)
         if ended is not None:
@@ -228,5 +230,7 @@ def run_loop(tw: TrialWorld, world: WorldParams, task: TaskParams, controller: C
         max_force_truth=truth_max,
         truth=TruthSamples(np.array([r[0] for r in truth_rows], np.int32),
                            np.array([r[1] for r in truth_rows], dtype=object),
-                           np.array([r[2] for r in truth_rows], np.float32)),
+                           np.array([r[2] for r in truth_rows], np.float32),
+                           np.array([r[3] for r in truth_rows], np.int16),
+                           np.array([r[4] for r in truth_rows], np.float32)),
     )

@@ -291,7 +291,9 @@ def truth_table(keys: Sequence[str], samples: Sequence[Any]) -> pa.Table:
                                                      pa.array(list(keys), pa.string())),
          "tick": pa.array(join("tick", np.int32), pa.int32()),
          "body": body.cast(TRUTH_SCHEMA.field("body").type),
-         "force": pa.array(join("force", np.float32), pa.float32())},
+         "force": pa.array(join("force", np.float32), pa.float32()),
+         "taxels": pa.array(join("taxels", np.int16), pa.int16()),
+         "taxel_max": pa.array(join("taxel_max", np.float32), pa.float32())},
         schema=TRUTH_SCHEMA)
 
 

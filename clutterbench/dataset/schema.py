@@ -179,11 +179,14 @@ FORCES_SCHEMA = pa.schema([("trial_key", pa.dictionary(pa.int32(), pa.string()))
 
 #: One row per ground-truth sample (worlds.record.TruthSamples): the trial's key, the control
 #: tick, the body pressing on the arm (``post0``, ``leaf12``, ``trunk3``, ``ground``; both
-#: dictionary-encoded) and the magnitude of its resultant force on the arm [N].
+#: dictionary-encoded), the magnitude of its resultant force on the arm [N], how many
+#: taxels it pressed above the noise threshold and the largest of their readings [N].
 TRUTH_SCHEMA = pa.schema([("trial_key", pa.dictionary(pa.int32(), pa.string())),
                           ("tick", pa.int32()),
                           ("body", pa.dictionary(pa.int32(), pa.string())),
-                          ("force", pa.float32())])
+                          ("force", pa.float32()),
+                          ("taxels", pa.int16()),
+                          ("taxel_max", pa.float32())])
 
 
 def source_revision() -> str | None:
