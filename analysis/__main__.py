@@ -19,6 +19,7 @@ from omegaconf import MISSING, DictConfig, OmegaConf
 
 from clutterbench.entry import exit_on_error, run_hydra_app
 from clutterbench.errors import ConfigError
+from clutterbench.keys import check_known_keys
 
 from .options import ReportOptions
 from .report import build_report
@@ -51,8 +52,10 @@ def options_from_config(cfg: DictConfig) -> tuple[Path, ReportOptions]:
     """The dataset path and report options of a ``conf/report.yaml`` configuration.
 
     Raises:
-        ConfigError: ``store.path`` missing, or the first bad ``report.*`` value.
+        ConfigError: an unknown key (naming the nearest), ``store.path`` missing, or the
+            first bad ``report.*`` value.
     """
+    check_known_keys(cfg)  # `+report.alpah=...` would otherwise be ignored
     if OmegaConf.is_missing(cfg.store, "path"):
         raise ConfigError("store.path", "???", "required: python -m analysis store.path=<dir>")
     options: ReportOptions = OmegaConf.to_object(cfg.report)  # type: ignore[assignment]

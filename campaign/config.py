@@ -14,16 +14,15 @@ dataclass by :func:`controllers.registry.make_params` before any trial runs.
 
 from __future__ import annotations
 
-import dataclasses
-import difflib
 import math
 from dataclasses import dataclass, field
 from typing import Any
 
 from hydra.core.config_store import ConfigStore
-from omegaconf import MISSING, DictConfig, OmegaConf
+from omegaconf import MISSING
 
 from clutterbench.errors import ConfigError
+from clutterbench.keys import check_known_keys
 from worlds.params import ArmParams, TaskParams, WorldParams
 from worlds.spatial_params import SpatialArmParams
 
@@ -131,41 +130,6 @@ def register_arm_schemas(cs: ConfigStore) -> None:
     composed into ``world.arm``."""
     cs.store(group="arm", name="planar_schema", node=ArmParams, package="world.arm")
     cs.store(group="arm", name="spatial_schema", node=SpatialArmParams, package="world.arm")
-
-
-def check_known_keys(node: Any, prefix: str = "") -> None:
-    """Refuse a key that no schema declares, naming it and the nearest declared one.
-
-    Hydra's ``+key=value`` adds a key even to a structured config (and its own refusal of a
-    plain ``key=value`` suggests exactly that), so a typo such as ``+campaign.n_trail=2``
-    would otherwise run with the default silently. Nodes without a schema (a controller's
-    ``params``, which the controller checks) are not walked, nor Hydra's own ``hydra`` node.
-
-    Raises:
-        ConfigError: ``<prefix>.<key>`` of the first unknown key.
-    """
-    if not isinstance(node, DictConfig):
-        return
-    keys = [str(k) for k in node.keys() if not (prefix == "" and str(k) == "hydra")]
-    schema = OmegaConf.get_type(node)
-    if schema is not None and dataclasses.is_dataclass(schema):
-        declared = [f.name for f in dataclasses.fields(schema)]
-        for key in keys:
-            if key in declared:
-                continue
-            near = difflib.get_close_matches(key, declared, n=1)
-            hint = (f"; did you mean {prefix}{near[0]}?" if near else
-                    f"; {prefix.rstrip('.') or 'the configuration'} has "
-                    f"{', '.join(declared)}")
-            child = node[key]
-            value = "{…}" if isinstance(child, DictConfig) else child
-            raise ConfigError(f"{prefix}{key}", value, "is not a key of the configuration"
-                              + hint)
-    for key in keys:
-        # The node itself, unresolved: a leaf's interpolation or ??? is not this check's.
-        child = node._get_node(key)
-        if isinstance(child, DictConfig):
-            check_known_keys(child, f"{prefix}{key}.")
 
 
 def check_folder_name(key: str, name: str) -> None:

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from clutterbench.errors import ConfigError
+from clutterbench.keys import nearest_hint
 from controllers.base import ArmModel, Contacts, Controller, Observation
 from controllers.dynamic_mpc import DynamicMPC, DynamicMPCParams
 from controllers.naive import NaiveController, NaiveParams
@@ -49,8 +50,8 @@ def make_params(name: str, params: dict[str, Any] | None = None) -> Any:
     params = dict(params or {})
     for key, value in params.items():
         if key not in known:
-            raise ConfigError(f"{PREFIX}.{key}", value,
-                              f"not a parameter of {name}; known: {sorted(known)}")
+            raise ConfigError(f"{PREFIX}.{key}", value, f"not a parameter of {name}"
+                              + nearest_hint(key, sorted(known), f"{PREFIX}."))
     try:
         return cls(**params)
     except TypeError as err:  # parameter classes without their own checks

@@ -99,3 +99,13 @@ def test_bad_options_are_refused_naming_the_key(field: str, value: object) -> No
     with pytest.raises(ConfigError) as err:
         ReportOptions(**{field: value})  # type: ignore[arg-type]
     assert err.value.key == f"report.{field}"
+
+
+def test_a_report_key_no_schema_declares_is_refused_naming_the_nearest(tmp_path: Path) -> None:
+    """``+report.alpah=0.1`` (Hydra's own advice for a typo) must not be ignored."""
+    root = write_tiny(tmp_path / "ds")
+    proc = _run([f"store.path={root}", "+report.alpah=0.1"], tmp_path)
+    assert proc.returncode == 2, proc.stderr
+    assert "report.alpah=0.1: is not a key of the configuration; did you mean report.alpha?" \
+        in proc.stderr
+    assert not (root / "report").exists()
