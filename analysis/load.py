@@ -454,9 +454,10 @@ def load_dataset(
     """
     root = Path(path)
     if not root.is_dir():
+        what = "a file, not a dataset directory" if root.exists() else "no such dataset directory"
         raise DatasetError(
-            f"{root}: no such dataset directory; pass store.path=<dir> pointing at a "
-            "campaign's results (it holds trials/ and forces/)"
+            f"{root}: {what}; pass store.path=<dir> pointing at a campaign's results (it "
+            "holds trials/ and forces/)"
         )
     trials, settings, meta, dropped, revision, part_of, repeats = _read_trials(
         root, setting_columns, testbed_revision)

@@ -70,9 +70,10 @@ def run(cfg: DictConfig) -> dict:
                  + (" (rerun after it ends to check)" if busy else " (stored by it since)")
                  if rep.busy else "")
     print(
-        f"{rep.label}: {rep.ran} run, {rep.skipped} already stored, {rep.succeeded} succeeded, "
-        f"{rep.errors} errors, {rep.worker_deaths} worker deaths{busy_note}, "
-        f"{rep.wall_time:.1f} s",
+        # "of those run": a resumed cell's "0 succeeded" must not read as its trials failing
+        f"{rep.label}: {rep.ran} run, {rep.skipped} already stored; of those run "
+        f"{rep.succeeded} succeeded, {rep.errors} errors, {rep.worker_deaths} worker deaths"
+        f"{busy_note}, {rep.wall_time:.1f} s",
         flush=True,
     )
     return {"errors": rep.errors, "busy": busy, "store": str(plan.store.path),

@@ -17,12 +17,14 @@ from typing import Any
 
 from hydra.core.global_hydra import GlobalHydra
 from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.errors import HydraException
 from hydra.experimental.callback import Callback
 from hydra.utils import to_absolute_path
 from omegaconf import DictConfig
+from omegaconf.errors import OmegaConfBaseException
 
 from campaign.status import BAD_CONFIG, INTERNAL, LEFT_TO_OTHERS, OK, STATUS, TRIAL_ERRORS, worse
-from clutterbench.entry import refuse, short_path
+from clutterbench.entry import hydra_message, refuse, short_path
 from clutterbench.errors import ClutterbenchError
 
 __all__ = ["SummaryCallback", "sweep_configs", "check_sweep"]
@@ -59,7 +61,14 @@ def check_sweep(config: DictConfig) -> int:
     with status 2 naming the first bad cell and key. Returns the number of cells."""
     from campaign.cell import plan_cell  # the heavy imports only once Hydra has composed
 
-    jobs = sweep_configs(config)
+    try:
+        jobs = sweep_configs(config)
+    except (HydraException, OmegaConfBaseException) as err:
+        # A cell Hydra cannot compose (a config group option that does not exist): refused
+        # here, before the sweeper writes its folder; Hydra would only warn about a
+        # callback's exception and then fail on the same cell with a traceback.
+        print(f"clutter-campaign: error: {hydra_message(err)}", file=sys.stderr, flush=True)
+        sys.exit(STATUS.note(BAD_CONFIG))
     for overrides, cfg in jobs:
         try:
             plan_cell(cfg, _store_path(cfg))

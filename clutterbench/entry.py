@@ -167,6 +167,32 @@ def _is_hydra_refusal(err: BaseException) -> bool:
     return isinstance(err, HydraException | OmegaConfBaseException)
 
 
+#: Hydra's flags that take the next word as their value.
+_FLAGS_WITH_VALUE = {"--config-dir", "-cd", "--config-path", "-cp", "--config-name", "-cn",
+                     "--cfg", "-c", "--package", "-p", "--info", "-i",
+                     "--experimental-rerun"}
+
+
+def _refuse_bare_words(prog: str, args: list[str], code: int) -> None:
+    """A word that is neither a flag, a flag's value nor a ``key=value`` override (e.g.
+    ``clutter-report results/x``): one line saying what was meant, status ``code``
+    (Hydra's own message is about its override grammar)."""
+    after_flag = False
+    for word in args:
+        if after_flag:
+            after_flag = False
+            continue
+        if word.startswith("-"):
+            after_flag = word in _FLAGS_WITH_VALUE
+            continue
+        if "=" not in word:
+            hint = (f"; did you mean store.path={word}?" if "/" in word or Path(word).is_dir()
+                    else "")
+            print(f"{prog}: error: {word!r} is not an override: settings are key=value "
+                  f"(see {prog} --help){hint}", file=sys.stderr, flush=True)
+            sys.exit(code)
+
+
 def run_hydra_app(prog: str, app: Callable[[], Any], code: int = REFUSED) -> Any:
     """Call a ``@hydra.main`` function; a refusal of Hydra's (the command line or the config
     composed from it, found before or while the app runs) ends the process with one line,
@@ -174,6 +200,7 @@ def run_hydra_app(prog: str, app: Callable[[], Any], code: int = REFUSED) -> Any
     user, Hydra's full traceback is kept instead. Other exceptions pass, as do the app's own
     exits.
     """
+    _refuse_bare_words(prog, sys.argv[1:], code)
     user_full = os.environ.get("HYDRA_FULL_ERROR")
     if user_full is None:
         # Hydra then raises its errors instead of printing them and exiting with 1.

@@ -109,3 +109,13 @@ def test_a_report_key_no_schema_declares_is_refused_naming_the_nearest(tmp_path:
     assert "report.alpah=0.1: is not a key of the configuration; did you mean report.alpha?" \
         in proc.stderr
     assert not (root / "report").exists()
+
+
+def test_a_bare_word_and_a_file_are_refused_saying_what_was_meant(tmp_path: Path) -> None:
+    proc = _run(["results/x"], tmp_path)
+    assert proc.returncode == 2, proc.stderr
+    assert "'results/x' is not an override" in proc.stderr
+    assert "did you mean store.path=results/x?" in proc.stderr
+    (tmp_path / "afile").write_text("not a store")
+    proc = _run([f"store.path={tmp_path / 'afile'}"], tmp_path)
+    assert proc.returncode == 2 and "a file, not a dataset directory" in proc.stderr

@@ -115,7 +115,8 @@ def test_lone_forces_part_is_ignored(tmp_path: Path) -> None:
 def test_analysis_reads_the_dataset_only() -> None:
     """analysis/ never imports the testbed, the controllers or the campaign runner; of the
     shared base it imports only the dataset module and the errors, and its command line
-    (``__main__.py``) the entry wrapper every command ends through."""
+    (``__main__.py``) the entry wrapper every command ends through and the strict-keys
+    rule every command's configuration passes."""
     import ast
 
     forbidden = {"worlds", "controllers", "campaign"}
@@ -132,5 +133,6 @@ def test_analysis_reads_the_dataset_only() -> None:
                 continue
             assert not {n.split(".")[0] for n in names} & forbidden, (path.name, names)
             base = {".".join(n.split(".")[:2]) for n in names if n.startswith("clutterbench")}
-            cli = {"clutterbench.entry"} if path.name == "__main__.py" else set()
+            cli = ({"clutterbench.entry", "clutterbench.keys"} if path.name == "__main__.py"
+                   else set())
             assert base <= allowed_base | cli, (path.name, names)

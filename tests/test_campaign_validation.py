@@ -174,3 +174,15 @@ def test_a_key_added_with_plus_that_no_schema_declares_is_refused(tmp_path, over
     assert res.returncode == 2, res.stderr
     assert says in res.stderr, res.stderr
     assert not store.exists()
+
+
+def test_a_sweep_naming_a_missing_config_option_is_refused_and_writes_nothing(tmp_path):
+    """``-m controller=dynamic_mpc,naiv``: one line, status 2, no Hydra folder left behind
+    and no warning with a site-packages path."""
+    store = tmp_path / "s"
+    res = run_app(store, "-m", "controller=dynamic_mpc,naiv", "campaign.progress=false",
+                  check=False)
+    assert res.returncode == 2, res.stderr
+    assert "Could not find 'controller/naiv'" in res.stderr
+    assert "UserWarning" not in res.stderr and "site-packages" not in res.stderr
+    assert not store.exists()
