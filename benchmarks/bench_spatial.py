@@ -1,6 +1,12 @@
 """What a spatial trial's tick costs, beside a planar one's.
 
     python benchmarks/bench_spatial.py [--ticks 400] [--repeats 5] [--controller naive]
+    python benchmarks/bench_spatial.py --preset foliage --repeats 20   # the §7 campaign's
+
+With ``--preset foliage`` it runs ``--repeats`` trials of ``+preset=foliage`` (its world,
+task and ``dynamic_mpc_darci``; ``--controller`` another of the preset's) and prints the
+controller step's median and 99th percentile by the number of taxels in contact at the
+tick: what a step costs in that campaign.
 
 On the 7-DoF arm (``arm=darci``) in its default 3-D world (6 trunks, 50 leaves) and on the
 planar arm at 80 objects, one core, in one run, it prints medians over ``--repeats`` of:
@@ -47,6 +53,47 @@ def _world(arm: str) -> WorldParams:
     return world
 
 
+def _preset(name: str, controller: str) -> tuple[WorldParams, TaskParams, dict]:
+    """A preset's world, task and controller parameters, as the campaign composes them."""
+    register_configs()
+    with initialize_config_module(config_module="conf", version_base="1.3"):
+        cfg = compose("config", overrides=[f"+preset={name}", f"controller={controller}"])
+    world, task = OmegaConf.to_object(cfg.world), OmegaConf.to_object(cfg.task)
+    assert isinstance(world, WorldParams) and isinstance(task, TaskParams)
+    params = OmegaConf.to_container(cfg.controller.params, resolve=True)
+    assert isinstance(params, dict)
+    return world, task, {"kind": cfg.controller.get("kind") or cfg.controller.name,
+                         "params": params}
+
+
+def steps_by_contacts(preset: str, controller: str, trials: int) -> None:
+    """Step times of ``trials`` trials of ``preset``, binned by contacts at the tick."""
+    world, task, ctrl_conf = _preset(preset, controller)
+    arm = world.validate_spatial()
+    ctrl = make_controller(ctrl_conf["kind"], ctrl_conf["params"], arm, task.f_threshold,
+                           world.control_dt)
+    compile_kernels(arm)
+    bins = ((0, 0), (1, 2), (3, 5), (6, 10), (11, 10**6))
+    times: dict[tuple[int, int], list[float]] = {b: [] for b in bins}
+    wall = sim = 0.0
+    for i in range(trials):
+        lay = make_space_layout(world.space, arm, layout_seed(0, world.obstacle_count, i))
+        rec = run_spatial_trial(world, task, lay, ctrl, arm=arm, log=True)
+        assert rec.log is not None
+        wall, sim = wall + rec.wall_time, sim + rec.duration
+        for t, c in zip(rec.step_times, rec.log.contacts, strict=False):
+            n = len(c)
+            times[next(b for b in bins if b[0] <= n <= b[1])].append(t)
+    print(f"+preset={preset}, {controller}: {trials} trials, {sim:.0f} s simulated in "
+          f"{wall:.0f} s ({sim / wall:.1f}x real time)")
+    print("  contacts | ticks | step median [ms] | p99 [ms]")
+    for (lo, hi), ts in times.items():
+        if ts:
+            label = f"{lo}" if lo == hi else f"{lo}-{hi}" if hi < 10**6 else f"{lo}+"
+            print(f"  {label:>8} | {len(ts):5d} | {1e3 * np.median(ts):16.3f} | "
+                  f"{1e3 * np.percentile(ts, 99):8.3f}")
+
+
 def _median_us(f, n: int) -> float:
     times = []
     for _ in range(n):
@@ -60,8 +107,14 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--ticks", type=int, default=400, help="ticks timed per figure")
     ap.add_argument("--repeats", type=int, default=5, help="trials for the real-time factor")
-    ap.add_argument("--controller", default="naive")
+    ap.add_argument("--controller", default=None,
+                    help="naive by default; with --preset, dynamic_mpc_darci")
+    ap.add_argument("--preset", default=None, help="time a 3-D preset's trials (foliage)")
     args = ap.parse_args()
+    if args.preset:
+        steps_by_contacts(args.preset, args.controller or "dynamic_mpc_darci", args.repeats)
+        return
+    args.controller = args.controller or "naive"
 
     world = _world("darci")
     arm = world.validate_spatial()
