@@ -259,15 +259,13 @@ class WorldParams:
                               "a spatial arm's goals are drawn in world.space (uniform only)")
         arm = SpatialArm(self.arm)
         if self.space.kind == "posts":
-            import dataclasses as dc
-
             from worlds.foliage import check_posts, make_post_layout
 
             check_posts(self.space, arm)
             # The unperturbed arrangement, so that a post cutting into the arm is refused
             # before any trial runs (a perturbed one is checked per trial).
-            make_post_layout(dc.replace(self.space, start_jitter_deg=0.0, post_jitter=0.0),
-                             arm, 0)
+            make_post_layout(dataclasses.replace(self.space, start_jitter_deg=0.0,
+                                                 post_jitter=0.0), arm, 0)
             goal = arm.fk(self.arm.q0) + np.asarray(self.space.goal_offset, dtype=float)
             if np.linalg.norm(goal - self.arm.base_xyz) > arm.reach:
                 raise ConfigError("world.space.goal_offset", list(self.space.goal_offset),

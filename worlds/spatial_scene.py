@@ -217,6 +217,7 @@ class SpatialScene(SpatialArmScene):
     ground_id: int = -1
     trunk_ids: tuple[int, ...] = ()
     leaf_ids: tuple[int, ...] = ()
+    leaf_joints: tuple[list[int], ...] = ()  # each leaf body's joints
     leaf_k: float = 0.0
     leaf_c: float = 0.0
     post_ids: tuple[int, ...] = ()
@@ -252,7 +253,8 @@ class SpatialScene(SpatialArmScene):
             for b in posts:  # the foam cover
                 p.changeDynamics(b, -1, contactStiffness=float(space.post_stiffness),
                                  contactDamping=float(space.post_damping), physicsClientId=cid)
-        scene = SpatialScene(cid, arm_id, arm, ground, trunks, leaves,
+        joints = tuple(list(range(p.getNumJoints(b, physicsClientId=cid))) for b in leaves)
+        scene = SpatialScene(cid, arm_id, arm, ground, trunks, leaves, joints,
                              float(space.leaf_stiffness), float(space.leaf_damping), posts)
         scene.check_built(layout, space)
         return scene
@@ -315,8 +317,7 @@ class SpatialScene(SpatialArmScene):
     def _before_step(self) -> None:
         """The leaves' springs, τ = −k θ − c θ̇ on every stem axis."""
         k, c = self.leaf_k, self.leaf_c
-        for body in self.leaf_ids:
-            joints = list(range(p.getNumJoints(body, physicsClientId=self.cid)))
+        for body, joints in zip(self.leaf_ids, self.leaf_joints, strict=True):
             ls = p.getJointStates(body, joints, physicsClientId=self.cid)
             p.setJointMotorControlArray(body, joints, p.TORQUE_CONTROL,
                                         forces=[-k * s[0] - c * s[1] for s in ls],
