@@ -26,6 +26,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from .stats import wilson_interval  # noqa: E402
+from .style import color, display_name  # noqa: E402
 
 __all__ = ["plot_exceedance", "plot_cell_metric", "plot_prediction", "plot_density",
            "plot_force_histograms", "plot_fig18"]
@@ -53,11 +54,11 @@ def plot_exceedance(curves: pd.DataFrame, settings: pd.DataFrame, controllers: l
     fig, axes = plt.subplots(rows, cols, figsize=(5.0 * cols, 3.6 * rows), squeeze=False)
     for ax, (_, s) in zip(axes.flat, settings.iterrows(), strict=False):
         sub = curves[curves["setting"] == s["label"]]
-        for i, c in enumerate(controllers):
+        for c in controllers:
             cc = sub[(sub["controller"] == c) & (sub["percent_above"] > 0)]
             if len(cc):
-                ax.step(cc["force"], cc["percent_above"], where="post", color=_color(i),
-                        label=c)
+                ax.step(cc["force"], cc["percent_above"], where="post", color=color(c),
+                        label=display_name(c))
         if "f_threshold" in s:
             ax.axvline(float(s["f_threshold"]), color="0.4", ls="--", lw=1,
                        label=f"threshold {float(s['f_threshold']):g} N")
@@ -97,7 +98,8 @@ def plot_cell_metric(table1: pd.DataFrame, settings: pd.DataFrame, controllers: 
                 lo.append(max(v - a, 0.0) if np.isfinite(a) else 0.0)
                 hi.append(max(b - v, 0.0) if np.isfinite(b) else 0.0)
         if x:
-            ax.errorbar(x, y, yerr=[lo, hi], fmt="o", capsize=4, color=_color(i), label=c)
+            ax.errorbar(x, y, yerr=[lo, hi], fmt="o", capsize=4, color=color(c),
+                        label=display_name(c))
     ax.set_xticks(range(len(settings)), list(settings["label"]), rotation=15, ha="right")
     ax.set_ylabel(ylabel)
     ax.set_title(title)
@@ -165,7 +167,7 @@ def plot_density(frame: pd.DataFrame, settings: pd.DataFrame, controllers: list[
                         100 * share["feasible_ci_high"], color="0.85")
         ax.plot(share.index, 100 * share["feasible_share"], "k--",
                 label="feasible (collision-free path exists)")
-        for i, c in enumerate(controllers):
+        for c in controllers:
             g = sub[sub["controller"] == c]
             if g.empty:
                 continue
@@ -175,7 +177,7 @@ def plot_density(frame: pd.DataFrame, settings: pd.DataFrame, controllers: list[
             y = 100 * g["success_rate"].to_numpy()
             yerr = np.maximum([y - 100 * lo, 100 * hi - y], 0.0)  # rounding, as above
             ax.errorbar(g["n_objects"], y, yerr=yerr, fmt="o-",
-                        capsize=3, color=_color(i), label=c)
+                        capsize=3, color=color(c), label=display_name(c))
         ax.set_xlabel("fixed obstacles")
         ax.set_title(f"threshold {thr:g} N")
         ax.set_ylim(0, 102)
@@ -211,7 +213,7 @@ def plot_force_histograms(data: Any, path: Path, safety: float) -> Path:
         ax.axvline(safety, color="C1", ls=":", lw=1.0, label=f"safety {safety:g} N")
         ax.set_yscale("log")
         ax.set_xlabel("contact force [N]")
-        ax.set_title(f"{ctrl} ({len(keys)} trials)")
+        ax.set_title(f"{display_name(ctrl)} ({len(keys)} trials)")
         ax.legend(fontsize=7)
     axes[0][0].set_ylabel("samples")
     fig.suptitle("Contact forces reaching in foliage (paper Fig. 15)")

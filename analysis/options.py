@@ -16,6 +16,7 @@ from typing import Any
 from clutterbench.errors import ConfigError
 
 from .schema import DEFAULT_SETTING_COLUMNS
+from .style import ORDER
 
 __all__ = ["ReportOptions"]
 
@@ -55,7 +56,7 @@ class ReportOptions:
     seed: int = 0
     percentiles: tuple[float, ...] = (99.0, 99.9)
     setting_columns: tuple[str, ...] = DEFAULT_SETTING_COLUMNS
-    controllers: tuple[str, ...] = ()
+    controllers: tuple[str, ...] = ORDER
     only: tuple[str, ...] = ()
     exceedance_points: int = 1000
     testbed_revision: int | None = None

@@ -83,8 +83,10 @@ def test_report_keys_are_the_options_fields() -> None:
 
     from analysis import ReportOptions
 
-    keys = set(yaml.safe_load((REPO / "conf" / "report.yaml").read_text())["report"])
-    assert keys == {f.name for f in dataclasses.fields(ReportOptions)}
+    doc = yaml.safe_load((REPO / "conf" / "report.yaml").read_text())["report"]
+    assert set(doc) == {f.name for f in dataclasses.fields(ReportOptions)}
+    # One controller order for clutter-report and the end-of-campaign report.
+    assert tuple(doc["controllers"]) == ReportOptions().controllers
 
 
 @pytest.mark.parametrize(("field", "value"), [
