@@ -158,3 +158,14 @@ def test_the_report_writes_the_sections_its_store_holds(tmp_path):
     for name in ("fig18.csv", "fig18_correlation.csv", "fig18_post_forces.png",
                  "table3.csv"):
         assert (res.out / name).is_file()
+
+
+def test_every_controller_has_one_colour_and_name_whatever_the_figure():
+    from analysis.style import ORDER, STYLES, color, display_name
+
+    assert set(ORDER) == set(STYLES)
+    colours = [color(c) for c in ORDER]
+    assert len(set(colours)) == len(colours)  # no two known controllers alike
+    assert display_name("dynamic_mpc") == "dynamic MPC"
+    assert color("my_new_controller") == color("my_new_controller")  # stable
+    assert display_name("my_new_controller") == "my_new_controller"
