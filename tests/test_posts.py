@@ -157,3 +157,19 @@ def test_a_post_trial_stores_ground_truth_per_tick_above_the_noise_threshold():
     assert np.all(rec.truth.force > world.noise_threshold)
     assert np.all(np.diff(rec.truth.tick) >= 0) and rec.truth.tick.max() < rec.n_steps + 1
     assert rec.max_force_truth == pytest.approx(float(rec.truth.force.max()), rel=1e-6)
+
+
+def test_perturbed_posts_never_start_inside_the_arm_by_the_simulators_account():
+    """§8.1's right-to-left post stands 2 cm from the forearm, perturbed ± 3 cm along it and
+    the start pose ± 2°: a draw that would put it into the upper arm is drawn again. Asked of
+    the simulator, over 25 seeds: the post and the arm are never closer than 0."""
+    world = _world(posts=[[FOREARM, 0.6, 1, 0.02, 0.0]], start_jitter_deg=2.0,
+                   post_jitter=0.03, goal_offset=[0.0, 0.3, 0.0])
+    arm = world.validate_spatial()
+    for seed in range(25):
+        layout = make_space_layout(world.space, arm, seed)
+        scene = SpatialScene.build_world(world, arm, layout)
+        scene.reset_arm(layout.q_start)
+        close = p.getClosestPoints(scene.arm_id, scene.post_ids[0], 0.0,
+                                   physicsClientId=scene.cid)
+        assert not close, (seed, [c[8] for c in close])

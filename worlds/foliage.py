@@ -107,18 +107,16 @@ def check_posts(space: SpaceParams, arm: SpatialArm, prefix: str = "world.space"
                               f"'along' {along} is not a fraction of the link in [0, 1]")
 
 
-def make_post_layout(space: SpaceParams, arm: SpatialArm, seed: int) -> SpaceLayout:
-    """The §8 arrangement of one trial: the start pose perturbed (uniform ±
-    ``start_jitter_deg`` per joint, inside the limits), each post placed against it as
-    ``space.posts`` says and shifted uniformly ± ``post_jitter`` along its link; the goal
-    is ``goal_offset`` from the hand in the unperturbed pose (the same for every trial)."""
-    rng = np.random.default_rng(seed)
-    params = arm.params
-    q0 = params.q0
-    jitter = np.deg2rad(space.start_jitter_deg)
-    lo, hi = np.deg2rad(params.q_min_deg), np.deg2rad(params.q_max_deg)
-    q_start = np.clip(q0 + rng.uniform(-jitter, jitter, arm.m), lo, hi)
-    pos, rot = arm.link_frames(q_start)
+#: Perturbations drawn for one post arrangement before giving up (a seed whose draws all
+#: put a post into the arm).
+POST_DRAWS = 100
+
+
+def _place_posts(space: SpaceParams, arm: SpatialArm, q: np.ndarray, shifts: np.ndarray
+                 ) -> np.ndarray:
+    """The posts' x–y centres against the arm in pose ``q``, each moved ``shifts[i]`` [m]
+    along its link's heading, (n_p, 2) [m]."""
+    pos, rot = arm.link_frames(q)
     posts = np.zeros((len(space.posts), 2))
     for i, (link, along, side, gap, ahead) in enumerate(space.posts):
         li = int(link)
@@ -126,20 +124,55 @@ def make_post_layout(space: SpaceParams, arm: SpatialArm, seed: int) -> SpaceLay
         point = pos[li] + along * axis
         u = axis[:2] / max(float(np.hypot(*axis[:2])), 1e-9)  # the link's heading in x–y
         left = np.array([-u[1], u[0]])  # ẑ × u
-        shift = ahead + rng.uniform(-space.post_jitter, space.post_jitter)
-        posts[i] = (point[:2] + shift * u
+        posts[i] = (point[:2] + (ahead + shifts[i]) * u
                     + side * (arm.radius + space.post_radius + gap) * left)
-    # A post may touch the link it stands beside (gap ≥ 0), or press in by -gap, but no
-    # more, and nowhere else: a misplaced post would start the trial pressed into the arm.
-    pts = _segment_points(*arm_segments(arm, q_start))
+    return posts
+
+
+def _post_cut(space: SpaceParams, arm: SpatialArm, q: np.ndarray, posts: np.ndarray
+              ) -> tuple[int, float] | None:
+    """The first post that cuts into the arm in pose ``q`` and by how much [m], or None. A
+    post may touch the link it stands beside (gap ≥ 0), or press in by −gap, but no more,
+    and nowhere else: a misplaced post would start the trial pressed into the arm."""
+    pts = _segment_points(*arm_segments(arm, q))
     for i, post in enumerate(space.posts):
         allowed = arm.radius + space.post_radius + min(float(post[3]), 0.0) - 0.005
         gap = _column_gap(posts[i], space.ground_z + space.post_height, space.ground_z, pts)
         if gap < allowed:
-            raise ConfigError("world.space.posts", [list(x) for x in space.posts],
-                              f"post {i} at {posts[i].round(3).tolist()} cuts into the arm "
-                              f"in its start pose by {allowed + 0.005 - gap:.3f} m (layout "
-                              f"seed {seed}); lower world.space.post_height or move it")
+            return i, allowed + 0.005 - gap
+    return None
+
+
+def make_post_layout(space: SpaceParams, arm: SpatialArm, seed: int) -> SpaceLayout:
+    """The §8 arrangement of one trial: the start pose perturbed (uniform ±
+    ``start_jitter_deg`` per joint, inside the limits), each post placed against it as
+    ``space.posts`` says and shifted uniformly ± ``post_jitter`` along its link, drawn
+    again while a post would cut into the arm (:data:`POST_DRAWS` at most); the goal is
+    ``goal_offset`` from the hand in the unperturbed pose (the same for every trial).
+
+    Raises:
+        ConfigError: ``world.space.posts`` when no draw keeps every post out of the arm.
+    """
+    rng = np.random.default_rng(seed)
+    params = arm.params
+    q0 = params.q0
+    jitter = np.deg2rad(space.start_jitter_deg)
+    lo, hi = np.deg2rad(params.q_min_deg), np.deg2rad(params.q_max_deg)
+    for _ in range(POST_DRAWS):
+        q_start = np.clip(q0 + rng.uniform(-jitter, jitter, arm.m), lo, hi)
+        shifts = rng.uniform(-space.post_jitter, space.post_jitter, len(space.posts))
+        posts = _place_posts(space, arm, q_start, shifts)
+        cut = _post_cut(space, arm, q_start, posts)
+        if cut is None:
+            break
+    else:
+        assert cut is not None
+        i, depth = cut
+        raise ConfigError("world.space.posts", [list(x) for x in space.posts],
+                          f"post {i} at {posts[i].round(3).tolist()} cuts into the arm in "
+                          f"its start pose by {depth:.3f} m (in all {POST_DRAWS} draws of "
+                          f"layout seed {seed}); lower world.space.post_height, move it or "
+                          "perturb less")
     goal = arm.fk(q0) + np.asarray(space.goal_offset, dtype=float)
     none = np.zeros((0, 2))
     return SpaceLayout(trunks=none, anchors=none, stems=np.zeros(0), yaw=np.zeros(0),
