@@ -200,7 +200,9 @@ def table2(data: SpatialData, opts: ReportOptions, safety: float) -> pd.DataFram
         truth = data.truth[data.truth["trial_key"].isin(keys)]
         col |= {f"truth:{k2}": v for k2, v in
                 _force_rows(_per_trial(truth, keys), f_thr, safety, rng, opts).items()}
-        speed = succ["path_length"] / succ["duration"]
+        # A goal within the success radius of the start succeeds at t = 0: no speed.
+        moved, moved_all = succ[succ["duration"] > 0], g[g["duration"] > 0]
+        speed = moved["path_length"] / moved["duration"]
         col |= {
             "time_all": _fmt(*_mean_ci(g["duration"].to_numpy(), rng, opts), digits=2),
             "time_success": _fmt(*_mean_ci(succ["time_to_complete"].to_numpy(), rng, opts),
@@ -208,8 +210,9 @@ def table2(data: SpatialData, opts: ReportOptions, safety: float) -> pd.DataFram
             "path_success": _fmt(*_mean_ci(succ["path_length"].to_numpy(), rng, opts),
                                  digits=3),
             "speed_success": _fmt(*_mean_ci(speed.to_numpy(), rng, opts), scale=100.0),
-            "speed_all": _fmt(*_mean_ci((g["path_length"] / g["duration"]).to_numpy(), rng,
-                                        opts), scale=100.0),
+            "speed_all": _fmt(*_mean_ci((moved_all["path_length"]
+                                         / moved_all["duration"]).to_numpy(), rng, opts),
+                              scale=100.0),
         }
         columns[f"{ctrl} ({world}, {f_thr:g} N)"] = col
     rows = []
@@ -409,7 +412,9 @@ def _write_table2(data: SpatialData, out: Path, opts: ReportOptions
           "the simulator's resultant force of each body on the arm per tick (above the same "
           "threshold). 'Avg. max. of all' counts a trial without contact as 0 N, as the "
           "paper's 0.9 N does; 'over f_thresh' averages the maxima of the trials whose "
-          "maximum exceeded it. Paper: DARCI's 105 reaches with dynamic MPC (§7.4)."]
+          "maximum exceeded it. Hand speeds: path length over duration per trial, trials "
+          "ending at t = 0 (a goal within the success radius of the start) left out. "
+          "Paper: DARCI's 105 reaches with dynamic MPC (§7.4)."]
     if opts.figures:
         from . import figures as fig
 

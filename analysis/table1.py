@@ -163,8 +163,9 @@ def table1_display(frame: pd.DataFrame, cells: Cells, options: ReportOptions) ->
     notes = [
         f"Intervals: Wilson ({conf}) for success rates; percentile bootstrap over trials "
         f"({options.n_resamples} resamples) for force percentiles and mean times.",
-        "Percentiles: numpy's linear definition over all force samples above the 0.5 N noise "
-        "threshold of the setting's valid trials.",
+        "Percentiles: numpy's linear definition over all force samples above the noise "
+        "threshold (world.noise_threshold: 0.5 N by default, 0.2 N in the 3-D presets) of the "
+        "setting's valid trials.",
         "Time to complete: mean over the trials (same trial_index and layout_seed) that every "
         "controller of the setting completed.",
         "Error trials are excluded from every statistic and counted in the first row.",
