@@ -94,7 +94,12 @@ def _spatial(args: argparse.Namespace, world: WorldParams, task: TaskParams) -> 
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = CommandParser(prog="clutter-trial", description=__doc__.splitlines()[0])
+    ap = CommandParser(
+        prog="clutter-trial",
+        description="Run one trial, print its outcome and write a picture of it: the planar "
+                    "arm among --objects obstacles, or a spatial arm (--arm darci) in its 3-D "
+                    "world. Example: clutter-trial --objects 20 --seed 3 --controller naive "
+                    "--out trial.png")
     ap.add_argument("--objects", type=int, default=20, help="number of obstacles")
     ap.add_argument("--seed", type=int, default=0, help="layout and goal seed")
     ap.add_argument("--threshold", type=float, default=5.0, help="force threshold [N]")
