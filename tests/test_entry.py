@@ -105,6 +105,9 @@ def test_a_store_path_too_long_for_the_file_system_is_one_line(tmp_path):
 
 def test_run_hydra_app_restores_the_environment_and_lets_other_errors_pass(monkeypatch):
     monkeypatch.delenv("HYDRA_FULL_ERROR", raising=False)
+    # run_hydra_app reads the command line as a Hydra app's (bare words are refused):
+    # give it one, not pytest's own arguments.
+    monkeypatch.setattr(sys, "argv", ["clutter-x", "a=1"])
     with pytest.raises(ZeroDivisionError):
         run_hydra_app("clutter-x", lambda: 1 / 0)
     assert "HYDRA_FULL_ERROR" not in os.environ
@@ -132,3 +135,15 @@ def test_command_parser_errors_are_one_line(capsys):
     assert exc.value.code == REFUSED
     assert capsys.readouterr().err == (
         "clutter-x: error: argument --n: invalid int value: 'x' (see clutter-x --help)\n")
+
+
+def test_a_bare_word_is_refused_but_a_flags_value_is_not(monkeypatch, capsys):
+    monkeypatch.setattr(sys, "argv", ["clutter-x", "--config-dir", "some/dir", "-m", "a=1"])
+    assert run_hydra_app("clutter-x", lambda: 7) == 7
+    monkeypatch.setattr(sys, "argv", ["clutter-x", "a=1", "results/x"])
+    with pytest.raises(SystemExit) as exc:
+        run_hydra_app("clutter-x", lambda: 7)
+    assert exc.value.code == 2
+    assert capsys.readouterr().err == (
+        "clutter-x: error: 'results/x' is not an override: settings are key=value (see "
+        "clutter-x --help); did you mean store.path=results/x?\n")
