@@ -205,14 +205,6 @@ class SpaceParams:
                                   "each post's third entry (side) must be +1 or -1")
         if self.kind == "posts" and not posts:
             raise ConfigError(f"{prefix}.posts", posts, "a world of kind 'posts' needs posts")
-        for key in ("post_radius", "post_height", "post_stiffness"):
-            v = getattr(self, key)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
-                raise ConfigError(f"{prefix}.{key}", v, "must be a positive number")
-        for key in ("post_damping", "post_jitter", "start_jitter_deg"):
-            v = getattr(self, key)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
-                raise ConfigError(f"{prefix}.{key}", v, "must be a number ≥ 0")
         for key in ("region_x", "region_y", "stem_length", "goal_r", "goal_theta_deg",
                     "goal_z"):
             v = _numbers(f"{prefix}.{key}", getattr(self, key), (2,))
@@ -223,11 +215,12 @@ class SpaceParams:
         if np.any(size <= 0):
             raise ConfigError(f"{prefix}.leaf_size", size.tolist(), "must all be positive")
         for key in ("trunk_radius", "trunk_height", "leaf_mass", "leaf_stiffness",
-                    "spacing"):
+                    "spacing", "post_radius", "post_height", "post_stiffness"):
             v = getattr(self, key)
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
                 raise ConfigError(f"{prefix}.{key}", v, "must be a positive number")
-        for key in ("leaf_damping", "goal_clearance", "start_clearance"):
+        for key in ("leaf_damping", "goal_clearance", "start_clearance", "post_damping",
+                    "post_jitter", "start_jitter_deg"):
             v = getattr(self, key)
             if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
                 raise ConfigError(f"{prefix}.{key}", v, "must be a number ≥ 0")

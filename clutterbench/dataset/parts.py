@@ -200,19 +200,23 @@ def first_of_each(keys: Sequence[str] | np.ndarray) -> np.ndarray:
 def read_forces(root: str | Path, keys: Sequence[str] | None = None) -> pa.Table:
     """Force samples of committed trials (:func:`committed_forces`), only of ``keys`` if
     given."""
-    files = committed_forces(root)
-    if not files:
-        return FORCES_SCHEMA.empty_table()
-    filt = None if keys is None else pc.field("trial_key").isin(list(keys))
-    return pa.concat_tables([read_part(f, filters=filt) for f in files])
+    return _read_samples(root, FORCES, FORCES_SCHEMA, keys)
 
 
 def read_truth(root: str | Path, keys: Sequence[str] | None = None) -> pa.Table:
     """Ground-truth samples of committed trials (:data:`TRUTH_SCHEMA`), only of ``keys`` if
     given; empty for a store whose worlds measure none (planar)."""
-    files = committed_samples(root, TRUTH)
+    return _read_samples(root, TRUTH, TRUTH_SCHEMA, keys)
+
+
+def _read_samples(root: str | Path, table: str, schema: pa.Schema,
+                  keys: Sequence[str] | None) -> pa.Table:
+    """The committed parts of a samples table (only rows of ``keys`` if given); an empty
+    table of ``schema`` when there are none. Parts written before a column existed (truth
+    parts without ``taxels``) read with it null."""
+    files = committed_samples(root, table)
     if not files:
-        return TRUTH_SCHEMA.empty_table()
+        return schema.empty_table()
     filt = None if keys is None else pc.field("trial_key").isin(list(keys))
     return pa.concat_tables([read_part(f, filters=filt) for f in files],
                             promote_options="permissive")
