@@ -64,7 +64,7 @@ REQUIRED_SETTING_COLUMNS: tuple[str, ...] = ("n_objects", "movable", "f_threshol
 DEFAULT_SETTING_COLUMNS: tuple[str, ...] = ("campaign", "world", "n_objects", "movable",
                                             "f_threshold")
 
-FORCE_COLUMNS: tuple[str, ...] = tuple(dataset.FORCES_SCHEMA.names)
+FORCE_COLUMNS: tuple[str, ...] = ("trial_key", "force")
 
 #: The optional feasibility table (``clutter-feasibility``): one row per answered trial.
 FEASIBILITY_COLUMNS: tuple[str, ...] = ("trial_key", "feasible", "method", "resolution_deg")

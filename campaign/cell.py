@@ -33,7 +33,7 @@ from controllers.registry import make_controller, make_params
 from worlds.params import TaskParams, WorldParams
 from worlds.record import Outcome
 
-__all__ = ["CellPlan", "CellReport", "plan_cell", "run_cell"]
+__all__ = ["CellPlan", "CellReport", "plan_cell", "run_cell", "trial_spec"]
 
 
 @dataclass
@@ -72,6 +72,23 @@ def _as(cls: type, node: Any) -> Any:
     return OmegaConf.to_object(node) if isinstance(node, DictConfig) else cls(**node)
 
 
+def trial_spec(campaign: CampaignConf, world: WorldParams, task: TaskParams, name: str,
+               kind: str, params: dict[str, Any], index: int, **extra: Any) -> TrialSpec:
+    """The spec of trial ``index`` of the cell (``campaign``, ``world``, ``task``, controller
+    ``name`` of ``kind`` with all its ``params``): its layout seed, goal and key;
+    ``extra``: the spec's run-time fields (fault, in-flight folder, owner, trajectories)."""
+    # Grid goals: consecutive trials share a layout (trial i: layout i // g, goal i % g).
+    layout_index, goal_index = divmod(index, world.goals_per_layout)
+    seed = layout_seed(campaign.seed, world.obstacle_count, layout_index)
+    ident = identity_json(world, task, params)
+    key = trial_key({"trial_index": index, "layout_seed": seed, "goal_index": goal_index,
+                     "controller": name, "controller_kind": kind, **ident})
+    return TrialSpec(key=key, campaign=campaign.name, trial_index=index, layout_seed=seed,
+                     goal_index=goal_index, world=world, task=task, controller=name,
+                     controller_kind=kind, controller_params=params, identity_json=ident,
+                     **extra)
+
+
 def plan_cell(cfg: DictConfig | Any, store_path: str | Path) -> CellPlan:
     """Check the configuration of one cell and derive its trial specs.
 
@@ -94,27 +111,16 @@ def plan_cell(cfg: DictConfig | Any, store_path: str | Path) -> CellPlan:
     # this arm is refused before any work starts: above all modelled gains other than the
     # simulated arm's (controller.params.Kp against world.arm.Kp, both named).
     make_controller(kind, params, arm, task.f_threshold, world.control_dt)
-    ident = identity_json(world, task, params)
     faults = {i: "raise" for i in campaign.faults.raise_at}
     faults |= {i: "kill" for i in campaign.faults.kill_at}
     store = ResultStore(store_path, metadata={"config": OmegaConf.to_container(cfg)
                                               if isinstance(cfg, DictConfig) else None})
     store.check_writable()
-    specs = []
-    per_layout = world.goals_per_layout
-    for i in range(campaign.first_trial, campaign.first_trial + campaign.n_trials):
-        # Grid goals: consecutive trials share a layout (trial i: layout i // g, goal i % g).
-        layout_index, goal_index = divmod(i, per_layout)
-        seed = layout_seed(campaign.seed, world.obstacle_count, layout_index)
-        key = trial_key({"trial_index": i, "layout_seed": seed, "goal_index": goal_index,
-                         "controller": ctrl.name, "controller_kind": kind, **ident})
-        specs.append(TrialSpec(
-            key=key, campaign=campaign.name, trial_index=i, layout_seed=seed,
-            goal_index=goal_index, world=world,
-            task=task, controller=ctrl.name, controller_kind=kind, controller_params=params,
-            identity_json=ident, fault=faults.get(i, ""), inflight_dir=str(store.inflight_dir),
-            parent=owner_tag(),
-        ))
+    specs = [
+        trial_spec(campaign, world, task, ctrl.name, kind, params, i, fault=faults.get(i, ""),
+                   inflight_dir=str(store.inflight_dir), parent=owner_tag(),
+                   trajectories=store_conf.trajectories)
+        for i in range(campaign.first_trial, campaign.first_trial + campaign.n_trials)]
     label = (f"{ctrl.name} | {world.obstacle_count} obj{' movable' if world.movable else ''}"
              f"{' 3-D' if world.spatial else ''} | "
              f"{task.f_threshold:g} N")
@@ -146,6 +152,7 @@ def run_cell(plan: CellPlan) -> CellReport:
     rows: list[dict] = []
     forces: list = []
     truth: list = []
+    trajectories: list = []
     counts = {"ok": 0, "err": 0, "done": 0, "kept": 0, "trial": 0.0, "write": 0.0}
     last_flush = time.monotonic()
 
@@ -154,12 +161,13 @@ def run_cell(plan: CellPlan) -> CellReport:
         if rows:
             w0 = time.perf_counter()
             with guard.critical():  # a signal now waits until the batch is whole
-                store.write_batch(rows, forces, truth)
+                store.write_batch(rows, forces, truth, trajectories)
                 store.release(r["trial_key"] for r in rows)
                 counts["kept"] += len(rows)
                 rows.clear()
                 forces.clear()
                 truth.clear()
+                trajectories.clear()
             counts["write"] += time.perf_counter() - w0
         last_flush = time.monotonic()
 
@@ -170,6 +178,7 @@ def run_cell(plan: CellPlan) -> CellReport:
         rows.append(res.row)
         forces.append(res.forces)
         truth.append(res.truth)
+        trajectories.append(res.trajectory)
         counts["ok"] += bool(res.row["success"])
         counts["err"] += res.row["outcome"] == Outcome.ERROR
         counts["trial"] += res.row["wall_time"] or 0.0

@@ -86,11 +86,13 @@ class ResultStore:
         return dataset.read_forces(self.path, keys)
 
     # ------------------------------------------------------------------ writing
-    def write_batch(self, rows: Sequence[Mapping[str, Any]], forces: Sequence[np.ndarray],
-                    truth: Sequence[Any] | None = None) -> Path:
-        """Write one batch of trials, their force samples and their ground truth (where a
-        trial measured it); returns the trials part."""
-        return self._parts.write_batch(rows, forces, truth)
+    def write_batch(self, rows: Sequence[Mapping[str, Any]], forces: Sequence[Any],
+                    truth: Sequence[Any] | None = None,
+                    trajectories: Sequence[Any] | None = None) -> Path:
+        """Write one batch of trials, their force samples, their ground truth (where a
+        trial measured it) and their trajectories (where kept); returns the trials part
+        (:meth:`clutterbench.dataset.PartWriter.write_batch`)."""
+        return self._parts.write_batch(rows, forces, truth, trajectories)
 
     def drop_keys(self, keys: set[str]) -> None:
         """Rewrite (atomically) every part holding one of ``keys`` without those trials,

@@ -23,16 +23,17 @@ from campaign.markers import watch_parent, write_inflight
 from clutterbench import __version__
 from clutterbench.dataset import Outcome, TrialRow
 from clutterbench.environment import environment_json
+from controllers.base import Controller
 from controllers.registry import make_controller
 from worlds.clutter import make_layout
 from worlds.foliage import make_space_layout
 from worlds.params import TaskParams, WorldParams
-from worlds.record import TrialRecord, TruthSamples
+from worlds.record import ForceSamples, StepLog, TrialRecord, TruthSamples
 from worlds.revision import TESTBED_REVISION
 from worlds.spatial_trial import run_spatial_trial
 from worlds.trial import run_trial
 
-__all__ = ["TrialSpec", "TrialResult", "run_spec", "trial_row", "error_result"]
+__all__ = ["TrialSpec", "TrialResult", "run_spec", "trial_row", "error_result", "build_trial"]
 
 
 @dataclass(frozen=True)
@@ -54,16 +55,19 @@ class TrialSpec:
     attempt: int = 1
     goal_index: int = 0  # which grid goal of the layout (world.goal_mode=grid), else 0
     parent: str = ""  # owner tag (campaign.markers.owner_tag) of the campaign process
+    trajectories: bool = False  # keep the per-tick log (store.trajectories); not identity
 
 
 @dataclass
 class TrialResult:
-    """A row of the trials table, the trial's force samples (float32, [N]) and its ground
-    truth (None where the world measures none)."""
+    """A row of the trials table, the trial's force samples, its ground truth (None where
+    the world measures none) and its trajectory (the per-tick log and the controller's step
+    times; None unless the spec asked for it)."""
 
     row: dict[str, Any]
-    forces: np.ndarray
+    forces: ForceSamples
     truth: TruthSamples | None = None
+    trajectory: tuple[StepLog, np.ndarray] | None = None
 
 
 def _error_record(wall: float) -> TrialRecord:
@@ -72,7 +76,7 @@ def _error_record(wall: float) -> TrialRecord:
     nan, none = float("nan"), np.zeros(0)
     return TrialRecord(outcome=Outcome.ERROR, duration=nan, time_to_complete=nan,
                        path_length=nan, final_distance=nan,
-                       force_samples=np.zeros(0, np.float32), max_force=nan, n_steps=0,
+                       forces=ForceSamples.empty(), max_force=nan, n_steps=0,
                        solver_failures=0, step_times=none, build_times=none, solve_times=none,
                        wall_time=wall, physics_steps=0)
 
@@ -132,21 +136,27 @@ def trial_row(spec: TrialSpec, rec: TrialRecord | None, error: str | None, wall:
 def error_result(spec: TrialSpec, message: str, wall: float = 0.0) -> TrialResult:
     """The result of a trial that could not run (``message`` says why): an error row and
     no force samples."""
-    return TrialResult(trial_row(spec, None, message, wall), np.zeros(0, np.float32))
+    return TrialResult(trial_row(spec, None, message, wall), ForceSamples.empty())
 
 
-def _run(spec: TrialSpec) -> TrialRecord:
-    """Build the trial's world, layout and controller and run it: the planar loop, or the
-    spatial one for a spatial arm."""
+def build_trial(spec: TrialSpec) -> tuple[Any, Any, Controller]:
+    """The arm model, layout (planar :class:`worlds.clutter.Layout` or 3-D
+    :class:`worlds.foliage.SpaceLayout`) and controller of a spec, as its trial runs them."""
     world = spec.world
     arm = world.arm_model()
     controller = make_controller(spec.controller_kind, spec.controller_params, arm,
                                  spec.task.f_threshold, world.control_dt)
     if world.spatial:
-        layout3 = make_space_layout(world.space, arm, spec.layout_seed)
-        return run_spatial_trial(world, spec.task, layout3, controller, arm=arm)
-    layout = make_layout(world, arm, spec.layout_seed, spec.goal_index)
-    return run_trial(world, spec.task, layout, controller, arm=arm)
+        return arm, make_space_layout(world.space, arm, spec.layout_seed), controller
+    return arm, make_layout(world, arm, spec.layout_seed, spec.goal_index), controller
+
+
+def _run(spec: TrialSpec) -> TrialRecord:
+    """Build the trial's world, layout and controller and run it: the planar loop, or the
+    spatial one for a spatial arm."""
+    arm, layout, controller = build_trial(spec)
+    run = run_spatial_trial if spec.world.spatial else run_trial
+    return run(spec.world, spec.task, layout, controller, arm=arm, log=spec.trajectories)
 
 
 def run_spec(spec: TrialSpec) -> TrialResult:
@@ -162,7 +172,8 @@ def run_spec(spec: TrialSpec) -> TrialResult:
         rec = _run(spec)
         # The trial's wall time includes its own set-up (layout, controller), not just the loop.
         result = TrialResult(trial_row(spec, rec, None, time.perf_counter() - t0),
-                             rec.force_samples, rec.truth if len(rec.truth) else None)
+                             rec.forces, rec.truth if len(rec.truth) else None,
+                             None if rec.log is None else (rec.log, rec.step_times))
     except Exception as err:  # a failing trial must not end the campaign
         tb = traceback.format_exc(limit=8)
         result = error_result(spec, f"{type(err).__name__}: {err}\n{tb}",

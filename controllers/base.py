@@ -82,12 +82,16 @@ class Contacts:
         normal: unit normal n̂ of the arm surface at the taxel, pointing out of the arm into
             the object, shape (n, d). The force on the arm is ``-force * normal``.
         force: measured normal force magnitude f ≥ 0, shape (n,) [N].
+        taxel: index of each taxel in its skin, shape (n,), int; None where the maker of
+            the contacts has no skin (a controller's own tests). Controllers never read it:
+            it is where the testbed's records say a force was measured.
     """
 
     link: np.ndarray
     point: np.ndarray
     normal: np.ndarray
     force: np.ndarray
+    taxel: np.ndarray | None = None
 
     @staticmethod
     def empty(d: int = 2) -> Contacts:

@@ -14,6 +14,7 @@ from synthetic_dataset import tiny_frames, write_tiny
 from analysis.cells import build_cells
 from analysis.load import load_dataset, read_grouped_forces
 from analysis.synthetic import write_dataset
+from clutterbench import dataset
 from clutterbench.errors import DatasetError
 
 
@@ -33,9 +34,23 @@ def test_missing_trial_column_names_column_and_file(tmp_path: Path) -> None:
 def test_missing_force_column(tmp_path: Path) -> None:
     root = write_tiny(tmp_path / "ds", n_parts=1, orphan=False)
     f = next((root / "forces").glob("*.parquet"))
-    pq.write_table(pq.read_table(f).rename_columns(["trial_key", "f"]), f)
+    t = pq.read_table(f)
+    pq.write_table(t.rename_columns(["f" if n == "force" else n for n in t.column_names]), f)
     with pytest.raises(DatasetError, match="missing column.*force"):
         load_dataset(root)
+
+
+def test_forces_parts_of_version_1_still_read(tmp_path: Path) -> None:
+    """A store written before the forces table gained tick, link, taxel and s (its parts
+    hold trial_key and force only) loads as before, its new columns null."""
+    root = write_tiny(tmp_path / "ds", n_parts=1, orphan=False)
+    f = next((root / "forces").glob("*.parquet"))
+    before = pq.read_table(f)
+    pq.write_table(before.select(["trial_key", "force"]), f)
+    load_dataset(root)  # the report's reader: its columns are version 1's
+    back = dataset.read_forces(root)
+    assert back.column_names == dataset.FORCES_SCHEMA.names
+    assert back["force"].equals(before["force"]) and back["tick"].null_count == back.num_rows
 
 
 def test_missing_forces_table(tmp_path: Path) -> None:

@@ -21,7 +21,7 @@ from clutterbench import dataset
 from clutterbench.environment import numeric_environment
 from clutterbench.errors import DatasetError
 from worlds.params import TaskParams, WorldParams
-from worlds.record import TrialRecord, TruthSamples
+from worlds.record import ForceSamples, TrialRecord, TruthSamples
 
 #: The trials and forces columns as docs/dataset.md documents them (schema version 1):
 #: stores written since must keep every one of them, with its type.
@@ -51,7 +51,12 @@ def _spec() -> TrialSpec:
 def _record() -> TrialRecord:
     return TrialRecord(outcome=dataset.Outcome.SUCCESS, duration=2.0, time_to_complete=2.0,
                        path_length=0.4, final_distance=0.01,
-                       force_samples=np.array([1.0, 6.0], np.float32), max_force=6.0,
+                       forces=ForceSamples(np.array([1.0, 6.0], np.float32),
+                                           np.array([3, 150], np.int32),
+                                           np.array([2, 1], np.int16),
+                                           np.array([90, 40], np.int32),
+                                           np.array([0.2, 0.05], np.float32)),
+                       max_force=6.0,
                        n_steps=200, solver_failures=1, step_times=np.full(200, 1e-3),
                        build_times=np.full(200, 4e-4), solve_times=np.full(200, 6e-4),
                        wall_time=3.0, physics_steps=2000)
@@ -87,7 +92,8 @@ def test_the_readers_columns_are_the_schemas():
     assert {reader.SAMPLES_COLUMN, reader.REVISION_COLUMN} <= trials
     assert set(reader.FEASIBILITY_COLUMNS) <= set(dataset.FEASIBILITY_SCHEMA.names)
     assert set(reader.PREDICTION_COLUMNS) <= set(dataset.PREDICTION_SCHEMA.names)
-    assert set(reader.FORCE_COLUMNS) == set(dataset.FORCES_SCHEMA.names)
+    # The report reads the columns every forces part has had (FORCES_VERSION 1's two).
+    assert set(reader.FORCE_COLUMNS) == {"trial_key", "force"} <= set(dataset.FORCES_SCHEMA.names)
 
 
 def test_a_row_that_does_not_match_the_schema_is_refused_naming_the_column(tmp_path):

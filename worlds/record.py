@@ -10,13 +10,23 @@ import numpy as np
 # testbed, which sets all of them but ``ERROR``.
 from clutterbench.dataset import Outcome
 
-__all__ = ["Outcome", "TrialRecord", "StepLog", "TruthSamples", "BodyForces"]
+__all__ = ["Outcome", "TrialRecord", "StepLog", "ForceSamples", "TruthSamples", "BodyForces"]
 
 
 @dataclass
 class StepLog:
-    """Per control tick log, k ticks. Arrays: t (k,), q, qdot, q_eq (k, m), x_ee (k, 2),
-    dq_eq (k, m); contacts is a list of k :class:`controllers.base.Contacts`."""
+    """Per control tick log of the k ticks at which the controller stepped.
+
+    Attributes:
+        t: time of each tick, (k,) [s].
+        q, qdot: the arm's joint angles and rates the controller saw, (k, m) [rad], [rad/s].
+        q_eq: the equilibrium angles before the tick's command, (k, m) [rad].
+        x_ee: the hand's position, (k, d) [m].
+        dq_eq: the command, (k, m) [rad] (applied only where ``solved``).
+        distance: the hand's distance to the goal, (k,) [m].
+        solved: whether the controller's solver succeeded (else q_eq was held), (k,) bool.
+        contacts: the k ticks' :class:`controllers.base.Contacts`.
+    """
 
     t: np.ndarray
     q: np.ndarray
@@ -25,6 +35,45 @@ class StepLog:
     x_ee: np.ndarray
     dq_eq: np.ndarray
     contacts: list = field(default_factory=list)
+    distance: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    solved: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+
+
+@dataclass
+class ForceSamples:
+    """Every taxel force above the noise threshold, at the control rate, in time order
+    (the ``forces`` table's rows of one trial), n samples.
+
+    Attributes:
+        force: the taxel's normal force, (n,) float32 [N].
+        tick: the control tick it was read at, (n,) int32 (time = tick · control_dt).
+        link: the arm link carrying the taxel, (n,) int16.
+        taxel: the taxel's index in its skin, (n,) int32.
+        s: the taxel's distance along its link from the link's joint, (n,) float32 [m].
+    """
+
+    force: np.ndarray
+    tick: np.ndarray
+    link: np.ndarray
+    taxel: np.ndarray
+    s: np.ndarray
+
+    @staticmethod
+    def empty() -> ForceSamples:
+        return ForceSamples(np.zeros(0, np.float32), np.zeros(0, np.int32),
+                            np.zeros(0, np.int16), np.zeros(0, np.int32),
+                            np.zeros(0, np.float32))
+
+    @staticmethod
+    def concat(parts: list[ForceSamples]) -> ForceSamples:
+        """The samples of several ticks, in order."""
+        if not parts:
+            return ForceSamples.empty()
+        return ForceSamples(*(np.concatenate([getattr(p, f) for p in parts])
+                              for f in ("force", "tick", "link", "taxel", "s")))
+
+    def __len__(self) -> int:
+        return int(self.force.size)
 
 
 @dataclass
@@ -89,8 +138,9 @@ class TrialRecord:
         time_to_complete: ``duration`` for a success, NaN otherwise [s].
         path_length: length of the end-effector path [m].
         final_distance: distance from end effector to goal at the end [m].
-        force_samples: every taxel force above the noise threshold, sampled at the control
-            rate (100 Hz), in time order, shape (n_samples,) float32 [N].
+        forces: every taxel force above the noise threshold, sampled at the control rate
+            (100 Hz), in time order, with its tick, link, taxel and place on the link
+            (:class:`ForceSamples`); ``force_samples`` is its forces, (n_samples,) float32 [N].
         max_force: largest taxel force seen (0 if none) [N].
         n_steps: number of controller steps taken.
         solver_failures: controller steps where the solver failed and q_eq was held.
@@ -111,7 +161,7 @@ class TrialRecord:
     time_to_complete: float
     path_length: float
     final_distance: float
-    force_samples: np.ndarray
+    forces: ForceSamples
     max_force: float
     n_steps: int
     solver_failures: int
@@ -123,6 +173,11 @@ class TrialRecord:
     log: StepLog | None = None
     max_force_truth: float = float("nan")
     truth: TruthSamples = field(default_factory=TruthSamples.empty)
+
+    @property
+    def force_samples(self) -> np.ndarray:
+        """Every recorded taxel force, (n_samples,) float32 [N], in time order."""
+        return self.forces.force
 
     @property
     def success(self) -> bool:

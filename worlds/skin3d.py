@@ -40,6 +40,8 @@ class Skin3D:
     Attributes:
         link: link carrying each taxel, (T,) int.
         local: taxel position on the surface in its link's frame, (T, 3) [m].
+        s: distance of each taxel along its link's axis from the link's joint, (T,) [m]
+            (the tip taxel's: the link's length plus the radius).
         normal: outward unit normal in the link's frame, (T, 3).
         ring: per link with body, (first taxel, rings, taxels around, length, axis frame):
             what the nearest-taxel search needs.
@@ -49,6 +51,7 @@ class Skin3D:
 
     link: np.ndarray
     local: np.ndarray
+    s: np.ndarray
     normal: np.ndarray
     rings: dict[int, tuple[int, int, int, float, np.ndarray]]
     tip: int
@@ -60,7 +63,7 @@ class Skin3D:
     def build(arm: SpatialArm, spacing: float = 0.01, noise_threshold: float = 0.5) -> Skin3D:
         r = arm.radius
         n_around = max(4, int(round(2 * np.pi * r / spacing)))
-        links, local, normal = [], [], []
+        links, local, normal, along = [], [], [], []
         rings: dict[int, tuple[int, int, int, float, np.ndarray]] = {}
         count = 0
         for j, seg in enumerate(arm.segments):
@@ -75,6 +78,7 @@ class Skin3D:
             links.append(np.full(s.size * n_around, j))
             local.append(pos.reshape(-1, 3))
             normal.append(np.broadcast_to(radial, pos.shape).reshape(-1, 3))
+            along.append(np.repeat(s, n_around))
             rings[j] = (count, s.size, n_around, length, np.stack([a, e1, e2]))
             count += s.size * n_around
         last = arm.m - 1
@@ -82,7 +86,9 @@ class Skin3D:
         links.append(np.array([last]))
         local.append((arm.segments[last] + r * a)[None])
         normal.append(a[None])
+        along.append(np.array([float(np.linalg.norm(arm.segments[last])) + r]))
         return Skin3D(link=np.concatenate(links).astype(int), local=np.vstack(local),
+                      s=np.concatenate(along),
                       normal=np.vstack(normal), rings=rings, tip=count, radius=float(r),
                       spacing=float(spacing), noise_threshold=float(noise_threshold))
 
@@ -155,4 +161,4 @@ class Skin3D:
         on = f > self.noise_threshold
         t = touched[on]
         return reading, Contacts(link=self.link[t], point=wpos[on], normal=wnormal[on],
-                                 force=f[on])
+                                 force=f[on], taxel=t)

@@ -11,10 +11,11 @@ under that body would read, as the paper's §8 posts measured.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import numpy as np
 
-from controllers.base import Contacts, Controller
+from controllers.base import Command, Contacts, Controller, Observation
 from worlds.foliage import SpaceLayout
 from worlds.params import TaskParams, WorldParams
 from worlds.record import BodyForces, TrialRecord
@@ -50,6 +51,7 @@ class SpatialWorld:
 
     def __init__(self, scene: SpatialScene, skin: Skin3D, arm: SpatialArm) -> None:
         self.scene, self.skin, self.arm = scene, skin, arm
+        self.taxel_s = skin.s
         # The last tick's contact forces and bodies: the ground truth reads what the skin
         # read, without asking the simulator again.
         self._force: np.ndarray = np.zeros((0, 3))
@@ -92,7 +94,9 @@ class SpatialWorld:
 
 def run_spatial_trial(world: WorldParams, task: TaskParams, layout: SpaceLayout,
                       controller: Controller, *, arm: SpatialArm | None = None,
-                      log: bool = False, scene: SpatialScene | None = None) -> TrialRecord:
+                      log: bool = False, scene: SpatialScene | None = None,
+                      probe: Callable[[int, Observation, Command], None] | None = None
+                      ) -> TrialRecord:
     """Run one spatial trial in this process's PyBullet client and return its record.
 
     Args:
@@ -104,6 +108,8 @@ def run_spatial_trial(world: WorldParams, task: TaskParams, layout: SpaceLayout,
         log: keep a per-tick :class:`StepLog` in the record.
         scene: the world already built from ``layout`` (the caller keeps it, e.g. to
             picture the end state); None builds it.
+        probe: called at every tick before the command is applied, with the tick index,
+            the observation and the command; it must leave the scene as it found it.
     """
     wall0 = time.perf_counter()
     arm = world.validate_spatial() if arm is None else arm
@@ -113,4 +119,4 @@ def run_spatial_trial(world: WorldParams, task: TaskParams, layout: SpaceLayout,
     scene.reset_arm(q_eq)
     return run_loop(SpatialWorld(scene, skin, arm), world, task, controller, q_eq,
                     arm.fk(q_eq), np.asarray(layout.goal, dtype=float), m=arm.m, log=log,
-                    wall0=wall0)
+                    probe=probe, wall0=wall0)

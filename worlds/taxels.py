@@ -220,8 +220,8 @@ class TaxelSkin:
             self.first, self.spacing, self.radius)
         on = f > self.noise_threshold
         contacts = Contacts(
-            link=self.link[touched[on]], point=pos[on], normal=normal[on], force=f[on]
-        )
+            link=self.link[touched[on]], point=pos[on], normal=normal[on], force=f[on],
+            taxel=touched[on])
         return reading, contacts
 
     def nearest(

@@ -21,7 +21,7 @@ from controllers.base import Command, Contacts, Controller, Observation
 from worlds.arm import PlanarArm
 from worlds.clutter import Layout
 from worlds.params import TaskParams, WorldParams
-from worlds.record import BodyForces, Outcome, StepLog, TrialRecord, TruthSamples
+from worlds.record import BodyForces, ForceSamples, Outcome, StepLog, TrialRecord, TruthSamples
 from worlds.rules import TickView, ending_rules
 from worlds.scene import Scene
 from worlds.taxels import TaxelSkin
@@ -42,6 +42,7 @@ class TrialWorld(Protocol):
 
     d: int  # Cartesian dimensions of positions
     measures_truth: bool  # whether :meth:`truth` measures (else the record says NaN)
+    taxel_s: np.ndarray  # each taxel's distance along its link from the joint, (T,) [m]
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """The arm's joint angles q (m,) [rad] and rates q̇ (m,) [rad/s]."""
@@ -75,6 +76,7 @@ class PlanarWorld:
 
     def __init__(self, scene: Scene, skin: TaxelSkin, arm: PlanarArm) -> None:
         self.scene, self.skin, self.arm = scene, skin, arm
+        self.taxel_s = skin.s
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         return self.scene.state()
@@ -142,13 +144,14 @@ def run_loop(tw: TrialWorld, world: WorldParams, task: TaskParams, controller: C
 
     n_max = int(np.floor(task.timeout / world.control_dt + 1e-9))
     substeps = world.substeps
-    samples: list[np.ndarray] = []
+    samples: list[ForceSamples] = []
     truth_rows: list[tuple[int, str, float, int, float]] = []
     step_t, build_t, solve_t = (np.zeros(n_max) for _ in range(3))
     failures = 0
     path = 0.0
     x_prev = x_start
-    logs: dict[str, list] = {k: [] for k in ("t", "q", "qdot", "q_eq", "x_ee", "dq_eq", "c")}
+    logs: dict[str, list] = {k: [] for k in ("t", "q", "qdot", "q_eq", "x_ee", "dq_eq", "c",
+                                             "distance", "solved")}
     rules = ending_rules(task, world.control_dt, n_max, tw.d)
     sensed = [r for r in rules if r.phase == "sensed"]
     commanded = [r for r in rules if r.phase == "commanded"]
@@ -162,7 +165,11 @@ def run_loop(tw: TrialWorld, world: WorldParams, task: TaskParams, controller: C
         path += tw.distance(x_ee, x_prev)
         x_prev = x_ee
         if len(contacts):
-            samples.append(contacts.force.astype(np.float32))
+            n = len(contacts)
+            samples.append(ForceSamples(
+                contacts.force.astype(np.float32), np.full(n, k, np.int32),
+                contacts.link.astype(np.int16), contacts.taxel.astype(np.int32),
+                tw.taxel_s[contacts.taxel].astype(np.float32)))
             max_force = max(max_force, float(contacts.force.max()))
         if tw.measures_truth:
             bf = tw.truth()
@@ -195,8 +202,8 @@ def run_loop(tw: TrialWorld, world: WorldParams, task: TaskParams, controller: C
         else:
             q_eq = q_eq + cmd.dq_eq
         if log:
-            for key, v in zip(logs, (t, q, qdot, obs.q_eq, x_ee, cmd.dq_eq, contacts),
-                              strict=True):
+            for key, v in zip(logs, (t, q, qdot, obs.q_eq, x_ee, cmd.dq_eq, contacts,
+                                     tick.goal_distance, cmd.solved), strict=True):
                 logs[key].append(v)
         q, qdot = tw.step(q_eq, substeps)
         k += 1
@@ -210,6 +217,8 @@ def run_loop(tw: TrialWorld, world: WorldParams, task: TaskParams, controller: C
             q_eq=np.array(logs["q_eq"]).reshape(-1, m),
             x_ee=np.array(logs["x_ee"]).reshape(-1, tw.d),
             dq_eq=np.array(logs["dq_eq"]).reshape(-1, m), contacts=logs["c"],
+            distance=np.array(logs["distance"], float),
+            solved=np.array(logs["solved"], bool),
         )
     return TrialRecord(
         outcome=outcome,
@@ -217,7 +226,7 @@ def run_loop(tw: TrialWorld, world: WorldParams, task: TaskParams, controller: C
         time_to_complete=duration if outcome == Outcome.SUCCESS else float("nan"),
         path_length=path,
         final_distance=tw.distance(x_prev, goal),
-        force_samples=np.concatenate(samples) if samples else np.zeros(0, np.float32),
+        forces=ForceSamples.concat(samples),
         max_force=max_force,
         n_steps=k,
         solver_failures=failures,

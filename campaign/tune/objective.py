@@ -156,7 +156,8 @@ class Objective:
         details = []
         for spec, t in zip(specs, self.trials, strict=True):
             res = results[spec.key]
-            c = trial_cost(res.row, res.forces, t.f_threshold, self.task.timeout, self.cost)
+            c = trial_cost(res.row, res.forces.force, t.f_threshold, self.task.timeout,
+                           self.cost)
             costs.append(c)
             details.append({**dataclasses.asdict(t), "outcome": res.row["outcome"],
                             "duration": c.duration, "max_force": _num(res.row["max_force"]),

@@ -1,7 +1,7 @@
 """The results dataset: the one owner of its format (``docs/dataset.md``).
 
 A dataset is a directory of tables (``trials``, ``forces`` and the optional ``truth``,
-``feasibility`` and ``prediction``), each a folder of Parquet part files. :mod:`.schema`
+``trajectories``, ``feasibility`` and ``prediction``), each a folder of Parquet part files. :mod:`.schema`
 declares the tables' columns (as row dataclasses), the outcome values and the provenance
 metadata; :mod:`.parts` names, lists, reads and atomically writes the part files, and keeps
 the rule that a forces (or truth) part counts only beside its trials twin. Every writer (the
@@ -30,7 +30,9 @@ from .parts import (
     read_part_schema,
     read_parts,
     read_trials,
+    read_trajectories,
     read_truth,
+    trajectories_table,
     truth_table,
     write_parquet,
     write_part,
@@ -42,12 +44,15 @@ from .schema import (
     FEASIBILITY_SCHEMA,
     FORCES,
     FORCES_SCHEMA,
+    FORCES_VERSION,
     META_KEY,
     PREDICTION,
     PREDICTION_SCHEMA,
     REVISION_COLUMN,
     SCHEMA_VERSION,
     TRIALS,
+    TRAJECTORIES,
+    TRAJECTORIES_SCHEMA,
     TRIALS_SCHEMA,
     TRUTH,
     TRUTH_SCHEMA,
@@ -64,13 +69,15 @@ from .schema import (
 )
 
 __all__ = [
-    "SCHEMA_VERSION", "META_KEY", "TRIALS", "FORCES", "TRUTH", "FEASIBILITY", "PREDICTION",
+    "SCHEMA_VERSION", "FORCES_VERSION", "META_KEY", "TRIALS", "FORCES", "TRUTH",
+    "TRAJECTORIES", "TRAJECTORIES_SCHEMA", "FEASIBILITY", "PREDICTION",
     "Outcome", "TrialRow", "FeasibilityRow", "PredictionRow", "TRIALS_SCHEMA",
     "FORCES_SCHEMA", "TRUTH_SCHEMA", "FEASIBILITY_SCHEMA", "PREDICTION_SCHEMA", "REVISION_COLUMN",
     "UNVERSIONED_REVISION", "ENVIRONMENT_COLUMN", "row_schema", "provenance", "dataset_provenance",
     "read_provenance", "source_revision",
     "PART_RE", "TMP_RE", "SAMPLE_TABLES", "list_parts", "committed_forces",
-    "committed_samples", "read_truth", "truth_table", "check_version", "read_part",
+    "committed_samples", "read_truth", "truth_table", "read_trajectories",
+    "trajectories_table", "check_version", "read_part",
     "read_part_schema",
     "iter_part_batches", "read_parts", "read_trials", "first_of_each", "read_forces",
     "atomic_path",

@@ -38,6 +38,8 @@ from .schema import (
     SCHEMA_VERSION,
     TRIALS,
     TRIALS_SCHEMA,
+    TRAJECTORIES,
+    TRAJECTORIES_SCHEMA,
     TRUTH,
     TRUTH_SCHEMA,
     FeasibilityRow,
@@ -50,6 +52,7 @@ from .schema import (
 __all__ = [
     "PART_RE", "TMP_RE", "SAMPLE_TABLES", "list_parts", "committed_forces",
     "committed_samples", "check_version", "read_part", "read_truth", "truth_table",
+    "read_trajectories", "trajectories_table",
     "read_part_schema",
     "iter_part_batches", "read_parts", "read_trials", "first_of_each", "read_forces",
     "atomic_path",
@@ -80,7 +83,7 @@ def list_parts(root: str | Path, table: str) -> list[Path]:
 
 
 #: The tables whose parts are written with, and count only beside, a trials part.
-SAMPLE_TABLES = (FORCES, TRUTH)
+SAMPLE_TABLES = (FORCES, TRUTH, TRAJECTORIES)
 
 
 def committed_samples(root: str | Path, table: str) -> list[Path]:
@@ -209,6 +212,12 @@ def read_truth(root: str | Path, keys: Sequence[str] | None = None) -> pa.Table:
     return _read_samples(root, TRUTH, TRUTH_SCHEMA, keys)
 
 
+def read_trajectories(root: str | Path, keys: Sequence[str] | None = None) -> pa.Table:
+    """Trajectories of committed trials (:data:`TRAJECTORIES_SCHEMA`), only of ``keys`` if
+    given; empty for trials run without ``store.trajectories``."""
+    return _read_samples(root, TRAJECTORIES, TRAJECTORIES_SCHEMA, keys)
+
+
 def _read_samples(root: str | Path, table: str, schema: pa.Schema,
                   keys: Sequence[str] | None) -> pa.Table:
     """The committed parts of a samples table (only rows of ``keys`` if given); an empty
@@ -218,8 +227,12 @@ def _read_samples(root: str | Path, table: str, schema: pa.Schema,
     if not files:
         return schema.empty_table()
     filt = None if keys is None else pc.field("trial_key").isin(list(keys))
-    return pa.concat_tables([read_part(f, filters=filt) for f in files],
-                            promote_options="permissive")
+    table = pa.concat_tables([read_part(f, filters=filt) for f in files],
+                             promote_options="permissive")
+    for fld in schema:  # a column no part has yet (a store of FORCES_VERSION 1 parts)
+        if fld.name not in table.column_names:
+            table = table.append_column(fld, pa.nulls(table.num_rows, fld.type))
+    return table.select(schema.names)
 
 
 @contextlib.contextmanager
@@ -260,20 +273,85 @@ def write_text(dest: Path, text: str) -> Path:
     return dest
 
 
-def forces_table(keys: Sequence[str], samples: Sequence[np.ndarray]) -> pa.Table:
-    """The forces table of some trials: ``samples[i]`` (n_i,) [N] belong to ``keys[i]``;
-    float32, in the given order, the key dictionary-encoded."""
+def _key_column(keys: Sequence[str], counts: np.ndarray) -> pa.DictionaryArray:
+    """The dictionary-encoded ``trial_key`` column: ``counts[i]`` rows of ``keys[i]``."""
+    idx = np.repeat(np.arange(len(keys), dtype=np.int32), counts)
+    return pa.DictionaryArray.from_arrays(pa.array(idx, pa.int32()),
+                                          pa.array(list(keys), pa.string()))
+
+
+_FORCE_FIELDS = (("force", np.float32), ("tick", np.int32), ("link", np.int16),
+                 ("taxel", np.int32), ("s", np.float32))
+
+
+class _Bare:
+    """Forces without their tick, link, taxel or place (those columns null)."""
+
+    def __init__(self, force: np.ndarray) -> None:
+        self.force = force
+        self.tick = self.link = self.taxel = self.s = None
+
+
+def forces_table(keys: Sequence[str], samples: Sequence[Any]) -> pa.Table:
+    """The forces table of some trials: ``samples[i]`` belong to ``keys[i]``, each a
+    :class:`worlds.record.ForceSamples` (or anything with its five arrays), or a bare array
+    of forces (n_i,) [N], whose tick, link, taxel and place are then null."""
     if len(keys) != len(samples):
         raise ValueError(f"{len(keys)} trial keys for {len(samples)} sample arrays")
-    counts = np.array([np.size(s) for s in samples], dtype=np.int64)
-    idx = np.repeat(np.arange(len(keys), dtype=np.int32), counts)
-    force = (np.concatenate([np.asarray(s, np.float32).ravel() for s in samples])
-             if len(samples) else np.zeros(0, np.float32))
+    # A bare array is the forces alone.
+    samples = [smp if hasattr(smp, "force") else _Bare(np.asarray(smp)) for smp in samples]
+    counts = np.array([np.size(smp.force) for smp in samples], dtype=np.int64)
+    columns: dict[str, Any] = {"trial_key": _key_column(keys, counts)}
+    for name, dtype in _FORCE_FIELDS:
+        parts, mask = [], []
+        for smp, n in zip(samples, counts, strict=True):
+            arr = getattr(smp, name)
+            if arr is None:
+                parts.append(np.zeros(n, dtype))
+                mask.append(np.ones(n, bool))
+            else:
+                parts.append(np.asarray(arr, dtype).ravel())
+                mask.append(np.zeros(n, bool))
+        values = np.concatenate(parts) if parts else np.zeros(0, dtype)
+        nulls = np.concatenate(mask) if mask else np.zeros(0, bool)
+        columns[name] = pa.array(values, FORCES_SCHEMA.field(name).type,
+                                 mask=nulls if nulls.any() else None)
+    return pa.table(columns, schema=FORCES_SCHEMA)
+
+
+def trajectories_table(keys: Sequence[str], logs: Sequence[Any], step_times: Sequence[Any]
+                       ) -> pa.Table:
+    """The trajectories table of some trials: ``logs[i]`` (a :class:`worlds.record.StepLog`,
+    or None: not recorded) and ``step_times[i]`` (its ticks' controller step times [s]) of
+    ``keys[i]``."""
+    if not len(keys) == len(logs) == len(step_times):
+        raise ValueError(f"{len(keys)} trial keys for {len(logs)} logs and "
+                         f"{len(step_times)} step-time arrays")
+    real = [(lg, np.asarray(st, float)) for lg, st in zip(logs, step_times, strict=True)
+            if lg is not None]
+    counts = np.array([0 if lg is None else len(lg.t) for lg in logs], dtype=np.int64)
+
+    def join(values: list[np.ndarray], dtype: Any) -> np.ndarray:
+        return np.concatenate(values).astype(dtype) if values else np.zeros(0, dtype)
+
+    def lists(name: str) -> pa.Array:
+        rows = [np.asarray(getattr(lg, name), float) for lg, _ in real]
+        flat = join([r.ravel() for r in rows], np.float64)
+        width = [r.shape[1] if r.ndim == 2 else 0 for r in rows]
+        offsets = np.concatenate([[0], np.cumsum(np.repeat(width, [len(r) for r in rows]))])
+        return pa.ListArray.from_arrays(pa.array(offsets.astype(np.int32)), pa.array(flat))
+
     return pa.table(
-        {"trial_key": pa.DictionaryArray.from_arrays(pa.array(idx, pa.int32()),
-                                                     pa.array(list(keys), pa.string())),
-         "force": pa.array(force, pa.float32())},
-        schema=FORCES_SCHEMA)
+        {"trial_key": _key_column(keys, counts),
+         "tick": pa.array(join([np.arange(len(lg.t)) for lg, _ in real], np.int32)),
+         "t": pa.array(join([lg.t for lg, _ in real], np.float64)),
+         "q": lists("q"), "qdot": lists("qdot"), "q_eq": lists("q_eq"), "x_ee": lists("x_ee"),
+         "goal_distance": pa.array(join([lg.distance for lg, _ in real], np.float64)),
+         "contacts": pa.array(join([[len(c) for c in lg.contacts] for lg, _ in real],
+                                   np.int16)),
+         "step_time": pa.array(join([st[:len(lg.t)] for lg, st in real], np.float64)),
+         "solved": pa.array(join([lg.solved for lg, _ in real], bool))},
+        schema=TRAJECTORIES_SCHEMA)
 
 
 def truth_table(keys: Sequence[str], samples: Sequence[Any]) -> pa.Table:
@@ -282,7 +360,6 @@ def truth_table(keys: Sequence[str], samples: Sequence[Any]) -> pa.Table:
     if len(keys) != len(samples):
         raise ValueError(f"{len(keys)} trial keys for {len(samples)} truth samples")
     counts = np.array([0 if s is None else len(s) for s in samples], dtype=np.int64)
-    idx = np.repeat(np.arange(len(keys), dtype=np.int32), counts)
     real = [s for s in samples if s is not None and len(s)]
 
     def join(name: str, dtype: Any) -> np.ndarray:
@@ -291,8 +368,7 @@ def truth_table(keys: Sequence[str], samples: Sequence[Any]) -> pa.Table:
 
     body = pa.array(join("body", object), pa.string()).dictionary_encode()
     return pa.table(
-        {"trial_key": pa.DictionaryArray.from_arrays(pa.array(idx, pa.int32()),
-                                                     pa.array(list(keys), pa.string())),
+        {"trial_key": _key_column(keys, counts),
          "tick": pa.array(join("tick", np.int32), pa.int32()),
          "body": body.cast(TRUTH_SCHEMA.field("body").type),
          "force": pa.array(join("force", np.float32), pa.float32()),
@@ -341,12 +417,14 @@ class PartWriter:
         return f"part-{self.writer}-{self._seq:05d}.parquet"
 
     def write_batch(self, rows: Sequence[TrialRow | Mapping[str, Any]],
-                    forces: Sequence[np.ndarray], truth: Sequence[Any] | None = None
-                    ) -> Path:
-        """One batch of trials and their force samples (``forces[i]`` of ``rows[i]``, [N]),
-        and their ground truth (``truth[i]``, a :class:`worlds.record.TruthSamples` or
-        None): the forces part first, the truth part (when any trial has samples), then
-        their trials twin; returns the trials part."""
+                    forces: Sequence[Any], truth: Sequence[Any] | None = None,
+                    trajectories: Sequence[Any] | None = None) -> Path:
+        """One batch of trials and their force samples (``forces[i]`` of ``rows[i]``: see
+        :func:`forces_table`), their ground truth (``truth[i]``, a
+        :class:`worlds.record.TruthSamples` or None) and their trajectories
+        (``trajectories[i]``: a ``(StepLog, step_times)`` pair or None): the forces part
+        first, the truth and trajectories parts (when any trial has some), then their
+        trials twin, which makes the others count; returns the trials part."""
         if len(rows) != len(forces):
             raise ValueError(f"{len(rows)} trial rows for {len(forces)} force arrays")
         trials = _trials_table(rows)
@@ -356,6 +434,11 @@ class PartWriter:
         write_part(self.root, FORCES, name, ftable, self.metadata)
         if truth is not None and any(t is not None and len(t) for t in truth):
             write_part(self.root, TRUTH, name, truth_table(keys, truth), self.metadata)
+        if trajectories is not None and any(t is not None for t in trajectories):
+            logs = [None if t is None else t[0] for t in trajectories]
+            times = [np.zeros(0) if t is None else t[1] for t in trajectories]
+            write_part(self.root, TRAJECTORIES, name, trajectories_table(keys, logs, times),
+                       self.metadata)
         return write_part(self.root, TRIALS, name, trials, self.metadata)
 
     def write(self, table_name: str, rows: Sequence[FeasibilityRow | PredictionRow]) -> Path:

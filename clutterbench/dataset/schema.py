@@ -24,8 +24,8 @@ from clutterbench import __version__
 from clutterbench.environment import numeric_environment
 
 __all__ = [
-    "SCHEMA_VERSION", "META_KEY", "TRIALS", "FORCES", "TRUTH", "FEASIBILITY", "PREDICTION",
-    "Outcome", "TrialRow", "FeasibilityRow", "PredictionRow",
+    "SCHEMA_VERSION", "FORCES_VERSION", "META_KEY", "TRIALS", "FORCES", "TRUTH",
+    "TRAJECTORIES", "FEASIBILITY", "PREDICTION", "TRAJECTORIES_SCHEMA", "Outcome", "TrialRow", "FeasibilityRow", "PredictionRow",
     "TRIALS_SCHEMA", "FORCES_SCHEMA", "TRUTH_SCHEMA", "FEASIBILITY_SCHEMA", "PREDICTION_SCHEMA",
     "REVISION_COLUMN", "UNVERSIONED_REVISION", "ENVIRONMENT_COLUMN", "row_schema",
     "provenance", "dataset_provenance", "read_provenance", "source_revision",
@@ -35,6 +35,13 @@ __all__ = [
 #: (campaign/identity.py): changing it changes every trial key.
 SCHEMA_VERSION = 1
 
+#: Version of the forces table's columns, in every part's provenance (``forces_version``):
+#: 1 (parts without the key) held ``trial_key`` and ``force`` only; 2 adds each sample's
+#: ``tick``, ``link``, ``taxel`` and ``s``. Readers read both (the added columns null in
+#: version-1 parts). A table's columns are not a trial's identity, so this is not
+#: :data:`SCHEMA_VERSION`: adding them left every stored trial's key as it was.
+FORCES_VERSION = 2
+
 #: Schema-metadata key of the provenance document of every part file.
 META_KEY = "clutterbench"
 
@@ -42,6 +49,7 @@ META_KEY = "clutterbench"
 TRIALS = "trials"
 FORCES = "forces"
 TRUTH = "truth"  # the simulator's force per body and tick, where a world measures it (3-D)
+TRAJECTORIES = "trajectories"  # optional (store.trajectories): the arm's state per tick
 FEASIBILITY = "feasibility"  # optional: clutter-feasibility's answers
 PREDICTION = "prediction"  # optional: the §5 experiment (clutter-prediction)
 
@@ -171,10 +179,36 @@ TRIALS_SCHEMA = row_schema(TrialRow)
 FEASIBILITY_SCHEMA = row_schema(FeasibilityRow)
 PREDICTION_SCHEMA = row_schema(PredictionRow)
 
-#: One row per contact-force sample: the trial's key (dictionary-encoded: a part holds a
-#: few hundred keys for millions of samples) and one taxel's force at one tick [N].
+#: One row per contact-force sample (worlds.record.ForceSamples): the trial's key
+#: (dictionary-encoded: a part holds a few hundred keys for millions of samples), one
+#: taxel's force at one tick [N], that tick (time = tick · control_dt), the link carrying
+#: the taxel, the taxel's index in its skin and its distance along the link from the
+#: link's joint [m] (the last four null in parts of :data:`FORCES_VERSION` 1).
 FORCES_SCHEMA = pa.schema([("trial_key", pa.dictionary(pa.int32(), pa.string())),
-                           ("force", pa.float32())])
+                           ("force", pa.float32()),
+                           ("tick", pa.int32()),
+                           ("link", pa.int16()),
+                           ("taxel", pa.int32()),
+                           ("s", pa.float32())])
+
+#: One row per control tick of a trial run with ``store.trajectories=true``
+#: (worlds.record.StepLog): the tick, its time [s], the joint angles q, rates q̇ and
+#: equilibrium angles q_eq (before the tick's command) as lists of m values [rad], [rad/s],
+#: the hand's position (d values) [m], its distance to the goal [m], how many taxels read a
+#: contact, the controller's step time [s] (wall clock: the one column a replay cannot
+#: repeat) and whether its solver succeeded.
+_F64_LIST = pa.list_(pa.float64())
+TRAJECTORIES_SCHEMA = pa.schema([("trial_key", pa.dictionary(pa.int32(), pa.string())),
+                                 ("tick", pa.int32()),
+                                 ("t", pa.float64()),
+                                 ("q", _F64_LIST),
+                                 ("qdot", _F64_LIST),
+                                 ("q_eq", _F64_LIST),
+                                 ("x_ee", _F64_LIST),
+                                 ("goal_distance", pa.float64()),
+                                 ("contacts", pa.int16()),
+                                 ("step_time", pa.float64()),
+                                 ("solved", pa.bool_())])
 
 
 #: One row per ground-truth sample (worlds.record.TruthSamples): the trial's key, the control
@@ -215,7 +249,8 @@ def dataset_provenance(config: dict[str, Any] | None = None) -> dict[str, str]:
     code's git revision (``source``), the writing process's numerical environment
     (``environment``; each trial row names its worker's) and the run's description (e.g.
     ``config``)."""
-    return provenance({"schema_version": SCHEMA_VERSION, "source": source_revision(),
+    return provenance({"schema_version": SCHEMA_VERSION, "forces_version": FORCES_VERSION,
+                       "source": source_revision(),
                        "environment": numeric_environment(), **(config or {})})
 
 
