@@ -72,8 +72,9 @@ BAD_COMMAND_LINES = [
     ("campaign.feasibility", "clutter-feasibility", ["--nope"], "--store"),
     ("campaign.prediction", "clutter-prediction", ["--store", "x", "--starts", "abc"],
      "invalid int value: 'abc'"),
-    ("campaign.demo", "clutter-trial", ["--objects", "many"], "invalid int value: 'many'"),
-    ("campaign.demo", "clutter-trial", ["--arm", "nosuch"], "--arm='nosuch'"),
+    ("campaign.trial_app", "clutter-trial", ["--objects", "many"], "world.n_objects=N"),
+    ("campaign.trial_app", "clutter-trial", ["arm=nosuch"], "Could not find 'arm/nosuch'"),
+    ("campaign.trial_app", "clutter-trial", ["trial.nosuch=1"], "Key 'nosuch' not in"),
 ]
 
 

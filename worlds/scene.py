@@ -35,6 +35,25 @@ def client() -> int:
     return _CLIENT
 
 
+def connect_gui() -> int:
+    """Make this process's client PyBullet's viewer (``clutter-trial trial.gui=true``): the
+    same physics, drawn in a window as it steps. Needs a display.
+
+    Raises:
+        SceneError: PyBullet could not open its window.
+    """
+    global _CLIENT
+    if _CLIENT is not None and p.isConnected(_CLIENT):
+        p.disconnect(_CLIENT)
+    cid = p.connect(p.GUI)
+    if cid < 0:
+        raise SceneError("PyBullet could not open its viewer window (p.connect(p.GUI) "
+                         "failed): is a display available?")
+    p.configureDebugVisualizer(p.COV_ENABLE_GUI, 0, physicsClientId=cid)
+    _CLIENT = cid
+    return cid
+
+
 @dataclass
 class Scene:
     """A built world in the process's client.

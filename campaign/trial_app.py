@@ -1,0 +1,427 @@
+"""``clutter-trial`` (also ``python -m campaign.trial_app``): one trial, looked at closely.
+
+A Hydra app with the campaign's nodes (``world.*``, ``task.*``, ``controller=``, ``arm=``,
+``space=``, ``+preset=``), so any cell of any campaign can be run again and pictured::
+
+    clutter-trial world.n_objects=80 task.f_threshold=5 trial.index=3 trial.out=t.mp4
+    clutter-trial store.path=results/default trial.key=<trial_key> trial.plots=plots/
+    clutter-trial store.path=results/default trial.key=all     # replay every stored trial
+
+``trial.index=I`` is trial I of the cell the overrides describe, exactly as the campaign
+runs it (same layout, goal and key); ``trial.key=KEY`` rebuilds a stored trial from its
+row, whatever the command line says. Either way, when the trial is stored in
+``store.path`` the replay is compared with it, sample for sample (:mod:`campaign.replay`):
+the command says whether it is the stored trial bit for bit and, if not, what differs.
+Outputs: a picture (``trial.picture``), an animation (``trial.out``, GIF or MP4, planar
+arms), plots against time (``trial.plots``), PyBullet's viewer (``trial.gui``).
+
+Exit status: 0 done (a replay equal to its stored trial), 1 a replay that differs from
+its stored trial, 2 refused before any work (a bad value, named).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import sys
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import hydra
+import numpy as np
+from hydra.core.config_store import ConfigStore
+from hydra.utils import to_absolute_path
+from omegaconf import DictConfig, OmegaConf
+from tqdm.auto import tqdm
+
+from campaign.cell import trial_spec
+from campaign.config import (
+    CampaignConf,
+    ControllerConf,
+    ExperimentConf,
+    StoreConf,
+    check_executor,
+    register_arm_schemas,
+)
+from campaign.execute import backend, execute
+from campaign.replay import StoredTrial, check_replayable, compare, spec_from_row, stored_trials
+from campaign.replay import why_different
+from campaign.worker import TrialResult, TrialSpec, build_trial, trial_row
+from clutterbench import dataset
+from clutterbench.entry import REFUSED, exit_on_error, run_hydra_app
+from clutterbench.errors import ConfigError
+from clutterbench.keys import check_known_keys
+from controllers.registry import make_controller, make_params
+from worlds.params import TaskParams, WorldParams
+from worlds.record import TrialRecord
+
+__all__ = ["TrialConf", "TrialAppConfig", "main", "run", "OLD_FLAGS"]
+
+PROG = "clutter-trial"
+
+#: The command's flags before it was a Hydra app, and what replaced each.
+OLD_FLAGS = {"--objects": "world.n_objects=N", "--seed": "trial.index=I",
+             "--threshold": "task.f_threshold=F", "--controller": "controller=NAME",
+             "--out": "trial.picture=FILE.png", "--arm": "arm=NAME"}
+
+#: Exit status of a replay that differs from its stored trial.
+DIFFERS = 1
+
+
+@dataclass
+class TrialConf:
+    """What to run and what to make of it (``conf/trial.yaml`` says each key's meaning)."""
+
+    index: int = 0
+    key: str | None = None
+    picture: str | None = "trial.png"
+    out: str | None = None
+    plots: str | None = None
+    rate: float = 1.0
+    fps: int = 25
+    gui: bool = False
+
+
+@dataclass
+class TrialStoreConf(StoreConf):
+    """The dataset a trial is replayed from or checked against; none by default."""
+
+    path: str | None = None  # type: ignore[assignment]
+
+
+@dataclass
+class TrialAppConfig(ExperimentConf):
+    """``clutter-trial``'s config: the campaign's world, task, controller and executor, the
+    campaign seed that names the trial, an optional store and the trial's options."""
+
+    campaign: CampaignConf = field(default_factory=CampaignConf)
+    store: TrialStoreConf = field(default_factory=TrialStoreConf)
+    trial: TrialConf = field(default_factory=TrialConf)
+
+
+def register_configs() -> None:
+    cs = ConfigStore.instance()
+    cs.store(name="trial_schema", node=TrialAppConfig)
+    register_arm_schemas(cs)
+
+
+def _writable_file(key: str, value: str, suffixes: tuple[str, ...]) -> Path:
+    """``value`` as a file this process can write, with one of ``suffixes``; ConfigError
+    naming ``key`` otherwise."""
+    out = Path(to_absolute_path(value))
+    if out.suffix.lower() not in suffixes:
+        raise ConfigError(key, value, f"must end in {' or '.join(suffixes)}")
+    if out.is_dir():
+        raise ConfigError(key, value, f"is a folder; give a {suffixes[0]} file name")
+    _writable_folder(key, value, out.parent)
+    return out
+
+
+def _writable_folder(key: str, value: str, folder: Path) -> None:
+    probe = folder
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir():
+        raise ConfigError(key, value, f"{probe} is a file, not a folder")
+    if not os.access(probe, os.W_OK):
+        raise ConfigError(key, value, f"{probe} is not writable")
+
+
+@dataclass
+class _Outputs:
+    picture: Path | None
+    out: Path | None
+    plots: Path | None
+
+
+def check_options(opts: TrialConf, spatial: bool) -> _Outputs:
+    """Every ``trial.*`` value, before any work; ConfigError naming the first bad one."""
+    if opts.index < 0:
+        raise ConfigError("trial.index", opts.index, "must be ≥ 0")
+    if not (opts.rate > 0 and np.isfinite(opts.rate)):
+        raise ConfigError("trial.rate", opts.rate, "must be a positive number of simulated "
+                          "seconds per second")
+    if not 1 <= opts.fps <= 120:
+        raise ConfigError("trial.fps", opts.fps, "must be between 1 and 120")
+    picture = (None if opts.picture is None
+               else _writable_file("trial.picture", opts.picture, (".png",)))
+    out = None
+    if opts.out is not None:
+        if spatial:
+            raise ConfigError("trial.out", opts.out, "animations are drawn for planar arms "
+                              "only; a spatial arm's trial has its picture (trial.picture), "
+                              "its plots (trial.plots) and the live view (trial.gui=true)")
+        out = _writable_file("trial.out", opts.out, (".mp4", ".gif"))
+    plots = None
+    if opts.plots is not None:
+        plots = Path(to_absolute_path(opts.plots))
+        if plots.exists() and not plots.is_dir():
+            raise ConfigError("trial.plots", opts.plots, "is a file; give a folder")
+        _writable_folder("trial.plots", opts.plots, plots)
+    if opts.gui and sys.platform.startswith("linux") and not (
+            os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise ConfigError("trial.gui", True, "needs a display, and DISPLAY is not set (on a "
+                          "headless machine, animate it instead: trial.out=trial.mp4)")
+    return _Outputs(picture, out, plots)
+
+
+def _spec_from_config(cfg: DictConfig, index: int) -> TrialSpec:
+    """Trial ``index`` of the cell the configuration describes, as the campaign plans it
+    (:func:`campaign.cell.plan_cell`'s checks included)."""
+    world: WorldParams = OmegaConf.to_object(cfg.world)  # type: ignore[assignment]
+    task: TaskParams = OmegaConf.to_object(cfg.task)  # type: ignore[assignment]
+    ctrl: ControllerConf = OmegaConf.to_object(cfg.controller)  # type: ignore[assignment]
+    campaign: CampaignConf = OmegaConf.to_object(cfg.campaign)  # type: ignore[assignment]
+    arm = world.arm_model()
+    task.validate()
+    kind = ctrl.kind or ctrl.name
+    params = dataclasses.asdict(make_params(kind, dict(ctrl.params)))
+    make_controller(kind, params, arm, task.f_threshold, world.control_dt)
+    return trial_spec(campaign, world, task, ctrl.name, kind, params, index,
+                      trajectories=True)
+
+
+@dataclass
+class _Ran:
+    """A trial run here: its record, arm model and layout, the spatial scene it ran in
+    (None for a planar arm) and its recorded frames (None unless animated)."""
+
+    rec: TrialRecord
+    arm: Any
+    layout: Any
+    scene: Any = None
+    frames: Any = None
+
+
+def _run_one(spec: TrialSpec, opts: TrialConf, outputs: _Outputs) -> _Ran:
+    """Run the spec's trial in this process (its per-tick log kept; frames, pace and the
+    viewer as asked)."""
+    from worlds.animation import FrameRecorder, Pacer
+    from worlds.scene import connect_gui
+    from worlds.spatial_trial import run_spatial_trial
+    from worlds.trial import run_trial
+
+    arm, layout, controller = build_trial(spec)
+    world = spec.world
+    if opts.gui:
+        connect_gui()
+    probes: list[Any] = []
+    frames = None
+    if outputs.out is not None:
+        every = max(1, round(opts.rate / (opts.fps * world.control_dt)))
+        frames = FrameRecorder(np.asarray(arm.link_lengths, float), every)
+        probes.append(frames)
+    if opts.gui:
+        probes.append(Pacer(opts.rate))
+    if world.spatial:
+        from worlds.spatial_scene import SpatialScene
+
+        scene = SpatialScene.build_world(world, arm, layout)
+
+        def probe3(k: int, obs: Any, cmd: Any) -> None:
+            for pr in probes:
+                pr(k, obs, cmd, scene)
+
+        rec = run_spatial_trial(world, spec.task, layout, controller, arm=arm, log=True,
+                                scene=scene, probe=probe3 if probes else None)
+        return _Ran(rec, arm, layout, scene=scene)
+
+    def probe(k: int, obs: Any, cmd: Any, scene: Any) -> None:
+        for pr in probes:
+            pr(k, obs, cmd, scene)
+
+    rec = run_trial(world, spec.task, layout, controller, arm=arm, log=True,
+                    probe=probe if probes else None)
+    return _Ran(rec, arm, layout, frames=frames)
+
+
+def _result(spec: TrialSpec, rec: TrialRecord) -> TrialResult:
+    return TrialResult(trial_row(spec, rec, None, rec.wall_time), rec.forces,
+                       rec.truth if len(rec.truth) else None,
+                       None if rec.log is None else (rec.log, rec.step_times))
+
+
+def _describe(spec: TrialSpec, rec: TrialRecord) -> str:
+    w = spec.world
+    place = (f"{w.name} ({w.obstacle_count} bodies)" if w.spatial
+             else f"{w.obstacle_count} objects{' movable' if w.movable else ''}")
+    truth = (f" (ground truth {rec.max_force_truth:.1f} N)"
+             if not np.isnan(rec.max_force_truth) else "")
+    return (f"{spec.controller} | {place} | {spec.task.f_threshold:g} N | trial "
+            f"{spec.trial_index} (layout seed {spec.layout_seed}, goal {spec.goal_index}) | "
+            f"{rec.outcome} in {rec.duration:.2f} s | max force {rec.max_force:.1f} N{truth} | "
+            f"{rec.force_samples.size} force samples | {rec.solver_failures} solver failures "
+            f"| real-time factor {rec.duration / max(rec.wall_time, 1e-9):.1f}×")
+
+
+def _verdict(stored: StoredTrial, spec: TrialSpec, result: TrialResult) -> tuple[bool, str]:
+    """Whether the replay is the stored trial bit for bit, and the lines that say so."""
+    diffs = compare(stored, result)
+    key = stored.row["trial_key"]
+    if not diffs:
+        what = (f"outcome, duration, {result.row['n_steps']} ticks, "
+                f"{result.row['n_force_samples']} force samples")
+        if stored.trajectories.num_rows:
+            what += f", {stored.trajectories.num_rows} trajectory ticks"
+        if stored.truth.num_rows:
+            what += f", {stored.truth.num_rows} ground-truth samples"
+        return True, f"replay: bit for bit the stored trial {key} ({what})"
+    reasons = why_different(stored, spec) or [
+        "nothing this code can see differs (same testbed, identity, builds and code): a "
+        "bug, please report it with this trial"]
+    lines = [f"replay: DIFFERS from the stored trial {key}:"]
+    lines += [f"  {d}" for d in diffs[:8]]
+    lines += ["  why it may differ:"] + [f"    {r}" for r in reasons]
+    return False, "\n".join(lines)
+
+
+def _replay_all(root: Path, cfg: DictConfig) -> int:
+    """Replay every stored trial (not the error rows) on the configured executor; print
+    how many are bit for bit their stored selves, and the first that are not."""
+    stored = stored_trials(root)
+    if not stored:
+        raise ConfigError("store.path", str(root), "holds no trials to replay")
+    executor = OmegaConf.to_object(cfg.executor)
+    check_executor(executor)  # type: ignore[arg-type]
+    by_key = {s.row["trial_key"]: s for s in stored}
+    specs = {}
+    for s in stored:
+        spec = spec_from_row(s.row, trajectories=bool(s.trajectories.num_rows))
+        # Results come back under the stored key, whatever this code would hash.
+        specs[s.row["trial_key"]] = dataclasses.replace(spec, key=s.row["trial_key"])
+    bad: list[str] = []
+    bar = tqdm(total=len(specs), desc=f"replaying {root.name}", unit="trial")
+
+    def on_result(res: TrialResult) -> None:
+        key = res.row["trial_key"]
+        ok, text = _verdict(by_key[key], specs[key], res)
+        if not ok:
+            bad.append(text)
+        bar.set_postfix(differ=len(bad), refresh=False)
+        bar.update(1)
+
+    with tempfile.TemporaryDirectory() as inflight, backend(executor):  # type: ignore[arg-type]
+        execute(list(specs.values()), on_result, Path(inflight))
+    bar.close()
+    same = len(specs) - len(bad)
+    print(f"{same} of {len(specs)} stored trials of {root} replayed bit for bit")
+    for text in bad[:5]:
+        print(text)
+    if len(bad) > 5:
+        print(f"... and {len(bad) - 5} more that differ")
+    return 0 if not bad else DIFFERS
+
+
+def run(cfg: DictConfig) -> int:
+    """The app: check everything, run (or replay) the trial, compare, draw; its status."""
+    check_known_keys(cfg)
+    opts: TrialConf = OmegaConf.to_object(cfg.trial)  # type: ignore[assignment]
+    root = Path(to_absolute_path(cfg.store.path)) if cfg.store.path else None
+    if root is not None:
+        check_replayable(root)
+    if opts.key == "all":
+        if root is None:
+            raise ConfigError("trial.key", "all", "needs the store: store.path=DIR")
+        return _replay_all(root, cfg)
+    stored: StoredTrial | None = None
+    if opts.key is not None:
+        if root is None:
+            raise ConfigError("trial.key", opts.key, "needs the store that holds it: "
+                              "store.path=DIR")
+        stored = stored_trials(root, opts.key)[0]
+        spec = dataclasses.replace(spec_from_row(stored.row), key=opts.key)
+    else:
+        spec = _spec_from_config(cfg, opts.index)
+        if root is not None:
+            try:
+                stored = stored_trials(root, spec.key)[0]
+            except ConfigError:
+                print(f"{PROG}: note: trial {spec.trial_index} of this cell ({spec.key}) is "
+                      f"not stored in {root}; running it without a comparison",
+                      file=sys.stderr)
+    outputs = check_options(opts, spec.world.spatial)
+    ran = _run_one(spec, opts, outputs)
+    rec, arm, layout = ran.rec, ran.arm, ran.layout
+    print(_describe(spec, rec), flush=True)
+    status = 0
+    result = _result(spec, rec)
+    if stored is not None:
+        ok, text = _verdict(stored, spec, result)
+        print(text, flush=True)
+        status = 0 if ok else DIFFERS
+    title = (f"{spec.controller} | {spec.world.obstacle_count} "
+             f"{'bodies' if spec.world.spatial else 'objects'} | "
+             f"{spec.task.f_threshold:g} N | trial {spec.trial_index}")
+    if outputs.picture is not None:
+        if spec.world.spatial:
+            from worlds.picture3d import save_spatial_picture
+
+            save_spatial_picture(outputs.picture, ran.scene.cid, ran.scene.arm_id, arm,
+                                 layout.goal,
+                                 rec, spec.task.success_radius, title=title)
+        else:
+            from worlds.picture import save_trial_picture
+            from worlds.taxels import TaxelSkin
+
+            save_trial_picture(outputs.picture, arm, layout, rec, q0=spec.world.arm.q0,
+                               skin=TaxelSkin.build(arm, spec.world.taxel_spacing))
+        print(f"picture: {outputs.picture}")
+    if outputs.out is not None:
+        from worlds.animation import save_animation
+
+        fps = opts.rate / (ran.frames.every * spec.world.control_dt)
+        save_animation(outputs.out, ran.frames, goal=np.asarray(layout.goal),
+                       success_radius=spec.task.success_radius,
+                       obstacle_radius=layout.radius, f_threshold=spec.task.f_threshold,
+                       outcome=rec.outcome, duration=rec.duration, title=title,
+                       rate=opts.rate, fps=fps)
+        print(f"animation: {outputs.out} ({len(ran.frames.frames)} frames at {fps:g} fps, "
+              f"×{opts.rate:g} real time)")
+    if outputs.plots is not None:
+        from analysis.trial_plots import save_trial_plots
+
+        key = [spec.key]
+        assert result.trajectory is not None
+        traj = dataset.trajectories_table(key, [result.trajectory[0]], [result.trajectory[1]])
+        paths = save_trial_plots(outputs.plots, traj, dataset.forces_table(key, [rec.forces]),
+                                 control_dt=spec.world.control_dt,
+                                 f_threshold=spec.task.f_threshold,
+                                 success_radius=spec.task.success_radius, title=title)
+        print(f"plots: {', '.join(str(p) for p in paths)}")
+    return status
+
+
+register_configs()
+
+
+@hydra.main(version_base="1.3", config_path="pkg://conf", config_name="trial")
+def _app(cfg: DictConfig) -> None:
+    with exit_on_error(PROG):
+        status = run(cfg)
+    if status:
+        sys.exit(status)
+
+
+def _refuse_old_flags(args: list[str]) -> None:
+    """The flags of the command before it was a Hydra app: one line saying what replaced
+    the first one used."""
+    for word in args:
+        flag = word.split("=", 1)[0]
+        if flag in OLD_FLAGS:
+            print(f"{PROG}: error: {flag} is gone: clutter-trial takes the campaign's "
+                  f"overrides, {OLD_FLAGS[flag]} (e.g. clutter-trial world.n_objects=20 "
+                  "trial.index=3 controller=naive trial.picture=trial.png)",
+                  file=sys.stderr, flush=True)
+            sys.exit(REFUSED)
+
+
+def main() -> None:
+    """Console entry point (``clutter-trial``)."""
+    _refuse_old_flags(sys.argv[1:])
+    run_hydra_app(PROG, _app)
+
+
+if __name__ == "__main__":
+    main()

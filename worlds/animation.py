@@ -1,0 +1,237 @@
+"""Animations of a planar trial (GIF or MP4) and its live pace: what the simulator held,
+tick by tick.
+
+A :class:`FrameRecorder` is the trial loop's probe (:data:`worlds.trial.TickProbe`): at the
+ticks it keeps it asks PyBullet where the arm's links are and where the obstacles are
+(movable ones slide), and keeps the skin's contacts of that tick; at every tick it keeps
+the largest taxel force, for the force strip beneath the scene. It only reads the
+simulator, so a trial recorded this way is the trial run without it, bit for bit (checked
+by the replay tests). :func:`save_animation` draws the frames with matplotlib and writes
+them (the scene's background once, the moving parts per frame) through Pillow (``.gif``)
+or the ffmpeg binary of imageio-ffmpeg (``.mp4``).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # files only; never needs a display
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pybullet as p  # noqa: E402
+from matplotlib.collections import EllipseCollection, LineCollection  # noqa: E402
+from matplotlib.patches import Circle  # noqa: E402
+
+from controllers.base import Command, Observation  # noqa: E402
+from worlds.scene import Scene  # noqa: E402
+
+__all__ = ["Frame", "FrameRecorder", "Pacer", "save_animation", "simulator_obstacles",
+           "simulator_arm", "VIDEO_SUFFIXES"]
+
+#: The file types :func:`save_animation` writes.
+VIDEO_SUFFIXES = (".gif", ".mp4")
+
+_FORCE_SCALE = 0.01  # arrow length per newton [m/N], as in the trial picture
+
+
+def simulator_arm(scene: Scene, lengths: np.ndarray) -> np.ndarray:
+    """The arm's joint positions and its tip as the simulator holds them now, (m+1, 2) [m]:
+    each link's frame origin (its joint), and the last one's end ``lengths[-1]`` along it."""
+    states = p.getLinkStates(scene.arm_id, scene.joints, computeForwardKinematics=1,
+                             physicsClientId=scene.cid)
+    pts = [s[4][:2] for s in states]
+    rot = np.array(p.getMatrixFromQuaternion(states[-1][5])).reshape(3, 3)
+    tip = np.array(states[-1][4]) + rot @ np.array([float(lengths[-1]), 0.0, 0.0])
+    return np.array([*pts, tip[:2]], dtype=float)
+
+
+def simulator_obstacles(scene: Scene) -> np.ndarray:
+    """Centres of every obstacle shape the simulator holds now, (n, 2) [m]: the shapes of
+    the fixed compounds, or the sliding obstacles' positions."""
+    moving = scene.obstacle_positions()
+    if len(moving):
+        return moving
+    out = []
+    for body in scene.obstacle_ids:
+        base, _ = p.getBasePositionAndOrientation(body, physicsClientId=scene.cid)
+        for shape in p.getCollisionShapeData(body, -1, physicsClientId=scene.cid):
+            out.append((base[0] + shape[5][0], base[1] + shape[5][1]))
+    return np.array(out, dtype=float).reshape(-1, 2)
+
+
+@dataclass
+class Frame:
+    """One drawn tick: its time [s], the arm's points (m+1, 2) [m], the obstacle centres
+    (n, 2) [m], and the taxels in contact: positions (c, 2) [m], outward normals (c, 2) and
+    forces (c,) [N]."""
+
+    t: float
+    arm: np.ndarray
+    obstacles: np.ndarray
+    points: np.ndarray
+    normals: np.ndarray
+    forces: np.ndarray
+
+
+@dataclass
+class FrameRecorder:
+    """The trial loop's probe that keeps a frame every ``every`` ticks and every tick's
+    largest taxel force.
+
+    Args:
+        lengths: the arm's link lengths, (m,) [m] (for its tip).
+        every: ticks between frames (1: every tick).
+    """
+
+    lengths: np.ndarray
+    every: int = 1
+    frames: list[Frame] = field(default_factory=list)
+    t: list[float] = field(default_factory=list)
+    peak: list[float] = field(default_factory=list)
+    _obstacles: np.ndarray | None = None
+
+    def __call__(self, k: int, obs: Observation, cmd: Command, scene: Scene) -> None:
+        c = obs.contacts
+        self.t.append(obs.t)
+        self.peak.append(float(c.force.max()) if len(c) else 0.0)
+        if k % self.every:
+            return
+        if self._obstacles is None or not scene_is_fixed(scene):
+            self._obstacles = simulator_obstacles(scene)
+        self.frames.append(Frame(obs.t, simulator_arm(scene, self.lengths), self._obstacles,
+                                 np.asarray(c.point)[:, :2], np.asarray(c.normal)[:, :2],
+                                 np.asarray(c.force, dtype=float)))
+
+
+def scene_is_fixed(scene: Scene) -> bool:
+    """Whether the obstacles cannot move (static compounds)."""
+    return not len(scene.obstacle_positions())
+
+
+@dataclass
+class Pacer:
+    """A probe that holds the trial to ``rate`` simulated seconds per wall second (for the
+    live viewer): it sleeps at each tick until the wall clock has caught up."""
+
+    rate: float = 1.0
+    _start: float | None = None
+
+    def __call__(self, k: int, obs: Observation, cmd: Command, scene: Scene) -> None:
+        now = time.perf_counter()
+        if self._start is None:
+            self._start = now - obs.t / self.rate
+        wait = self._start + obs.t / self.rate - now
+        if wait > 0:
+            time.sleep(wait)
+
+
+def _arrows(f: Frame) -> np.ndarray:
+    """Line segments (c, 2, 2) of the contact forces: from outside the arm to the taxel,
+    along −n̂ (the force on the arm), ``_FORCE_SCALE`` m per N."""
+    tail = f.points + f.normals * f.forces[:, None] * _FORCE_SCALE
+    return np.stack([tail, f.points], axis=1)
+
+
+def save_animation(path: str | Path, rec: FrameRecorder, *, goal: np.ndarray,
+                   success_radius: float, obstacle_radius: float,
+                   f_threshold: float, outcome: str, duration: float, title: str = "",
+                   rate: float = 1.0, fps: int = 25) -> Path:
+    """Write the recorded frames as a video: the scene (obstacles, goal and its success
+    radius, the arm, contact forces as arrows), the largest taxel force against time beneath
+    it (with the threshold and a cursor), the time and, in the last frame, the outcome.
+
+    Args:
+        path: ``.gif`` or ``.mp4``.
+        rate: simulated seconds per second of video (the frames were kept at this pace).
+        fps: frames per second of the video.
+    """
+    out = Path(path)
+    if out.suffix not in VIDEO_SUFFIXES:
+        raise ValueError(f"{out}: write one of {VIDEO_SUFFIXES}")
+    frames = rec.frames
+    fig, (ax, strip) = plt.subplots(2, 1, figsize=(6, 7.6), height_ratios=[4.6, 1.2])
+    ax.set_aspect("equal")
+    ax.set_xlim(-0.3, 0.9)
+    ax.set_ylim(-0.65, 0.65)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(title, fontsize=9)
+    ax.add_patch(Circle((float(goal[0]), float(goal[1])), success_radius, color="c",
+                        alpha=0.4, lw=0, label=f"goal ({success_radius * 100:g} cm)"))
+    # Discs of the obstacles' radius in data units, whose centres can move (sliding ones).
+    d = 2 * obstacle_radius
+    obstacles = EllipseCollection(d, d, 0.0, units="xy", offsets=frames[0].obstacles,
+                                  offset_transform=ax.transData, facecolors="tab:red",
+                                  alpha=0.8, lw=0)
+    ax.add_collection(obstacles)
+    (links,) = ax.plot([], [], "-", color="tab:blue", lw=6, alpha=0.35,
+                       solid_capstyle="round")
+    (joints,) = ax.plot([], [], "o-", color="tab:blue", lw=1.5, ms=3)
+    forces = LineCollection([], colors="tab:red", lw=1.5)
+    ax.add_collection(forces)
+    clock = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", fontsize=9)
+    ax.legend(loc="lower right", fontsize=8)
+    t, peak = np.asarray(rec.t), np.asarray(rec.peak)
+    strip.plot(t, peak, color="tab:red", lw=1)
+    strip.axhline(f_threshold, color="k", ls="--", lw=0.8, label=f"f_thr {f_threshold:g} N")
+    strip.set_xlim(0, max(duration, t[-1] if t.size else 0.0, 1e-3))
+    strip.set_ylim(0, max(1.0, 1.1 * float(peak.max()) if peak.size else 1.0,
+                          1.2 * f_threshold))
+    strip.set_xlabel("time [s]")
+    strip.set_ylabel("largest taxel\nforce [N]", fontsize=8)
+    strip.legend(loc="upper right", fontsize=7)
+    cursor = strip.axvline(0.0, color="0.4", lw=0.8)
+    fig.tight_layout()
+
+    def draw(i: int) -> list:
+        f = frames[i]
+        obstacles.set_offsets(f.obstacles)
+        links.set_data(f.arm[:, 0], f.arm[:, 1])
+        joints.set_data(f.arm[:, 0], f.arm[:, 1])
+        forces.set_segments(list(_arrows(f)))
+        end = f" | {outcome} after {duration:.2f} s" if i == len(frames) - 1 else ""
+        clock.set_text(f"t = {f.t:5.2f} s (×{rate:g}){end}")
+        cursor.set_xdata([f.t, f.t])
+        return [obstacles, links, joints, forces, clock, cursor]
+
+    artists = [obstacles, links, joints, forces, clock, cursor]
+    for a in artists:  # drawn per frame over a background drawn once (blitting)
+        a.set_animated(True)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    canvas = fig.canvas
+    canvas.draw()
+    background = canvas.copy_from_bbox(fig.bbox)
+    width, height = canvas.get_width_height()
+
+    def images() -> Iterator[np.ndarray]:
+        for i in range(len(frames)):
+            canvas.restore_region(background)
+            for a in draw(i):
+                fig.draw_artist(a)
+            yield np.asarray(canvas.buffer_rgba())[:, :, :3].copy()
+
+    try:
+        if out.suffix == ".gif":
+            from PIL import Image
+
+            pics = [Image.fromarray(im).quantize(colors=64) for im in images()]
+            pics[0].save(out, save_all=True, append_images=pics[1:], loop=0,
+                         duration=round(1000 / fps))
+        else:
+            import imageio_ffmpeg
+
+            writer = imageio_ffmpeg.write_frames(str(out), (width, height), fps=fps,
+                                                 codec="libx264", pix_fmt_out="yuv420p",
+                                                 macro_block_size=1, ffmpeg_log_level="error")
+            writer.send(None)  # start ffmpeg
+            for im in images():
+                writer.send(np.ascontiguousarray(im))
+            writer.close()
+    finally:
+        plt.close(fig)
+    return out
