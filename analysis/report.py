@@ -1,7 +1,8 @@
 """Build the report folder of a results dataset: Table 1 (Markdown, CSV, LaTeX), the
 pairwise tests and speed-ups, the figures, the paper's §7-§8 experiments where the store
-holds them (:mod:`analysis.experiments`: Table 2, Figs. 15 and 18, Table 3), and
-``report.md`` putting them together.
+holds them (:mod:`analysis.experiments`: Table 2, Figs. 15 and 18, Table 3), the trials
+worth a look with the commands that replay them, and ``report.md`` putting them together
+(and ``report.html``, the same in one self-contained page: :mod:`analysis.html`).
 
     from analysis.report import ReportOptions, build_report
     build_report("results/default", ReportOptions())
@@ -28,6 +29,7 @@ from .environments import Environments, environments_of
 from .experiments import write_sections
 from .feasibility import compute_feasibility, feasibility_display
 from .forces import exceedance_percent
+from .html import report_html, worst_trials_markdown
 from .load import Dataset, GroupedForces, load_dataset, read_grouped_forces
 from .matched import MatchedTimes, intersection_times, matched_success_times
 from .options import ReportOptions
@@ -152,6 +154,8 @@ def _report_md(ds: Dataset, cells: Cells, forces: GroupedForces, tables: dict[st
             parts.append(f"| {r.setting} | {r.horizon_step} | {r.n} | {r.error_median:.2e} "
                          f"({r.error_p25:.2e}–{r.error_p75:.2e}) | {r.actual_median:.2e} |")
         parts += ["", "Per-joint rows: `prediction_accuracy.csv`.", ""]
+    if tables.get("worst"):
+        parts += [tables["worst"]]
     parts += [
         "## Methods", "",
         "- Percentiles of force: numpy's linear definition over all samples of a cell's valid "
@@ -311,10 +315,13 @@ def _write_all(out: Path, ds: Dataset, cells: Cells, forces: GroupedForces,
         tables["feasibility"] = feas_md
     experiments, written = write_sections(out, ds.path, list(ds.trials["trial_key"]), options)
     tables["experiments"] = experiments
+    tables["worst"] = "\n".join(worst_trials_markdown(ds.trials, cells, ds.path))
     for p in written:
         files[p.name] = p
     md = _report_md(ds, cells, forces, tables, figures, pred, options)
     (out / "report.md").write_text(md, encoding="utf-8")
     files["report.md"] = out / "report.md"
+    (out / "report.html").write_text(report_html(md, out), encoding="utf-8")
+    files["report.html"] = out / "report.html"
     return files, figures, md
 

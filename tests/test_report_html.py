@@ -1,0 +1,78 @@
+"""report.html: one self-contained page holding every figure of report.md, its tables with
+anchors, and the commands that replay each cell's worst trials."""
+
+from __future__ import annotations
+
+import base64
+import io
+import re
+from html.parser import HTMLParser
+from pathlib import Path
+
+import pandas as pd
+from PIL import Image
+
+from analysis.report import ReportOptions, build_report
+from analysis.synthetic import synthetic_campaign
+
+
+class _Page(HTMLParser):
+    """Every tag's attributes, by tag, and the text of each table cell."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.tags: dict[str, list[dict[str, str | None]]] = {}
+        self.cells: list[str] = []
+        self._in_cell = False
+
+    def handle_starttag(self, tag, attrs):
+        self.tags.setdefault(tag, []).append(dict(attrs))
+        if tag in ("td", "th"):
+            self._in_cell = True
+            self.cells.append("")
+
+    def handle_endtag(self, tag):
+        if tag in ("td", "th"):
+            self._in_cell = False
+
+    def handle_data(self, data):
+        if self._in_cell:
+            self.cells[-1] += data
+
+
+def test_the_html_report_embeds_every_figure_and_lists_the_worst_trials(tmp_path: Path):
+    store = synthetic_campaign(tmp_path / "store", trials_per_cell=40, mean_samples=50,
+                               error_rate=0.05)
+    res = build_report(store, ReportOptions(n_resamples=50))
+    md = (res.out / "report.md").read_text()
+    page = _Page()
+    page.feed((res.out / "report.html").read_text())
+    # Every figure of report.md, embedded as a PNG that opens.
+    figures = re.findall(r"!\[[^\]]*\]\(([^)]+\.png)\)", md)
+    images = page.tags.get("img", [])
+    assert len(figures) >= 3 and len(images) == len(figures)
+    for img in images:
+        src = img["src"] or ""
+        assert src.startswith("data:image/png;base64,")
+        with Image.open(io.BytesIO(base64.b64decode(src.split(",", 1)[1]))) as im:
+            assert im.format == "PNG" and im.size[0] > 300
+    # Nothing fetched from elsewhere: no external script, style or image.
+    for tag in ("script", "link", "img"):
+        for attrs in page.tags.get(tag, []):
+            assert not str(attrs.get("src") or attrs.get("href") or "").startswith("http")
+    # Headings are anchors, and the table of contents links to them.
+    ids = {a["id"] for a in page.tags.get("h2", []) if a.get("id")}
+    assert {"table-1", "trials-worth-a-look"} <= ids
+    assert {"#table-1", "#trials-worth-a-look"} <= {a.get("href") for a in page.tags["a"]}
+    # Per cell, its worst trials: an error row first where the cell has one.
+    trials = pd.read_parquet(store / "trials")
+    cmd = [c for c in page.cells if c.startswith("clutter-trial store.path=")]
+    assert len(cmd) == 3 * trials.groupby(["n_objects", "f_threshold", "controller"]).ngroups
+    listed = {k for c in cmd for k in re.findall(r"trial\.key=([0-9a-f]+)", c)}
+    for _, cell in trials.groupby(["n_objects", "f_threshold", "controller"]):
+        errors = set(cell.loc[cell["outcome"] == "error", "trial_key"])
+        failures = set(cell.loc[~cell["success"] & (cell["outcome"] != "error"), "trial_key"])
+        assert len(errors & listed) == min(3, len(errors))
+        assert len(failures & listed) == min(3 - len(errors & listed), len(failures))
+    assert trials["outcome"].eq("error").sum() > 0  # the check above meant something
+    assert "<th" in (res.out / "report.html").read_text()
