@@ -34,7 +34,8 @@ body { font-family: system-ui, sans-serif; max-width: 72rem; margin: 2rem auto;
 table { border-collapse: collapse; margin: 0.8rem 0; font-size: 0.85rem; }
 th, td { border: 1px solid #ccc; padding: 0.2rem 0.5rem; text-align: left; }
 th { background: #f2f2f2; cursor: pointer; user-select: none; }
-th[data-dir="asc"]::after { content: " \\25B2"; } th[data-dir="desc"]::after { content: " \\25BC"; }
+th[data-dir="asc"]::after { content: " \\25B2"; }
+th[data-dir="desc"]::after { content: " \\25BC"; }
 img { max-width: 100%; border: 1px solid #eee; }
 code { background: #f6f6f6; padding: 0 0.2rem; font-size: 0.85em; }
 .toc { background: #fafafa; border: 1px solid #eee; padding: 0.3rem 1rem; }

@@ -20,7 +20,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
 
@@ -28,13 +27,13 @@ from campaign.identity import identity_json, trial_key
 from campaign.worker import TrialResult, TrialSpec
 from clutterbench import dataset
 from clutterbench.environment import environment_json
-from clutterbench.errors import ConfigError, DatasetError
+from clutterbench.errors import ConfigError
 from controllers.registry import make_params
 from worlds.params import TaskParams, WorldParams
 from worlds.revision import TESTBED_REVISION
 
 __all__ = ["StoredTrial", "stored_trials", "spec_from_row", "compare", "why_different",
-           "ROW_FIELDS"]
+           "check_replayable", "ROW_FIELDS"]
 
 #: The trial-row fields a replay must repeat exactly (wall-clock times excluded).
 ROW_FIELDS = ("outcome", "duration", "time_to_complete", "n_steps", "n_force_samples",
@@ -54,23 +53,19 @@ class StoredTrial:
     trajectories: pa.Table
 
 
-def _trial_parts(root: Path) -> list[tuple[Path, pa.Table]]:
-    return [(f, dataset.read_part(f)) for f in dataset.list_parts(root, dataset.TRIALS)]
-
-
-def stored_trials(root: str | Path, key: str | None = None, *, index: int | None = None,
-                  ) -> list[StoredTrial]:
+def stored_trials(root: str | Path, key: str | None = None) -> list[StoredTrial]:
     """The stored trials of ``key`` (one), or every stored trial but error rows
     (``key`` None): each trial's first row under the dataset's duplicate rule.
 
     Raises:
         ConfigError: naming ``store.path`` (no dataset there) or ``trial.key`` (not stored).
+        DatasetError: a damaged part.
     """
     root = Path(root)
-    if not (root / dataset.TRIALS).is_dir():
-        raise ConfigError("store.path", str(root), "holds no dataset (no trials/ folder)")
+    check_replayable(root)
     rows: list[tuple[dict[str, Any], dict[str, Any]]] = []
-    for f, table in _trial_parts(root):
+    for part in dataset.list_parts(root, dataset.TRIALS):
+        table = dataset.read_part(part)
         if key is not None:
             table = table.filter(pc.equal(table["trial_key"], key))
         prov = dataset.read_provenance(table.schema) or {}
@@ -193,17 +188,12 @@ def why_different(stored: StoredTrial, spec: TrialSpec) -> list[str]:
 
 
 def check_replayable(root: Path) -> None:
-    """Refuse a store whose trials cannot be replayed at all, before any work."""
+    """Refuse a store that holds no trials at all, before any work (ConfigError naming
+    ``store.path``)."""
     if not root.exists():
         raise ConfigError("store.path", str(root), "does not exist")
     if not root.is_dir():
         raise ConfigError("store.path", str(root), "is a file, not a dataset directory")
     if not (root / dataset.TRIALS).is_dir():
-        raise DatasetError(f"{root}: holds no trials/ folder; is it a dataset "
-                           "(clutter-campaign's store.path)?")
-
-
-def force_arrays(stored: StoredTrial) -> dict[str, np.ndarray]:
-    """The stored forces of a trial as arrays (for its plots)."""
-    return {c: stored.forces[c].to_numpy(zero_copy_only=False)
-            for c in stored.forces.column_names if c != "trial_key"}
+        raise ConfigError("store.path", str(root), "holds no trials/ folder: is it a "
+                          "dataset (clutter-campaign's store.path)?")

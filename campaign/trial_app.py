@@ -46,8 +46,14 @@ from campaign.config import (
     register_arm_schemas,
 )
 from campaign.execute import backend, execute
-from campaign.replay import StoredTrial, check_replayable, compare, spec_from_row, stored_trials
-from campaign.replay import why_different
+from campaign.replay import (
+    StoredTrial,
+    check_replayable,
+    compare,
+    spec_from_row,
+    stored_trials,
+    why_different,
+)
 from campaign.worker import TrialResult, TrialSpec, build_trial, trial_row
 from clutterbench import dataset
 from clutterbench.entry import REFUSED, exit_on_error, run_hydra_app

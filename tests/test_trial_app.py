@@ -17,6 +17,7 @@ from hydra import compose, initialize_config_module
 from PIL import Image
 
 from campaign import trial_app
+from clutterbench import dataset
 from clutterbench.errors import ConfigError
 
 
@@ -123,9 +124,22 @@ def test_a_cell_s_trial_index_is_the_campaign_s_trial(tmp_path, monkeypatch, cap
     """trial.index=I with the cell's overrides finds the campaign's trial I in the store
     (same key) and repeats it bit for bit, its trajectory too."""
     store = tmp_path / "store"
-    run_app(store, *FAST, "campaign.n_trials=2", "store.trajectories=true")
+    run_app(store, *FAST, "world.n_objects=80", "campaign.n_trials=2",
+            "store.trajectories=true")
+    # The stored trajectory of each trial: one row per stepped tick, and per tick as many
+    # taxels in contact as the forces table holds samples at that tick.
+    trials = dataset.read_trials(store).to_pandas()
+    traj = dataset.read_trajectories(store).to_pandas()
+    forces = dataset.read_forces(store).to_pandas()
+    for key, n_steps in zip(trials["trial_key"], trials["n_steps"], strict=True):
+        mine = traj[traj["trial_key"] == key]
+        assert list(mine["tick"]) == list(range(n_steps))
+        per_tick = forces[(forces["trial_key"] == key) & (forces["tick"] < n_steps)]
+        counts = per_tick.groupby("tick").size().reindex(range(n_steps), fill_value=0)
+        assert (mine["contacts"].to_numpy() == counts.to_numpy()).all()
+    assert traj["contacts"].sum() > 0  # the comparison covered contact
     monkeypatch.chdir(tmp_path)
-    cell = [o for o in FAST if not o.startswith("campaign.")]
+    cell = [o for o in FAST if not o.startswith("campaign.")] + ["world.n_objects=80"]
     status = trial_app.run(_cfg(*cell, f"store.path={store}", "trial.index=1",
                                 "trial.picture=null"))
     out = capsys.readouterr().out

@@ -17,6 +17,7 @@ import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import cast
 
 import matplotlib
 
@@ -24,6 +25,7 @@ matplotlib.use("Agg")  # files only; never needs a display
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pybullet as p  # noqa: E402
+from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
 from matplotlib.collections import EllipseCollection, LineCollection  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
@@ -203,7 +205,7 @@ def save_animation(path: str | Path, rec: FrameRecorder, *, goal: np.ndarray,
     for a in artists:  # drawn per frame over a background drawn once (blitting)
         a.set_animated(True)
     out.parent.mkdir(parents=True, exist_ok=True)
-    canvas = fig.canvas
+    canvas = cast(FigureCanvasAgg, fig.canvas)  # the Agg backend, chosen above
     canvas.draw()
     background = canvas.copy_from_bbox(fig.bbox)
     width, height = canvas.get_width_height()

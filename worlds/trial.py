@@ -165,11 +165,12 @@ def run_loop(tw: TrialWorld, world: WorldParams, task: TaskParams, controller: C
         path += tw.distance(x_ee, x_prev)
         x_prev = x_ee
         if len(contacts):
-            n = len(contacts)
+            n, taxel = len(contacts), contacts.taxel
+            assert taxel is not None, "a skin's contacts name their taxels"
             samples.append(ForceSamples(
                 contacts.force.astype(np.float32), np.full(n, k, np.int32),
-                contacts.link.astype(np.int16), contacts.taxel.astype(np.int32),
-                tw.taxel_s[contacts.taxel].astype(np.float32)))
+                contacts.link.astype(np.int16), taxel.astype(np.int32),
+                tw.taxel_s[taxel].astype(np.float32)))
             max_force = max(max_force, float(contacts.force.max()))
         if tw.measures_truth:
             bf = tw.truth()

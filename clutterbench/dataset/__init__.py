@@ -1,7 +1,8 @@
 """The results dataset: the one owner of its format (``docs/dataset.md``).
 
 A dataset is a directory of tables (``trials``, ``forces`` and the optional ``truth``,
-``trajectories``, ``feasibility`` and ``prediction``), each a folder of Parquet part files. :mod:`.schema`
+``trajectories``, ``feasibility`` and ``prediction``), each a folder of Parquet part
+files. :mod:`.schema`
 declares the tables' columns (as row dataclasses), the outcome values and the provenance
 metadata; :mod:`.parts` names, lists, reads and atomically writes the part files, and keeps
 the rule that a forces (or truth) part counts only beside its trials twin. Every writer (the
@@ -29,8 +30,8 @@ from .parts import (
     read_part,
     read_part_schema,
     read_parts,
-    read_trials,
     read_trajectories,
+    read_trials,
     read_truth,
     trajectories_table,
     truth_table,
@@ -50,9 +51,9 @@ from .schema import (
     PREDICTION_SCHEMA,
     REVISION_COLUMN,
     SCHEMA_VERSION,
-    TRIALS,
     TRAJECTORIES,
     TRAJECTORIES_SCHEMA,
+    TRIALS,
     TRIALS_SCHEMA,
     TRUTH,
     TRUTH_SCHEMA,

@@ -36,10 +36,10 @@ from .schema import (
     PREDICTION,
     PREDICTION_SCHEMA,
     SCHEMA_VERSION,
-    TRIALS,
-    TRIALS_SCHEMA,
     TRAJECTORIES,
     TRAJECTORIES_SCHEMA,
+    TRIALS,
+    TRIALS_SCHEMA,
     TRUTH,
     TRUTH_SCHEMA,
     FeasibilityRow,
@@ -227,12 +227,12 @@ def _read_samples(root: str | Path, table: str, schema: pa.Schema,
     if not files:
         return schema.empty_table()
     filt = None if keys is None else pc.field("trial_key").isin(list(keys))
-    table = pa.concat_tables([read_part(f, filters=filt) for f in files],
-                             promote_options="permissive")
+    out = pa.concat_tables([read_part(f, filters=filt) for f in files],
+                           promote_options="permissive")
     for fld in schema:  # a column no part has yet (a store of FORCES_VERSION 1 parts)
-        if fld.name not in table.column_names:
-            table = table.append_column(fld, pa.nulls(table.num_rows, fld.type))
-    return table.select(schema.names)
+        if fld.name not in out.column_names:
+            out = out.append_column(fld, pa.nulls(out.num_rows, fld.type))
+    return out.select(schema.names)
 
 
 @contextlib.contextmanager
@@ -347,8 +347,8 @@ def trajectories_table(keys: Sequence[str], logs: Sequence[Any], step_times: Seq
          "t": pa.array(join([lg.t for lg, _ in real], np.float64)),
          "q": lists("q"), "qdot": lists("qdot"), "q_eq": lists("q_eq"), "x_ee": lists("x_ee"),
          "goal_distance": pa.array(join([lg.distance for lg, _ in real], np.float64)),
-         "contacts": pa.array(join([[len(c) for c in lg.contacts] for lg, _ in real],
-                                   np.int16)),
+         "contacts": pa.array(join([np.array([len(c) for c in lg.contacts], np.int16)
+                                    for lg, _ in real], np.int16)),
          "step_time": pa.array(join([st[:len(lg.t)] for lg, st in real], np.float64)),
          "solved": pa.array(join([lg.solved for lg, _ in real], bool))},
         schema=TRAJECTORIES_SCHEMA)

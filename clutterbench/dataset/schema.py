@@ -25,7 +25,8 @@ from clutterbench.environment import numeric_environment
 
 __all__ = [
     "SCHEMA_VERSION", "FORCES_VERSION", "META_KEY", "TRIALS", "FORCES", "TRUTH",
-    "TRAJECTORIES", "FEASIBILITY", "PREDICTION", "TRAJECTORIES_SCHEMA", "Outcome", "TrialRow", "FeasibilityRow", "PredictionRow",
+    "TRAJECTORIES", "FEASIBILITY", "PREDICTION", "TRAJECTORIES_SCHEMA", "Outcome",
+    "TrialRow", "FeasibilityRow", "PredictionRow",
     "TRIALS_SCHEMA", "FORCES_SCHEMA", "TRUTH_SCHEMA", "FEASIBILITY_SCHEMA", "PREDICTION_SCHEMA",
     "REVISION_COLUMN", "UNVERSIONED_REVISION", "ENVIRONMENT_COLUMN", "row_schema",
     "provenance", "dataset_provenance", "read_provenance", "source_revision",
