@@ -68,7 +68,8 @@ class StoreConf:
     """Where results go: ``path`` (relative paths are from the directory the command was
     started in); a batch is written every ``flush_every`` trials or ``flush_seconds``;
     ``trajectories`` also keeps every trial's per-tick state (the ``trajectories`` table,
-    docs/dataset.md: about 40 MB per 1 000 trials of the default campaign)."""
+    docs/dataset.md: about 115 bytes per control tick, 0.47 GB per 1 000 trials of the
+    default campaign)."""
 
     path: str = "results/${campaign.name}"
     flush_every: int = 10

@@ -50,7 +50,7 @@ hydra:
       Examples:
         clutter-trial world.n_objects=80 task.f_threshold=5 trial.index=3 trial.out=t.mp4
         clutter-trial store.path=results/default trial.key=KEY trial.plots=plots/
-        clutter-trial arm=darci +preset=foliage trial.index=2 trial.picture=darci.png
+        clutter-trial arm=darci +preset=foliage controller=dynamic_mpc_darci trial.index=2
 
       Exit status: 0 done, 1 a replay differs from its stored trial, 2 refused.
 
