@@ -41,8 +41,15 @@ code { background: #f6f6f6; padding: 0 0.2rem; font-size: 0.85em; }
 .toc { background: #fafafa; border: 1px solid #eee; padding: 0.3rem 1rem; }
 """
 
-# Click a header: sort that table's body rows by the column, numbers as numbers.
+# Click a header: sort that table's body rows by the column, numbers as numbers. On load,
+# the body says how many figures the browser decoded (data-figures), which a headless
+# browser can read back (tests/test_report_html.py).
 _SCRIPT = """
+window.addEventListener("load", function () {
+  var ok = Array.from(document.images).filter(function (i) {
+    return i.complete && i.naturalWidth > 0; });
+  document.body.dataset.figures = ok.length;
+});
 document.querySelectorAll("table").forEach(function (table) {
   table.querySelectorAll("th").forEach(function (th, col) {
     th.addEventListener("click", function () {
@@ -118,8 +125,9 @@ def report_html(md: str, folder: Path, title: str = "Reaching-in-clutter campaig
         return f'<img{m.group(1)}src="data:image/png;base64,{data}"'
 
     body = _IMG.sub(embed, body)
-    toc = getattr(conv, "toc", "")
+    nav = f'<nav class="toc">{getattr(conv, "toc", "")}</nav>'
+    head, sep, rest = body.partition("</h1>")  # the contents under the title
+    body = f"{head}{sep}\n{nav}{rest}" if sep else f"{nav}\n{body}"
     return ("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
             f"<title>{html.escape(title)}</title>\n<style>{_STYLE}</style>\n</head>\n<body>\n"
-            f"<nav class=\"toc\">{toc}</nav>\n{body}\n<script>{_SCRIPT}</script>\n"
-            "</body>\n</html>\n")
+            f"{body}\n<script>{_SCRIPT}</script>\n</body>\n</html>\n")

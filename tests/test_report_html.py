@@ -6,10 +6,13 @@ from __future__ import annotations
 import base64
 import io
 import re
+import shutil
+import subprocess
 from html.parser import HTMLParser
 from pathlib import Path
 
 import pandas as pd
+import pytest
 from PIL import Image
 
 from analysis.report import ReportOptions, build_report
@@ -76,3 +79,23 @@ def test_the_html_report_embeds_every_figure_and_lists_the_worst_trials(tmp_path
         assert len(failures & listed) == min(3 - len(errors & listed), len(failures))
     assert trials["outcome"].eq("error").sum() > 0  # the check above meant something
     assert "<th" in (res.out / "report.html").read_text()
+
+
+_BROWSER = shutil.which("chromium") or shutil.which("chromium-browser") or shutil.which(
+    "google-chrome")
+
+
+@pytest.mark.skipif(_BROWSER is None, reason="no headless browser on this machine (Debian: "
+                    "apt-get install chromium)")
+def test_a_browser_opens_the_page_and_decodes_every_figure(tmp_path: Path):
+    store = synthetic_campaign(tmp_path / "store", trials_per_cell=20, mean_samples=30)
+    res = build_report(store, ReportOptions(n_resamples=20))
+    n_figures = len(re.findall(r"!\[[^\]]*\]\(([^)]+\.png)\)", (res.out / "report.md")
+                               .read_text()))
+    out = subprocess.run([_BROWSER, "--headless", "--no-sandbox", "--disable-gpu",
+                          "--virtual-time-budget=10000", "--dump-dom",
+                          (res.out / "report.html").as_uri()],
+                         capture_output=True, text=True, timeout=120)
+    dom = out.stdout
+    assert f'data-figures="{n_figures}"' in dom, (out.stderr[-2000:], dom[:500])
+    assert n_figures >= 3
