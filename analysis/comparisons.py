@@ -99,7 +99,8 @@ def significance_display(comp: pd.DataFrame, options: ReportOptions) -> DisplayT
 def speedup_display(comp: pd.DataFrame, options: ReportOptions) -> DisplayTable:
     """Speed-ups and paired Wilcoxon tests on time to complete, one row per pair."""
     conf = f"{100 * options.confidence:g} %"
-    header = ["Controllers (a vs b)", "Matched successes", "Time a [s]", "Time b [s]",
+    header = ["Controllers (a vs b)", "Successes of this pair (not Table 1's)",
+              "Time a [s]", "Time b [s]",
               f"Speed-up b/a [{conf} CI]", "Wilcoxon p", f"p < {options.alpha:g}"]
     blocks = _blocks(comp, lambda r: [
         f"{r.controller_a} vs {r.controller_b}", str(r.n_matched), fmt(r.time_a, 2),
@@ -107,7 +108,9 @@ def speedup_display(comp: pd.DataFrame, options: ReportOptions) -> DisplayTable:
         fmt_p(r.wilcoxon_p), _yes_no(r.time_significant),
     ])
     return DisplayTable(
-        header, blocks, "Time to complete on the trials both controllers completed",
+        header, blocks, "Time to complete on the trials both controllers of each pair "
+        "completed (matched per pair: its n and times differ from Table 1's, which match "
+        "across all controllers)",
         ["Speed-up = mean time of b / mean time of a (> 1: a is faster), paired bootstrap "
          "interval over matched trials; Wilcoxon signed-rank test on the paired times."],
     )

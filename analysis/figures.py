@@ -25,11 +25,17 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from .cells import format_setting_value  # noqa: E402
 from .stats import wilson_interval  # noqa: E402
 from .style import color, display_name  # noqa: E402
 
 __all__ = ["plot_exceedance", "plot_cell_metric", "plot_prediction", "plot_density",
-           "plot_force_histograms", "plot_fig18"]
+           "plot_force_histograms", "plot_fig18", "plot_sweep", "SWEEP_COLUMNS"]
+
+#: Setting columns a campaign may sweep; with 3 values or more, the report draws its
+#: statistics as lines against the swept value (:func:`plot_sweep`).
+SWEEP_COLUMNS = ("n_objects", "f_threshold")
+_SWEEP_LABELS = {"n_objects": "obstacles", "f_threshold": "force threshold f_thr [N]"}
 
 _DPI = 150
 
@@ -44,12 +50,19 @@ def _color(i: int) -> str:
 
 
 def plot_exceedance(curves: pd.DataFrame, settings: pd.DataFrame, controllers: list[str],
-                    path: Path) -> Path:
+                    path: Path, table1: pd.DataFrame | None = None) -> Path:
     """Fig. 12 from the long table ``curves`` (setting, controller, force, percent_above).
 
     ``settings`` gives panel order and labels (``label``) and, when present, the
-    ``f_threshold`` marked as a dashed line [N].
+    ``f_threshold`` marked as a dashed line [N]. ``table1`` (its ``setting``,
+    ``controller``, ``n_valid`` and ``n_force_samples``) puts each curve's n of trials and
+    samples in its legend entry.
     """
+    counts: dict[tuple[str, str], str] = {}
+    if table1 is not None:
+        for r in table1.itertuples(index=False):
+            counts[(str(r.setting), str(r.controller))] = (
+                f" ({int(r.n_valid)} trials, {int(r.n_force_samples):,} samples)")
     rows, cols = _grid(len(settings))
     fig, axes = plt.subplots(rows, cols, figsize=(5.0 * cols, 3.6 * rows), squeeze=False)
     for ax, (_, s) in zip(axes.flat, settings.iterrows(), strict=False):
@@ -58,7 +71,7 @@ def plot_exceedance(curves: pd.DataFrame, settings: pd.DataFrame, controllers: l
             cc = sub[(sub["controller"] == c) & (sub["percent_above"] > 0)]
             if len(cc):
                 ax.step(cc["force"], cc["percent_above"], where="post", color=color(c),
-                        label=display_name(c))
+                        label=display_name(c) + counts.get((str(s["label"]), c), ""))
         if "f_threshold" in s:
             ax.axvline(float(s["f_threshold"]), color="0.4", ls="--", lw=1,
                        label=f"threshold {float(s['f_threshold']):g} N")
@@ -79,32 +92,93 @@ def plot_exceedance(curves: pd.DataFrame, settings: pd.DataFrame, controllers: l
 
 def plot_cell_metric(table1: pd.DataFrame, settings: pd.DataFrame, controllers: list[str],
                      value: str, low: str, high: str, ylabel: str, title: str, path: Path,
-                     scale: float = 1.0) -> Path:
-    """One point per cell with its interval: settings along x, controllers side by side.
-    Cells whose value is undefined are left out (and their absence is visible)."""
-    fig, ax = plt.subplots(figsize=(max(5.0, 1.6 * len(settings) + 2), 3.8))
+                     scale: float = 1.0, n_column: str = "n_valid",
+                     empty: str = "no trials") -> Path:
+    """One point per cell with its interval: settings along x, controllers side by side,
+    each point's n (``n_column``: trials, or matched successes) beneath it. A cell whose
+    value is undefined is marked where its point would be, saying why (``empty``)."""
+    fig, ax = plt.subplots(figsize=(max(5.0, 1.7 * len(settings) + 2), 4.0))
     width = 0.8 / max(len(controllers), 1)
+    missing: list[float] = []
     for i, c in enumerate(controllers):
         sub = table1[table1["controller"] == c].set_index("setting")
-        x, y, lo, hi = [], [], [], []
+        x, y, lo, hi, n = [], [], [], [], []
         for j, label in enumerate(settings["label"]):
+            xj = j - 0.4 + width * (i + 0.5)
             if label in sub.index and np.isfinite(sub.at[label, value]):
                 v = sub.at[label, value] * scale
                 a, b = sub.at[label, low] * scale, sub.at[label, high] * scale
-                x.append(j - 0.4 + width * (i + 0.5))
+                x.append(xj)
                 y.append(v)
                 # max(·, 0): an interval end can sit a rounding error on the wrong side of
                 # its value (Wilson's lower end at 0 successes), which matplotlib refuses.
                 lo.append(max(v - a, 0.0) if np.isfinite(a) else 0.0)
                 hi.append(max(b - v, 0.0) if np.isfinite(b) else 0.0)
+                n.append(int(sub.at[label, n_column]) if n_column in sub.columns else None)
+            elif label in sub.index:
+                missing.append(xj)
         if x:
             ax.errorbar(x, y, yerr=[lo, hi], fmt="o", capsize=4, color=color(c),
                         label=display_name(c))
-    ax.set_xticks(range(len(settings)), list(settings["label"]), rotation=15, ha="right")
+            for xi, yi, li, ni in zip(x, y, lo, n, strict=True):
+                if ni is not None:
+                    ax.annotate(f"n={ni}", (xi, yi - li), textcoords="offset points",
+                                xytext=(0, -10), ha="center", va="top", fontsize=6,
+                                color=color(c))
+    ax.margins(y=0.12)
+    bottom = ax.get_ylim()[0]
+    for xm in missing:  # after the points, where the axis has settled
+        ax.text(xm, bottom, empty, rotation=90, ha="center", va="bottom", fontsize=6,
+                color="0.45")
+    # Two-line labels, centred under their setting: nothing clipped at the right edge.
+    ax.set_xticks(range(len(settings)),
+                  [str(lbl).replace(", ", "\n") for lbl in settings["label"]])
+    ax.set_xlim(-0.5, len(settings) - 0.5)
     ax.set_ylabel(ylabel)
     ax.set_title(title)
     ax.grid(True, axis="y", alpha=0.3)
-    ax.legend(fontsize=8)
+    if controllers:
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=_DPI)
+    plt.close(fig)
+    return path
+
+
+def plot_sweep(table1: pd.DataFrame, column: str, controllers: list[str], path: Path,
+               others: list[str]) -> Path:
+    """Success rate (with its Wilson interval), 99th percentile force and mean time to
+    complete against a swept setting ``column``: one line per controller and per value of
+    the ``others`` setting columns that vary (line style)."""
+    fig, axes = plt.subplots(1, 3, figsize=(13.5, 3.8))
+    panels = (("success_rate", "success rate [%]", 100.0),
+              ("force_p99", "99th percentile force [N]", 1.0),
+              ("time_mean", "mean time to complete [s]\n(matched trials)", 1.0))
+    groups = (table1.groupby(others, sort=True) if others
+              else [((), table1)])
+    styles = ["-", "--", ":", "-."]
+    for g, (key, sub) in enumerate(groups):
+        key = key if isinstance(key, tuple) else (key,)
+        tag = ", ".join(format_setting_value(c, v) for c, v in zip(others, key, strict=True))
+        for c in controllers:
+            cc = sub[sub["controller"] == c].sort_values(column)
+            if cc.empty:
+                continue
+            for ax, (col, _, scale) in zip(axes, panels, strict=True):
+                ax.plot(cc[column], cc[col] * scale, styles[g % len(styles)], marker="o",
+                        ms=3, color=color(c),
+                        label=display_name(c) + (f" ({tag})" if tag else ""))
+            axes[0].fill_between(cc[column], cc["success_ci_low"] * 100,
+                                 cc["success_ci_high"] * 100, color=color(c), alpha=0.12,
+                                 lw=0)
+    for ax, (_, ylabel, _) in zip(axes, panels, strict=True):
+        ax.set_xlabel(_SWEEP_LABELS.get(column, column))
+        ax.set_ylabel(ylabel)
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(fontsize=7)
+    n = int(table1["n_valid"].sum())
+    fig.suptitle(f"Against {_SWEEP_LABELS.get(column, column)} ({n} trials; shaded: the "
+                 "success rate's Wilson interval)", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=_DPI)
     plt.close(fig)

@@ -137,6 +137,8 @@ def _report_md(ds: Dataset, cells: Cells, forces: GroupedForces, tables: dict[st
         "success_rate.png": "Success rate per cell (Wilson interval)",
         "time_to_complete.png": "Mean time to complete on matched trials (bootstrap interval)",
         "prediction_accuracy.png": "Prediction accuracy over the horizon (Figs. 8 and 10)",
+        "sweep_n_objects.png": "Success, force and time against clutter density",
+        "sweep_f_threshold.png": "Success, force and time against the force threshold",
     }
     if figures:
         parts += ["## Figures", ""]
@@ -269,8 +271,11 @@ def _write_all(out: Path, ds: Dataset, cells: Cells, forces: GroupedForces,
     spd_cols = [c for c in comparisons.columns if c not in
                 {"n_a", "success_a", "rate_a", "n_b", "success_b", "rate_b", "z", "p_value",
                  "significant"}]
-    _write_table(sig, comparisons[sig_cols], out, "significance", files)
-    _write_table(spd, comparisons[spd_cols], out, "speedup", files)
+    # One controller: nothing to compare. Say so instead of writing two empty tables.
+    single = len(comparisons) == 0
+    if not single:
+        _write_table(sig, comparisons[sig_cols], out, "significance", files)
+        _write_table(spd, comparisons[spd_cols], out, "speedup", files)
     feas = feas_md = None
     if ds.feasible is not None:
         feas = compute_feasibility(ds.trials, cells, ds.feasible, options.confidence)
@@ -289,7 +294,8 @@ def _write_all(out: Path, ds: Dataset, cells: Cells, forces: GroupedForces,
 
         ctrls = list(cells.controllers)
         made: list[Path] = [
-            fig.plot_exceedance(curves, cells.settings, ctrls, out / "fig12_exceedance.png"),
+            fig.plot_exceedance(curves, cells.settings, ctrls, out / "fig12_exceedance.png",
+                                table1),
             fig.plot_cell_metric(table1, cells.settings, ctrls, "success_rate",
                                  "success_ci_low", "success_ci_high", "success rate [%]",
                                  "Success rate (Wilson interval)", out / "success_rate.png",
@@ -297,8 +303,15 @@ def _write_all(out: Path, ds: Dataset, cells: Cells, forces: GroupedForces,
             fig.plot_cell_metric(table1, cells.settings, ctrls, "time_mean", "time_ci_low",
                                  "time_ci_high", "mean time to complete [s]",
                                  "Time to complete on matched trials (bootstrap interval)",
-                                 out / "time_to_complete.png"),
+                                 out / "time_to_complete.png", n_column="n_matched",
+                                 empty="no shared successes"),
         ]
+        for col in fig.SWEEP_COLUMNS:  # a density or threshold sweep: lines against it
+            if col in cells.settings and cells.settings[col].nunique() >= 3:
+                others = [c for c in fig.SWEEP_COLUMNS + ("movable", "world")
+                          if c != col and c in table1 and table1[c].nunique() > 1]
+                made.append(fig.plot_sweep(table1, col, ctrls, out / f"sweep_{col}.png",
+                                           others))
         if pred is not None:
             made.append(fig.plot_prediction(pred, out / "prediction_accuracy.png"))
         if (feas is not None and "n_objects" in cells.settings
@@ -309,8 +322,11 @@ def _write_all(out: Path, ds: Dataset, cells: Cells, forces: GroupedForces,
             files[p.name] = p
             figures[p.name] = p.name
 
-    tables = {"table1": t1.to_markdown(), "significance": sig.to_markdown(),
-              "speedup": spd.to_markdown()}
+    alone = ("No pair of controllers shares a setting in this store: the tests compare "
+             "two controllers, so there is no table (and no file) to write.")
+    tables = {"table1": t1.to_markdown(),
+              "significance": alone if single else sig.to_markdown(),
+              "speedup": alone if single else spd.to_markdown()}
     if feas_md is not None:
         tables["feasibility"] = feas_md
     experiments, written = write_sections(out, ds.path, list(ds.trials["trial_key"]), options)

@@ -25,6 +25,7 @@ from campaign.config import (
 )
 from campaign.execute import backend, execute, stop_workers
 from campaign.identity import identity_json, layout_seed, trial_key
+from campaign.kernels import compile_first
 from campaign.markers import clear_dead_inflight, owner_tag
 from campaign.signals import StoppedError, stop_on_signals
 from campaign.store import ResultStore
@@ -171,6 +172,8 @@ def run_cell(plan: CellPlan) -> CellReport:
             counts["write"] += time.perf_counter() - w0
         last_flush = time.monotonic()
 
+    if pending:  # before the bar, which would sit at 0 while the workers compile
+        compile_first(plan.specs[0].world.arm_model(), "clutter-campaign")
     bar = tqdm(total=len(plan.specs), initial=len(plan.specs) - len(pending), desc=plan.label,
                unit="trial", disable=not plan.campaign.progress or not pending, leave=True)
 

@@ -46,6 +46,7 @@ from campaign.config import (
     register_arm_schemas,
 )
 from campaign.execute import backend, execute
+from campaign.kernels import compile_first
 from campaign.replay import (
     StoredTrial,
     check_replayable,
@@ -257,7 +258,8 @@ def _describe(spec: TrialSpec, rec: TrialRecord) -> str:
              if not np.isnan(rec.max_force_truth) else "")
     return (f"{spec.controller} | {place} | {spec.task.f_threshold:g} N | trial "
             f"{spec.trial_index} (layout seed {spec.layout_seed}, goal {spec.goal_index}) | "
-            f"{rec.outcome} in {rec.duration:.2f} s | max force {rec.max_force:.1f} N{truth} | "
+            f"{rec.outcome} in {rec.duration:.2f} s, {rec.final_distance * 100:.1f} cm from the "
+            f"goal | max force {rec.max_force:.1f} N{truth} | "
             f"{rec.force_samples.size} force samples | {rec.solver_failures} solver failures "
             f"| real-time factor {rec.duration / max(rec.wall_time, 1e-9):.1f}×")
 
@@ -348,6 +350,7 @@ def run(cfg: DictConfig) -> int:
                       f"not stored in {root}; running it without a comparison",
                       file=sys.stderr)
     outputs = check_options(opts, spec.world.spatial)
+    compile_first(spec.world.arm_model(), PROG)
     ran = _run_one(spec, opts, outputs)
     rec, arm, layout = ran.rec, ran.arm, ran.layout
     print(_describe(spec, rec), flush=True)
@@ -372,7 +375,9 @@ def run(cfg: DictConfig) -> int:
             from worlds.taxels import TaxelSkin
 
             save_trial_picture(outputs.picture, arm, layout, rec, q0=spec.world.arm.q0,
-                               skin=TaxelSkin.build(arm, spec.world.taxel_spacing))
+                               skin=TaxelSkin.build(arm, spec.world.taxel_spacing),
+                               title=f"{title} (layout seed {spec.layout_seed})",
+                               success_radius=spec.task.success_radius)
         print(f"picture: {outputs.picture}")
     if outputs.out is not None:
         from worlds.animation import save_animation

@@ -35,3 +35,27 @@ hydra:
   callbacks:
     summary:
       _target_: campaign.callbacks.SummaryCallback
+  help:
+    app_name: clutter-campaign
+    template: |-
+      clutter-campaign: run a campaign of reaching trials, resumable, into one dataset.
+
+      The bare command runs the default sweep (3 controllers x 20/80 objects x 5/25 N, 3
+      trials per cell) into results/default and prints its Table 1. Overrides replace
+      the sweep's values; every cell's trials are matched (same layouts and goals).
+
+      Examples:
+        clutter-campaign +preset=smoke                 # one trial per cell
+        clutter-campaign +preset=paper                 # the paper's Table 1 campaign
+        clutter-campaign -m world.n_objects=20,80 controller=dynamic_mpc,naive \
+            campaign.n_trials=100
+        clutter-campaign store.trajectories=true       # also keep every tick's state
+
+      Rerunning the same command resumes it. Exit status: 0 done, 1 some trials are error
+      rows, 2 refused (nothing written), 3 internal failure, 4 trials left to another
+      live process, 5 disk full, 128+signal stopped (README, Faults).
+
+      Config groups: $APP_CONFIG_GROUPS
+
+      == Config ==
+      $CONFIG

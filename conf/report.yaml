@@ -30,3 +30,23 @@ hydra:
   output_subdir: null
   run:
     dir: .
+  help:
+    app_name: clutter-report
+    template: |-
+      clutter-report: the report of a results dataset (store.path=DIR, required).
+
+      Writes <store.path>/report/ (or report.out): Table 1 (Markdown, CSV, LaTeX), the
+      two-proportion tests, speed-ups on matched trials, the figures, the paper's §7-§8
+      sections where the store holds them, report.md and report.html (one
+      self-contained page listing each cell's worst trials with their replay command).
+
+      Examples:
+        clutter-report store.path=results/default
+        clutter-report store.path=results/paper report.only=[dynamic_mpc,quasistatic_mpc_paper]
+        clutter-report store.path=results/paper report.figures=false report.n_resamples=0
+
+      Exit status: 0 written, 2 refused (a bad value, a missing or damaged store), 5 disk
+      full (the previous report is intact).
+
+      == Config ==
+      $CONFIG

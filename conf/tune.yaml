@@ -122,3 +122,24 @@ hydra:
     chdir: false
   run:
     dir: ${output.path}/hydra/${now:%Y-%m-%d_%H-%M-%S}
+  help:
+    app_name: clutter-tune
+    template: |-
+      clutter-tune: tune dynamic MPC's nine parameters by simulated annealing (paper §6).
+
+      Each cost evaluation runs the training trials (training.*: 30 by default) with one
+      candidate; the best candidates are then compared on validation layouts
+      (validation.*), and the chosen one is written as a controller config,
+      results/tune/<tune.name>/conf/controller/dynamic_mpc_tuned.yaml. A run resumes
+      from its evaluation log. +preset=tune_smoke is a small run to check that it works.
+
+      Examples:
+        clutter-tune +preset=tune_smoke
+        clutter-tune tune.name=mine anneal.maxfun=300
+        clutter-tune anneal.method=original      # the lab's own annealing schedule
+
+      Exit status: 0 tuned, 2 refused (a bad value or key, named), 4 another tuner runs
+      under the same tune.name, 5 disk full.
+
+      == Config ==
+      $CONFIG

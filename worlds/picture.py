@@ -45,17 +45,20 @@ def draw_world(
     color: str = "tab:blue",
     label: str | None = None,
     scenery: bool = True,
+    success_radius: float = 0.02,
 ) -> None:
-    """Draw obstacles (red), goal (cyan), the arm at ``q`` with its taxels (orange), the
-    normal taxel forces as red arrows and the end-effector path (grey)."""
+    """Draw obstacles (red), the goal (cyan: its success radius [m] as a disc), the arm at
+    ``q`` with its taxels (orange), the normal taxel forces as red arrows and the
+    end-effector path (grey)."""
     if scenery:
         centers = layout.centers if obstacles is None else obstacles
         for c in centers:
             ax.add_patch(Circle((float(c[0]), float(c[1])), layout.radius, color="tab:red",
                                 alpha=0.8, lw=0))
-        ax.add_patch(Circle((float(layout.goal[0]), float(layout.goal[1])), 0.02, color="c",
-                            alpha=0.5, lw=0))
-        ax.plot(*layout.goal, "c*", ms=10)
+        ax.add_patch(Circle((float(layout.goal[0]), float(layout.goal[1])), success_radius,
+                            color="c", alpha=0.5, lw=0,
+                            label=f"goal, {success_radius * 100:g} cm success radius"))
+        ax.plot(*layout.goal, "c+", ms=8)
     if path is not None and len(path):
         ax.plot(path[:, 0], path[:, 1], color="0.5", lw=1, label="end-effector path")
     P = arm.joint_positions(q)
@@ -86,14 +89,22 @@ def save_trial_picture(
     q0: np.ndarray,
     skin: TaxelSkin | None = None,
     title: str = "",
+    success_radius: float = 0.02,
 ) -> Path:
     """A PNG of one trial: start pose (faint), final pose, path, and the contact forces of
-    the tick with the largest force. Needs a record made with ``log=True``."""
+    the tick with the largest force. Needs a record made with ``log=True``.
+
+    Args:
+        title: the trial's description (controller, clutter, threshold, trial), the first
+            line of the title; the second says how it ended.
+        success_radius: the task's [m], drawn round the goal.
+    """
     if record.log is None:
         raise ValueError("save_trial_picture needs a TrialRecord made with log=True")
     lg = record.log
-    fig, ax = plt.subplots(figsize=(6, 6.2))
-    draw_world(ax, arm, layout, q0, alpha=0.4, color="0.5", label="start")
+    fig, ax = plt.subplots(figsize=(6.4, 7.4))
+    draw_world(ax, arm, layout, q0, alpha=0.4, color="0.5", label="start",
+               success_radius=success_radius)
     k_end = len(lg.t) - 1
     forces = [c.force.max() if len(c) else 0.0 for c in lg.contacts]
     k_peak = int(np.argmax(forces)) if forces and max(forces) > 0 else k_end
@@ -103,10 +114,13 @@ def save_trial_picture(
     draw_world(ax, arm, layout, lg.q[k_peak], contacts=lg.contacts[k_peak], skin=skin,
                path=lg.x_ee, scenery=False,
                label=f"largest force (t = {lg.t[k_peak]:.2f} s)" if k_end != k_peak else "end")
-    ax.legend(loc="lower right", fontsize=8)
-    ax.set_title(title or (
-        f"{record.outcome} after {record.duration:.2f} s; max force {record.max_force:.1f} N; "
-        f"red arrows: normal taxel forces, {1 / _FORCE_SCALE / 100:.0f} cm per N"), fontsize=9)
+    # Below the axes, where it covers no obstacle.
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=3, fontsize=7,
+              frameon=False)
+    ended = (f"{record.outcome} after {record.duration:.2f} s, {record.final_distance * 100:.1f}"
+             f" cm from the goal; max force {record.max_force:.1f} N (red arrows: taxel "
+             f"forces, {_FORCE_SCALE * 100:g} cm per N)")
+    ax.set_title(f"{title}\n{ended}" if title else ended, fontsize=8, wrap=True)
     fig.tight_layout()
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -30,6 +30,7 @@ from scipy.optimize import dual_annealing
 
 from campaign.config import check_known_keys
 from campaign.execute import backend
+from campaign.kernels import compile_first
 from campaign.markers import INFLIGHT, clear_dead_inflight
 from campaign.tune.config import TrainingConf, TuneConfig, check_tune, register_tune_configs
 from campaign.tune.log import EvaluationLog, TuneBusyError, run_lock
@@ -135,6 +136,7 @@ def validate(c: TuneConfig, space: SearchSpace, evals: pd.DataFrame, front: pd.D
     for idx in picks:
         r = evals.loc[evals["eval_index"] == idx].iloc[0]
         u = np.asarray(r["unit"], dtype=float)
+        obj.label = f"validation of training eval {idx}"
         obj(u)
         rec = obj.memo[obj.eval_key(space.params(space.values(u)))]
         forces = [t["max_force"] for t in json.loads(rec["trials_json"])
@@ -209,6 +211,7 @@ def run(cfg: DictConfig, command: str | None = None) -> dict[str, Any]:
                               campaign=f"tune/{c.tune.name}", inflight=inflight,
                               energy_scale=c.anneal.energy_scale, progress=c.tune.progress)
         a = c.anneal
+        compile_first(c.world.arm_model(), "clutter-tune")
         with backend(c.executor) as n_workers:
             if c.tune.progress:
                 budget = a.maxfun if a.method == "dual_annealing" else a.schedule().budget

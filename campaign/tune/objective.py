@@ -98,6 +98,9 @@ class Objective:
         self.order: dict[str, int] = {}
         self.best: dict[str, Any] | None = None
         self.parent = owner_tag()
+        # What the progress line calls the next evaluation; None: "eval <its index>".
+        # The validation names its candidates by their training evaluation instead.
+        self.label: str | None = None
 
     def eval_key(self, params: dict[str, Any]) -> str:
         return evaluation_key(self.log.setting_key, params)
@@ -122,7 +125,8 @@ class Objective:
         if self.energy_scale is None:  # the first call is x0: its cost sets the scale
             self.energy_scale = max(float(rec["cost_total"]), 1e-9)
         if self.progress:
-            print(f"eval {rec['eval_index']:4d} [{tag}] cost {rec['cost_total']:11.1f} "
+            name = self.label or f"eval {rec['eval_index']:4d}"
+            print(f"{name} [{tag}] cost {rec['cost_total']:11.1f} "
                   f"(best {self.best['cost_total']:.1f}), success {rec['n_success']}/"
                   f"{rec['n_trials']}, {rec['wall_time']:.0f} s", flush=True)
         return float(rec["cost_total"]) / self.energy_scale

@@ -77,21 +77,38 @@ def _plot(evals: pd.DataFrame, cand: pd.DataFrame, front: pd.DataFrame, best: in
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from matplotlib.ticker import LogLocator, MaxNLocator, ScalarFormatter
+
     fig, ax = plt.subplots(figsize=(6.4, 4.6), dpi=120)
     rest = evals[(evals["n_success"] > 0) & ~evals["eval_index"].isin(cand["eval_index"])]
     ax.scatter(rest[X], rest[Y], s=14, c="0.8", label="lower success")
     sc = ax.scatter(cand[X], cand[Y], s=18, c=cand["eval_index"], cmap="viridis",
                     label="comparable success")
     ax.plot(front[X], front[Y], "o-", mfc="none", c="C3", ms=9, label="Pareto front")
-    for name, idx, mk in (("start (x0)", 0, "s"), ("best cost", best, "*")):
+    # The start as a hollow square under a filled star, so that either shows when they are
+    # the same evaluation.
+    marks = (("start (x0)", 0, dict(marker="s", s=170, facecolors="none", edgecolors="k",
+                                    linewidths=1.5, zorder=5)),
+             ("best cost" + (" (= start)" if best == 0 else ""), best,
+              dict(marker="*", s=200, c="gold", edgecolors="k", linewidths=0.8, zorder=6)))
+    for name, idx, style in marks:
         row = evals[evals["eval_index"] == idx]
         if len(row) and row["n_success"].iloc[0] > 0:
-            ax.scatter(row[X], row[Y], marker=mk, s=160, c="k", zorder=5, label=name)
-    fig.colorbar(sc, ax=ax, label="evaluation index")
+            ax.scatter(row[X], row[Y], label=name, **style)
+    bar = fig.colorbar(sc, ax=ax, label="evaluation index")
+    bar.locator = MaxNLocator(integer=True)  # evaluations are counted, not measured
+    bar.update_ticks()
     ax.set_xlabel("mean time to complete over successful trials [s]")
     ax.set_ylabel("force cost per trial")
-    ax.set_yscale("symlog", linthresh=1.0)
-    ax.set_title("Tuning evaluations: time against force")
+    shown = pd.concat([rest[Y], cand[Y]])
+    if len(shown) and (shown > 0).all():
+        ax.set_yscale("log")
+        ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+        ax.yaxis.set_major_formatter(ScalarFormatter())
+        ax.yaxis.set_minor_formatter(plt.NullFormatter())
+    else:  # a zero force cost: linear near zero
+        ax.set_yscale("symlog", linthresh=1.0)
+    ax.set_title(f"Tuning evaluations: time against force ({len(evals)} evaluations)")
     ax.legend(fontsize=8, loc="best")
     fig.tight_layout()
     try:

@@ -1,0 +1,48 @@
+"""The controllers' one-time compilation, said out loud.
+
+The controllers' per-tick kernels are numba functions cached on disk: the first run of a
+code version on a machine compiles them (one to three minutes on 2 cores), later runs load
+them in about a second. A campaign compiles them once in its own process before its
+workers start (:func:`compile_first`), so that the workers load the cache instead of each
+compiling, and so that the user reads why the first cell has not moved.
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+from typing import Any
+
+from controllers.registry import compile_kernels
+
+__all__ = ["compile_first", "NOTE_AFTER"]
+
+#: Seconds after which a compilation still running is announced (a cache load takes less).
+NOTE_AFTER = 2.0
+
+
+def compile_first(arm: Any, prog: str) -> float:
+    """Compile (or load) every controller kernel for ``arm``'s kind; when that takes longer
+    than :data:`NOTE_AFTER`, say so on stderr while it runs and how long it took. Returns
+    the seconds it took."""
+    done = threading.Event()
+    t0 = time.perf_counter()
+
+    def announce() -> None:
+        if not done.wait(NOTE_AFTER):
+            print(f"{prog}: compiling the controllers' numba kernels (once per machine and "
+                  "code version, typically 1-3 min; later runs load them from numba's cache)"
+                  " ...", file=sys.stderr, flush=True)
+
+    note = threading.Thread(target=announce, daemon=True)
+    note.start()
+    try:
+        compile_kernels(arm)
+    finally:
+        done.set()
+        note.join()
+    seconds = time.perf_counter() - t0
+    if seconds > NOTE_AFTER:
+        print(f"{prog}: kernels compiled in {seconds:.0f} s", file=sys.stderr, flush=True)
+    return seconds
