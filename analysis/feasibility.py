@@ -81,7 +81,7 @@ def unanswered_note(frame: pd.DataFrame, store: str | Path) -> str | None:
     return (f"{missing:,} of the {int(frame['n_valid'].sum()):,} valid trials have no "
             "feasibility answer (stored after the last clutter-feasibility run, or it was "
             "interrupted): the feasible shares are over the answered trials only (the "
-            f"\"known\" count). Run `clutter-feasibility --store {store}` to answer them.")
+            f"\"known\" count). Run `clutter-feasibility store.path={store}` to answer them.")
 
 
 def feasibility_display(frame: pd.DataFrame, method: str, store: str | Path = "DIR"

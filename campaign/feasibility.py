@@ -1,6 +1,6 @@
 """The geometric feasibility reference (worlds/feasibility.py) for a campaign's layouts.
 
-``clutter-feasibility --store results/paper`` answers every trial of a store: for each
+``clutter-feasibility store.path=results/paper`` answers every trial of a store: for each
 distinct layout among its trials (world parameters, layout seed, success radius) one
 joint-grid search answers every goal its trials use, and one row per trial goes into the
 dataset's ``feasibility/`` table (docs/dataset.md). Trials already answered are skipped,
@@ -18,12 +18,16 @@ from __future__ import annotations
 import hashlib
 import json
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import NamedTuple
 
+import hydra
 import numpy as np
+from hydra.core.config_store import ConfigStore
+from hydra.utils import to_absolute_path
 from joblib import Parallel, delayed
+from omegaconf import MISSING, DictConfig, OmegaConf
 from tqdm.auto import tqdm
 
 from campaign.identity import layout_seed
@@ -31,8 +35,9 @@ from campaign.markers import owner_tag, watch_parent
 from campaign.store import ResultStore
 from clutterbench import dataset
 from clutterbench.dataset import FeasibilityRow
-from clutterbench.entry import BUSY, CommandParser, exit_on_error
+from clutterbench.entry import BUSY, exit_on_error, refuse_old_flags, run_hydra_app
 from clutterbench.errors import ConfigError, DatasetError
+from clutterbench.keys import check_known_keys
 from worlds.clutter import grid_goals, make_layout
 from worlds.feasibility import (
     METHOD,
@@ -193,7 +198,8 @@ def answer_store(path: str | Path, resolution_deg: float = 1.5, n_jobs: int = 2,
         ConfigError: a bad resolution, or an arm the search does not handle.
     """
     if not (np.isfinite(resolution_deg) and 0 < resolution_deg <= 10):
-        raise ConfigError("--resolution", resolution_deg, "must be in (0, 10] degrees")
+        raise ConfigError("feasibility.resolution_deg", resolution_deg,
+                          "must be in (0, 10] degrees")
     root = Path(path)
     if not dataset.list_parts(root, dataset.TRIALS):
         raise DatasetError(f"{root}: no trials to answer (is --store a campaign's store?)")
@@ -244,22 +250,62 @@ def answer_store(path: str | Path, resolution_deg: float = 1.5, n_jobs: int = 2,
     return Answered(n_rows, len(todo), len(busy))
 
 
-def main(argv: list[str] | None = None) -> None:
-    """Console-script entry point (``clutter-feasibility``)."""
-    ap = CommandParser(prog="clutter-feasibility", description=__doc__.splitlines()[0])
-    ap.add_argument("--store", required=True, help="the campaign's store.path")
-    ap.add_argument("--resolution", type=float, default=1.5, help="grid step [deg]")
-    ap.add_argument("--n-jobs", type=int, default=2)
-    args = ap.parse_args(argv)
-    with exit_on_error("clutter-feasibility", kept="the answers of the layouts finished "
-                       "before are stored (one part per batch); rerun to answer the rest"):
-        n, layouts, busy = answer_store(args.store, args.resolution, args.n_jobs)
-    print(f"clutter-feasibility: {n} trials answered from {layouts} layouts ({METHOD}, "
-          f"{args.resolution:g}°) in {args.store}/feasibility"
+@dataclass
+class FeasibilityOptions:
+    """``feasibility.*``: the grid step on every joint [deg] and the worker processes."""
+
+    resolution_deg: float = 1.5
+    n_jobs: int = 2
+
+
+@dataclass
+class FeasibilityStore:
+    path: str = MISSING  # the campaign's store.path
+
+
+@dataclass
+class FeasibilityAppConfig:
+    """``clutter-feasibility``'s config (``conf/feasibility.yaml``)."""
+
+    store: FeasibilityStore = field(default_factory=FeasibilityStore)
+    feasibility: FeasibilityOptions = field(default_factory=FeasibilityOptions)
+
+
+PROG = "clutter-feasibility"
+
+#: The flags of the command before it took Hydra overrides, and what replaced each.
+OLD_FLAGS = {"--store": "store.path=DIR", "--resolution": "feasibility.resolution_deg=DEG",
+             "--n-jobs": "feasibility.n_jobs=N"}
+
+ConfigStore.instance().store(name="feasibility_schema", node=FeasibilityAppConfig)
+
+
+@hydra.main(version_base="1.3", config_path="pkg://conf", config_name="feasibility")
+def _app(cfg: DictConfig) -> None:
+    with exit_on_error(PROG, kept="the answers of the layouts finished before are stored "
+                       "(one part per batch); rerun to answer the rest"):
+        check_known_keys(cfg)
+        if OmegaConf.is_missing(cfg.store, "path"):
+            raise ConfigError("store.path", "???", "required: clutter-feasibility "
+                              "store.path=<the campaign's store>")
+        opts: FeasibilityOptions = OmegaConf.to_object(cfg.feasibility)  # type: ignore
+        if opts.n_jobs == 0 or opts.n_jobs < -1:
+            raise ConfigError("feasibility.n_jobs", opts.n_jobs, "must be ≥ 1, or -1 for all")
+        store = to_absolute_path(str(cfg.store.path))
+        n, layouts, busy = answer_store(store, opts.resolution_deg, opts.n_jobs)
+    print(f"{PROG}: {n} trials answered from {layouts} layouts ({METHOD}, "
+          f"{opts.resolution_deg:g}°) in {store}/feasibility"
           + (f"; {busy} layouts left to another live clutter-feasibility run (rerun after "
              "it ends to check)" if busy else ""))
     if busy:
         sys.exit(BUSY)
+
+
+def main() -> None:
+    """Console-script entry point (``clutter-feasibility``)."""
+    refuse_old_flags(PROG, sys.argv[1:], OLD_FLAGS,
+                     "clutter-feasibility store.path=results/paper")
+    run_hydra_app(PROG, _app)
 
 
 if __name__ == "__main__":

@@ -12,22 +12,28 @@ angles are recorded beside the predicted ones, and the state is restored before 
 first step is applied (§5.1). The rows go into the store's ``prediction`` table
 (``docs/dataset.md``), where ``clutter-report`` finds them::
 
-    clutter-prediction --store results/paper --every 10
+    clutter-prediction store.path=results/paper prediction.every=10
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+import sys
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+import hydra
 import numpy as np
 import pandas as pd
+from hydra.core.config_store import ConfigStore
+from hydra.utils import to_absolute_path
+from omegaconf import MISSING, DictConfig, OmegaConf
 from tqdm.auto import tqdm
 
 from clutterbench import dataset
 from clutterbench.dataset import PredictionRow
-from clutterbench.entry import CommandParser, exit_on_error
+from clutterbench.entry import exit_on_error, refuse_old_flags, run_hydra_app
 from clutterbench.errors import ConfigError, PlacementError
+from clutterbench.keys import check_known_keys
 from controllers.base import Command, Observation
 from controllers.dynamic_mpc import DynamicMPC
 from controllers.registry import make_controller
@@ -43,7 +49,7 @@ __all__ = ["PredictionSetup", "sample_starts", "sample_setup", "predict_one",
 SETTINGS = ("free", "contact")
 
 
-@dataclass(frozen=True)
+@dataclass
 class PredictionSetup:
     """The experiment's parameters (stored in the part's provenance metadata).
 
@@ -69,9 +75,9 @@ class PredictionSetup:
         for key in ("n_starts", "n_goals", "every", "max_ticks"):
             value = getattr(self, key)
             if not (isinstance(value, int) and value >= 1):
-                raise ConfigError(f"--{key.replace('_', '-')}", value, "must be an integer ≥ 1")
+                raise ConfigError(f"prediction.{key}", value, "must be an integer ≥ 1")
         if not (isinstance(self.n_objects, int) and self.n_objects >= 0):
-            raise ConfigError("--objects", self.n_objects, "must be an integer ≥ 0")
+            raise ConfigError("prediction.n_objects", self.n_objects, "must be an integer ≥ 0")
 
 
 def sample_starts(rng: np.random.Generator, world: WorldParams, arm: PlanarArm,
@@ -145,7 +151,7 @@ def run_experiment(store: str | Path, setup: PredictionSetup | None = None, *,
     """Run both settings and write the prediction table into the store; returns it.
 
     Raises:
-        ConfigError: ``--store`` when it already holds a prediction table and ``replace``
+        ConfigError: ``store.path`` when it already holds a prediction table and ``replace``
             is off (two experiments' rows would be pooled by the report), or a bad setup.
     """
     setup = setup or PredictionSetup()
@@ -153,8 +159,9 @@ def run_experiment(store: str | Path, setup: PredictionSetup | None = None, *,
     store = Path(store)
     old = _existing(store)
     if old and not replace:
-        raise ConfigError("--store", str(store), f"already holds a prediction table "
-                          f"({', '.join(p.name for p in old)}); pass --replace to replace it")
+        raise ConfigError("store.path", str(store), f"already holds a prediction table "
+                          f"({', '.join(p.name for p in old)}); pass replace=true to replace "
+                          "it")
     world = WorldParams(n_objects=setup.n_objects)
     arm = world.validate()
     task = TaskParams(f_threshold=setup.f_threshold,
@@ -195,29 +202,50 @@ def summarise(table: pd.DataFrame) -> pd.DataFrame:
     }).reset_index()
 
 
-def main(argv: list[str] | None = None) -> None:
-    """Console-script entry point (``clutter-prediction``)."""
-    d = PredictionSetup()
-    ap = CommandParser(prog="clutter-prediction",
-                       description="Paper §5: accuracy of the linear prediction; writes the "
-                       "store's prediction table.")
-    ap.add_argument("--store", required=True, help="the store.path to write into")
-    ap.add_argument("--starts", type=int, default=d.n_starts)
-    ap.add_argument("--goals", type=int, default=d.n_goals)
-    ap.add_argument("--objects", type=int, default=d.n_objects)
-    ap.add_argument("--seed", type=int, default=d.seed)
-    ap.add_argument("--every", type=int, default=d.every, help="check every n-th control tick")
-    ap.add_argument("--max-ticks", type=int, default=d.max_ticks,
-                    help="length of a reach at most [ticks]")
-    ap.add_argument("--replace", action="store_true",
-                    help="replace the store's prediction table if it has one")
-    args = ap.parse_args(argv)
-    setup = PredictionSetup(n_starts=args.starts, n_goals=args.goals, n_objects=args.objects,
-                            seed=args.seed, every=args.every, max_ticks=args.max_ticks)
-    with exit_on_error("clutter-prediction"):
-        table = run_experiment(args.store, setup, replace=args.replace)
+@dataclass
+class _PredictionStore:
+    path: str = MISSING  # the store.path to write into
+
+
+@dataclass
+class PredictionAppConfig:
+    """``clutter-prediction``'s config (``conf/prediction.yaml``)."""
+
+    store: _PredictionStore = field(default_factory=_PredictionStore)
+    prediction: PredictionSetup = field(default_factory=PredictionSetup)
+    replace: bool = False  # replace the store's prediction table if it has one
+
+
+PROG = "clutter-prediction"
+
+#: The flags of the command before it took Hydra overrides, and what replaced each.
+OLD_FLAGS = {"--store": "store.path=DIR", "--starts": "prediction.n_starts=N",
+             "--goals": "prediction.n_goals=N", "--objects": "prediction.n_objects=N",
+             "--seed": "prediction.seed=S", "--every": "prediction.every=N",
+             "--max-ticks": "prediction.max_ticks=N", "--replace": "replace=true"}
+
+ConfigStore.instance().store(name="prediction_schema", node=PredictionAppConfig)
+
+
+@hydra.main(version_base="1.3", config_path="pkg://conf", config_name="prediction")
+def _app(cfg: DictConfig) -> None:
+    with exit_on_error(PROG):
+        check_known_keys(cfg)
+        if OmegaConf.is_missing(cfg.store, "path"):
+            raise ConfigError("store.path", "???", "required: clutter-prediction "
+                              "store.path=<the store to write into>")
+        setup: PredictionSetup = OmegaConf.to_object(cfg.prediction)  # type: ignore
+        store = Path(to_absolute_path(str(cfg.store.path)))
+        table = run_experiment(store, setup, replace=bool(cfg.replace))
     print(summarise(table).to_string(index=False, float_format=lambda x: f"{x:.5f}"))
-    print(f"clutter-prediction: {len(table)} rows in {Path(args.store) / dataset.PREDICTION}")
+    print(f"{PROG}: {len(table)} rows in {store / dataset.PREDICTION}")
+
+
+def main() -> None:
+    """Console-script entry point (``clutter-prediction``)."""
+    refuse_old_flags(PROG, sys.argv[1:], OLD_FLAGS,
+                     "clutter-prediction store.path=results/paper prediction.every=10")
+    run_hydra_app(PROG, _app)
 
 
 if __name__ == "__main__":

@@ -57,7 +57,7 @@ from campaign.replay import (
 )
 from campaign.worker import TrialResult, TrialSpec, build_trial, trial_row
 from clutterbench import dataset
-from clutterbench.entry import REFUSED, exit_on_error, run_hydra_app
+from clutterbench.entry import exit_on_error, refuse_old_flags, run_hydra_app
 from clutterbench.errors import ConfigError
 from clutterbench.keys import check_known_keys
 from controllers.registry import make_controller, make_params
@@ -415,22 +415,10 @@ def _app(cfg: DictConfig) -> None:
         sys.exit(status)
 
 
-def _refuse_old_flags(args: list[str]) -> None:
-    """The flags of the command before it was a Hydra app: one line saying what replaced
-    the first one used."""
-    for word in args:
-        flag = word.split("=", 1)[0]
-        if flag in OLD_FLAGS:
-            print(f"{PROG}: error: {flag} is gone: clutter-trial takes the campaign's "
-                  f"overrides, {OLD_FLAGS[flag]} (e.g. clutter-trial world.n_objects=20 "
-                  "trial.index=3 controller=naive trial.picture=trial.png)",
-                  file=sys.stderr, flush=True)
-            sys.exit(REFUSED)
-
-
 def main() -> None:
     """Console entry point (``clutter-trial``)."""
-    _refuse_old_flags(sys.argv[1:])
+    refuse_old_flags(PROG, sys.argv[1:], OLD_FLAGS, "clutter-trial world.n_objects=20 "
+                     "trial.index=3 controller=naive trial.picture=trial.png")
     run_hydra_app(PROG, _app)
 
 

@@ -13,13 +13,12 @@ keeps its traceback.
 
 Hydra's own refusals (an override that does not parse, an unknown key, a value of the wrong
 type, a missing config group option) end the same way, through :func:`run_hydra_app`:
-status :data:`REFUSED` and one line, instead of Hydra's several lines and status 1. The
-argparse commands use :class:`CommandParser`, whose usage errors are one line too.
+status :data:`REFUSED` and one line, instead of Hydra's several lines and status 1. Every
+command is a Hydra app; :func:`refuse_old_flags` answers the flags they took before.
 """
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import errno
 import os
@@ -31,7 +30,7 @@ from typing import Any, NoReturn
 from clutterbench.errors import ClutterbenchError, DatasetError
 
 __all__ = ["REFUSED", "BUSY", "DISK_FULL", "DISK_FULL_ERRORS", "refuse", "disk_full",
-           "exit_on_error", "hydra_message", "short_path", "run_hydra_app", "CommandParser"]
+           "exit_on_error", "hydra_message", "short_path", "run_hydra_app", "refuse_old_flags"]
 
 #: Exit status of a command that refused its configuration, command line or dataset
 #: before running anything (README, "Faults").
@@ -193,6 +192,19 @@ def _refuse_bare_words(prog: str, args: list[str], code: int) -> None:
             sys.exit(code)
 
 
+def refuse_old_flags(prog: str, args: list[str], replaced: dict[str, str],
+                     example: str) -> None:
+    """A flag of a command from before it took Hydra overrides: one line naming what
+    replaced it (``replaced[flag]``) and an ``example`` command line, status
+    :data:`REFUSED`."""
+    for word in args:
+        flag = word.split("=", 1)[0]
+        if flag in replaced:
+            print(f"{prog}: error: {flag} is gone: {prog} takes key=value overrides, "
+                  f"{replaced[flag]} (e.g. {example})", file=sys.stderr, flush=True)
+            sys.exit(REFUSED)
+
+
 def run_hydra_app(prog: str, app: Callable[[], Any], code: int = REFUSED) -> Any:
     """Call a ``@hydra.main`` function; a refusal of Hydra's (the command line or the config
     composed from it, found before or while the app runs) ends the process with one line,
@@ -218,13 +230,3 @@ def run_hydra_app(prog: str, app: Callable[[], Any], code: int = REFUSED) -> Any
     finally:
         if user_full is None:
             os.environ.pop("HYDRA_FULL_ERROR", None)
-
-
-class CommandParser(argparse.ArgumentParser):
-    """An argparse parser whose usage errors are one line, ``<prog>: error: <what>``, and
-    status :data:`REFUSED` (argparse prints its usage first)."""
-
-    def error(self, message: str) -> NoReturn:
-        print(f"{self.prog}: error: {message} (see {self.prog} --help)", file=sys.stderr,
-              flush=True)
-        sys.exit(REFUSED)

@@ -43,10 +43,11 @@ FIGURES = ["fig12_exceedance.png", "success_rate.png", "time_to_complete.png",
 LAB_PLANNER = {10: 1183, 20: 1133, 40: 983, 60: 783, 80: 555, 100: 446}
 BASELINE = "quasistatic_mpc_paper"
 # How the store's §5 prediction table was made: by the experiment's previous version, which
-# wrote its own folder; `clutter-prediction --store results/paper --every 10` is its successor.
+# wrote its own folder; its successor is
+# `clutter-prediction store.path=results/paper prediction.every=10`.
 PREDICTION_COMMAND = ("python -m campaign.prediction --out results/prediction --every 10 && "
                       "cp results/prediction/prediction/*.parquet results/paper/prediction/"
-                      "  # previous version; now: clutter-prediction --store results/paper")
+                      "  # previous version; now: clutter-prediction store.path=results/paper")
 
 
 #: The tuning runs and the held-out comparison (the discussion's "Tuning" section).
@@ -263,7 +264,7 @@ def main(argv: list[str] | None = None) -> None:
         "clutter-campaign +preset=paper campaign.n_trials=104 controller=dynamic_mpc \\",
         "    world.n_objects=10,40,60,100 task.f_threshold=5 store.path=results/paper",
         PREDICTION_COMMAND,
-        "clutter-feasibility --store results/paper",
+        "clutter-feasibility store.path=results/paper",
         "clutter-report store.path=results/paper report.out=results/paper/report \\",
         f"    report.only=[dynamic_mpc,{BASELINE}]",
         "clutter-report store.path=results/paper report.out=results/paper/report_single_step \\",
@@ -308,7 +309,7 @@ def main(argv: list[str] | None = None) -> None:
         density_figure(feas, t1, figs / "density_vs_lab.png")
         text += [
             "## Which failures were avoidable (feasibility reference)", "",
-            "`clutter-feasibility --store results/paper`: for every trial, whether a "
+            "`clutter-feasibility store.path=results/paper`: for every trial, whether a "
             "collision-free path exists from the start pose to the goal region among the "
             "fixed obstacles (worlds/feasibility.py; a lower bound on the feasible share).", "",
             (rep / "feasibility.md").read_text(), "",

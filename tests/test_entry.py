@@ -10,7 +10,6 @@ import pytest
 
 from clutterbench.entry import (
     REFUSED,
-    CommandParser,
     exit_on_error,
     hydra_message,
     refuse,
@@ -69,9 +68,12 @@ BAD_COMMAND_LINES = [
     ("analysis", "clutter-report", ["report.nosuch=1", "store.path=x"],
      "Key 'nosuch' not in 'ReportOptions'"),
     ("analysis", "clutter-report", ["store.path=résultats"], "cannot parse the override"),
-    ("campaign.feasibility", "clutter-feasibility", ["--nope"], "--store"),
-    ("campaign.prediction", "clutter-prediction", ["--store", "x", "--starts", "abc"],
-     "invalid int value: 'abc'"),
+    ("campaign.feasibility", "clutter-feasibility", ["--store", "x"], "store.path=DIR"),
+    ("campaign.feasibility", "clutter-feasibility", ["feasibility.resolution=1"],
+     "Key 'resolution' not in"),
+    ("campaign.prediction", "clutter-prediction", ["store.path=x", "prediction.n_starts=abc"],
+     "prediction.n_starts=abc"),
+    ("campaign.prediction", "clutter-prediction", ["--every", "3"], "prediction.every=N"),
     ("campaign.trial_app", "clutter-trial", ["--objects", "many"], "world.n_objects=N"),
     ("campaign.trial_app", "clutter-trial", ["arm=nosuch"], "Could not find 'arm/nosuch'"),
     ("campaign.trial_app", "clutter-trial", ["trial.nosuch=1"], "Key 'nosuch' not in"),
@@ -126,16 +128,6 @@ def test_hydra_message_keeps_what_matters_on_one_line():
     err.__cause__ = cause
     assert hydra_message(err) == ("Could not override 'tune.nme'. To append to your config "
                                   "use +tune.nme=tx; Key 'nme' not in 'TuneRunConf'")
-
-
-def test_command_parser_errors_are_one_line(capsys):
-    ap = CommandParser(prog="clutter-x")
-    ap.add_argument("--n", type=int)
-    with pytest.raises(SystemExit) as exc:
-        ap.parse_args(["--n", "x"])
-    assert exc.value.code == REFUSED
-    assert capsys.readouterr().err == (
-        "clutter-x: error: argument --n: invalid int value: 'x' (see clutter-x --help)\n")
 
 
 def test_a_bare_word_is_refused_but_a_flags_value_is_not(monkeypatch, capsys):

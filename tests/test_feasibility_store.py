@@ -89,11 +89,11 @@ def test_report_shows_feasible_share_and_avoidable_failures(tmp_path):
     assert missing > 0
     assert f"{missing:,} of the {int(frame['n_valid'].sum()):,} valid trials have no " \
         "feasibility answer" in md
-    assert f"clutter-feasibility --store {root}" in md
+    assert f"clutter-feasibility store.path={root}" in md
 
 
 def test_bad_resolution_is_refused_before_any_work(tmp_path):
-    with pytest.raises(ConfigError, match="--resolution"):
+    with pytest.raises(ConfigError, match="feasibility.resolution_deg"):
         answer_store(tmp_path, resolution_deg=0.0)
 
 

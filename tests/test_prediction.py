@@ -63,7 +63,7 @@ def test_a_second_experiment_replaces_the_first_only_when_asked(tmp_path):
     tiny = PredictionSetup(n_starts=1, n_goals=1, n_objects=5, every=5, max_ticks=20)
     first = run_experiment(tmp_path, tiny, progress=False)
     (part,) = dataset.list_parts(tmp_path, dataset.PREDICTION)
-    with pytest.raises(ConfigError, match="--replace"):
+    with pytest.raises(ConfigError, match="replace=true"):
         run_experiment(tmp_path, tiny, progress=False)
     assert dataset.list_parts(tmp_path, dataset.PREDICTION) == [part]
     again = run_experiment(tmp_path, tiny, replace=True, progress=False)
@@ -73,8 +73,8 @@ def test_a_second_experiment_replaces_the_first_only_when_asked(tmp_path):
 
 
 def test_console_script_refuses_a_bad_value_naming_it(tmp_path):
-    res = subprocess.run([sys.executable, "-m", "campaign.prediction", "--store",
-                          str(tmp_path), "--every", "0"], capture_output=True, text=True,
+    res = subprocess.run([sys.executable, "-m", "campaign.prediction", f"store.path={tmp_path}",
+                          "prediction.every=0"], capture_output=True, text=True,
                          timeout=120)
-    assert res.returncode == 2 and "--every" in res.stderr
+    assert res.returncode == 2 and "prediction.every" in res.stderr
     assert not (tmp_path / dataset.PREDICTION).exists()

@@ -76,7 +76,6 @@ def _plot(evals: pd.DataFrame, cand: pd.DataFrame, front: pd.DataFrame, best: in
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
     from matplotlib.ticker import LogLocator, MaxNLocator, ScalarFormatter
 
     fig, ax = plt.subplots(figsize=(6.4, 4.6), dpi=120)
@@ -87,8 +86,10 @@ def _plot(evals: pd.DataFrame, cand: pd.DataFrame, front: pd.DataFrame, best: in
     ax.plot(front[X], front[Y], "o-", mfc="none", c="C3", ms=9, label="Pareto front")
     # The start as a hollow square under a filled star, so that either shows when they are
     # the same evaluation.
-    marks = (("start (x0)", 0, dict(marker="s", s=170, facecolors="none", edgecolors="k",
-                                    linewidths=1.5, zorder=5)),
+    start_style: dict[str, Any] = dict(marker="s", s=170, facecolors="none", edgecolors="k",
+                                       linewidths=1.5, zorder=5)
+    marks: tuple[tuple[str, int, dict[str, Any]], ...] = (
+             ("start (x0)", 0, start_style),
              ("best cost" + (" (= start)" if best == 0 else ""), best,
               dict(marker="*", s=200, c="gold", edgecolors="k", linewidths=0.8, zorder=6)))
     for name, idx, style in marks:
