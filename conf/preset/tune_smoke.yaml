@@ -1,5 +1,5 @@
 # @package _global_
-# A few minutes' check that the tuner runs end to end (clutter-tune +preset=tune_smoke):
+# A check of under a minute that the tuner runs end to end (clutter-tune +preset=tune_smoke):
 # 4 training trials per evaluation (1 layout at 20 and 1 at 80 objects, at 5 and 15 N),
 # 3 evaluations, 2 candidates validated on 2 other layouts at 5 N, 12 s trials. Its tuned
 # point means nothing; the full run is the plain command.
@@ -17,7 +17,7 @@ validation:
   candidates: 2
 anneal:
   maxfun: 3
-  cycles: 1
+  cycles: 2
   moves: 2
 task:
   timeout: 12.0
