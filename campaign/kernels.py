@@ -16,10 +16,19 @@ from typing import Any
 
 from controllers.registry import compile_kernels
 
-__all__ = ["compile_first", "NOTE_AFTER"]
+__all__ = ["compile_first", "is_compile_note", "NOTE_AFTER"]
 
-#: Seconds after which a compilation still running is announced (a cache load takes less).
-NOTE_AFTER = 2.0
+#: Seconds after which a compilation still running is announced (a cache load and the
+#: warm-up steps take about a second, more on a loaded machine).
+NOTE_AFTER = 5.0
+
+_NOTE_MARK = "numba kernels"  # in both lines compile_first may print
+
+
+def is_compile_note(line: str) -> bool:
+    """Whether a line of stderr is one of :func:`compile_first`'s (tests that count a
+    command's lines of stderr leave them out)."""
+    return _NOTE_MARK in line
 
 
 def compile_first(arm: Any, prog: str) -> float:
@@ -44,5 +53,6 @@ def compile_first(arm: Any, prog: str) -> float:
         note.join()
     seconds = time.perf_counter() - t0
     if seconds > NOTE_AFTER:
-        print(f"{prog}: kernels compiled in {seconds:.0f} s", file=sys.stderr, flush=True)
+        print(f"{prog}: numba kernels compiled in {seconds:.0f} s", file=sys.stderr,
+              flush=True)
     return seconds

@@ -12,6 +12,8 @@ import pandas as pd
 import pytest
 from campaign_helpers import FAST, run_app, stored
 
+from campaign.kernels import is_compile_note
+
 pytestmark = pytest.mark.slow
 
 # 80 objects and 10 s trials so that most trials meet the clutter.
@@ -138,7 +140,8 @@ def test_signal_keeps_finished_trials_stops_workers_and_says_how_to_resume(tmp_p
     proc.send_signal(sig)  # only the parent, as a scheduler would
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 128 + sig, err
-    lines = [ln for ln in err.splitlines() if ln.startswith("clutter-campaign:")]
+    lines = [ln for ln in err.splitlines()
+             if ln.startswith("clutter-campaign:") and not is_compile_note(ln)]
     assert len(lines) == 1 and "kept in" in lines[0] and "to resume" in lines[0]
     assert "Traceback" not in err
     kept = int(lines[0].split(" finished trial(s)")[0].rsplit(" ", 1)[-1])

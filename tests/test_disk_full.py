@@ -15,6 +15,7 @@ from campaign_helpers import FAST, run_app, stored
 from synthetic_dataset import tiny_frames
 
 from analysis.synthetic import write_dataset
+from campaign.kernels import is_compile_note
 from clutterbench.entry import DISK_FULL, REFUSED, exit_on_error
 
 INJECT = Path(__file__).with_name("inject_enospc.py")
@@ -27,7 +28,7 @@ def _full_run(where: str, n: int, module: str, *args: str) -> tuple[int, str]:
                          capture_output=True, text=True, timeout=300, env=env)
     lines = [ln for ln in res.stderr.splitlines()
              if not ln.startswith("pybullet build time") and "UserWarning" not in ln
-             and not ln.startswith("  ")]
+             and not ln.startswith("  ") and not is_compile_note(ln)]
     assert "Traceback" not in res.stderr, res.stderr
     assert len(lines) == 1, res.stderr
     return res.returncode, lines[0]
