@@ -197,6 +197,28 @@ def bootstrap_percentile_intervals(
     return out
 
 
+def bootstrap_max_interval(force: np.ndarray, unit: np.ndarray, n_units: int,
+                           rng: np.random.Generator, n_resamples: int, confidence: float
+                           ) -> np.ndarray:
+    """Bootstrap interval of the largest force, resampling units (layouts, trials).
+
+    Args:
+        force: the samples, (n,) [N]; unit: each sample's unit in 0..n_units-1, (n,).
+
+    Returns:
+        (2,): low and high bound [N]; NaN without samples or with ``n_resamples == 0``. The
+        high bound is the observed maximum: a bootstrap cannot see past it.
+    """
+    out = np.full(2, np.nan)
+    if force.size == 0 or n_resamples <= 0:
+        return out
+    top = np.zeros(n_units)
+    np.maximum.at(top, unit, force)  # each unit's largest sample (0 for none)
+    weights = resample_counts(rng, n_units, n_resamples)  # (R, n_units) draws of each unit
+    reps = np.where(weights > 0, top[None, :], 0.0).max(axis=1)
+    return percentile_interval(reps, confidence)
+
+
 def exceedance_percent(force: np.ndarray, grid: np.ndarray) -> np.ndarray:
     """Percent of a cell's samples at or above each grid force (Fig. 12) [%]; NaN if empty.
 

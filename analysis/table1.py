@@ -9,14 +9,14 @@ import numpy as np
 import pandas as pd
 
 from .cells import Cells
-from .forces import bootstrap_percentile_intervals, exact_percentiles
+from .forces import bootstrap_max_interval, bootstrap_percentile_intervals, exact_percentiles
 from .load import GroupedForces
 from .matched import MatchedTimes
 from .options import ReportOptions
 from .stats import rng_for, wilson_interval
 from .tables import NA, Block, DisplayTable, fmt, fmt_ci, fmt_pct
 
-__all__ = ["percentile_column", "local_trial_index", "compute_table1",
+__all__ = ["percentile_column", "local_trial_index", "layout_clusters", "compute_table1",
            "table1_display"]
 
 
@@ -46,6 +46,24 @@ def local_trial_index(cells: Cells) -> tuple[np.ndarray, np.ndarray]:
     local[order] = np.arange(cell.size) - starts[cell[order]]
     local[~cells.valid] = -1
     return local, counts[: cells.n_cells]
+
+
+def layout_clusters(trials: pd.DataFrame, cells: Cells) -> tuple[np.ndarray, np.ndarray]:
+    """Each valid trial's layout among its cell's layouts (its ``layout_seed``), and the
+    layouts per cell: the units of the clustered bootstrap.
+
+    Returns:
+        (cluster, n_clusters): shapes (n_trials,) int64 (-1 for error trials) and (n_cells,).
+    """
+    cluster = np.full(len(trials), -1, np.int64)
+    n_clusters = np.zeros(cells.n_cells, np.int64)
+    seeds = trials["layout_seed"].to_numpy()
+    for c in range(cells.n_cells):
+        rows = np.flatnonzero(cells.valid & (cells.trial_cell == c))
+        _, inverse = np.unique(seeds[rows], return_inverse=True)
+        cluster[rows] = inverse
+        n_clusters[c] = inverse.max() + 1 if rows.size else 0
+    return cluster, n_clusters
 
 
 def compute_table1(
@@ -80,9 +98,12 @@ def compute_table1(
     np.fmax.at(max_force, cell[ok], mf[ok])
 
     local, _ = local_trial_index(cells)
+    cluster, n_clusters = layout_clusters(trials, cells)
     qs = options.percentiles
     pct = np.full((n_cells, len(qs)), np.nan)
     pct_ci = np.full((n_cells, len(qs), 2), np.nan)
+    above = np.zeros((n_cells, len(qs)), np.int64)
+    max_ci = np.full((n_cells, 2), np.nan)
     n_samples = np.zeros(n_cells, np.int64)
     n_contact = np.zeros(n_cells, np.int64)
     for c in range(n_cells):  # one iteration per cell; the work inside is vectorised
@@ -93,10 +114,17 @@ def compute_table1(
         tl = local[forces.trial[c]]
         n_contact[c] = np.count_nonzero(np.bincount(tl, minlength=n_valid[c]))
         pct[c] = exact_percentiles(f, qs)
+        for i in range(len(qs)):  # how many trials carry the samples above each percentile
+            above[c, i] = np.unique(tl[f > pct[c, i]]).size
+        # Resampled by layout: the trials of a layout (its grid goals) and the samples of a
+        # trial are correlated, so a layout is the unit that is independent.
         rng = rng_for(options.seed, ("forces", cells.cells.at[c, "label"]))
+        units = cluster[forces.trial[c]]
         pct_ci[c] = bootstrap_percentile_intervals(
-            f, tl, int(n_valid[c]), qs, rng, options.n_resamples, options.confidence
+            f, units, int(n_clusters[c]), qs, rng, options.n_resamples, options.confidence
         )
+        max_ci[c] = bootstrap_max_interval(f, units, int(n_clusters[c]), rng,
+                                           options.n_resamples, options.confidence)
 
     frame = cells.settings.loc[cells.cells["setting"], list(cells.setting_columns)].reset_index(
         drop=True
@@ -117,7 +145,11 @@ def compute_table1(
         frame[col] = pct[:, i]
         frame[col + "_ci_low"] = pct_ci[:, i, 0]
         frame[col + "_ci_high"] = pct_ci[:, i, 1]
+        frame[col + "_trials"] = above[:, i]
     frame["force_max"] = max_force
+    frame["force_max_ci_low"] = max_ci[:, 0]
+    frame["force_max_ci_high"] = max_ci[:, 1]
+    frame["n_layouts"] = n_clusters
     sid = cells.cells["setting"].to_numpy()
     ctrl = cells.cells["controller"].to_numpy()
     frame["n_matched"] = [times[s].n for s in sid]
@@ -148,11 +180,13 @@ def table1_display(frame: pd.DataFrame, cells: Cells, options: ReportOptions) ->
         for q in options.percentiles:
             col = percentile_column(q)
             rows.append(row(
-                f"{_ordinal(q)} percentile contact force [N]",
-                lambda r, col=col: fmt_ci(r[col], r[col + "_ci_low"], r[col + "_ci_high"]),
+                f"{_ordinal(q)} percentile contact force [N] (trials above it)",
+                lambda r, col=col: fmt_ci(r[col], r[col + "_ci_low"], r[col + "_ci_high"])
+                + (f" ({r[col + '_trials']})" if np.isfinite(r[col]) else ""),
             ))
         rows += [
-            row("Maximum force in all trials [N]", lambda r: fmt(r.force_max)),
+            row("Maximum force in all trials [N]",
+                lambda r: fmt_ci(r.force_max, r.force_max_ci_low, r.force_max_ci_high)),
             row("Force samples (trials with contact)",
                 lambda r: f"{r.n_force_samples:,} ({r.n_contact_trials})"),
             row("Avg. time to complete [s] (matched trials)",
@@ -161,8 +195,11 @@ def table1_display(frame: pd.DataFrame, cells: Cells, options: ReportOptions) ->
         ]
         blocks.append(Block(str(setting["label"]), rows))
     notes = [
-        f"Intervals: Wilson ({conf}) for success rates; percentile bootstrap over trials "
-        f"({options.n_resamples} resamples) for force percentiles and mean times.",
+        f"Intervals: Wilson ({conf}) for success rates; percentile bootstrap "
+        f"({options.n_resamples} resamples) over layouts for force percentiles and the "
+        "maximum (a layout's trials and a trial's samples are resampled together: they are "
+        "correlated), over matched trials for mean times. 'Trials above it': how many "
+        "trials hold the samples above the percentile.",
         "Percentiles: numpy's linear definition over all force samples above the noise "
         "threshold (world.noise_threshold: 0.5 N by default, 0.2 N in the 3-D presets) of the "
         "setting's valid trials.",
