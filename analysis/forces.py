@@ -216,7 +216,7 @@ def bootstrap_max_interval(force: np.ndarray, unit: np.ndarray, n_units: int,
     np.maximum.at(top, unit, force)  # each unit's largest sample (0 for none)
     weights = resample_counts(rng, n_units, n_resamples)  # (R, n_units) draws of each unit
     reps = np.where(weights > 0, top[None, :], 0.0).max(axis=1)
-    return percentile_interval(reps, confidence)
+    return np.asarray(percentile_interval(reps, confidence))
 
 
 def exceedance_percent(force: np.ndarray, grid: np.ndarray) -> np.ndarray:

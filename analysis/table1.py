@@ -14,7 +14,7 @@ from .load import GroupedForces
 from .matched import MatchedTimes
 from .options import ReportOptions
 from .stats import rng_for, wilson_interval
-from .tables import NA, Block, DisplayTable, fmt, fmt_ci, fmt_pct
+from .tables import NA, Block, DisplayTable, fmt_ci, fmt_pct
 
 __all__ = ["percentile_column", "local_trial_index", "layout_clusters", "compute_table1",
            "table1_display"]
