@@ -36,6 +36,7 @@ from .options import ReportOptions
 from .prediction import summarise_prediction
 from .table1 import compute_table1, table1_display
 from .tables import DisplayTable, write_csv
+from .tails import tail_markdown, tail_sources
 
 __all__ = ["ReportOptions", "ReportResult", "build_report"]
 
@@ -156,6 +157,8 @@ def _report_md(ds: Dataset, cells: Cells, forces: GroupedForces, tables: dict[st
             parts.append(f"| {r.setting} | {r.horizon_step} | {r.n} | {r.error_median:.2e} "
                          f"({r.error_p25:.2e}–{r.error_p75:.2e}) | {r.actual_median:.2e} |")
         parts += ["", "Per-joint rows: `prediction_accuracy.csv`.", ""]
+    if tables.get("tails"):
+        parts += [tables["tails"]]
     if tables.get("worst"):
         parts += [tables["worst"]]
     parts += [
@@ -332,6 +335,21 @@ def _write_all(out: Path, ds: Dataset, cells: Cells, forces: GroupedForces,
     experiments, written = write_sections(out, ds.path, list(ds.trials["trial_key"]), options)
     tables["experiments"] = experiments
     tables["worst"] = "\n".join(worst_trials_markdown(ds.trials, cells, ds.path))
+    tails = tail_sources(ds.path, ds.trials[cells.valid], cells.trial_cell[cells.valid],
+                         list(cells.cells["label"]))
+    if tails is not None:
+        write_csv(tails, str(out / "tail_sources.csv"))
+        files["tail_sources.csv"] = out / "tail_sources.csv"
+        tables["tails"] = "\n".join([
+            "## Where the force tail comes from", "",
+            "Per cell, the samples above its 99.9th percentile: the outcome of their trials, "
+            "the phase of contact (impact: a taxel's first 0.1 s of contact; stuck: the hand "
+            "moved under 1 mm/s over the last 0.5 s, from stored trajectories; several links: "
+            "two or more links pressed at the tick; sliding: the rest), the link, and the "
+            "joints' speed at the impacts of the runs holding them against all impacts' "
+            "(analysis/tails.py). 'lab buffer': the percentile and maximum over each trial's "
+            "last 20 000 samples only, as the original code's logger kept them.", "",
+            tail_markdown(tails), ""])
     for p in written:
         files[p.name] = p
     md = _report_md(ds, cells, forces, tables, figures, pred, options)

@@ -108,7 +108,8 @@ def write_dataset(
     Args:
         root: dataset directory to create.
         trials: trial rows (see :func:`complete_trials` for the columns that may be left out).
-        forces: force samples per ``trial_key`` [N]; ``n_force_samples`` and (when left at 0)
+        forces: force samples per ``trial_key`` (arrays [N], or
+            :class:`worlds.record.ForceSamples`-like objects); ``n_force_samples`` and (when left at 0)
             ``max_force`` of the trials are set from them.
         prediction: optional prediction rows in the dataset's ``PREDICTION_SCHEMA``.
         n_parts: split the trials (and their forces) over this many part files.
@@ -118,8 +119,10 @@ def write_dataset(
     forces = dict(forces or {})
     counts = np.array([len(forces.get(k, ())) for k in df["trial_key"]], np.int64)
     df["n_force_samples"] = counts
-    fmax = np.array([float(np.max(forces[k])) if len(forces.get(k, ())) else 0.0
-                     for k in df["trial_key"]])
+    # A trial's samples: an array of forces, or anything with the forces table's columns
+    # as attributes (its tick, link, taxel and s too).
+    fmax = np.array([float(np.max(getattr(forces[k], "force", forces[k])))
+                     if len(forces.get(k, ())) else 0.0 for k in df["trial_key"]])
     df["max_force"] = np.where(df["max_force"] > 0, df["max_force"], fmax)
     for p, part in enumerate(np.array_split(np.arange(len(df)), max(n_parts, 1))):
         sub = df.iloc[part]
