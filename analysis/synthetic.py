@@ -109,8 +109,8 @@ def write_dataset(
         root: dataset directory to create.
         trials: trial rows (see :func:`complete_trials` for the columns that may be left out).
         forces: force samples per ``trial_key`` (arrays [N], or
-            :class:`worlds.record.ForceSamples`-like objects); ``n_force_samples`` and (when left at 0)
-            ``max_force`` of the trials are set from them.
+            :class:`worlds.record.ForceSamples`-like objects); ``n_force_samples`` and
+            (when left at 0) ``max_force`` of the trials are set from them.
         prediction: optional prediction rows in the dataset's ``PREDICTION_SCHEMA``.
         n_parts: split the trials (and their forces) over this many part files.
     """
