@@ -24,12 +24,12 @@ import matplotlib
 matplotlib.use("Agg")  # files only; never needs a display
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-import pybullet as p  # noqa: E402
 from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
 from matplotlib.collections import EllipseCollection, LineCollection  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
 from controllers.base import Command, Observation  # noqa: E402
+from worlds.bullet import p  # noqa: E402
 from worlds.scene import Scene  # noqa: E402
 
 __all__ = ["Frame", "FrameRecorder", "Pacer", "save_animation", "simulator_obstacles",

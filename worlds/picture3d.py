@@ -12,9 +12,9 @@ import matplotlib
 matplotlib.use("Agg")  # files only; never needs a display
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-import pybullet as p  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
+from worlds.bullet import p  # noqa: E402
 from worlds.foliage import arm_segments  # noqa: E402
 from worlds.record import TrialRecord  # noqa: E402
 from worlds.spatial_arm import SpatialArm  # noqa: E402

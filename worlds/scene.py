@@ -14,10 +14,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet as p
 
 from clutterbench.errors import SceneError
 from worlds.arm import PlanarArm
+from worlds.bullet import p
 from worlds.clutter import Layout
 from worlds.params import WorldParams
 

@@ -21,9 +21,9 @@ import tempfile
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet as p
 
 from clutterbench.errors import SceneError
+from worlds.bullet import p
 from worlds.foliage import SpaceLayout
 from worlds.params import WorldParams
 from worlds.scene import client
