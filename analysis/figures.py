@@ -137,7 +137,7 @@ def plot_cell_metric(table1: pd.DataFrame, settings: pd.DataFrame, controllers: 
     ax.set_ylabel(ylabel)
     ax.set_title(title)
     ax.grid(True, axis="y", alpha=0.3)
-    if controllers:
+    if ax.get_legend_handles_labels()[0]:  # not when every cell is empty
         ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=_DPI)
@@ -199,7 +199,8 @@ def plot_prediction(summary: pd.DataFrame, path: Path) -> Path:
         top, bottom = axes[0, k], axes[1, k]
         top.errorbar(h, med, yerr=[med - d["error_p25"], d["error_p75"] - med], fmt="o-",
                      capsize=4, color="C0")
-        top.set_title(f"{s}: |prediction error|")
+        n = f", n = {int(d['n'].max())} per step" if "n" in d and len(d) else ""
+        top.set_title(f"{s}: |prediction error|{n}")
         top.set_xlabel("horizon step")
         top.set_ylabel("median |error| [rad]\n(bars: 25th-75th pct)")
         w = 0.38
@@ -253,7 +254,7 @@ def plot_density(frame: pd.DataFrame, settings: pd.DataFrame, controllers: list[
             ax.errorbar(g["n_objects"], y, yerr=yerr, fmt="o-",
                         capsize=3, color=color(c), label=display_name(c))
         ax.set_xlabel("fixed obstacles")
-        ax.set_title(f"threshold {thr:g} N")
+        ax.set_title(f"threshold {thr:g} N ({int(sub['n_valid'].sum())} trials)")
         ax.set_ylim(0, 102)
         ax.grid(True, alpha=0.3)
     axes[0][0].set_ylabel("success rate [%]")

@@ -68,7 +68,7 @@ def tail_sources(root: str | Path, trials: pd.DataFrame, cell_of: np.ndarray,
     """One row per cell: its q-th percentile, the samples above it and the trials holding
     them, their shares by outcome, phase, link and links pressed, the joints' speed at the
     impacts of tail runs and of all runs, and the lab's-buffer percentiles. None when the
-    store's forces have no ticks (forces version 1).
+    store's forces have no ticks (forces version 1), or no valid trial has a sample.
 
     The forces are read part by part (a trial's samples are all in one part), so a store of
     tens of millions of samples is read in bounded memory: the forces themselves (float32,
@@ -165,7 +165,7 @@ def tail_sources(root: str | Path, trials: pd.DataFrame, cell_of: np.ndarray,
         row["max"] = float(f.max())
         row["samples dropped by the lab's buffer"] = int(len(f) - len(lab))
         rows.append(row)
-    return pd.DataFrame(rows)
+    return pd.DataFrame(rows) if rows else None
 
 
 def _has_ticks(part: Path) -> bool:

@@ -102,6 +102,7 @@ class SummaryCallback(Callback):
     def _finish(self, config: DictConfig) -> None:
         from campaign.store import ResultStore
         from campaign.summary import print_summary
+        from clutterbench import dataset
 
         code = OK
         try:
@@ -114,6 +115,12 @@ class SummaryCallback(Callback):
                 mine = trials[trials["campaign"] == config.campaign.name]
                 self.errors = int((mine["outcome"] == "error").sum())
             for store in self.stores:
+                if self.busy and not ResultStore(store).parts(dataset.TRIALS):
+                    # Every trial was left to another live process, which has stored none
+                    # yet: nothing to summarise, and nothing is wrong.
+                    print(f"clutter-campaign: nothing stored in {store} yet; its trials are "
+                          "being run by another live process", file=sys.stderr, flush=True)
+                    continue
                 print_summary(store)
         except Exception as err:  # noqa: BLE001 - any failure must reach the exit status
             print(f"clutter-campaign: the end-of-campaign summary failed: "
