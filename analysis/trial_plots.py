@@ -19,6 +19,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pyarrow as pa  # noqa: E402
 
+from clutterbench.figures import save_figure  # noqa: E402
+
 __all__ = ["save_trial_plots", "PLOT_FILES"]
 
 #: The files :func:`save_trial_plots` writes, in its folder.
@@ -63,10 +65,7 @@ def save_trial_plots(folder: str | Path, trajectory: pa.Table, forces: pa.Table,
     axes[0, 0].set_title(f"{title}\njoint angles q and equilibrium angles q_eq "
                          f"({len(t)} ticks)", fontsize=8)
     axes[-1, 0].set_xlabel("time [s]")
-    fig.tight_layout()
-    paths.append(out / PLOT_FILES[0])
-    fig.savefig(paths[-1], dpi=_DPI)
-    plt.close(fig)
+    paths.append(save_figure(fig, out / PLOT_FILES[0], _DPI))
 
     fig, ax = plt.subplots(figsize=(7, 3))
     ax.plot(t, trajectory["goal_distance"].to_numpy() * 100, color="tab:green", lw=1.2)
@@ -78,10 +77,7 @@ def save_trial_plots(folder: str | Path, trajectory: pa.Table, forces: pa.Table,
     ax.legend(loc="best", fontsize=7)
     ax.grid(alpha=0.3, which="both")
     ax.set_title(f"{title}\ndistance to the goal", fontsize=8)
-    fig.tight_layout()
-    paths.append(out / PLOT_FILES[1])
-    fig.savefig(paths[-1], dpi=_DPI)
-    plt.close(fig)
+    paths.append(save_figure(fig, out / PLOT_FILES[1], _DPI))
 
     fig, ax = plt.subplots(figsize=(7, 3.4))
     has_place = forces.num_rows and forces["taxel"].null_count == 0
@@ -115,8 +111,5 @@ def save_trial_plots(folder: str | Path, trajectory: pa.Table, forces: pa.Table,
     ax.set_ylabel("force [N]")
     ax.legend(loc="upper right", fontsize=7)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    paths.append(out / PLOT_FILES[2])
-    fig.savefig(paths[-1], dpi=_DPI)
-    plt.close(fig)
+    paths.append(save_figure(fig, out / PLOT_FILES[2], _DPI))
     return paths

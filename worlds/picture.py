@@ -11,6 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Circle, Polygon  # noqa: E402
 
+from clutterbench.figures import save_figure  # noqa: E402
 from controllers.base import Contacts  # noqa: E402
 from worlds.arm import PlanarArm  # noqa: E402
 from worlds.clutter import Layout  # noqa: E402
@@ -121,9 +122,4 @@ def save_trial_picture(
              f" cm from the goal; max force {record.max_force:.1f} N (red arrows: taxel "
              f"forces, {_FORCE_SCALE * 100:g} cm per N)")
     ax.set_title(f"{title}\n{ended}" if title else ended, fontsize=8, wrap=True)
-    fig.tight_layout()
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
-    return out
+    return save_figure(fig, path, 120)

@@ -14,6 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
+from clutterbench.figures import save_figure  # noqa: E402
 from worlds.bullet import p  # noqa: E402
 from worlds.foliage import arm_segments  # noqa: E402
 from worlds.record import TrialRecord  # noqa: E402
@@ -115,8 +116,4 @@ def save_spatial_picture(path: str | Path, cid: int, arm_id: int, arm: SpatialAr
                  f"{rec.max_force_truth:.1f} N\n(start pose grey, end blue, hand path orange, "
                  f"goal and its {success_radius * 100:g} cm radius red; trunks grey, leaves "
                  "green, as the simulator holds them)", fontsize=9)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, 110)

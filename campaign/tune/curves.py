@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from clutterbench.dataset import atomic_path
 from clutterbench.errors import DatasetError
+from clutterbench.figures import save_figure
 
 __all__ = ["read_log", "summary", "plot_curves", "main"]
 
@@ -71,12 +71,7 @@ def plot_curves(logs: dict[str, pd.DataFrame], dest: Path) -> None:
     ax.set_title("Tuning dynamic MPC: training cost per evaluation")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3, which="both")
-    fig.tight_layout()
-    try:
-        with atomic_path(Path(dest)) as tmp:
-            fig.savefig(tmp, format="png")
-    finally:
-        plt.close(fig)
+    save_figure(fig, dest, int(fig.dpi))
 
 
 def main(argv: list[str] | None = None) -> None:

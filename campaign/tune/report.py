@@ -20,6 +20,7 @@ import pandas as pd
 import yaml
 
 from clutterbench.dataset import atomic_path, write_text
+from clutterbench.figures import save_figure
 
 __all__ = ["comparable", "pareto_mask", "pareto_table", "write_pareto", "markdown",
            "tuned_config_text", "write_text_atomic"]
@@ -111,12 +112,7 @@ def _plot(evals: pd.DataFrame, cand: pd.DataFrame, front: pd.DataFrame, best: in
         ax.set_yscale("symlog", linthresh=1.0)
     ax.set_title(f"Tuning evaluations: time against force ({len(evals)} evaluations)")
     ax.legend(fontsize=8, loc="best")
-    fig.tight_layout()
-    try:
-        with atomic_path(dest) as tmp:
-            fig.savefig(tmp, format="png")
-    finally:
-        plt.close(fig)
+    save_figure(fig, dest, int(fig.dpi))
 
 
 def write_pareto(evals: pd.DataFrame, names: Sequence[str], tolerance: int, best: int,
