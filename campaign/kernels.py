@@ -12,11 +12,14 @@ from __future__ import annotations
 import sys
 import threading
 import time
+from pathlib import Path
 from typing import Any
 
+import controllers
+import worlds
 from controllers.registry import compile_kernels
 
-__all__ = ["compile_first", "is_compile_note", "NOTE_AFTER"]
+__all__ = ["compile_first", "kernels_cached", "is_compile_note", "NOTE_AFTER"]
 
 #: Seconds after which a compilation still running is announced (a cache load and the
 #: warm-up steps take about a second, more on a loaded machine).
@@ -31,10 +34,29 @@ def is_compile_note(line: str) -> bool:
     return _NOTE_MARK in line
 
 
+def kernels_cached() -> bool:
+    """Whether numba's on-disk cache holds, for every module of ``controllers/`` and
+    ``worlds/`` with cached kernels, an index newer than the module's source: then the
+    workers load them in about a second and nothing needs compiling first. (numba keeps its
+    cache in ``__pycache__`` beside the source; a cache elsewhere reads as cold, which costs
+    one compile-or-load here, about 2 s.)"""
+    for package in (controllers, worlds):
+        for src in Path(next(iter(package.__path__))).glob("*.py"):
+            if "cache=True" not in src.read_text(encoding="utf-8"):
+                continue
+            mtime = src.stat().st_mtime
+            index = list((src.parent / "__pycache__").glob(f"{src.stem}.*.nbi"))
+            if not any(f.stat().st_mtime >= mtime for f in index):
+                return False
+    return True
+
+
 def compile_first(arm: Any, prog: str) -> float:
-    """Compile (or load) every controller kernel for ``arm``'s kind; when that takes longer
-    than :data:`NOTE_AFTER`, say so on stderr while it runs and how long it took. Returns
-    the seconds it took."""
+    """Compile (or load) every controller kernel for ``arm``'s kind, unless the cache is
+    warm (:func:`kernels_cached`); when that takes longer than :data:`NOTE_AFTER`, say so
+    on stderr while it runs and how long it took. Returns the seconds it took."""
+    if kernels_cached():
+        return 0.0
     done = threading.Event()
     t0 = time.perf_counter()
 
