@@ -35,19 +35,21 @@ def is_compile_note(line: str) -> bool:
 
 
 def kernels_cached() -> bool:
-    """Whether numba's on-disk cache holds, for every module of ``controllers/`` and
-    ``worlds/`` with cached kernels, an index newer than the module's source: then the
-    workers load them in about a second and nothing needs compiling first. (numba keeps its
-    cache in ``__pycache__`` beside the source; a cache elsewhere reads as cold, which costs
-    one compile-or-load here, about 2 s.)"""
-    for package in (controllers, worlds):
-        for src in Path(next(iter(package.__path__))).glob("*.py"):
-            if "cache=True" not in src.read_text(encoding="utf-8"):
-                continue
-            mtime = src.stat().st_mtime
-            index = list((src.parent / "__pycache__").glob(f"{src.stem}.*.nbi"))
-            if not any(f.stat().st_mtime >= mtime for f in index):
-                return False
+    """Whether numba's on-disk cache holds, for every module whose kernels
+    :func:`controllers.registry.compile_kernels` compiles (the controllers' and the arm
+    model's, ``worlds/arm.py``), an index newer than the module's source: then the workers
+    load them in about a second and nothing needs compiling first. (numba keeps its cache
+    in ``__pycache__`` beside the source; a cache elsewhere reads as cold, which costs one
+    compile-or-load here, about 2 s.)"""
+    sources = [*Path(next(iter(controllers.__path__))).glob("*.py"),
+               Path(next(iter(worlds.__path__))) / "arm.py"]
+    for src in sources:
+        if "cache=True" not in src.read_text(encoding="utf-8"):
+            continue
+        mtime = src.stat().st_mtime
+        index = list((src.parent / "__pycache__").glob(f"{src.stem}.*.nbi"))
+        if not any(f.stat().st_mtime >= mtime for f in index):
+            return False
     return True
 
 

@@ -34,13 +34,13 @@ def test_the_cache_is_warm_only_when_every_kernel_module_has_a_newer_index(tmp_p
     pkg = tmp_path / "pkg"
     (pkg / "__pycache__").mkdir(parents=True)
     (pkg / "plain.py").write_text("x = 1\n")  # no cached kernel: needs nothing
-    src = pkg / "kern.py"
+    src = pkg / "arm.py"
     src.write_text("@njit(cache=True)\ndef f(): pass\n")
     fake = SimpleNamespace(__path__=[str(pkg)])
     monkeypatch.setattr(kernels, "controllers", fake)
     monkeypatch.setattr(kernels, "worlds", fake)
     assert not kernels.kernels_cached()  # never compiled
-    index = pkg / "__pycache__" / "kern.f-1.py311.nbi"
+    index = pkg / "__pycache__" / "arm.f-1.py311.nbi"
     index.write_text("")
     os.utime(index, (src.stat().st_mtime + 5,) * 2)
     assert kernels.kernels_cached()
