@@ -86,7 +86,7 @@ def plot_exceedance(curves: pd.DataFrame, settings: pd.DataFrame, controllers: l
     for ax in list(axes.flat)[len(settings):]:
         ax.set_visible(False)
     fig.suptitle("Percent of contact-force samples at or above x (cf. paper Fig. 12)")
-    return save_figure(fig, path, _DPI)
+    return save_figure(fig, path, _DPI, atomic=False)  # the report folder is atomic
 
 
 def plot_cell_metric(table1: pd.DataFrame, settings: pd.DataFrame, controllers: list[str],
@@ -138,7 +138,7 @@ def plot_cell_metric(table1: pd.DataFrame, settings: pd.DataFrame, controllers: 
     ax.grid(True, axis="y", alpha=0.3)
     if ax.get_legend_handles_labels()[0]:  # not when every cell is empty
         ax.legend(fontsize=8)
-    return save_figure(fig, path, _DPI)
+    return save_figure(fig, path, _DPI, atomic=False)  # the report folder is atomic
 
 
 def plot_sweep(table1: pd.DataFrame, column: str, controllers: list[str], path: Path,
@@ -175,7 +175,7 @@ def plot_sweep(table1: pd.DataFrame, column: str, controllers: list[str], path: 
     n = int(table1["n_valid"].sum())
     fig.suptitle(f"Against {_SWEEP_LABELS.get(column, column)} ({n} trials; shaded: the "
                  "success rate's Wilson interval)", fontsize=10)
-    return save_figure(fig, path, _DPI)
+    return save_figure(fig, path, _DPI, atomic=False)  # the report folder is atomic
 
 
 def plot_prediction(summary: pd.DataFrame, path: Path) -> Path:
@@ -207,7 +207,7 @@ def plot_prediction(summary: pd.DataFrame, path: Path) -> Path:
             ax.set_xticks(h)
             ax.grid(True, axis="y", alpha=0.3)
     fig.suptitle("Linear prediction model accuracy (cf. paper Figs. 8 and 10)")
-    return save_figure(fig, path, _DPI)
+    return save_figure(fig, path, _DPI, atomic=False)  # the report folder is atomic
 
 
 def plot_density(frame: pd.DataFrame, settings: pd.DataFrame, controllers: list[str],
@@ -249,7 +249,7 @@ def plot_density(frame: pd.DataFrame, settings: pd.DataFrame, controllers: list[
         ax.grid(True, alpha=0.3)
     axes[0][0].set_ylabel("success rate [%]")
     axes[0][-1].legend(fontsize=8, loc="lower left")
-    return save_figure(fig, path, _DPI)
+    return save_figure(fig, path, _DPI, atomic=False)  # the report folder is atomic
 
 
 def plot_force_histograms(data: Any, path: Path, safety: float) -> Path:
@@ -279,7 +279,7 @@ def plot_force_histograms(data: Any, path: Path, safety: float) -> Path:
         ax.legend(fontsize=7)
     axes[0][0].set_ylabel("samples")
     fig.suptitle("Contact forces reaching in foliage (paper Fig. 15)")
-    return save_figure(fig, path, _DPI)
+    return save_figure(fig, path, _DPI, atomic=False)  # the report folder is atomic
 
 
 def plot_fig18(stats: pd.DataFrame, path: Path) -> Path:
@@ -308,4 +308,4 @@ def plot_fig18(stats: pd.DataFrame, path: Path) -> Path:
     axes[0][0].set_ylabel("force [N]")
     axes[0][-1].legend(fontsize=7)
     fig.suptitle("Force on the post against the force threshold (paper Fig. 18)")
-    return save_figure(fig, path, _DPI)
+    return save_figure(fig, path, _DPI, atomic=False)  # the report folder is atomic

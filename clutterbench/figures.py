@@ -15,17 +15,21 @@ from clutterbench.dataset import atomic_path
 __all__ = ["save_figure"]
 
 
-def save_figure(fig: Any, path: str | Path, dpi: int = 150, *, layout: bool = True) -> Path:
+def save_figure(fig: Any, path: str | Path, dpi: int = 150, *, layout: bool = True,
+                atomic: bool = True) -> Path:
     """Write ``fig`` to ``path`` as PNG and close it; returns the path.
 
     Args:
         fig: a matplotlib figure.
         dpi: its resolution.
         layout: apply ``tight_layout`` first (off for a figure laid out by hand).
+        atomic: write under a temporary name and rename when whole
+            (:func:`clutterbench.dataset.atomic_path`), so that an interrupted write never
+            leaves a truncated PNG. Off where the whole folder is already written aside
+            and moved into place when complete (the report's): an error then names the
+            file being written, not a temporary one.
 
-    The file is written under a temporary name and renamed when whole
-    (:func:`clutterbench.dataset.atomic_path`), so an interrupted report never leaves a
-    truncated PNG; the figure is closed even when the write fails.
+    The figure is closed even when the write fails.
     """
     import matplotlib.pyplot as plt
 
@@ -33,8 +37,12 @@ def save_figure(fig: Any, path: str | Path, dpi: int = 150, *, layout: bool = Tr
     try:
         if layout:
             fig.tight_layout()
-        with atomic_path(out) as tmp:
-            fig.savefig(tmp, dpi=dpi, format="png")
+        if atomic:
+            with atomic_path(out) as tmp:
+                fig.savefig(tmp, dpi=dpi, format="png")
+        else:
+            out.parent.mkdir(parents=True, exist_ok=True)
+            fig.savefig(out, dpi=dpi, format="png")
     finally:
         plt.close(fig)
     return out
