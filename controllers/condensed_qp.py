@@ -52,6 +52,9 @@ class Horizon(NamedTuple):
         impulse_soft: Eq. 35 as a hinge penalty ``impulse_weight`` [1/(N·m·s)] on
             |2 M q̇[k+1]| − impulse_max in place of its constraint rows.
         dgrav: add the tick's d_grav (Eq. 37, Algorithm 1) to the α term's target.
+        f_margin: margin [N] below f_thr where Eq. 27's hinge starts (0: the paper's).
+        f_scale: c [1/N] of the lab code's relative force rows: contact i's Eq. 27-28
+            weights divided by c·|f_thr − f_margin − f_i| (0: off, the paper's).
     """
 
     K_p: np.ndarray
@@ -76,6 +79,8 @@ class Horizon(NamedTuple):
     impulse_soft: bool
     impulse_weight: float
     dgrav: bool
+    f_margin: float
+    f_scale: float
 
 
 class Tick(NamedTuple):
@@ -199,25 +204,34 @@ def condensed_qp(model: DiscreteModel, tick: Tick, hz: Horizon) -> Condensed:
     H = np.empty((3 * nh + n_ih, nU))
     b = np.empty(3 * nh + n_ih)
     w = np.empty(3 * nh + n_ih)
+    f_top = f_thr - hz.f_margin
+    w_f = np.ones(n)
+    if hz.f_scale > 0.0:
+        # The lab's rows: n̂ᵀK J Δq ≤ f_top − f_i divided by c|f_top − f_i| (1 within 0.01
+        # N); pos(s·x) = s·pos(x) for s > 0, so scaling a contact's rows scales its weights.
+        for i in range(n):
+            gap = abs(f_top - f0[i])
+            if gap >= 0.01:
+                w_f[i] = 1.0 / (hz.f_scale * gap)
     for k in range(nu):
         fG = matmul(F, Gam[k, m:, :])  # f_i[k+1] − f_i per unit u, (n, nU)
         f_rel = F @ (x_free[k + 1, m:] - q0)         # free response of f_i[k+1] − f_i
         for i in range(n):
             r = k * n + i
             H[r] = fG[i]
-            b[r] = f_rel[i] + f0[i] - f_thr
-            w[r] = hz.beta
+            b[r] = f_rel[i] + f0[i] - f_top
+            w[r] = hz.beta * w_f[i]
             if k == 0:
                 H[nh + r] = fG[i]
                 b[nh + r] = f_rel[i]
             else:
                 H[nh + r] = fG[i] - H[r - n]
-                b[nh + r] = f_rel[i] - (b[r - n] - f0[i] + f_thr)
+                b[nh + r] = f_rel[i] - (b[r - n] - f0[i] + f_top)
             H[2 * nh + r] = -H[nh + r]
             b[2 * nh + r] = -b[nh + r] - df_rate
             b[nh + r] -= df_rate
-            w[nh + r] = hz.zeta
-            w[2 * nh + r] = hz.zeta
+            w[nh + r] = hz.zeta * w_f[i]
+            w[2 * nh + r] = hz.zeta * w_f[i]
     if hz.impulse_soft:
         _impulse_hinges(M2, x_free, Gam, hz, H[3 * nh:], b[3 * nh:], w[3 * nh:])
 

@@ -92,6 +92,8 @@ class Build(NamedTuple):
 
 #: The §7.2 options: off (None) by default.
 OPTIONS_7_2 = ("tau_max", "impulse_weight", "grav_k_i", "grav_x_th")
+#: The lab code's force rows (docs/results.md, "The rare-force gap"): off (None) by default.
+OPTIONS_LAB = ("force_margin", "force_scale")
 
 
 @dataclass
@@ -128,6 +130,12 @@ class DynamicMPCParams:
             (default): no integral term. Needs ``grav_x_th``.
         grav_x_th: Algorithm 1's threshold x_th [m]: the integral runs while ‖x_des − x_ee‖
             < x_th and is saturated at ‖e_int‖ ≤ x_th; None (default) with grav_k_i.
+        force_margin: the lab code's margin [N]: Eq. 27's hinge starts at f_thr − margin
+            (the lab: 1 N); None (default): at f_thr, as the paper writes it.
+        force_scale: the lab code's relative force rows, c [1/N]: contact i's Eq. 27-28
+            terms divided by c·|f_thr − margin − f_i| (1 within 0.01 N; the lab: c = 100);
+            None (default): unscaled, as the paper writes it. Source and measured effect:
+            docs/results.md, "The rare-force gap".
     """
 
     alpha: float = param(239.0, lo=0.0)
@@ -150,6 +158,8 @@ class DynamicMPCParams:
     impulse_weight: float | None = param(None, lo=0.0)
     grav_k_i: float | None = param(None, lo=0.0)
     grav_x_th: float | None = param(None, lo=0.0, lo_open=True)
+    force_margin: float | None = param(None, lo=0.0)
+    force_scale: float | None = param(None, lo=0.0, lo_open=True)
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -260,7 +270,9 @@ class DynamicMPC(Controller):
             tau_max=np.asarray(p.tau_max if tau_limit else np.zeros(m), dtype=float),
             impulse_soft=impulse_soft,
             impulse_weight=0.0 if p.impulse_weight is None else float(p.impulse_weight),
-            dgrav=p.grav_k_i is not None)
+            dgrav=p.grav_k_i is not None,
+            f_margin=0.0 if p.force_margin is None else float(p.force_margin),
+            f_scale=0.0 if p.force_scale is None else float(p.force_scale))
         self._hz = tuple(self.horizon)
         self._solver = dense_solver()  # set up afresh every tick; kept to save its creation
         self._last: tuple | None = None

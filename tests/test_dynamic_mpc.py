@@ -47,11 +47,24 @@ def reference_cost(ctl: DynamicMPC, obs: Observation, dq_seq: np.ndarray):
     df = (q_all[1:] - q_all[:-1]) @ lm.f_rows.T
     dx_des = ctl.waypoint(obs.x_ee, obs.goal, p.waypoint)
     nu = ctl.nu
+    top, s = lab_rows(ctl, obs)
     cost = (p.alpha * np.sum((dx_des - lm.J_ee @ (q[-1] - obs.q)) ** 2)
-            + p.beta * np.maximum(f[:nu] - ctl.f_threshold, 0).sum()
-            + p.zeta * np.maximum(np.abs(df[:nu]) - p.df_rate, 0).sum()
+            + p.beta * np.maximum(s * (f[:nu] - top), 0).sum()
+            + p.zeta * np.maximum(s * (np.abs(df[:nu]) - p.df_rate), 0).sum()
             + p.mu * np.sum(dq_seq**2))
     return cost, q, qd, f, lm
+
+
+def lab_rows(ctl: DynamicMPC, obs: Observation) -> tuple[float, np.ndarray]:
+    """The hinge's start and each contact's row scale as the lab code computes them
+    (``diff = f_thresh - f - 1``; ``1/(abs(diff)*100)``, 1 when ``abs(diff) < 0.01``), for
+    ``force_margin`` and ``force_scale``; (f_thr, ones) when they are off."""
+    p = ctl.params
+    top = ctl.f_threshold - (p.force_margin or 0.0)
+    diff = top - np.asarray(obs.contacts.force, dtype=float)
+    if p.force_scale is None:
+        return top, np.ones_like(diff)
+    return top, np.where(np.abs(diff) < 0.01, 1.0, 1.0 / (np.abs(diff) * p.force_scale))
 
 
 def reference_solve(ctl: DynamicMPC, obs: Observation) -> np.ndarray:
@@ -77,6 +90,11 @@ def reference_solve(ctl: DynamicMPC, obs: Observation) -> np.ndarray:
     S_f = np.einsum("im,kmj->kij", F, S_q[1:nu + 1]).reshape(nh, nU)
     d0 = ((q0f[1:nu + 1] - q0f[:nu]) @ F.T).ravel()
     S_d = np.einsum("im,kmj->kij", F, S_q[1:nu + 1] - S_q[:nu]).reshape(nh, nU)
+    # The lab's rows (CVXGEN's pos(n_K_J (q[t+1] − q[0]) − delta_f_max)): each contact's
+    # force and rate rows multiplied by its scale, as the lab code builds them.
+    top, scale = lab_rows(ctl, obs)
+    D = np.tile(scale, nu)[:, None]
+    S_f, S_d = D * S_f, D * S_d
     T = lm.J_ee @ S_q[-1]
     dx = ctl.waypoint(obs.x_ee, obs.goal, p.waypoint) - lm.J_ee @ (q0f[-1] - obs.q)
     Hz = np.zeros((nU + 2 * nh, nU + 2 * nh))
@@ -92,9 +110,9 @@ def reference_solve(ctl: DynamicMPC, obs: Observation) -> np.ndarray:
         sparse.csr_matrix(np.block([[S_q[1:].reshape(-1, nU), pad], [S_imp, pad],
                                     [S_f, -I, O], [S_d, O, -I], [S_d, O, I]])),
         np.concatenate([(ARM.q_min - q0f[1:]).ravel(), -ctl.impulse_max - imp0, -inf, -inf,
-                        -p.df_rate - d0]),
+                        D[:, 0] * (-p.df_rate - d0)]),
         np.concatenate([(ARM.q_max - q0f[1:]).ravel(), ctl.impulse_max - imp0,
-                        ctl.f_threshold - f0, p.df_rate - d0, inf]))
+                        D[:, 0] * (top - f0), D[:, 0] * (p.df_rate - d0), inf]))
     box = Bounds(np.concatenate([np.full(nU, -p.dq_max), np.zeros(2 * nh)]),
                  np.concatenate([np.full(nU, p.dq_max), np.full(2 * nh, np.inf)]))
     res = minimize(lambda z: 0.5 * z @ Hz @ z + g @ z, np.zeros(nU + 2 * nh),
@@ -106,13 +124,16 @@ def reference_solve(ctl: DynamicMPC, obs: Observation) -> np.ndarray:
 
 
 # Seeds 0-5: the original parameters; 6-9: a tight force rate (Eq. 28 active) and forces
-# around the threshold (Eq. 27 active), so that every term of the cost matters somewhere.
-@pytest.mark.parametrize("seed", range(10))
+# around the threshold (Eq. 27 active), so that every term of the cost matters somewhere;
+# 10-13: as 6-9 with the lab code's force rows (margin 1 N, rows scaled 1/(100|diff|)).
+@pytest.mark.parametrize("seed", range(14))
 def test_matches_independent_solve_and_constraints(seed: int) -> None:
     rng = np.random.default_rng(seed)
     obs = random_observation(rng, n=1 + seed % 5 if seed >= 6 else seed % 6)
     f_thr = [5.0, 25.0][seed % 2] if seed < 6 else 5.0
-    params = DynamicMPCParams() if seed < 6 else DynamicMPCParams(df_rate=0.5, zeta=20.0)
+    lab = {"force_margin": 1.0, "force_scale": 100.0} if seed >= 10 else {}
+    params = (DynamicMPCParams() if seed < 6
+              else DynamicMPCParams(df_rate=0.5, zeta=20.0, **lab))
     if seed >= 6:
         c = obs.contacts
         obs = Observation(t=0.0, q=obs.q, qdot=obs.qdot, q_eq=obs.q_eq, x_ee=obs.x_ee,
@@ -129,6 +150,9 @@ def test_matches_independent_solve_and_constraints(seed: int) -> None:
     # The problem is strictly convex in u (μ > 0): same minimiser, piqp never worse.
     assert c_piqp <= c_ref + 1e-8 * max(1.0, abs(c_ref))
     np.testing.assert_allclose(u, ref, atol=1e-6)
+    if lab:  # the lab's rows are another problem: the paper's answer is not theirs
+        plain = DynamicMPC(ARM, f_thr, 0.01, DynamicMPCParams(df_rate=0.5, zeta=20.0))
+        assert np.abs(plain.step(obs).dq_eq - cmd.dq_eq).max() > 1e-4
     # Every constraint of Eqs. 32-35, on the forward-simulated trajectory.
     tol = 1e-6
     assert np.all(q >= ARM.q_min - tol) and np.all(q <= ARM.q_max + tol)

@@ -25,3 +25,6 @@ params:
   impulse_weight: null  # Eq. 35 moved into the cost: weight of the impulse excess (a hinge) [1/(N·m·s)]
   grav_k_i: null      # k_i of the integral term d_grav, Eq. 37 / Algorithm 1 [-]; needs grav_x_th
   grav_x_th: null     # x_th of Algorithm 1: integrate while ‖goal − x_ee‖ < x_th, ‖e_int‖ ≤ x_th [m]
+  # The lab code's force rows (docs/results.md, "The rare-force gap"), off (null) by default.
+  force_margin: null  # Eq. 27's hinge starts at f_thr − force_margin [N]; the lab: 1
+  force_scale: null   # c: contact i's Eq. 27-28 terms divided by c·|f_thr − margin − f_i| [1/N]; the lab: 100
