@@ -23,7 +23,11 @@ import numpy as np
 import pandas as pd
 import pyarrow.dataset as pads
 
-from analysis.forces import bootstrap_max_interval, bootstrap_percentile_intervals, exact_percentiles
+from analysis.forces import (
+    bootstrap_max_interval,
+    bootstrap_percentile_intervals,
+    exact_percentiles,
+)
 
 MATCH = ["n_objects", "f_threshold", "layout_seed", "goal_index"]
 Q = (99.0, 99.9)
@@ -44,7 +48,7 @@ def _forces(store: Path, keys: list[str]) -> pd.DataFrame:
 def _tail(forces: pd.DataFrame, trials: pd.DataFrame, n_boot: int, seed: int) -> dict:
     """Percentiles and the maximum with layout-clustered 95 % intervals."""
     layout = {k: i for i, k in enumerate(sorted(trials.layout_seed.unique()))}
-    unit_of = dict(zip(trials.trial_key, trials.layout_seed.map(layout)))
+    unit_of = dict(zip(trials.trial_key, trials.layout_seed.map(layout), strict=True))
     force = forces.force.to_numpy(np.float64)
     unit = forces.trial_key.map(unit_of).to_numpy(np.int64)
     n_units = len(layout)
@@ -53,7 +57,7 @@ def _tail(forces: pd.DataFrame, trials: pd.DataFrame, n_boot: int, seed: int) ->
     ci = bootstrap_percentile_intervals(force, unit, n_units, Q, rng, n_boot, 0.95)
     mlo, mhi = bootstrap_max_interval(force, unit, n_units, rng, n_boot, 0.95)
     out = {}
-    for q, e, (a, b) in zip(Q, est, ci):
+    for q, e, (a, b) in zip(Q, est, ci, strict=True):
         out[f"p{q:g}"] = f"{e:.1f} [{a:.1f}, {b:.1f}]"
     out["max"] = f"{force.max():.1f} [{mlo:.1f}, {mhi:.1f}]"
     return out
@@ -81,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     ref = tables[0][1].merge(common, on=MATCH)
     rows = []
-    for (path, label), (_, t) in zip(stores, tables):
+    for (path, label), (_, t) in zip(stores, tables, strict=True):
         t = t.merge(common, on=MATCH)
         for (n_obj, f_thr), cell in t.groupby(["n_objects", "f_threshold"]):
             forces = _forces(path, cell.trial_key.tolist())
