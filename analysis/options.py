@@ -8,12 +8,11 @@ its default and checked in one place.
 
 from __future__ import annotations
 
-import numbers
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from clutterbench.errors import ConfigError
+from clutterbench.params import check_fields, param
 
 from .schema import DEFAULT_SETTING_COLUMNS
 from .style import ORDER
@@ -50,17 +49,17 @@ class ReportOptions:
 
     out: Path | None = None
     figures: bool = True
-    confidence: float = 0.95
-    alpha: float = 0.05
-    n_resamples: int = 1000
-    seed: int = 0
+    confidence: float = param(0.95, lo=0.0, hi=1.0, lo_open=True, hi_open=True)
+    alpha: float = param(0.05, lo=0.0, hi=1.0, lo_open=True, hi_open=True)
+    n_resamples: int = param(1000, lo=0, kind=int)
+    seed: int = param(0, lo=0, kind=int)
     percentiles: tuple[float, ...] = (99.0, 99.9)
     setting_columns: tuple[str, ...] = DEFAULT_SETTING_COLUMNS
     controllers: tuple[str, ...] = ORDER
     only: tuple[str, ...] = ()
-    exceedance_points: int = 1000
-    testbed_revision: int | None = None
-    safety_threshold: float = 15.0
+    exceedance_points: int = param(1000, lo=2, kind=int)  # a curve needs two points
+    testbed_revision: int | None = param(None, lo=0, kind=int)
+    safety_threshold: float = param(15.0, lo=0.0, lo_open=True)
 
     def __post_init__(self) -> None:
         if self.out is not None:
@@ -69,29 +68,7 @@ class ReportOptions:
         self.setting_columns = tuple(str(c) for c in self.setting_columns)
         self.controllers = tuple(str(c) for c in self.controllers)
         self.only = tuple(str(c) for c in self.only)
-        for key in ("confidence", "alpha"):
-            value = getattr(self, key)
-            if not 0.0 < value < 1.0:  # also refuses nan
-                raise ConfigError(f"report.{key}", value, "expected a level in (0, 1)")
+        check_fields(self, "report")
         if not self.percentiles or any(not 0.0 < q < 100.0 for q in self.percentiles):
             raise ConfigError("report.percentiles", list(self.percentiles),
                               "expected values in (0, 100)")
-        for key in ("n_resamples", "seed", "testbed_revision"):
-            _non_negative_int(key, getattr(self, key), optional=key == "testbed_revision")
-        if not (isinstance(self.safety_threshold, numbers.Real)
-                and not isinstance(self.safety_threshold, bool)
-                and 0 < self.safety_threshold < float("inf")):
-            raise ConfigError("report.safety_threshold", self.safety_threshold,
-                              "expected a positive force [N]")
-        _non_negative_int("exceedance_points", self.exceedance_points)
-        if self.exceedance_points < 2:
-            raise ConfigError("report.exceedance_points", self.exceedance_points,
-                              "a curve needs at least 2 points")
-
-
-def _non_negative_int(key: str, value: Any, optional: bool = False) -> None:
-    if optional and value is None:
-        return
-    # bool is an int to Python, not to a reader of the config; numpy's integers are fine
-    if not isinstance(value, numbers.Integral) or isinstance(value, bool) or value < 0:
-        raise ConfigError(f"report.{key}", value, "expected a non-negative integer")

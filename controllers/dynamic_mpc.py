@@ -59,10 +59,11 @@ from typing import NamedTuple
 import numpy as np
 
 from clutterbench.errors import ConfigError
+from clutterbench.params import check_fields, param
 from controllers.base import ArmModel, Command, Controller, Observation
 from controllers.condensed_qp import Horizon, Tick, assemble, step_form
 from controllers.linear_model import FrozenState, LinearModel, jacobians_with_ee
-from controllers.params import check_fields, gains, param
+from controllers.params import PREFIX, gains
 from controllers.qp import HingeQP, dense_solver, solve_piqp_form
 
 __all__ = ["Build", "DynamicMPC", "DynamicMPCParams", "Prediction", "gravity_integral",
@@ -162,7 +163,7 @@ class DynamicMPCParams:
     force_scale: float | None = param(None, lo=0.0, lo_open=True)
 
     def __post_init__(self) -> None:
-        check_fields(self)
+        check_fields(self, PREFIX)
         if (self.grav_k_i is None) != (self.grav_x_th is None):
             raise ConfigError("controller.params.grav_x_th", self.grav_x_th,
                               "the integral term d_grav (Eq. 37) needs both grav_k_i and "

@@ -11,8 +11,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from clutterbench.errors import ConfigError
+from clutterbench.params import check_fields, param
 from controllers.base import ArmModel, Command, Controller, Observation
+from controllers.params import PREFIX
 
 __all__ = ["NaiveParams", "NaiveController"]
 
@@ -27,15 +28,12 @@ class NaiveParams:
         dq_max: bound on each component of Δq_eq per tick [rad].
     """
 
-    speed: float = 0.05
-    damping: float = 0.05
-    dq_max: float = 0.1
+    speed: float = param(0.05, lo=0.0, lo_open=True)
+    damping: float = param(0.05, lo=0.0, lo_open=True)
+    dq_max: float = param(0.1, lo=0.0, lo_open=True)
 
     def __post_init__(self) -> None:
-        for key in ("speed", "damping", "dq_max"):
-            value = getattr(self, key)
-            if not (isinstance(value, int | float) and value > 0):
-                raise ConfigError(f"controller.params.{key}", value, "must be a positive number")
+        check_fields(self, PREFIX)
 
 
 class NaiveController(Controller):

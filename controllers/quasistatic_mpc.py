@@ -37,9 +37,10 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from clutterbench.params import check_fields, param
 from controllers.base import ArmModel, Command, Controller, Observation, waypoint_step
 from controllers.linear_model import contact_rows, jacobians_with_ee
-from controllers.params import check_fields, model_gain, param
+from controllers.params import PREFIX, model_gain
 from controllers.qp import HingeQP, PiqpForm, dense_solver, piqp_form, solve_piqp_form
 
 __all__ = ["QuasistaticMPC", "QuasistaticMPCParams"]
@@ -71,7 +72,7 @@ class QuasistaticMPCParams:
     Kp: list[float] | None = param(None, lo=0.0, lo_open=True, kind=list)
 
     def __post_init__(self) -> None:
-        check_fields(self)
+        check_fields(self, PREFIX)
 
 
 @dataclass(frozen=True)

@@ -35,8 +35,8 @@ from typing import Any
 
 import numpy as np
 
+from clutterbench.params import param
 from controllers.base import ArmModel, Command, Controller, Observation
-from controllers.params import param
 from controllers.qp import solve_piqp_form
 from controllers.quasistatic_mpc import QuasistaticMPC, QuasistaticMPCParams
 
