@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -228,9 +228,20 @@ def _drop_exact_duplicates(trials: pd.DataFrame, files: pd.Series, root: Path,
     return keep, dropped
 
 
+class _TrialsRead(NamedTuple):
+    """What :func:`_read_trials` found (see :class:`Dataset` for each field)."""
+
+    trials: pd.DataFrame
+    settings: tuple[str, ...]
+    metadata: dict[tuple[str, str], dict[str, Any]]
+    other_revision_keys: frozenset[str]
+    revision: int
+    part_of: pd.Series
+    duplicates: frozenset[tuple[str, str]]
+
+
 def _read_trials(root: Path, setting_columns: Sequence[str], revision: int | None
-                 ) -> tuple[pd.DataFrame, tuple, dict, frozenset[str], int, pd.Series,
-                            frozenset[tuple[str, str]]]:
+                 ) -> _TrialsRead:
     files = _table_files(root, TRIALS_DIR, required=True)
     if not files:
         raise DatasetError(
@@ -276,7 +287,7 @@ def _read_trials(root: Path, setting_columns: Sequence[str], revision: int | Non
     trials, dropped, used = _select_revision(trials.reset_index(drop=True), revisions, root,
                                              revision)
     part_of = part_of[np.isin(before, trials["trial_key"].to_numpy())].reset_index(drop=True)
-    return trials, settings, _metadata(schemas), dropped, used, part_of, repeats
+    return _TrialsRead(trials, settings, _metadata(schemas), dropped, used, part_of, repeats)
 
 
 def read_grouped_forces(
@@ -459,9 +470,9 @@ def load_dataset(
             f"{root}: {what}; pass store.path=<dir> pointing at a campaign's results (it "
             "holds trials/ and forces/)"
         )
-    trials, settings, meta, dropped, revision, part_of, repeats = _read_trials(
-        root, setting_columns, testbed_revision)
-    trials, part_of, unselected = _select_controllers(trials, part_of, controllers, root)
+    read = _read_trials(root, setting_columns, testbed_revision)
+    trials, part_of, unselected = _select_controllers(read.trials, read.part_of, controllers,
+                                                      root)
     _table_files(root, FORCES_DIR, required=True)  # the folder must exist
     # A forces part counts only beside its trials twin (docs/dataset.md).
     forces_files = ds.committed_forces(root)
@@ -469,6 +480,9 @@ def load_dataset(
     expected = (trials[SAMPLES_COLUMN].fillna(0).to_numpy(np.int64)
                 if SAMPLES_COLUMN in trials else None)
     feasible, method = _read_feasibility(root, trials)
-    return Dataset(root, trials, forces_files, settings, _read_prediction(root), meta,
-                   revision, dropped, tuple(part_of), expected, repeats, feasible, method,
-                   unselected)
+    return Dataset(path=root, trials=trials, forces_files=forces_files,
+                   setting_columns=read.settings, prediction=_read_prediction(root),
+                   metadata=read.metadata, testbed_revision=read.revision,
+                   other_revision_keys=read.other_revision_keys, trial_files=tuple(part_of),
+                   expected_samples=expected, duplicates=read.duplicates, feasible=feasible,
+                   feasibility_method=method, unselected_keys=unselected)

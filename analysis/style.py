@@ -16,6 +16,7 @@ __all__ = ["STYLES", "ORDER", "color", "display_name"]
 #: controller name → (matplotlib colour, display name).
 STYLES: dict[str, tuple[str, str]] = {
     "dynamic_mpc": ("C0", "dynamic MPC"),
+    "dynamic_mpc_lab": ("midnightblue", "dynamic MPC (lab's code)"),
     "dynamic_mpc_darci": ("C9", "dynamic MPC (§7.2, DARCI)"),
     "dynamic_mpc_tuned": ("C4", "dynamic MPC, tuned"),
     "dynamic_mpc_tuned_original": ("C6", "dynamic MPC, tuned (lab's schedule)"),
@@ -26,8 +27,9 @@ STYLES: dict[str, tuple[str, str]] = {
 
 #: The order controllers are listed in, in every report (``report.controllers``' default):
 #: dynamic MPC first, then its variants, then the baselines; others follow, sorted.
-ORDER: tuple[str, ...] = ("dynamic_mpc", "dynamic_mpc_darci", "dynamic_mpc_tuned",
-                          "dynamic_mpc_tuned_original", "quasistatic_mpc_paper",
+ORDER: tuple[str, ...] = ("dynamic_mpc", "dynamic_mpc_lab", "dynamic_mpc_darci",
+                          "dynamic_mpc_tuned", "dynamic_mpc_tuned_original",
+                          "quasistatic_mpc_paper",
                           "quasistatic_mpc", "naive")
 
 #: Colours left for controllers not in :data:`STYLES`.

@@ -128,6 +128,19 @@ def plan_cell(cfg: DictConfig | Any, store_path: str | Path) -> CellPlan:
     return CellPlan(label, store, store_conf, executor, campaign, specs)
 
 
+@dataclasses.dataclass
+class _Counts:
+    """What :func:`run_cell` has seen so far: trials finished, succeeded, errors, rows
+    written (kept), and the trials' and the writes' wall time [s]."""
+
+    done: int = 0
+    succeeded: int = 0
+    errors: int = 0
+    kept: int = 0
+    trial_time: float = 0.0
+    write_time: float = 0.0
+
+
 def run_cell(plan: CellPlan) -> CellReport:
     """Run the trials of ``plan`` not yet stored; safe to interrupt at any moment.
 
@@ -154,7 +167,7 @@ def run_cell(plan: CellPlan) -> CellReport:
     forces: list = []
     truth: list = []
     trajectories: list = []
-    counts = {"ok": 0, "err": 0, "done": 0, "kept": 0, "trial": 0.0, "write": 0.0}
+    counts = _Counts()
     last_flush = time.monotonic()
 
     def flush() -> None:
@@ -164,12 +177,12 @@ def run_cell(plan: CellPlan) -> CellReport:
             with guard.critical():  # a signal now waits until the batch is whole
                 store.write_batch(rows, forces, truth, trajectories)
                 store.release(r["trial_key"] for r in rows)
-                counts["kept"] += len(rows)
+                counts.kept += len(rows)
                 rows.clear()
                 forces.clear()
                 truth.clear()
                 trajectories.clear()
-            counts["write"] += time.perf_counter() - w0
+            counts.write_time += time.perf_counter() - w0
         last_flush = time.monotonic()
 
     if pending:  # before the bar, which would sit at 0 while the workers compile
@@ -182,11 +195,11 @@ def run_cell(plan: CellPlan) -> CellReport:
         forces.append(res.forces)
         truth.append(res.truth)
         trajectories.append(res.trajectory)
-        counts["ok"] += bool(res.row["success"])
-        counts["err"] += res.row["outcome"] == Outcome.ERROR
-        counts["trial"] += res.row["wall_time"] or 0.0
-        counts["done"] += 1
-        bar.set_postfix(success=f"{counts['ok']}/{counts['done']}", errors=counts["err"],
+        counts.succeeded += bool(res.row["success"])
+        counts.errors += res.row["outcome"] == Outcome.ERROR
+        counts.trial_time += res.row["wall_time"] or 0.0
+        counts.done += 1
+        bar.set_postfix(success=f"{counts.succeeded}/{counts.done}", errors=counts.errors,
                         refresh=False)
         bar.update(1)
         if (len(rows) >= plan.store_conf.flush_every
@@ -205,7 +218,7 @@ def run_cell(plan: CellPlan) -> CellReport:
             stop_workers()
             with guard.critical(deliver=False):
                 flush()
-            kept = int(counts["kept"])
+            kept = counts.kept
             raise StoppedError(getattr(err, "signum", 2), plan.label, kept,
                                len(pending) - kept, str(store.path)) from None
         finally:  # even on an unexpected error: keep what has finished
@@ -214,13 +227,13 @@ def run_cell(plan: CellPlan) -> CellReport:
                 bar.close()
                 store.release(mine)
     if guard.pending is not None:  # arrived while the last batch was written: all is stored
-        kept = int(counts["kept"])
+        kept = counts.kept
         raise StoppedError(guard.pending, plan.label, kept, len(pending) - kept,
                            str(store.path))
     return CellReport(
         label=plan.label, total=len(plan.specs),
         skipped=len(plan.specs) - len(pending) - len(busy),
-        ran=len(pending), succeeded=int(counts["ok"]), errors=int(counts["err"]),
+        ran=len(pending), succeeded=counts.succeeded, errors=counts.errors,
         worker_deaths=deaths, busy=len(busy), wall_time=time.perf_counter() - t0,
-        trial_time=counts["trial"], write_time=counts["write"],
+        trial_time=counts.trial_time, write_time=counts.write_time,
     )

@@ -16,7 +16,7 @@ from conftest import controller_conf
 from hydra import compose, initialize_config_module
 
 import campaign.execute
-from campaign.tune.app import run
+from campaign.tune.app import TuneResult, run
 from campaign.tune.cost import TERMS
 from clutterbench.errors import ConfigError
 from controllers.dynamic_mpc import DynamicMPCParams
@@ -62,10 +62,9 @@ class Tuner:
         before, vbefore = self.sims, self.vsims
         with pytest.MonkeyPatch.context() as mp:  # n_jobs=1: joblib runs in this process
             mp.setattr(campaign.execute, "run_spec", counting)
-            report = run(cfg, command="pytest tiny tuning run")
-        report["sims"] = self.sims - before
-        report["vsims"] = self.vsims - vbefore
-        return report
+            result = run(cfg, command="pytest tiny tuning run")
+        assert isinstance(result, TuneResult)
+        return vars(result) | {"sims": self.sims - before, "vsims": self.vsims - vbefore}
 
 
 @pytest.fixture(scope="module")

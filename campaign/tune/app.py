@@ -44,7 +44,7 @@ from controllers.dynamic_mpc import DynamicMPCParams
 from controllers.params import MODEL_GAINS
 from controllers.registry import make_controller
 
-__all__ = ["main", "run", "command_line"]
+__all__ = ["TuneResult", "main", "run", "command_line"]
 
 register_tune_configs()
 
@@ -180,7 +180,39 @@ def _thresholds(values: Any) -> str:
     return ", ".join(f"{f:g}" for f in values)
 
 
-def run(cfg: DictConfig, command: str | None = None) -> dict[str, Any]:
+@dataclasses.dataclass
+class TuneResult:
+    """What a tuning run did and wrote (:func:`run`).
+
+    Attributes:
+        calls: objective calls; simulated: of them, evaluations simulated; replayed: of
+            them, answered from the evaluation log; trials_run: trials simulated.
+        evaluations: evaluations in the log after the run.
+        best: the lowest-cost evaluation (a log row); start: the x0 evaluation's row, None
+            when the log has none; chosen: the evaluation written as the tuned config (the
+            validation's pick when there is one, else ``best``).
+        front: the Pareto front (success rate against cost) of the log.
+        validation: the validation table, None without ``validation.candidates``.
+        tuned_config: the tuned controller config written; output: the output folder.
+        message: the annealer's closing message.
+    """
+
+    calls: int
+    simulated: int
+    replayed: int
+    trials_run: int
+    evaluations: int
+    best: dict[str, Any]
+    start: dict[str, Any] | None
+    chosen: dict[str, Any]
+    front: pd.DataFrame
+    validation: pd.DataFrame | None
+    tuned_config: Path
+    output: Path
+    message: list[str]
+
+
+def run(cfg: DictConfig, command: str | None = None) -> TuneResult:
     """Tune; returns counts, the best evaluation, the Pareto front and the paths written.
 
     Raises:
@@ -255,13 +287,12 @@ def run(cfg: DictConfig, command: str | None = None) -> dict[str, Any]:
         write_text_atomic(dest, text)
         if dest != out / f"{c.output.tuned_name}.yaml":
             write_text_atomic(out / f"{c.output.tuned_name}.yaml", text)
-        report = {
-            "calls": objective.calls, "simulated": objective.simulated,
-            "replayed": objective.replayed, "trials_run": objective.trials_run,
-            "evaluations": len(evals), "best": best, "start": start, "front": front,
-            "chosen": chosen, "validation": validation,
-            "tuned_config": dest, "output": out, "message": list(result.message),
-        }
+        report = TuneResult(
+            calls=objective.calls, simulated=objective.simulated,
+            replayed=objective.replayed, trials_run=objective.trials_run,
+            evaluations=len(evals), best=best, start=start, front=front, chosen=chosen,
+            validation=validation, tuned_config=dest, output=out,
+            message=list(result.message))
         if c.tune.progress:
             print(f"clutter-tune: {objective.calls} calls ({objective.simulated} simulated, "
                   f"{objective.replayed} from the log); best evaluation {int(best['eval_index'])} "

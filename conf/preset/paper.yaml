@@ -1,10 +1,13 @@
 # @package _global_
 # The paper's simulation campaign (section 6, Table 1): {20, 80} objects x {5, 25} N,
-# dynamic MPC and the quasistatic baseline as the lab ran it (quasistatic_mpc_paper,
-# docs/quasistatic_original.md), 1200 matched trials per cell, under the rules of the code
-# that produced the paper's numbers (docs/campaign_rules.md gives each rule's source).
-# docs/design.md §2's single-step quasistatic_mpc is one override away (controller=...):
+# both controllers as the lab's code ran them, dynamic MPC with its force rows and Δq_max
+# (dynamic_mpc_lab; docs/results.md, "The rare-force gap") and the quasistatic baseline in
+# its loop (quasistatic_mpc_paper, docs/quasistatic_original.md), 1200 matched trials per
+# cell, under the rules of the code that produced the paper's numbers
+# (docs/campaign_rules.md gives each rule's source). The controllers of docs/design.md §2
+# (Eq. 27 as printed, Δq_max 0.1 rad; the single-step quasistatic MPC) are one override away:
 #   clutter-campaign +preset=paper [campaign.n_trials=400]
+#   clutter-campaign +preset=paper controller=dynamic_mpc,quasistatic_mpc
 campaign:
   name: paper
   n_trials: 1200       # = 150 layouts x 8 grid goals
@@ -22,6 +25,6 @@ task:
 hydra:
   sweeper:
     params:
-      controller: dynamic_mpc,quasistatic_mpc_paper
+      controller: dynamic_mpc_lab,quasistatic_mpc_paper
       world.n_objects: 20,80
       task.f_threshold: 5,25
