@@ -250,9 +250,9 @@ def test_the_tuned_config_goes_under_the_output_folder_by_default(tmp_path):
         cfg = compose("tune", overrides=[*TINY, f"output.path={tuner.out}", "anneal.maxfun=1",
                                          "validation.candidates=0"])
     rep = run(cfg, command="pytest default destination")
-    assert rep["tuned_config"] == tuner.out / "conf" / "controller" / f"{NAME}.yaml"
-    assert rep["tuned_config"].is_file() and not package.exists()
-    assert rep["validation"] is None and rep["chosen"]["eval_key"] == rep["best"]["eval_key"]
+    assert rep.tuned_config == tuner.out / "conf" / "controller" / f"{NAME}.yaml"
+    assert rep.tuned_config.is_file() and not package.exists()
+    assert rep.validation is None and rep.chosen["eval_key"] == rep.best["eval_key"]
 
 
 def test_a_validation_on_the_training_layouts_is_refused(tmp_path):
