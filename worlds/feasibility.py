@@ -335,6 +335,58 @@ def _arc_goal_hit(pivot_x: float, pivot_y: float, tip_ax: float, tip_ay: float,
 
 
 @numba.njit(cache=True)
+def _link_tables(lengths: np.ndarray, base_angle: float, q_first: np.ndarray, n0: int,
+                 n1: int, h: float, centers: np.ndarray, radius_sum: float, cap: float
+                 ) -> tuple:
+    """Links 0 and 1 over the grid of joints 0 and 1 (link 0 depends on joint 0 only, link
+    1 on joints 0 and 1): th0 (n0,) [rad], the elbow p1 (n0, 2) [m] and link 0's capped
+    clearance c0 (n0,) [m]; th1, cos th1, sin th1 (n0, n1), the wrist p2 (n0, n1, 2) [m], its
+    distance from the base r2 (n0, n1) [m] and link 1's capped clearance c1 (n0, n1) [m]."""
+    L0, L1 = lengths[0], lengths[1]
+    p1 = np.empty((n0, 2))
+    c0 = np.empty(n0)
+    th0 = np.empty(n0)
+    for i0 in range(n0):
+        th0[i0] = base_angle + q_first[0] + i0 * h
+        p1[i0, 0], p1[i0, 1] = L0 * math.cos(th0[i0]), L0 * math.sin(th0[i0])
+        best = cap
+        for i in range(centers.shape[0]):
+            d = _segment_point_distance(0.0, 0.0, p1[i0, 0], p1[i0, 1],
+                                        centers[i, 0], centers[i, 1]) - radius_sum
+            best = min(best, d)
+        c0[i0] = best
+    th1 = np.empty((n0, n1))
+    cos1 = np.empty((n0, n1))
+    sin1 = np.empty((n0, n1))
+    p2 = np.empty((n0, n1, 2))
+    r2 = np.empty((n0, n1))  # |p2|
+    c1 = np.empty((n0, n1))
+    for i0 in range(n0):
+        for i1 in range(n1):
+            th = th0[i0] + q_first[1] + i1 * h
+            th1[i0, i1], cos1[i0, i1], sin1[i0, i1] = th, math.cos(th), math.sin(th)
+            x, y = p1[i0, 0] + L1 * cos1[i0, i1], p1[i0, 1] + L1 * sin1[i0, i1]
+            p2[i0, i1, 0], p2[i0, i1, 1], r2[i0, i1] = x, y, math.hypot(x, y)
+            best = cap
+            for i in range(centers.shape[0]):
+                d = _segment_point_distance(p1[i0, 0], p1[i0, 1], x, y,
+                                            centers[i, 0], centers[i, 1]) - radius_sum
+                best = min(best, d)
+            c1[i0, i1] = best
+    return th0, p1, c0, th1, cos1, sin1, p2, r2, c1
+
+
+@numba.njit(cache=True)
+def _tip(p2: np.ndarray, cos1: np.ndarray, sin1: np.ndarray, cos_q2: np.ndarray,
+         sin_q2: np.ndarray, L2: float, i0: int, i1: int, i2: int) -> tuple[float, float]:
+    """The tip at grid node (i0, i1, i2) [m]: the wrist plus link 2 at th1 + q2, by the
+    angle-sum formulas on the tabulated sines and cosines."""
+    tx = p2[i0, i1, 0] + L2 * (cos1[i0, i1] * cos_q2[i2] - sin1[i0, i1] * sin_q2[i2])
+    ty = p2[i0, i1, 1] + L2 * (sin1[i0, i1] * cos_q2[i2] + cos1[i0, i1] * sin_q2[i2])
+    return tx, ty
+
+
+@numba.njit(cache=True)
 def _flood_fill(lengths: np.ndarray, base_angle: float, q_first: np.ndarray,
                 n_steps: np.ndarray, start: np.ndarray, h: float, centers: np.ndarray,
                 radius_sum: float, goals: np.ndarray, success_radius: float,
@@ -372,36 +424,8 @@ def _flood_fill(lengths: np.ndarray, base_angle: float, q_first: np.ndarray,
     end_t = np.zeros(n_goals)
 
     # Link 0 depends on joint 0 only and link 1 on joints 0 and 1: tabulate them.
-    p1 = np.empty((n0, 2))
-    c0 = np.empty(n0)
-    th0 = np.empty(n0)
-    for i0 in range(n0):
-        th0[i0] = base_angle + q_first[0] + i0 * h
-        p1[i0, 0], p1[i0, 1] = L0 * math.cos(th0[i0]), L0 * math.sin(th0[i0])
-        best = cap
-        for i in range(centers.shape[0]):
-            d = _segment_point_distance(0.0, 0.0, p1[i0, 0], p1[i0, 1],
-                                        centers[i, 0], centers[i, 1]) - radius_sum
-            best = min(best, d)
-        c0[i0] = best
-    th1 = np.empty((n0, n1))
-    cos1 = np.empty((n0, n1))
-    sin1 = np.empty((n0, n1))
-    p2 = np.empty((n0, n1, 2))
-    r2 = np.empty((n0, n1))  # |p2|
-    c1 = np.empty((n0, n1))
-    for i0 in range(n0):
-        for i1 in range(n1):
-            th = th0[i0] + q_first[1] + i1 * h
-            th1[i0, i1], cos1[i0, i1], sin1[i0, i1] = th, math.cos(th), math.sin(th)
-            x, y = p1[i0, 0] + L1 * cos1[i0, i1], p1[i0, 1] + L1 * sin1[i0, i1]
-            p2[i0, i1, 0], p2[i0, i1, 1], r2[i0, i1] = x, y, math.hypot(x, y)
-            best = cap
-            for i in range(centers.shape[0]):
-                d = _segment_point_distance(p1[i0, 0], p1[i0, 1], x, y,
-                                            centers[i, 0], centers[i, 1]) - radius_sum
-                best = min(best, d)
-            c1[i0, i1] = best
+    th0, p1, c0, th1, cos1, sin1, p2, r2, c1 = _link_tables(
+        lengths, base_angle, q_first, n0, n1, h, centers, radius_sum, cap)
     cos_steps = np.empty(n2)  # of i2·h
     sin_steps = np.empty(n2)
     cos_q2 = np.empty(n2)  # of the joint-2 angle
@@ -440,8 +464,7 @@ def _flood_fill(lengths: np.ndarray, base_angle: float, q_first: np.ndarray,
     queue[0] = s
     head, tail = 0, 1
     n_found, n_refined = 0, 0
-    tx = p2[s0, s1, 0] + L2 * (cos1[s0, s1] * cos_q2[s2] - sin1[s0, s1] * sin_q2[s2])
-    ty = p2[s0, s1, 1] + L2 * (sin1[s0, s1] * cos_q2[s2] + cos1[s0, s1] * sin_q2[s2])
+    tx, ty = _tip(p2, cos1, sin1, cos_q2, sin_q2, L2, s0, s1, s2)
     for g in range(n_goals):
         if math.hypot(tx - goals[g, 0], ty - goals[g, 1]) < success_radius:
             end_node[g], end_dir[g], end_t[g] = s, 0, 0.0
@@ -460,8 +483,7 @@ def _flood_fill(lengths: np.ndarray, base_angle: float, q_first: np.ndarray,
         i2 = u % n2
         qa[0], qa[1], qa[2] = q_first[0] + i0 * h, q_first[1] + i1 * h, q_first[2] + i2 * h
         p1x, p1y, p2x, p2y = p1[i0, 0], p1[i0, 1], p2[i0, i1, 0], p2[i0, i1, 1]
-        tax = p2x + L2 * (cos1[i0, i1] * cos_q2[i2] - sin1[i0, i1] * sin_q2[i2])
-        tay = p2y + L2 * (sin1[i0, i1] * cos_q2[i2] + cos1[i0, i1] * sin_q2[i2])
+        tax, tay = _tip(p2, cos1, sin1, cos_q2, sin_q2, L2, i0, i1, i2)
         da[0], da[1], da[2] = c0[i0], c1[i0, i1], c2[u]
         # Levers about each joint (distances from the pivot do not change as it turns):
         # rho[joint][k] = largest distance of link k's points from joint `joint`.
@@ -526,8 +548,7 @@ def _flood_fill(lengths: np.ndarray, base_angle: float, q_first: np.ndarray,
                 continue
             # The goal region along this certified edge: the tip turns on an arc about the
             # pivot, from the tip at u to the tip at v.
-            tbx = p2[j0, j1, 0] + L2 * (cos1[j0, j1] * cos_q2[j2] - sin1[j0, j1] * sin_q2[j2])
-            tby = p2[j0, j1, 1] + L2 * (sin1[j0, j1] * cos_q2[j2] + cos1[j0, j1] * sin_q2[j2])
+            tbx, tby = _tip(p2, cos1, sin1, cos_q2, sin_q2, L2, j0, j1, j2)
             for g in range(n_goals):
                 if end_node[g] >= 0:
                     continue
