@@ -24,19 +24,16 @@ import pandas as pd
 from clutterbench.errors import DatasetError
 
 from .cells import Cells, build_cells
-from .comparisons import compute_comparisons, significance_display, speedup_display
+from .comparisons import compute_comparisons
 from .environments import Environments, environments_of
-from .experiments import write_sections
-from .feasibility import compute_feasibility, feasibility_display
 from .forces import exceedance_percent
-from .html import report_html, worst_trials_markdown
+from .html import report_html
 from .load import Dataset, GroupedForces, load_dataset, read_grouped_forces
 from .matched import MatchedTimes, intersection_times, matched_success_times
 from .options import ReportOptions
 from .prediction import summarise_prediction
-from .table1 import compute_table1, table1_display
-from .tables import DisplayTable, write_csv
-from .tails import tail_markdown, tail_sources
+from .sections import FIGURES, SECTIONS, Context
+from .table1 import compute_table1
 
 __all__ = ["ReportOptions", "ReportResult", "build_report"]
 
@@ -78,17 +75,6 @@ def _exceedance_curves(cells: Cells, forces: GroupedForces, points: int) -> pd.D
     return pd.concat(parts, ignore_index=True)
 
 
-def _write_table(table: DisplayTable, frame: pd.DataFrame, out: Path, stem: str,
-                 files: dict[str, Path]) -> None:
-    for ext, text in (("md", table.to_markdown()), ("tex", table.to_latex())):
-        p = out / f"{stem}.{ext}"
-        p.write_text(text, encoding="utf-8")
-        files[f"{stem}.{ext}"] = p
-    p = out / f"{stem}.csv"
-    write_csv(frame, str(p))
-    files[f"{stem}.csv"] = p
-
-
 def _provenance(ds: Dataset, cells: Cells, forces: GroupedForces) -> list[str]:
     t = ds.trials
     n_err = int((~cells.valid).sum())
@@ -121,46 +107,18 @@ def _provenance(ds: Dataset, cells: Cells, forces: GroupedForces) -> list[str]:
     return lines
 
 
-def _report_md(ds: Dataset, cells: Cells, forces: GroupedForces, tables: dict[str, str],
-               figures: dict[str, str], pred: pd.DataFrame | None,
-               options: ReportOptions) -> str:
-    parts = ["# Reaching-in-clutter campaign report", "", *_provenance(ds, cells, forces), ""]
-    parts += ["## Table 1", "", tables["table1"], ""]
-    parts += ["## Success rates: two-proportion tests", "", tables["significance"], ""]
-    parts += ["## Time to complete: speed-ups and paired tests", "", tables["speedup"], ""]
-    if "feasibility" in tables:
-        parts += ["## Which failures were avoidable (feasibility reference)", "",
-                  tables["feasibility"], ""]
-    captions = {
-        "feasibility_density.png": "Success rate against clutter density, with the share of "
-                                   "problems a collision-free path solves",
-        "fig12_exceedance.png": "Fig. 12: percent of contact-force samples at or above x",
-        "success_rate.png": "Success rate per cell (Wilson interval)",
-        "time_to_complete.png": "Mean time to complete on matched trials (bootstrap interval)",
-        "prediction_accuracy.png": "Prediction accuracy over the horizon (Figs. 8 and 10)",
-        "sweep_n_objects.png": "Success, force and time against clutter density",
-        "sweep_f_threshold.png": "Success, force and time against the force threshold",
-    }
+def _report_md(ds: Dataset, cells: Cells, forces: GroupedForces, before: list[str],
+               figures: list[tuple[str, str]], after: list[str], options: ReportOptions
+               ) -> str:
+    """``report.md``: the provenance, the sections before the figures, the figures with
+    their captions, the sections after them, and the methods."""
+    parts = ["# Reaching-in-clutter campaign report", "", *_provenance(ds, cells, forces), "",
+             *before]
     if figures:
         parts += ["## Figures", ""]
-        for name in figures:
-            parts += [f"### {captions.get(name, name)}", "", f"![{captions.get(name, name)}]"
-                      f"({name})", ""]
-    if tables.get("experiments"):
-        parts += [tables["experiments"]]
-    if pred is not None:
-        pooled = pred[pred["joint"] == "all"]
-        parts += ["## Prediction accuracy (§5)", "",
-                  "| setting | horizon step | n | median abs error [rad] (25th–75th) | "
-                  "median abs actual change [rad] |", "| --- | --- | --- | --- | --- |"]
-        for r in pooled.itertuples(index=False):
-            parts.append(f"| {r.setting} | {r.horizon_step} | {r.n} | {r.error_median:.2e} "
-                         f"({r.error_p25:.2e}–{r.error_p75:.2e}) | {r.actual_median:.2e} |")
-        parts += ["", "Per-joint rows: `prediction_accuracy.csv`.", ""]
-    if tables.get("tails"):
-        parts += [tables["tails"]]
-    if tables.get("worst"):
-        parts += [tables["worst"]]
+        for name, caption in figures:
+            parts += [f"### {caption}", "", f"![{caption}]({name})", ""]
+    parts += after
     parts += [
         "## Methods", "",
         "- Percentiles of force: numpy's linear definition over all samples of a cell's valid "
@@ -264,98 +222,27 @@ def _write_all(out: Path, ds: Dataset, cells: Cells, forces: GroupedForces,
                table1: pd.DataFrame, comparisons: pd.DataFrame, curves: pd.DataFrame,
                pred: pd.DataFrame | None, options: ReportOptions
                ) -> tuple[dict[str, Path], dict[str, str], str]:
+    """Run every section and figure of :mod:`analysis.sections` into ``out``, then write
+    ``report.md`` and ``report.html``."""
+    ctx = Context(out, ds, cells, forces, table1, comparisons, curves, pred, options)
     files: dict[str, Path] = {}
-    t1 = table1_display(table1, cells, options)
-    _write_table(t1, table1, out, "table1", files)
-    sig = significance_display(comparisons, options)
-    spd = speedup_display(comparisons, options)
-    sig_cols = [c for c in comparisons.columns if not c.startswith(("time", "speedup",
-                                                                    "wilcoxon", "n_matched"))]
-    spd_cols = [c for c in comparisons.columns if c not in
-                {"n_a", "success_a", "rate_a", "n_b", "success_b", "rate_b", "z", "p_value",
-                 "significant"}]
-    # One controller: nothing to compare. Say so instead of writing two empty tables.
-    single = len(comparisons) == 0
-    if not single:
-        _write_table(sig, comparisons[sig_cols], out, "significance", files)
-        _write_table(spd, comparisons[spd_cols], out, "speedup", files)
-    feas = feas_md = None
-    if ds.feasible is not None:
-        feas = compute_feasibility(ds.trials, cells, ds.feasible, options.confidence)
-        feas_display = feasibility_display(feas, ds.feasibility_method, ds.path)
-        _write_table(feas_display, feas, out, "feasibility", files)
-        feas_md = feas_display.to_markdown()
-    write_csv(curves, str(out / "fig12_exceedance.csv"))
-    files["fig12_exceedance.csv"] = out / "fig12_exceedance.csv"
-    if pred is not None:
-        write_csv(pred, str(out / "prediction_accuracy.csv"))
-        files["prediction_accuracy.csv"] = out / "prediction_accuracy.csv"
-
+    before: list[str] = []
+    after: list[str] = []
+    for section in SECTIONS:
+        part = section.write(ctx)
+        files |= part.files
+        (after if section.after_figures else before).extend(part.markdown)
     figures: dict[str, str] = {}
+    captions: list[tuple[str, str]] = []
     if options.figures:
-        from . import figures as fig  # matplotlib is imported only when figures are wanted
-
-        ctrls = list(cells.controllers)
-        made: list[Path] = [
-            fig.plot_exceedance(curves, cells.settings, ctrls, out / "fig12_exceedance.png",
-                                table1),
-            fig.plot_cell_metric(table1, cells.settings, ctrls, "success_rate",
-                                 "success_ci_low", "success_ci_high", "success rate [%]",
-                                 "Success rate (Wilson interval)", out / "success_rate.png",
-                                 scale=100.0),
-            fig.plot_cell_metric(table1, cells.settings, ctrls, "time_mean", "time_ci_low",
-                                 "time_ci_high", "mean time to complete [s]",
-                                 "Time to complete on matched trials (bootstrap interval)",
-                                 out / "time_to_complete.png", n_column="n_matched",
-                                 empty="no shared successes"),
-        ]
-        for col in fig.SWEEP_COLUMNS:  # a density or threshold sweep: lines against it
-            if col in cells.settings and cells.settings[col].nunique() >= 3:
-                others = [c for c in fig.SWEEP_COLUMNS + ("movable", "world")
-                          if c != col and c in table1 and table1[c].nunique() > 1]
-                made.append(fig.plot_sweep(table1, col, ctrls, out / f"sweep_{col}.png",
-                                           others))
-        if pred is not None:
-            made.append(fig.plot_prediction(pred, out / "prediction_accuracy.png"))
-        if (feas is not None and "n_objects" in cells.settings
-                and cells.settings["n_objects"].nunique() > 1):
-            made.append(fig.plot_density(feas, cells.settings, ctrls,
-                                         out / "feasibility_density.png"))
-        for p in made:
-            files[p.name] = p
-            figures[p.name] = p.name
-
-    alone = ("No pair of controllers shares a setting in this store: the tests compare "
-             "two controllers, so there is no table (and no file) to write.")
-    tables = {"table1": t1.to_markdown(),
-              "significance": alone if single else sig.to_markdown(),
-              "speedup": alone if single else spd.to_markdown()}
-    if feas_md is not None:
-        tables["feasibility"] = feas_md
-    experiments, written = write_sections(out, ds.path, list(ds.trials["trial_key"]), options)
-    tables["experiments"] = experiments
-    tables["worst"] = "\n".join(worst_trials_markdown(ds.trials, cells, ds.path))
-    tails = tail_sources(ds.path, ds.trials[cells.valid], cells.trial_cell[cells.valid],
-                         list(cells.cells["label"]))
-    if tails is not None:
-        write_csv(tails, str(out / "tail_sources.csv"))
-        files["tail_sources.csv"] = out / "tail_sources.csv"
-        tables["tails"] = "\n".join([
-            "## Where the force tail comes from", "",
-            "Per cell, the samples above its 99.9th percentile: the outcome of their trials, "
-            "the phase of contact (impact: a taxel's first 0.1 s of contact; stuck: the hand "
-            "moved under 1 mm/s over the last 0.5 s, from stored trajectories; several links: "
-            "two or more links pressed at the tick; sliding: the rest), the link, and the "
-            "joints' speed at the impacts of the runs holding them against all impacts' "
-            "(analysis/tails.py). 'lab buffer': the percentile and maximum over each trial's "
-            "last 20 000 samples only, as the original code's logger kept them.", "",
-            tail_markdown(tails), ""])
-    for p in written:
-        files[p.name] = p
-    md = _report_md(ds, cells, forces, tables, figures, pred, options)
+        for figure in FIGURES:
+            for path, caption in figure.make(ctx):
+                files[path.name] = path
+                figures[path.name] = path.name
+                captions.append((path.name, caption))
+    md = _report_md(ds, cells, forces, before, captions, after, options)
     (out / "report.md").write_text(md, encoding="utf-8")
     files["report.md"] = out / "report.md"
     (out / "report.html").write_text(report_html(md, out), encoding="utf-8")
     files["report.html"] = out / "report.html"
     return files, figures, md
-

@@ -13,8 +13,8 @@ report:
   setting_columns: [campaign, world, n_objects, movable, f_threshold]
   # listed first, in this order; others follow. analysis/style.py's ORDER, which the
   # end-of-campaign report uses too (a test keeps the two equal)
-  controllers: [dynamic_mpc, dynamic_mpc_darci, dynamic_mpc_tuned, dynamic_mpc_tuned_original,
-                quasistatic_mpc_paper, quasistatic_mpc, naive]
+  controllers: [dynamic_mpc, dynamic_mpc_lab, dynamic_mpc_darci, dynamic_mpc_tuned,
+                dynamic_mpc_tuned_original, quasistatic_mpc_paper, quasistatic_mpc, naive]
   exceedance_points: 1000
   only: []             # report only these controllers (e.g. [dynamic_mpc, quasistatic_mpc_paper]); []: all
   testbed_revision: null   # report only this testbed revision; null: the store must hold one
