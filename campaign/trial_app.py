@@ -222,23 +222,19 @@ def _run_one(spec: TrialSpec, opts: TrialConf, outputs: _Outputs) -> _Ran:
         probes.append(frames)
     if opts.gui:
         probes.append(Pacer(opts.rate))
-    if world.spatial:
-        from worlds.spatial_scene import SpatialScene
-
-        scene = SpatialScene.build_world(world, arm, layout)
-
-        def probe3(k: int, obs: Any, cmd: Any) -> None:
-            for pr in probes:
-                pr(k, obs, cmd, scene)
-
-        rec = run_spatial_trial(world, spec.task, layout, controller, arm=arm, log=True,
-                                scene=scene, probe=probe3 if probes else None)
-        return _Ran(rec, arm, layout, scene=scene)
 
     def probe(k: int, obs: Any, cmd: Any, scene: Any) -> None:
         for pr in probes:
             pr(k, obs, cmd, scene)
 
+    if world.spatial:
+        from worlds.spatial_scene import SpatialScene
+
+        scene = SpatialScene.build_world(world, arm, layout)
+        rec = run_spatial_trial(
+            world, spec.task, layout, controller, arm=arm, log=True, scene=scene,
+            probe=(lambda k, obs, cmd: probe(k, obs, cmd, scene)) if probes else None)
+        return _Ran(rec, arm, layout, scene=scene)
     rec = run_trial(world, spec.task, layout, controller, arm=arm, log=True,
                     probe=probe if probes else None)
     return _Ran(rec, arm, layout, frames=frames)
