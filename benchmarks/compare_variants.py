@@ -4,11 +4,13 @@ Each store holds one variant's campaign over the same cells and trial indices (t
 layouts and goals). For every cell of one controller, the trials all stores share are
 compared: success rate, solver failures, the 99th / 99.9th percentiles and the maximum of
 their force samples with layout-clustered bootstrap intervals (the report's,
-:mod:`analysis.forces`), and the per-trial change of the maximum force against the first
-store (median and the share of trials where it fell)::
+:mod:`analysis.forces`), and the share of trials whose maximum force fell, and rose,
+against the first store's::
 
     python benchmarks/compare_variants.py results/paper27=paper results/lab27_v1=lab-rows \\
         --controller dynamic_mpc
+    python benchmarks/compare_variants.py results/paper27=paper \\
+        results/paper27lab=lab@dynamic_mpc_lab   # a store's own controller after '@'
 
 Reads the datasets only (the report's loaders); prints a Markdown table.
 """
@@ -65,23 +67,27 @@ def _tail(forces: pd.DataFrame, trials: pd.DataFrame, n_boot: int, seed: int) ->
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("stores", nargs="+", help="DIR=label, the first is the reference")
+    ap.add_argument("stores", nargs="+",
+                    help="DIR=label[@controller], the first is the reference")
     ap.add_argument("--controller", default="dynamic_mpc")
     ap.add_argument("--boot", type=int, default=2000, help="bootstrap replicates")
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
-    stores = []
+    stores, controllers = [], []
     for s in args.stores:
         path, _, label = s.partition("=")
+        label, _, controller = label.partition("@")
         if not (Path(path) / "trials").is_dir():
             ap.error(f"{path}: no trials/ folder; pass a campaign's store.path")
         stores.append((Path(path), label or Path(path).name))
-    tables = [(label, _trials(p, args.controller)) for p, label in stores]
+        controllers.append(controller or args.controller)
+    tables = [(label, _trials(p, c))
+              for (p, label), c in zip(stores, controllers, strict=True)]
     common = tables[0][1][MATCH]
     for _, t in tables[1:]:
         common = common.merge(t[MATCH], on=MATCH)
     if common.empty:
-        print("the stores share no trial of", args.controller, file=sys.stderr)
+        print("the stores share no trial", file=sys.stderr)
         return 1
     ref = tables[0][1].merge(common, on=MATCH)
     rows = []
@@ -97,8 +103,8 @@ def main(argv: list[str] | None = None) -> int:
                 "force limit": int((cell.outcome == "force_limit").sum()),
                 "trials with solver failures": int((cell.solver_failures > 0).sum()),
                 **_tail(forces, cell, args.boot, args.seed),
-                "max force change / trial, median": f"{change.median():+.2f}",
-                "trials whose max fell": f"{(change < 0).mean():.2f}",
+                "trials whose max fell / rose": f"{(change < 0).mean():.2f} / "
+                                                f"{(change > 0).mean():.2f}",
             })
     frame = pd.DataFrame(rows).sort_values(["cell", "variant"], kind="stable")
     cols = list(frame.columns)
