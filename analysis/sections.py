@@ -193,7 +193,8 @@ def _tails(c: Context) -> Part:
         "Per cell, the samples above its 99.9th percentile: the outcome of their trials, "
         "the phase of contact (impact: a taxel's first 0.1 s of contact; stuck: the hand "
         "moved under 1 mm/s over the last 0.5 s, from stored trajectories; several links: "
-        "two or more links pressed at the tick; sliding: the rest), the link, and the "
+        "two or more links pressed at the tick; sliding: the rest), the link, whether it "
+        "was pinned (pressed at that tick in two places 3 cm apart or more), and the "
         "joints' speed at the impacts of the runs holding them against all impacts' "
         "(analysis/tails.py). 'lab buffer': the percentile and maximum over each trial's "
         "last 20 000 samples only, as the original code's logger kept them.", "",

@@ -13,6 +13,10 @@ of contact; its first tick is an *impact*. A tail sample's phase, in this order:
 - ``several links``: two links or more pressed at that tick (wedged between obstacles);
 - ``sliding``: the rest (one link pressed, the hand moving).
 
+Beside the phases, the share of tail samples taken while their link was *pinned*: pressed
+at that tick in places at least :data:`PINNED_SPAN` apart along it (two obstacles on one
+link, the wedge the stuck phase often is).
+
 It also gives the percentiles as the original lab's logger would have kept them: every
 trial's *last* :data:`LAB_BUFFER` samples only (its ``CircularBuffer(20000)``).
 """
@@ -28,13 +32,15 @@ import pandas as pd
 from clutterbench import dataset
 
 __all__ = ["tail_sources", "tail_markdown", "IMPACT_TICKS", "STUCK_SPEED", "STUCK_WINDOW",
-           "LAB_BUFFER", "PHASES"]
+           "LAB_BUFFER", "PHASES", "PINNED_SPAN"]
 
 IMPACT_TICKS = 10  # a run's first 10 ticks (0.1 s at 100 Hz) are its impact
 STUCK_SPEED = 0.001  # [m/s]
 STUCK_WINDOW = 0.5  # [s]
 #: Samples the lab's campaign code kept per trial (the last ones): hist_size = 20000.
 LAB_BUFFER = 20_000
+#: Two taxels of one link this far apart or more are two places of contact [m].
+PINNED_SPAN = 0.03
 PHASES = ("impact", "stuck", "several links", "sliding", "unknown")
 
 
@@ -84,7 +90,7 @@ def tail_sources(root: str | Path, trials: pd.DataFrame, cell_of: np.ndarray,
     stored = dataset.read_trials(root, ["trial_key", "world_params"]).to_pandas()
     info = trials[["trial_key", "outcome"]].assign(cell=cell_of).merge(
         stored.drop_duplicates("trial_key"), on="trial_key", how="left").set_index("trial_key")
-    cols = ["trial_key", "force", "tick", "link", "taxel"]
+    cols = ["trial_key", "force", "tick", "link", "taxel", "s"]
     per_trial: dict[str, pd.DataFrame] = {}
     for part in parts:
         t = dataset.read_part(part, cols).to_pandas()
@@ -98,6 +104,8 @@ def tail_sources(root: str | Path, trials: pd.DataFrame, cell_of: np.ndarray,
             g = g.drop(columns="trial_key")
             g["run_pos"] = _runs(g["tick"].to_numpy(), g["taxel"].to_numpy())
             g["links_at_tick"] = g.groupby("tick")["link"].transform("nunique").to_numpy()
+            along = g.groupby(["tick", "link"])["s"]
+            g["span"] = (along.transform("max") - along.transform("min")).to_numpy()
             per_trial[str(key)] = g
     cells_of_trial = info["cell"]
     forces_by_cell: dict[int, list[np.ndarray]] = {}
@@ -116,7 +124,7 @@ def tail_sources(root: str | Path, trials: pd.DataFrame, cell_of: np.ndarray,
         tails = {k: per_trial[k][per_trial[k]["force"] > p] for k in keys}
         tails = {k: v for k, v in tails.items() if len(v)}
         tail = (pd.concat([v.assign(trial_key=k) for k, v in tails.items()])
-                if tails else pd.DataFrame(columns=[*cols, "run_pos", "links_at_tick"]))
+                if tails else pd.DataFrame(columns=[*cols, "run_pos", "links_at_tick", "span"]))
         phase = np.where(tail["run_pos"].to_numpy() < IMPACT_TICKS, "impact", "")
         impact_speed_tail = impact_speed_all = np.nan
         if has_traj and tails:
@@ -157,6 +165,9 @@ def tail_sources(root: str | Path, trials: pd.DataFrame, cell_of: np.ndarray,
         for lk, k in tail["link"].value_counts().sort_index().items():
             row[f"link {int(lk)}"] = k / n
         row["several links pressed"] = float(np.mean(multi)) if len(tail) else np.nan
+        row["pinned: one link pressed in two places"] = (
+            float(np.mean(tail["span"].to_numpy(float) >= PINNED_SPAN)) if len(tail)
+            else np.nan)
         row["joint speed at tail impacts [rad/s]"] = impact_speed_tail
         row["joint speed at all impacts [rad/s]"] = impact_speed_all
         lab = np.concatenate(lab_by_cell[c]).astype(float)
@@ -180,7 +191,8 @@ def _control_dt(world_json: str) -> float:
 
 
 _COUNTS = ("samples_above", "trials_above", "samples dropped by the lab's buffer")
-_ORDER = ("outcome:", "phase:", "link ", "several", "joint speed", "max", "lab buffer")
+_ORDER = ("outcome:", "phase:", "link ", "several", "pinned", "joint speed", "max",
+          "lab buffer")
 
 
 def tail_markdown(frame: pd.DataFrame) -> str:
@@ -193,7 +205,7 @@ def tail_markdown(frame: pd.DataFrame) -> str:
     lines = ["| | " + " | ".join(shown.columns) + " |",
              "| --- |" + " --- |" * len(shown.columns)]
     for name, values in shown.iterrows():
-        share = str(name).startswith(("outcome:", "phase:", "link ", "several"))
+        share = str(name).startswith(("outcome:", "phase:", "link ", "several", "pinned"))
         cells = []
         for v in values:
             x = float(v) if v is not None else float("nan")

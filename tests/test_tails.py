@@ -69,3 +69,28 @@ def test_the_tail_s_sources_are_counted_as_built(tmp_path):
     assert row["lab buffer p95"] == pytest.approx(
         np.percentile(np.r_[a.force, b.force[500:]].astype(float), 95.0))
     assert isinstance(frame, pd.DataFrame)
+
+
+def test_a_link_pressed_in_two_places_counts_as_pinned(tmp_path):
+    # One link: taxels 5 (s = 5 cm) and 9 (s = 6 cm, the same place) at 1 N for ticks
+    # 0-99; taxel 30 (s = 25 cm) at 20 N for ticks 50-59 (two places: pinned); taxel 9 up
+    # to 20 N for ticks 80-84 (one place, 1 cm from taxel 5: not pinned).
+    f5, f9 = np.ones(100), np.ones(100)
+    f9[80:85] = 20.0
+    tick = np.r_[np.arange(100), np.arange(100), np.arange(50, 60)]
+    taxel = np.r_[np.full(100, 5), np.full(100, 9), np.full(10, 30)]
+    s = np.r_[np.full(100, 0.05), np.full(100, 0.06), np.full(10, 0.25)]
+    force = np.r_[f5, f9, np.full(10, 20.0)]
+    a = ForceSamples(force.astype(np.float32), tick.astype(np.int32),
+                     np.full(len(force), 1, np.int16), taxel.astype(np.int32),
+                     s.astype(np.float32))
+    root = write_dataset(tmp_path / "ds", {
+        "trial_key": ["a"], "controller": ["dynamic_mpc"], "outcome": ["stuck"],
+        "success": [False], "world_params": ['{"control_dt": 0.01}']}, forces={"a": a})
+    ds = load_dataset(root)
+    cells = build_cells(ds.trials, ds.setting_columns, ("dynamic_mpc",))
+    (row,) = tail_sources(root, ds.trials, cells.trial_cell, list(cells.cells["label"]),
+                          q=90.0).to_dict("records")
+    assert row["samples_above"] == 15
+    assert row["pinned: one link pressed in two places"] == pytest.approx(10 / 15)
+    assert row["several links pressed"] == 0.0  # one link throughout
