@@ -97,11 +97,11 @@ def main(argv: list[str] | None = None) -> int:
         print("| " + " | ".join(str(v) for v in row) + " |")
     print()
     for (ctrl, cell), g in frame.groupby(["controller", "cell"]):
-        pinned = int(((g["places pressed on it"] >= 2)
-                      & (g["newest place began [s before]"] <= 0.5)).sum())
-        print(f"- {ctrl}, {cell}: {len(g)} trial(s) reach {args.above:g} N; in {pinned} of "
-              "them the link was pressed in two places or more, the newest begun ≤ 0.5 s "
-              "before")
+        pinned = g[g["places pressed on it"] >= 2]
+        lag = pinned["newest place began [s before]"].median()
+        since = f", the newest begun a median {lag:.2f} s before" if len(pinned) else ""
+        print(f"- {ctrl}, {cell}: {len(g)} trial(s) reach {args.above:g} N; in {len(pinned)} "
+              f"of them the link was pressed in two places or more{since}")
     return 0
 
 
