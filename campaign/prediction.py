@@ -34,6 +34,7 @@ from clutterbench.dataset import PredictionRow
 from clutterbench.entry import exit_on_error, refuse_old_flags, run_hydra_app
 from clutterbench.errors import ConfigError, PlacementError
 from clutterbench.keys import check_known_keys
+from clutterbench.params import check_fields, param
 from controllers.base import Command, Observation
 from controllers.dynamic_mpc import DynamicMPC
 from controllers.registry import make_controller
@@ -62,22 +63,17 @@ class PredictionSetup:
         f_threshold: dynamic MPC's force threshold [N].
     """
 
-    n_starts: int = 10
-    n_goals: int = 5
-    n_objects: int = 20
+    n_starts: int = param(10, lo=1, kind=int)
+    n_goals: int = param(5, lo=1, kind=int)
+    n_objects: int = param(20, lo=0, kind=int)
     seed: int = 0
-    every: int = 5
-    max_ticks: int = 800
+    every: int = param(5, lo=1, kind=int)
+    max_ticks: int = param(800, lo=1, kind=int)
     f_threshold: float = 5.0
 
     def check(self) -> None:
-        """Raise ConfigError naming the first bad value."""
-        for key in ("n_starts", "n_goals", "every", "max_ticks"):
-            value = getattr(self, key)
-            if not (isinstance(value, int) and value >= 1):
-                raise ConfigError(f"prediction.{key}", value, "must be an integer ≥ 1")
-        if not (isinstance(self.n_objects, int) and self.n_objects >= 0):
-            raise ConfigError("prediction.n_objects", self.n_objects, "must be an integer ≥ 0")
+        """Raise ConfigError naming the first bad value (:mod:`clutterbench.params`)."""
+        check_fields(self, "prediction")
 
 
 def sample_starts(rng: np.random.Generator, world: WorldParams, arm: PlanarArm,
