@@ -124,24 +124,26 @@ PROPORTION_COLUMNS = {"n_a", "success_a", "rate_a", "n_b", "success_b", "rate_b"
                       "p_value", "significant"}
 
 
-def _significance(c: Context) -> Part:
-    title = "## Success rates: two-proportion tests"
+def _comparison(c: Context, title: str, display: Callable, columns: list[str], stem: str
+                ) -> Part:
+    """One of the pairwise tables: ``columns`` of the comparisons, or :data:`ALONE`."""
     if len(c.comparisons) == 0:
         return Part([title, "", ALONE, ""])
-    sig = significance_display(c.comparisons, c.options)
+    shown = display(c.comparisons, c.options)
+    return Part([title, "", shown.to_markdown(), ""],
+                write_table(shown, c.comparisons[columns], c.out, stem))
+
+
+def _significance(c: Context) -> Part:
     cols = [k for k in c.comparisons.columns if not k.startswith(SPEEDUP_PREFIXES)]
-    return Part([title, "", sig.to_markdown(), ""],
-                write_table(sig, c.comparisons[cols], c.out, "significance"))
+    return _comparison(c, "## Success rates: two-proportion tests", significance_display,
+                       cols, "significance")
 
 
 def _speedup(c: Context) -> Part:
-    title = "## Time to complete: speed-ups and paired tests"
-    if len(c.comparisons) == 0:
-        return Part([title, "", ALONE, ""])
-    spd = speedup_display(c.comparisons, c.options)
     cols = [k for k in c.comparisons.columns if k not in PROPORTION_COLUMNS]
-    return Part([title, "", spd.to_markdown(), ""],
-                write_table(spd, c.comparisons[cols], c.out, "speedup"))
+    return _comparison(c, "## Time to complete: speed-ups and paired tests", speedup_display,
+                       cols, "speedup")
 
 
 def _feasibility(c: Context) -> Part:
