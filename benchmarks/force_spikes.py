@@ -15,6 +15,7 @@ Reads the dataset only.
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
@@ -50,7 +51,7 @@ def spikes(store: Path, above: float) -> pd.DataFrame:
         f = forces[forces.trial_key == t.trial_key].sort_values("tick")
         if f["tick"].isna().all():
             continue  # samples written before the forces table had ticks
-        dt = 0.01  # the control period the samples are taken at [s]
+        dt = float(json.loads(t.world_params).get("control_dt", 0.01))  # sample period [s]
         first = f[f.force >= above].iloc[0]
         link, tick = int(first.link), int(first.tick)
         now = f[(f.tick == tick) & (f.link == link)]
