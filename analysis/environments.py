@@ -18,7 +18,8 @@ from .schema import ENVIRONMENT_COLUMN
 __all__ = ["Environments", "environments_of", "describe"]
 
 #: The order a description names an environment's entries in (the rest follow, sorted).
-_ORDER = ("numpy", "scipy", "numba", "llvmlite", "pybullet", "piqp", "pin", "python", "machine",
+_ORDER = ("numpy", "scipy", "numba", "llvmlite", "pybullet", "piqp", "daqp", "pin", "python",
+          "machine",
           "blas", "openblas_coretype")
 _UNRECORDED = "(not recorded)"
 

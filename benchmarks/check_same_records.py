@@ -13,12 +13,15 @@ prints the largest force difference and exits 1 on any mismatch.
 ``--perturb EPS`` multiplies every command Δq_eq by (1 + EPS) before it is applied: with
 EPS = 1e-15 (a few units in the last place) it shows how far the clutter's chaos carries
 a last-digit change, that is, that only bit-for-bit changes pass this comparison.
+
+``--solver NAME`` runs every QP controller on that solver (controllers/solvers.py; default:
+the controllers' own default). Records saved before controller revision 2 are piqp's:
+compare a refactor against them with ``--solver piqp``.
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 import time
 
@@ -26,7 +29,7 @@ import numpy as np
 from bench_tick import PAPER_TASK, PAPER_WORLD  # the paper preset's rules, one copy
 
 from campaign.identity import layout_seed
-from controllers.base import Command, Controller, Observation
+from controllers.perturbed import Perturbed
 from controllers.registry import compile_kernels, make_controller
 from worlds.clutter import make_layout
 from worlds.params import TaskParams, WorldParams
@@ -35,22 +38,8 @@ from worlds.trial import run_trial
 CONTROLLERS = ("dynamic_mpc", "quasistatic_mpc_paper", "quasistatic_mpc")
 
 
-class Perturbed(Controller):
-    """``inner`` with every command scaled by (1 + eps): a last-digit change of the control."""
-
-    def __init__(self, inner: Controller, eps: float) -> None:
-        super().__init__(inner.arm, inner.f_threshold, inner.dt)
-        self.inner, self.eps = inner, eps
-
-    def reset(self) -> None:
-        self.inner.reset()
-
-    def step(self, obs: Observation) -> Command:
-        cmd = self.inner.step(obs)
-        return dataclasses.replace(cmd, dq_eq=np.asarray(cmd.dq_eq) * (1.0 + self.eps))
-
-
-def run_set(per_cell: int, seed: int, perturb: float = 0.0) -> dict[str, np.ndarray]:
+def run_set(per_cell: int, seed: int, perturb: float = 0.0, solver: str | None = None
+            ) -> dict[str, np.ndarray]:
     out: dict[str, np.ndarray] = {}
     for controller in CONTROLLERS:
         for n in (20, 80):
@@ -62,7 +51,8 @@ def run_set(per_cell: int, seed: int, perturb: float = 0.0) -> dict[str, np.ndar
                 for i in range(per_cell):
                     li, gi = divmod(i * 3 + 1, world.goals_per_layout)
                     layout = make_layout(world, arm, layout_seed(seed, n, li), gi)
-                    ctrl = make_controller(controller, {}, arm, f, world.control_dt)
+                    params = {} if solver is None else {"solver": solver}
+                    ctrl = make_controller(controller, params, arm, f, world.control_dt)
                     if perturb:
                         ctrl = Perturbed(ctrl, perturb)
                     rec = run_trial(world, task, layout, ctrl, arm=arm)
@@ -106,12 +96,14 @@ def main() -> None:
     ap.add_argument("--tol", type=float, default=1e-6, help="force tolerance [N]")
     ap.add_argument("--perturb", type=float, default=0.0, metavar="EPS",
                     help="scale every command by (1 + EPS) (default 0: off)")
+    ap.add_argument("--solver", default=None, help="QP solver of every controller "
+                    "(controllers/solvers.py); default: the controllers' default")
     args = ap.parse_args()
     if not abs(args.perturb) < 1e-3:
         ap.error(f"--perturb {args.perturb}: meant for last-digit changes, |EPS| < 1e-3")
     compile_kernels(WorldParams().validate())
     t0 = time.perf_counter()
-    records = run_set(args.per_cell, args.seed, args.perturb)
+    records = run_set(args.per_cell, args.seed, args.perturb, args.solver)
     print(f"{len(records) // 3} trials in {time.perf_counter() - t0:.1f} s")
     if args.save:
         np.savez_compressed(args.save, **records)

@@ -8,9 +8,10 @@ order or worker count and none forgets the testbed.
 - :func:`identity_json` is the canonical JSON of what a trial runs (world, task, controller
   parameters), stored with the trial and hashed into its key.
 - :func:`trial_key` hashes a trial's full identity; every key also holds the dataset
-  schema version (:data:`clutterbench.dataset.SCHEMA_VERSION`) and the testbed revision
-  (:data:`worlds.revision.TESTBED_REVISION`), so a changed parameter, schema or testbed is a
-  new trial, never a silent mix.
+  schema version (:data:`clutterbench.dataset.SCHEMA_VERSION`), the testbed revision
+  (:data:`worlds.revision.TESTBED_REVISION`) and the controllers' revision
+  (:data:`controllers.revision.CONTROLLER_REVISION`), so a changed parameter, schema,
+  testbed or controller arithmetic is a new trial, never a silent mix.
 - :func:`tuning_setting_key` and :func:`evaluation_key` do the same for the tuner's
   evaluations (which are many trials each).
 """
@@ -24,10 +25,11 @@ from collections.abc import Sequence
 from typing import Any
 
 from clutterbench.dataset import SCHEMA_VERSION
+from controllers.revision import CONTROLLER_REVISION
 from worlds.revision import TESTBED_REVISION
 
-__all__ = ["SCHEMA_VERSION", "TESTBED_REVISION", "layout_seed", "training_seed",
-           "canonical_json", "identity_json", "trial_key", "tuning_setting_key",
+__all__ = ["CONTROLLER_REVISION", "SCHEMA_VERSION", "TESTBED_REVISION", "layout_seed",
+           "training_seed", "canonical_json", "identity_json", "trial_key", "tuning_setting_key",
            "evaluation_key"]
 
 
@@ -71,12 +73,13 @@ def identity_json(world: Any, task: Any, controller_params: dict[str, Any]) -> d
 
 
 def _versioned(identity: dict[str, Any]) -> dict[str, Any]:
-    return {"schema": SCHEMA_VERSION, "testbed_revision": TESTBED_REVISION, **identity}
+    return {"schema": SCHEMA_VERSION, "testbed_revision": TESTBED_REVISION,
+            "controller_revision": CONTROLLER_REVISION, **identity}
 
 
 def trial_key(identity: dict[str, Any]) -> str:
     """32 hex characters naming a trial: hash of its canonical identity, with the schema
-    version and the testbed revision."""
+    version, the testbed revision and the controllers' revision."""
     return _hash(canonical_json(_versioned(identity))).hex()
 
 
@@ -84,7 +87,7 @@ def tuning_setting_key(world: Any, task: Any, cost: Any, base: dict[str, Any],
                        trials: Sequence[Any]) -> str:
     """Hash of everything that makes two tuning evaluations' costs comparable: the world,
     task, cost weights, base parameters and training trials (dataclasses), with the schema
-    version and the testbed revision."""
+    version, the testbed revision and the controllers' revision."""
     ident = {"world": world.identity(), "task": dataclasses.asdict(task),
              "cost": dataclasses.asdict(cost), "base": base,
              "trials": [dataclasses.asdict(t) for t in trials]}

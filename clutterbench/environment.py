@@ -2,7 +2,7 @@
 
 A trial is bit-for-bit reproducible only on the same arithmetic: numpy's and scipy's
 OpenBLAS (whose kernel is chosen by CPU at load time, or forced by ``OPENBLAS_CORETYPE``),
-numba and its LLVM, PyBullet and piqp. A last-digit change of one controller command
+numba and its LLVM, PyBullet, piqp and DAQP. A last-digit change of one controller command
 already changes about half of the trials (``benchmarks/check_same_records.py --perturb``),
 so every trial row records this environment (column ``environment``, docs/dataset.md) and
 the report says when a store mixes several.
@@ -24,7 +24,7 @@ __all__ = ["BIT_PACKAGES", "numeric_environment", "environment_json"]
 
 #: Distributions whose build changes trial bits (arithmetic, physics, solver, JIT, the
 #: spatial arms' rigid-body model).
-BIT_PACKAGES = ("numpy", "scipy", "numba", "llvmlite", "pybullet", "piqp", "pin")
+BIT_PACKAGES = ("numpy", "scipy", "numba", "llvmlite", "pybullet", "piqp", "daqp", "pin")
 
 
 def _blas() -> list[str]:

@@ -24,11 +24,13 @@ __all__ = ["check_fields", "param"]
 
 
 def param(default: Any, lo: float = -math.inf, hi: float = math.inf, *, lo_open: bool = False,
-          hi_open: bool = False, kind: type = float) -> Any:
+          hi_open: bool = False, kind: type = float, choices: tuple[str, ...] = ()) -> Any:
     """A dataclass field with its accepted range, [lo, hi] or open at either end
-    (``lo_open``, ``hi_open``), and its kind (float, int, or list of floats), read by
-    :func:`check_fields`. A default of None makes the field optional: None passes."""
-    meta = {"lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open, "kind": kind}
+    (``lo_open``, ``hi_open``), and its kind (float, int, list of floats, or str, one of
+    ``choices``), read by :func:`check_fields`. A default of None makes the field optional:
+    None passes."""
+    meta = {"lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open, "kind": kind,
+            "choices": choices}
     if isinstance(default, list):
         return field(default_factory=lambda: list(default), metadata=meta)
     return field(default=default, metadata=meta)
@@ -66,6 +68,10 @@ def check_fields(params: Any, prefix: str) -> None:
             continue
         meta, key, value = f.metadata, f"{prefix}.{f.name}", getattr(params, f.name)
         if value is None and f.default is None:
+            continue
+        if meta["kind"] is str:
+            if value not in meta["choices"]:
+                raise ConfigError(key, value, "must be one of " + ", ".join(meta["choices"]))
             continue
         if meta["kind"] is list:
             if isinstance(value, str | bytes) or not hasattr(value, "__len__"):

@@ -1,4 +1,4 @@
-"""Dynamic MPC (Killpack et al. 2016, §3.4, Eqs. 26-35), solved with piqp.
+"""Dynamic MPC (Killpack et al. 2016, §3.4, Eqs. 26-35), solved by DAQP or piqp.
 
 Over a horizon of N = H_u + H_y + 1 steps of Δt_d the controller chooses Δq_eq[0..H_u]
 (Δq_eq[k] = 0 for k > H_u) to
@@ -23,7 +23,8 @@ makes the solve fast. :attr:`DynamicMPC.last_prediction` keeps the predicted tra
 the model-accuracy study of paper §5 (assembled only when asked for).
 
 The QP is assembled in one place, the kernel :func:`controllers.condensed_qp.assemble`:
-:meth:`DynamicMPC.step` runs it and the presolve in one kernel call straight to piqp's data,
+:meth:`DynamicMPC.step` runs it and the presolve in one kernel call straight to the solver's data
+(:mod:`controllers.solvers`),
 :meth:`DynamicMPC.build` runs it alone and returns the QP with what it was built from, for
 the prediction and the tests.
 
@@ -64,7 +65,8 @@ from controllers.base import ArmModel, Command, Controller, Observation
 from controllers.condensed_qp import Horizon, Tick, assemble, step_form
 from controllers.linear_model import FrozenState, LinearModel, jacobians_with_ee
 from controllers.params import PREFIX, gains
-from controllers.qp import HingeQP, dense_solver, solve_piqp_form
+from controllers.qp import HingeQP
+from controllers.solvers import SOLVERS, make_solver
 
 __all__ = ["Build", "DynamicMPC", "DynamicMPCParams", "Prediction", "gravity_integral",
            "impact_dt"]
@@ -137,6 +139,10 @@ class DynamicMPCParams:
             terms divided by c·|f_thr − margin − f_i| (1 within 0.01 N; the lab: c = 100);
             None (default): unscaled, as the paper writes it. Source and measured effect:
             docs/results.md, "The rare-force gap".
+        solver: the QP solver of each step, a name in :data:`controllers.solvers.SOLVERS`:
+            ``"daqp"`` (default) or ``"piqp"`` (controller revision 1's).
+        perturb: ε: every command Δq_eq multiplied by (1 + ε), for the noise floor of the
+            re-baseline rule (:mod:`controllers.perturbed`); None (default): off.
     """
 
     alpha: float = param(239.0, lo=0.0)
@@ -161,6 +167,8 @@ class DynamicMPCParams:
     grav_x_th: float | None = param(None, lo=0.0, lo_open=True)
     force_margin: float | None = param(None, lo=0.0)
     force_scale: float | None = param(None, lo=0.0, lo_open=True)
+    solver: str = param("daqp", kind=str, choices=tuple(SOLVERS))
+    perturb: float | None = param(None, lo=-1e-6, hi=1e-6)
 
     def __post_init__(self) -> None:
         check_fields(self, PREFIX)
@@ -275,7 +283,7 @@ class DynamicMPC(Controller):
             f_margin=0.0 if p.force_margin is None else float(p.force_margin),
             f_scale=0.0 if p.force_scale is None else float(p.force_scale))
         self._hz = tuple(self.horizon)
-        self._solver = dense_solver()  # set up afresh every tick; kept to save its creation
+        self.solver = make_solver(p.solver)
         self._last: tuple | None = None
         self._prediction: Prediction | None = None
         self.n_failures = 0
@@ -360,8 +368,7 @@ class DynamicMPC(Controller):
         self.update_integral(obs)
         t = self.tick(obs)
         form = step_form(tuple(t), self._hz)
-        sol = solve_piqp_form(form, self.nu * m, self._mask_A, self._causal(t.forces.size),
-                              self._solver)
+        sol = self.solver.solve(form, self.nu * m, self._mask_A, self._causal(t.forces.size))
         build_time = time.perf_counter() - t0 - sol.solve_time
         self._prediction = None
         if not sol.solved:

@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numba
 import numpy as np
@@ -289,17 +289,18 @@ def dense_solver() -> piqp.DenseSolver:
     return solver
 
 
-def solve_hinge_qp(qp: HingeQP, presolve: bool = True,
-                   solver: piqp.DenseSolver | None = None) -> QPSolution:
-    """Presolve ``qp`` (module docstring) and solve it with piqp.
-
-    The dense solver (``solver`` when given, see :func:`dense_solver`) is used for problems
-    of at most :data:`DENSE_MAX_VARS` variables, the sparse one above. The presolve needs a
-    finite box; without one it is skipped.
+def solve_hinge_qp(qp: HingeQP, presolve: bool = True, solver: Any = None) -> QPSolution:
+    """Presolve ``qp`` (module docstring) and solve it with ``solver``, one of
+    :mod:`controllers.solvers` (anything with their ``solve(form, n_u, mask_A, mask_H)``),
+    or with piqp when None: its dense solver for problems of at most
+    :data:`DENSE_MAX_VARS` variables, the sparse one above. The presolve needs a finite
+    box; without one it is skipped.
     """
     fields = qp._replace(radius=float(qp.radius))[:_KERNEL_FIELDS]
-    return solve_piqp_form(_piqp_form_from_python(fields, presolve), qp.c.size, qp.mask_A,
-                           qp.mask_H, solver)
+    form = _piqp_form_from_python(fields, presolve)
+    if solver is not None:
+        return solver.solve(form, qp.c.size, qp.mask_A, qp.mask_H)
+    return solve_piqp_form(form, qp.c.size, qp.mask_A, qp.mask_H)
 
 
 def solve_piqp_form(form: PiqpForm, n_u: int, mask_A: np.ndarray | None = None,

@@ -41,7 +41,8 @@ from clutterbench.params import check_fields, param
 from controllers.base import ArmModel, Command, Controller, Observation, waypoint_step
 from controllers.linear_model import contact_rows, jacobians_with_ee
 from controllers.params import PREFIX, model_gain
-from controllers.qp import HingeQP, PiqpForm, dense_solver, piqp_form, solve_piqp_form
+from controllers.qp import HingeQP, PiqpForm, piqp_form
+from controllers.solvers import SOLVERS, make_solver
 
 __all__ = ["QuasistaticMPC", "QuasistaticMPCParams"]
 
@@ -60,6 +61,10 @@ class QuasistaticMPCParams:
         df_above_min: δf_min for a contact already above f_thr [N].
         Kp: joint stiffness diagonal, K_j = K_p [N·m/rad]; None (the default) takes the
             arm's own, and a given one must equal it (:func:`controllers.params.model_gain`).
+        solver: the QP solver of each step, a name in :data:`controllers.solvers.SOLVERS`:
+            ``"daqp"`` (default) or ``"piqp"`` (controller revision 1's).
+        perturb: ε: every command Δq_eq multiplied by (1 + ε), for the noise floor of the
+            re-baseline rule (:mod:`controllers.perturbed`); None (default): off.
     """
 
     k_c: float = param(1000.0, lo=0.0)
@@ -70,6 +75,8 @@ class QuasistaticMPCParams:
     df_above_max: float = param(-0.01, hi=0.0)
     df_above_min: float = param(-10.0, hi=0.0)
     Kp: list[float] | None = param(None, lo=0.0, lo_open=True, kind=list)
+    solver: str = param("daqp", kind=str, choices=tuple(SOLVERS))
+    perturb: float | None = param(None, lo=-1e-6, hi=1e-6)
 
     def __post_init__(self) -> None:
         check_fields(self, PREFIX)
@@ -176,7 +183,7 @@ class QuasistaticMPC(Controller):
         self.params = params or QuasistaticMPCParams()
         self.K_j = np.diag(model_gain(self.params, arm, "Kp"))
         self.n_failures = 0
-        self.solver = dense_solver()  # set up afresh every tick; kept to save its creation
+        self.solver = make_solver(self.params.solver)
         m = arm.m
         # The QP's empty hinge part and unbounded box, the same every tick (nothing writes
         # into a HingeQP's arrays).
@@ -245,7 +252,7 @@ class QuasistaticMPC(Controller):
     def step(self, obs: Observation) -> Command:
         t0 = time.perf_counter()
         form, s = self.form(obs)
-        sol = solve_piqp_form(form, self.arm.m, solver=self.solver)
+        sol = self.solver.solve(form, self.arm.m)
         build_time = time.perf_counter() - t0 - sol.solve_time
         if not sol.solved:
             self.n_failures += 1

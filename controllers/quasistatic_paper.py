@@ -37,7 +37,6 @@ import numpy as np
 
 from clutterbench.params import param
 from controllers.base import ArmModel, Command, Controller, Observation
-from controllers.qp import solve_piqp_form
 from controllers.quasistatic_mpc import QuasistaticMPC, QuasistaticMPCParams
 
 __all__ = ["QuasistaticMPCPaper", "QuasistaticMPCPaperParams"]
@@ -129,7 +128,7 @@ class QuasistaticMPCPaper(Controller):
             form, s = self.core.form(snap, b * (self.arm.q_min - phi), b * (self.arm.q_max - phi))
         else:
             form, s = self.core.form(snap)
-        sol = solve_piqp_form(form, m, solver=self.core.solver)
+        sol = self.core.solver.solve(form, m)
         build_time = time.perf_counter() - t0 - sol.solve_time
         if not sol.solved:
             # The lab sent φ + 0 (the stale echo); the testbed's convention is to hold q_eq.

@@ -19,6 +19,7 @@ from controllers.base import ArmModel, Contacts, Controller, Observation
 from controllers.dynamic_mpc import DynamicMPC, DynamicMPCParams
 from controllers.naive import NaiveController, NaiveParams
 from controllers.params import PREFIX
+from controllers.perturbed import Perturbed
 from controllers.qp import solve_hinge_qp
 from controllers.quasistatic_mpc import QuasistaticMPC, QuasistaticMPCParams
 from controllers.quasistatic_paper import QuasistaticMPCPaper, QuasistaticMPCPaperParams
@@ -78,7 +79,9 @@ def make_controller(name: str, params: dict[str, Any] | None, arm: ArmModel,
     if not dt > 0:
         raise ConfigError("controller.dt", dt, "must be positive [s]")
     p = make_params(name, params)  # raises for unknown names first
-    return CONTROLLERS[name][0](arm, f_threshold, dt, p)
+    controller = CONTROLLERS[name][0](arm, f_threshold, dt, p)
+    eps = getattr(p, "perturb", None)
+    return controller if eps is None else Perturbed(controller, eps)
 
 
 def compile_kernels(arm: ArmModel) -> None:

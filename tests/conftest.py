@@ -74,3 +74,46 @@ def random_contacts(rng: np.random.Generator, arm: PlanarArm, q: np.ndarray, n: 
 def random_q(rng: np.random.Generator, arm: PlanarArm) -> np.ndarray:
     """A configuration drawn uniformly inside the joint limits, shape (m,) [rad]."""
     return rng.uniform(arm.q_min, arm.q_max)
+
+
+class _FailingPiqp:
+    """Stands in for piqp's solvers: every solve stops at the iteration limit."""
+
+    def __init__(self, real: type, counter: list[int]) -> None:
+        self._s, self._counter = real(), counter
+        self.settings, self.setup = self._s.settings, self._s.setup
+
+    @property
+    def result(self):
+        return self._s.result
+
+    def solve(self):
+        import piqp
+
+        self._counter[0] += 1
+        self._s.solve()
+        return piqp.PIQP_MAX_ITER_REACHED
+
+
+def fail_every_solve(monkeypatch: pytest.MonkeyPatch, solver: str) -> tuple[list[int], str]:
+    """Make every solve of ``solver`` (a name in controllers.solvers.SOLVERS) stop at its
+    iteration limit; returns a one-element call counter and the status a step then reports."""
+    import controllers.qp as qp
+    import controllers.solvers as solvers
+
+    calls = [0]
+    if solver == "piqp":
+        for attr in ("SparseSolver", "DenseSolver"):
+            real = getattr(qp.piqp, attr)
+            monkeypatch.setattr(qp.piqp, attr,
+                                lambda real=real: _FailingPiqp(real, calls))
+        return calls, "PIQP_MAX_ITER_REACHED"
+    real_solve = solvers.daqp.solve
+
+    def failing(*args: Any, **kwargs: Any) -> tuple:
+        calls[0] += 1
+        x, fval, _, info = real_solve(*args, **kwargs)
+        return x, fval, -4, info
+
+    monkeypatch.setattr(solvers.daqp, "solve", failing)
+    return calls, "DAQP_ITERLIMIT"

@@ -17,10 +17,9 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import piqp
 import pytest
 import yaml
-from conftest import controller_conf, random_contacts
+from conftest import controller_conf, fail_every_solve, random_contacts
 
 from clutterbench.errors import ConfigError
 from controllers.base import Command, Controller, Observation
@@ -149,42 +148,22 @@ def test_reset_forgets_the_previous_trial(name: str) -> None:
         assert (a.solved, a.status) == (b.solved, b.status)
 
 
-class _FailingSolver:
-    """Stands in for piqp's solvers: every solve stops at the iteration limit."""
-
-    calls = 0
-
-    def __init__(self, real: type) -> None:
-        self._s = real()
-        self.settings, self.setup = self._s.settings, self._s.setup
-
-    @property
-    def result(self):
-        return self._s.result
-
-    def solve(self):
-        _FailingSolver.calls += 1
-        self._s.solve()
-        return piqp.PIQP_MAX_ITER_REACHED
-
-
+@pytest.mark.parametrize("solver", ["daqp", "piqp"])
 @pytest.mark.parametrize("name", NAMES)
-def test_solver_failure_holds_q_eq(name: str, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_solver_failure_holds_q_eq(name: str, solver: str,
+                                   monkeypatch: pytest.MonkeyPatch) -> None:
     """A controller whose solver fails holds q_eq (Δq_eq = 0) and says so in its status
     (the trial counts these steps as solver failures); one that solves nothing is not
     affected."""
-    import controllers.qp as qp
-
-    for attr in ("SparseSolver", "DenseSolver"):
-        real = getattr(piqp, attr)
-        monkeypatch.setattr(qp.piqp, attr, lambda real=real: _FailingSolver(real))
-    monkeypatch.setattr(_FailingSolver, "calls", 0)
-    ctl = make(name)
+    calls, status = fail_every_solve(monkeypatch, solver)
+    qp_controller = "solver" in {f.name for f in dataclasses.fields(CONTROLLERS[name][1])}
+    ctl = make_controller(name, {"solver": solver} if qp_controller else None, ARM, 5.0, 0.01)
     cmd = ctl.step(random_observation(np.random.default_rng(0), n=2))
-    if _FailingSolver.calls == 0:
+    assert (calls[0] > 0) == qp_controller
+    if not qp_controller:
         assert cmd.solved
         return
-    assert not cmd.solved and cmd.status == "PIQP_MAX_ITER_REACHED"
+    assert not cmd.solved and cmd.status == status
     assert np.all(cmd.dq_eq == 0.0)
 
 

@@ -9,8 +9,8 @@ import dataclasses
 import json
 
 import numpy as np
-import piqp
 import pytest
+from conftest import fail_every_solve
 from scipy import sparse
 from scipy.integrate import solve_ivp
 from scipy.optimize import Bounds, LinearConstraint, minimize
@@ -110,39 +110,18 @@ def test_reset_forgets_the_previous_trial(name: str, params: dict) -> None:
         assert (a.solved, a.status) == (b.solved, b.status)
 
 
-class _FailingSolver:
-    """Every solve stops at the iteration limit (as in tests/test_controller_contract.py)."""
-
-    calls = 0
-
-    def __init__(self, real: type) -> None:
-        self._s = real()
-        self.settings, self.setup = self._s.settings, self._s.setup
-
-    @property
-    def result(self):
-        return self._s.result
-
-    def solve(self):
-        _FailingSolver.calls += 1
-        self._s.solve()
-        return piqp.PIQP_MAX_ITER_REACHED
-
-
+@pytest.mark.parametrize("solver", ["daqp", "piqp"])
 @pytest.mark.parametrize(("name", "params"), RESET_SETUPS)
-def test_solver_failure_holds_q_eq(name: str, params: dict,
+def test_solver_failure_holds_q_eq(name: str, params: dict, solver: str,
                                    monkeypatch: pytest.MonkeyPatch) -> None:
-    import controllers.qp as qp
-
-    for attr in ("SparseSolver", "DenseSolver"):
-        real = getattr(piqp, attr)
-        monkeypatch.setattr(qp.piqp, attr, lambda real=real: _FailingSolver(real))
-    monkeypatch.setattr(_FailingSolver, "calls", 0)
+    calls, status = fail_every_solve(monkeypatch, solver)
+    if name != "naive":
+        params = {**params, "solver": solver}
     cmd = make(name, params).step(random_observation(np.random.default_rng(0), ARM, 2))
-    if _FailingSolver.calls == 0:
+    if calls[0] == 0:
         assert name == "naive" and cmd.solved
         return
-    assert not cmd.solved and cmd.status == "PIQP_MAX_ITER_REACHED"
+    assert not cmd.solved and cmd.status == status
     assert np.all(cmd.dq_eq == 0.0)
 
 

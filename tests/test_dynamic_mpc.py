@@ -179,18 +179,19 @@ def test_presolve_is_exact(seed: int) -> None:
     assert qp.cost(a.u) == pytest.approx(qp.cost(b.u), rel=1e-6, abs=1e-9)
 
 
+@pytest.mark.parametrize("solver", ["daqp", "piqp"])
 @pytest.mark.parametrize("n", [0, 1, 5, 20])
-def test_step_solves_the_qp_that_build_returns(n: int) -> None:
+def test_step_solves_the_qp_that_build_returns(n: int, solver: str) -> None:
     """step() hands the assembled QP to the presolve inside one kernel call (step_form);
     build() returns the same assembly (assemble) for solve_hinge_qp to presolve from Python.
     The same Δq_eq to the last bit, for every contact count (20 contacts takes piqp's sparse
     path), and the prediction is that of the step."""
     rng = np.random.default_rng(200 + n)
-    ctl = DynamicMPC(ARM, 5.0, 0.01)
+    ctl = DynamicMPC(ARM, 5.0, 0.01, DynamicMPCParams(solver=solver))
     for _ in range(5):
         obs = random_observation(rng, n, qdot_scale=0.2)
         cmd = ctl.step(obs)
-        ref = solve_hinge_qp(ctl.build(obs)[0])
+        ref = solve_hinge_qp(ctl.build(obs)[0], solver=ctl.solver)
         assert cmd.solved == ref.solved
         np.testing.assert_array_equal(cmd.dq_eq, ref.u[:3])
         if cmd.solved:

@@ -4,12 +4,14 @@ cannot replay old evaluations as if they were new."""
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 
 import pytest
 
 import campaign.identity as identity
+from campaign.identity import identity_json
 from campaign.tune.config import CostConf, TrainingConf
 from campaign.tune.objective import setting_key, training_trials
 from worlds.params import TaskParams, WorldParams
@@ -32,12 +34,14 @@ def test_seeds_are_the_documented_hashes():
 def test_trial_key_is_the_hash_of_the_versioned_identity():
     ident = {"trial_index": 4, "layout_seed": 99, "controller": "naive", "world": "{}"}
     text = json.dumps({"schema": identity.SCHEMA_VERSION,
-                       "testbed_revision": identity.TESTBED_REVISION, **ident},
+                       "testbed_revision": identity.TESTBED_REVISION,
+                       "controller_revision": identity.CONTROLLER_REVISION, **ident},
                       sort_keys=True, separators=(",", ":"))
     assert identity.trial_key(ident) == _blake(text, 16).hex()
 
 
-@pytest.mark.parametrize("constant", ["TESTBED_REVISION", "SCHEMA_VERSION"])
+@pytest.mark.parametrize("constant", ["TESTBED_REVISION", "CONTROLLER_REVISION",
+                                      "SCHEMA_VERSION"])
 def test_every_key_changes_with_the_revision_and_the_schema(monkeypatch, constant):
     trials = training_trials(TrainingConf())
     args = (WorldParams(), TaskParams(), trials, CostConf(), {"H": 5})
@@ -61,3 +65,18 @@ def test_tuning_setting_key_depends_on_every_part():
                  (WorldParams(), TaskParams(), trials[:-1], CostConf(), {"H": 5}),
                  (WorldParams(), TaskParams(), trials, CostConf(), {"H": 6})]:
         assert setting_key(*args) != base
+
+
+def test_the_solver_is_part_of_every_qp_trials_identity():
+    """Two solvers' trials never share a key (the re-baseline rule, docs/benchmarks.md);
+    the noise-floor perturbation too, and off it leaves the key alone."""
+    from controllers.registry import make_params
+
+    def key(name: str, **params) -> str:
+        full = dataclasses.asdict(make_params(name, params))
+        return identity.trial_key(identity_json(WorldParams(), TaskParams(), full))
+
+    for name in ("dynamic_mpc", "quasistatic_mpc", "quasistatic_mpc_paper"):
+        default = key(name)
+        assert default == key(name, solver="daqp") != key(name, solver="piqp")
+        assert key(name, perturb=1e-15) != default == key(name, perturb=None)

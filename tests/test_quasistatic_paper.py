@@ -208,7 +208,9 @@ def test_registry_builds_it_from_its_yaml_with_every_parameter_unit_and_source()
     assert set(conf["params"]) == set(vars(QuasistaticMPCPaperParams()))
     c = make_controller("quasistatic_mpc_paper", conf["params"], ARM, 5.0, 0.01)
     assert isinstance(c, QuasistaticMPCPaper) and c.name == "quasistatic_mpc_paper"
-    for key in conf["params"]:
+    # The lab's parameters carry a unit and a source line; the solver and the perturbation
+    # are the testbed's choices of arithmetic (controllers/solvers.py), not the lab's.
+    for key in set(conf["params"]) - {"solver", "perturb"}:
         line = next(ln for ln in text.splitlines() if re.match(rf"\s+{key}:", ln))
         assert re.search(r"\[[^\]]+\]", line) and re.search(r"\([^)]*:\d", line), line
 

@@ -28,3 +28,5 @@ params:
   # The lab code's force rows (docs/results.md, "The rare-force gap"), off (null) by default.
   force_margin: null  # Eq. 27's hinge starts at f_thr − force_margin [N]; the lab: 1
   force_scale: null   # c: contact i's Eq. 27-28 terms divided by c·|f_thr − margin − f_i| [1/N]; the lab: 100
+  solver: daqp        # the QP solver of each step: daqp or piqp (controller revision 1's); controllers/solvers.py
+  perturb: null       # ε: each command Δq_eq times (1 + ε), the re-baseline's noise floor (docs/benchmarks.md); off

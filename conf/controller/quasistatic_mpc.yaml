@@ -12,3 +12,5 @@ params:
   df_above_max: -0.01 # δf_max for a contact already above f_thr: the force must drop [N]
   df_above_min: -10.0 # δf_min for a contact already above f_thr [N]
   Kp: ${world.arm.Kp}     # K_j = K_p diagonal, joint stiffness of the impedance controller [N·m/rad]: the simulated arm's
+  solver: daqp        # the QP solver of each step: daqp or piqp (controller revision 1's); controllers/solvers.py
+  perturb: null       # ε: each command Δq_eq times (1 + ε), the re-baseline's noise floor (docs/benchmarks.md); off

@@ -14,6 +14,8 @@ params:
   df_above_max: -0.01 # δf_max for a contact already above f_thr: the force must drop [N] (ES:941)
   df_above_min: -10.0 # δf_min for a contact already above f_thr [N] (ES:942)
   Kp: ${world.arm.Kp}     # K_j = K_p diagonal, joint stiffness [N·m/rad]: the simulated arm's (three_link_planar_common.py:26 b_jt_kp; docs/design.md §1)
+  solver: daqp        # the QP solver of each step: daqp or piqp (controller revision 1's); controllers/solvers.py
+  perturb: null       # ε: each command Δq_eq times (1 + ε), the re-baseline's noise floor (docs/benchmarks.md); off
   ep_lag_ticks: 1     # L, command built on the equilibrium of L ticks ago, q_eq[k+1] = q_eq[k−L] + Δφ_k [ticks] (stale echo: ES:880-883, 1000; gen_sim_arms.py:44,51-53,73-76; SIM:101-105, 127-142; inference, ~60 %)
   obs_delay_ticks: 1  # d, QP built on the observation of d ticks ago: q, skin and echo came in one 10 ms publication [ticks] (SIM:101-105, simulator.h:445-450; inference)
   control_period_ticks: 1  # N, a new command every N ticks (N = 2 with L = 0 is the other explanation, a 20 ms loop) [ticks] (SW:649 'time_step': 0.01)
