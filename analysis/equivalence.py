@@ -166,9 +166,9 @@ def _percentile_reps(cell: _Cell, w: np.ndarray, qs: Sequence[float]) -> np.ndar
         return np.full((w.shape[0], len(qs)), np.nan)
     for factor in (10.0, 100.0, np.inf):  # widen the tail kept until no replicate needs more
         tc = tail_counts(cell.force, cell.force_trial, w.shape[1], min(qs), factor)
-        assert tc is not None
-        if not below_tail(tc, w, qs).any():
+        if tc is not None and not below_tail(tc, w, qs).any():
             break
+    assert tc is not None  # the cell has samples
     return replicate_percentiles(tc, w, qs)
 
 
