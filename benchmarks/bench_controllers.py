@@ -3,6 +3,7 @@
     python benchmarks/bench_controllers.py                 # 300 steps per cell
     python benchmarks/bench_controllers.py --solves 20000  # long run for the failure rate
     python benchmarks/bench_controllers.py --tuned results/tune/NAME/dynamic_mpc_tuned.yaml
+    python benchmarks/bench_controllers.py --solvers daqp piqp   # both solvers, one run
     python benchmarks/bench_controllers.py --arm darci --closed-loop 0  # the 7-DoF arm
 
 With ``--arm darci`` the controllers run on the spatial 7-DoF arm (conf/arm/darci.yaml,
@@ -39,6 +40,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import argparse  # noqa: E402
 import collections  # noqa: E402
+import pathlib  # noqa: E402
 import time  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -232,9 +234,13 @@ def main() -> None:
     parser.add_argument("--arm", choices=("planar3", "darci"), default="planar3",
                         help="the paper's planar arm, or the 7-DoF spatial arm (synthetic "
                              "contacts only: no closed loop)")
-    parser.add_argument("--tuned", metavar="YAML",
-                        help="also time dynamic MPC with this config's parameters "
-                             "(as dynamic_mpc_tuned)")
+    parser.add_argument("--tuned", metavar="YAML", nargs="*", default=[],
+                        help="also time dynamic MPC with each config's parameters "
+                             "(labelled by the file's stem)")
+    parser.add_argument("--solvers", nargs="*", default=[], metavar="NAME",
+                        help="time every QP controller on each of these solvers "
+                             "(controllers/solvers.py; labels get @NAME), one after "
+                             "the other in one run")
     args = parser.parse_args()
     setups: Setups = {n: (n, {}) for n in args.controllers}
     arm: ArmModel = paper_arm()
@@ -245,11 +251,16 @@ def main() -> None:
         if "dynamic_mpc" in setups:
             setups["dynamic_mpc_7.2"] = ("dynamic_mpc", SETTINGS_7_2)
         print(f"arm: darci (m = {arm.m}, d = 3)")
-    if args.tuned:
-        setups["dynamic_mpc_tuned"] = ("dynamic_mpc", tuned_params(args.tuned))
-        print(f"dynamic_mpc_tuned: {setups['dynamic_mpc_tuned'][1]}")
+    for path in args.tuned:
+        label = pathlib.Path(path).stem
+        setups[label] = ("dynamic_mpc", tuned_params(path))
+        print(f"{label}: {setups[label][1]}")
+    if args.solvers:
+        setups = {f"{label}@{s}" if kind != "naive" else label:
+                  (kind, params if kind == "naive" else {**params, "solver": s})
+                  for label, (kind, params) in setups.items() for s in args.solvers}
     print(f"f_thr = {args.f_threshold} N, {args.solves} steps per cell, times in ms")
-    print(f"{'controller':<16} {'contacts':>8} {'median':>8} {'p99':>8} {'build':>8} "
+    print(f"{'controller':<26} {'contacts':>8} {'median':>8} {'p99':>8} {'build':>8} "
           f"{'solve':>8} {'cpu':>8}  failures")
     for name, setup in setups.items():
         for r in bench(name, args.solves, args.f_threshold, args.seed, args.rounds, setup,
@@ -257,7 +268,7 @@ def main() -> None:
             n = r["n"]
             fails = sum(r["failures"].values())
             detail = ", ".join(f"{k}: {v}" for k, v in sorted(r["failures"].items()))
-            print(f"{name:<16} {n:>8} {r['median'] * 1e3:>8.3f} {r['p99'] * 1e3:>8.3f} "
+            print(f"{name:<26} {n:>8} {r['median'] * 1e3:>8.3f} {r['p99'] * 1e3:>8.3f} "
                   f"{r['build'] * 1e3:>8.3f} {r['solve'] * 1e3:>8.3f} {r['cpu'] * 1e3:>8.3f}  "
                   f"{fails}/{r['solves']}" + (f" ({detail})" if detail else ""), flush=True)
 
@@ -265,11 +276,11 @@ def main() -> None:
         return
     print(f"\nclosed loop: {args.closed_loop} trials per controller, 80 objects, "
           f"f_thr = {args.f_threshold} N; step times by contacts at the tick, in ms")
-    print(f"{'controller':<16} {'contacts':>8} {'steps':>7} {'median':>8} {'p99':>8}")
+    print(f"{'controller':<26} {'contacts':>8} {'steps':>7} {'median':>8} {'p99':>8}")
     for name, setup in setups.items():
         for r in closed_loop(name, args.closed_loop, args.f_threshold, args.seed, setup):
             extra = f"  solver failures {r['failures']}" if "failures" in r else ""
-            print(f"{name:<16} {r['bin']:>8} {r['steps']:>7} {r['median'] * 1e3:>8.3f} "
+            print(f"{name:<26} {r['bin']:>8} {r['steps']:>7} {r['median'] * 1e3:>8.3f} "
                   f"{r['p99'] * 1e3:>8.3f}{extra}", flush=True)
 
 
