@@ -1,7 +1,7 @@
 """Where a control tick's time goes, and how close real trials run to the physics limit.
 
     python benchmarks/bench_tick.py [--trials 8] [--objects 80] [--threshold 5]
-                                    [--paper-estimate 8]
+                                    [--paper-estimate 8] [--solvers daqp piqp]
 
 Runs real dynamic-MPC and quasistatic-MPC trials (``+preset=paper`` rules, every obstacle
 present) in this process, one core, and prints, in one run:
@@ -102,10 +102,11 @@ def _setup(n_objects: float, threshold: float, i: int, seed: int = 4242):
     return world, task, arm, layout
 
 
-def end_to_end(controller: str, n_objects: int, threshold: float, i: int):
+def end_to_end(controller: str, n_objects: int, threshold: float, i: int,
+               params: dict | None = None):
     """One uninstrumented trial; its record (with the q_eq log for the replay)."""
     world, task, arm, layout = _setup(n_objects, threshold, i)
-    ctrl = make_controller(controller, {}, arm, threshold, world.control_dt)
+    ctrl = make_controller(controller, params or {}, arm, threshold, world.control_dt)
     return trial_module.run_trial(world, task, layout, ctrl, arm=arm, log=True)
 
 
@@ -131,10 +132,11 @@ def physics_only(n_objects: int, threshold: float, i: int, q_eq_log: np.ndarray)
     return spent
 
 
-def breakdown(controller: str, n_objects: int, threshold: float, i: int) -> dict[str, float]:
+def breakdown(controller: str, n_objects: int, threshold: float, i: int,
+              params: dict | None = None) -> dict[str, float]:
     """One instrumented trial: seconds per part of the tick, and its simulated time."""
     world, task, arm, layout = _setup(n_objects, threshold, i)
-    ctrl = make_controller(controller, {}, arm, threshold, world.control_dt)
+    ctrl = make_controller(controller, params or {}, arm, threshold, world.control_dt)
     totals: dict[str, float] = defaultdict(float)
     originals = (trial_module.TaxelSkin.measure_at, Scene.contact_forces, Scene.step)
     # The scene's step is physics plus the impedance loop around it (state reads, torques).
@@ -168,6 +170,10 @@ def main() -> None:
     ap.add_argument("--threshold", type=float, default=5.0)
     ap.add_argument("--paper-estimate", type=int, default=0, metavar="K",
                     help="also time K trials of each paper cell and extrapolate")
+    ap.add_argument("--solvers", nargs="*", default=[None], metavar="NAME",
+                    help="run each controller on each of these QP solvers "
+                         "(controllers/solvers.py), one after the other in this run; "
+                         "default: the controllers' own")
     args = ap.parse_args()
     compile_kernels(WorldParams().validate())
     end_to_end("dynamic_mpc", 0, args.threshold, 0)  # warm caches and imports
@@ -175,20 +181,23 @@ def main() -> None:
     print(f"{args.objects} objects, {args.threshold:g} N, paper rules, "
           f"{args.trials} trials per controller, one core")
     parts_all: dict[str, dict[str, float]] = {}
-    for controller in ("dynamic_mpc", "quasistatic_mpc_paper"):
+    runs = [(c, s) for c in ("dynamic_mpc", "quasistatic_mpc_paper") for s in args.solvers]
+    for controller, solver in runs:
+        params = {} if solver is None else {"solver": solver}
+        label = controller if solver is None else f"{controller}@{solver}"
         rtf, rtf_phys, parts = [], [], defaultdict(float)
         outcomes: dict[str, int] = defaultdict(int)
         for i in range(args.trials):
-            rec = end_to_end(controller, args.objects, args.threshold, i)
+            rec = end_to_end(controller, args.objects, args.threshold, i, params)
             outcomes[rec.outcome] += 1
             rtf.append(rec.duration / rec.wall_time)
             # The q_eq held after tick k: the observed one plus the applied change.
             phys = physics_only(args.objects, args.threshold, i, rec.log.q_eq + rec.log.dq_eq)
             rtf_phys.append(rec.duration / phys)
-            for k, v in breakdown(controller, args.objects, args.threshold, i).items():
+            for k, v in breakdown(controller, args.objects, args.threshold, i, params).items():
                 parts[k] += v
         e2e, lim = statistics.median(rtf), statistics.median(rtf_phys)
-        print(f"\n{controller}: outcomes {dict(outcomes)}, "
+        print(f"\n{label}: outcomes {dict(outcomes)}, "
               f"{parts['simulated']:.0f} s simulated")
         print(f"  end-to-end real-time factor {e2e:6.1f}x (median; "
               f"range {min(rtf):.1f}-{max(rtf):.1f})")
@@ -200,7 +209,7 @@ def main() -> None:
                   "controller glue", "trial loop"):
             print(f"    {k:17s} {1e6 * parts[k] / ticks:7.1f} µs "
                   f"({100 * parts[k] / parts['wall']:4.1f} %)")
-        parts_all[controller] = dict(parts)
+        parts_all[label] = dict(parts)
 
     if args.paper_estimate:
         print(f"\npaper campaign estimate from {args.paper_estimate} trials per cell "
