@@ -107,7 +107,7 @@ def plan_cell(cfg: DictConfig | Any, store_path: str | Path) -> CellPlan:
     arm = world.arm_model()
     task.validate()
     kind = ctrl.kind or ctrl.name
-    params = dataclasses.asdict(make_params(kind, dict(ctrl.params)))  # all defaults filled
+    params = dataclasses.asdict(make_params(kind, ctrl.param_values()))  # all defaults filled
     # Built once here, as every trial will build it, so that a controller that cannot run on
     # this arm is refused before any work starts: above all modelled gains other than the
     # simulated arm's (controller.params.Kp against world.arm.Kp, both named).

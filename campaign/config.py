@@ -7,13 +7,20 @@
 
 The ``world`` and ``task`` nodes are the testbed's own dataclasses
 (:class:`worlds.params.WorldParams`, :class:`worlds.params.TaskParams`), so a typo or a
-wrong type in any knob fails when Hydra composes the config, naming the key. Controller
-parameters are a free dict here and are checked against the controller's own parameter
-dataclass by :func:`controllers.registry.make_params` before any trial runs.
+wrong type in any knob fails when Hydra composes the config, naming the key.
+
+Controller parameters have one home, each controller's parameter dataclass
+(:data:`controllers.registry.CONTROLLERS`): :func:`register_controller_schemas` stores it as
+the ``controller`` group's ``<kind>_schema`` (its fields and defaults), which every
+``conf/controller/*.yaml`` lists first, so the YAML holds only what differs from the
+dataclass's defaults (and the ``${world.arm.Kp}`` links) and the composed
+``controller.params`` holds every field. Types and ranges are checked by the dataclass itself (:func:`clutterbench.params.check_fields`, when
+:func:`controllers.registry.make_params` builds it) before any trial runs.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -23,12 +30,14 @@ from omegaconf import MISSING
 
 from clutterbench.errors import ConfigError
 from clutterbench.keys import check_known_keys
+from controllers.registry import SCHEMAS
 from worlds.params import ArmParams, TaskParams, WorldParams
 from worlds.spatial_params import SpatialArmParams
 
 __all__ = ["CampaignConf", "StoreConf", "ExecutorConf", "ControllerConf", "FaultConf",
-           "ExperimentConf", "Config", "register_configs", "check_campaign", "check_executor",
-           "check_folder_name", "check_known_keys"]
+           "ExperimentConf", "Config", "register_configs", "register_group_schemas",
+           "register_arm_schemas", "register_controller_schemas", "check_campaign",
+           "check_executor", "check_folder_name", "check_known_keys"]
 
 
 @dataclass
@@ -94,11 +103,30 @@ class ExecutorConf:
 @dataclass
 class ControllerConf:
     """A controller: ``name`` labels it in the dataset; ``kind`` picks the implementation
-    (defaults to ``name``); ``params`` override its defaults (see ``conf/controller/``)."""
+    (defaults to ``name``); ``params`` its parameters.
+
+    A ``conf/controller/*.yaml`` lists its kind's ``<kind>_schema`` first
+    (:func:`register_controller_schemas`), which gives ``params`` every field of the
+    controller's parameter dataclass with its default; without it (a config written
+    before), ``params`` is a free dict of overrides. Either way :func:`controllers.registry.make_params` checks
+    them (:meth:`param_values` gives them as a dict).
+    """
 
     name: str = MISSING
     kind: str | None = None
     params: dict[str, Any] = field(default_factory=dict)
+
+    def param_values(self) -> dict[str, Any]:
+        """``params`` as a dict: the fields of the schema instance that
+        ``OmegaConf.to_object`` made of a schema node, or the free dict's items."""
+        return params_dict(self.params)
+
+
+def params_dict(params: Any) -> dict[str, Any]:
+    """Controller parameters as a dict, from a dataclass instance (a schema's) or a mapping."""
+    if dataclasses.is_dataclass(params) and not isinstance(params, type):
+        return {f.name: getattr(params, f.name) for f in dataclasses.fields(params)}
+    return dict(params or {})
 
 
 @dataclass
@@ -125,7 +153,14 @@ def register_configs() -> None:
     """Register the schemas; ``conf/config.yaml`` lists ``clutterbench_schema`` first."""
     cs = ConfigStore.instance()
     cs.store(name="clutterbench_schema", node=Config)
+    register_group_schemas(cs)
+
+
+def register_group_schemas(cs: ConfigStore) -> None:
+    """The schemas of the ``arm`` and ``controller`` groups, which every app that runs
+    trials shares (:func:`register_arm_schemas`, :func:`register_controller_schemas`)."""
     register_arm_schemas(cs)
+    register_controller_schemas(cs)
 
 
 def register_arm_schemas(cs: ConfigStore) -> None:
@@ -134,6 +169,20 @@ def register_arm_schemas(cs: ConfigStore) -> None:
     composed into ``world.arm``."""
     cs.store(group="arm", name="planar_schema", node=ArmParams, package="world.arm")
     cs.store(group="arm", name="spatial_schema", node=SpatialArmParams, package="world.arm")
+
+
+def register_controller_schemas(cs: ConfigStore) -> None:
+    """The ``controller`` group's schemas, one per controller kind: ``<kind>_schema`` is the
+    schema made from the kind's parameter dataclass (:data:`controllers.registry.SCHEMAS`:
+    its fields and defaults) at ``controller.params``. Each ``conf/controller/*.yaml`` lists
+    its kind's first (``defaults: [dynamic_mpc_schema, _self_]``), so its ``params`` hold
+    only what differs from the dataclass's defaults, while the composed config (``--cfg
+    job``, ``--help``) shows every parameter with its value. A key the dataclass does not
+    have is refused as the config is composed (in a YAML) or by :func:`check_known_keys`
+    (``+controller.params.<key>``); values are the dataclass's own check."""
+    for kind, schema in SCHEMAS.items():
+        cs.store(group="controller", name=f"{kind}_schema", node=schema,
+                 package="controller.params")
 
 
 def check_folder_name(key: str, name: str) -> None:

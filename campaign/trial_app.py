@@ -43,7 +43,7 @@ from campaign.config import (
     ExperimentConf,
     StoreConf,
     check_executor,
-    register_arm_schemas,
+    register_group_schemas,
 )
 from campaign.execute import backend, execute
 from campaign.kernels import compile_first
@@ -111,7 +111,7 @@ class TrialAppConfig(ExperimentConf):
 def register_configs() -> None:
     cs = ConfigStore.instance()
     cs.store(name="trial_schema", node=TrialAppConfig)
-    register_arm_schemas(cs)
+    register_group_schemas(cs)
 
 
 def _writable_file(key: str, value: str, suffixes: tuple[str, ...]) -> Path:
@@ -184,7 +184,7 @@ def _spec_from_config(cfg: DictConfig, index: int) -> TrialSpec:
     arm = world.arm_model()
     task.validate()
     kind = ctrl.kind or ctrl.name
-    params = dataclasses.asdict(make_params(kind, dict(ctrl.params)))
+    params = dataclasses.asdict(make_params(kind, ctrl.param_values()))
     make_controller(kind, params, arm, task.f_threshold, world.control_dt)
     return trial_spec(campaign, world, task, ctrl.name, kind, params, index,
                       trajectories=True)

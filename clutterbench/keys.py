@@ -30,8 +30,10 @@ def check_known_keys(node: Any, prefix: str = "") -> None:
 
     Hydra's ``+key=value`` adds a key even to a structured config (and its own refusal of a
     plain ``key=value`` suggests exactly that), so a typo such as ``+campaign.n_trail=2``
-    would otherwise run with the default silently. Nodes without a schema (a controller's
-    ``params``, which the controller checks) are not walked, nor Hydra's own ``hydra`` node.
+    would otherwise run with the default silently. A controller's ``params`` have a schema
+    when its YAML lists one (``<kind>_schema``, made from its parameter dataclass) and are
+    walked then; nodes without a schema (a free ``params`` dict, which
+    :func:`controllers.registry.make_params` checks) are not, nor Hydra's own ``hydra`` node.
 
     Raises:
         ConfigError: ``<prefix>.<key>`` of the first unknown key.

@@ -101,48 +101,63 @@ OPTIONS_LAB = ("force_margin", "force_scale")
 
 @dataclass
 class DynamicMPCParams:
-    """Parameters of :class:`DynamicMPC` (paper §3.4 and docs/design.md §3).
+    """Parameters of :class:`DynamicMPC` (paper §3.4, Eqs. 26-35, and docs/design.md §3).
 
-    Defaults are the original simulation values except Δq_max = 0.1 rad (docs/design.md §7).
-    Out-of-range values raise :class:`~clutterbench.errors.ConfigError` at construction.
+    The one home of every default, unit, equation and source: the ``controller`` group's
+    ``dynamic_mpc_schema`` is this dataclass (:func:`campaign.config.register_controller_schemas`),
+    so ``conf/controller/dynamic_mpc*.yaml`` hold only what differs from these defaults.
+    Defaults are the original simulation values (docs/design.md §3) except
+    Δq_max = 0.1 rad (docs/design.md §7). Out-of-range values raise
+    :class:`~clutterbench.errors.ConfigError` at construction.
 
     Attributes:
-        alpha: weight α of the end-effector term, Eq. 26 [1/m²].
-        beta: weight β of the force-above-threshold hinge, Eq. 27 [1/N].
-        zeta: weight ζ of the force-rate hinge, Eq. 28 [1/N].
-        mu: weight μ of the control effort, Eq. 29 [1/rad²].
-        waypoint: waypoint step size for Δx_des, Eq. 26 [m].
-        dq_max: bound Δq_max,eq on each |Δq_eq[k]| entry, Eq. 34 [rad].
-        df_rate: allowed force change per step Δf_rate, Eq. 28 [N].
-        impact_dt_a: intercept a of Δt_impact = a + b·f_thr, Eq. 35 [s] (:func:`impact_dt`).
-        impact_dt_b: slope b of Δt_impact, Eq. 35 [s/N].
-        d_impact: moment arm d_impact, Eq. 22/35 [m].
-        k_c: model contact stiffness k_c, Eq. 4 [N/m].
-        H_u: last step with free control effort, Eqs. 26-34.
-        H_y: steps after H_u with Δq_eq = 0.
-        Kp: joint stiffness diagonal K_p the model assumes, Eq. 1 [N·m/rad]; None (the
-            default) takes the arm's own, and a given one must equal it
-            (:func:`controllers.params.model_gain`).
-        Kd: joint damping diagonal K_d, Eq. 1 [N·m·s/rad]; likewise.
-        dt_d: model discretisation step Δt_d, Eqs. 18-19 [s].
-        tau_max: §7.2, Eq. 36: joint-torque bound τ_max = −τ_min per joint [N·m], in place
-            of Eq. 34's Δq_max; None (default): off, Eq. 34 holds.
-        impulse_weight: §7.2: weight of Eq. 35's impulse excess in the cost (a hinge)
-            [1/(N·m·s)], in place of its constraint; None (default): the constraint.
-        grav_k_i: §7.2, Algorithm 1: integral gain k_i of d_grav (Eq. 37) [-]; None
+        alpha: α, weight of the end-effector waypoint term, Eq. 26 [1/m²].
+        beta: β, weight of predicted force above f_thr (a hinge), Eq. 27 [1/N].
+        zeta: ζ, weight of force change faster than df_rate (a hinge), Eq. 28 [1/N].
+        mu: μ, weight of the control effort ‖Δq_eq[k]‖², Eq. 29 [1/rad²]; > 0, which keeps
+            the QP strictly convex.
+        waypoint: waypoint step size toward the goal for Δx_des, Eq. 26 [m].
+        dq_max: Δq_max,eq, bound on each |Δq_eq[k]| entry, Eq. 34 [rad].
+        df_rate: Δf_rate, allowed force change per model step, Eq. 28 [N].
+        impact_dt_a: a in Δt_impact = a + b·f_thr, Eq. 35 [s] (:func:`impact_dt`).
+        impact_dt_b: b in Δt_impact = a + b·f_thr, Eq. 35 [s/N]; Δt_impact is kept
+            ≥ :data:`IMPACT_DT_MIN` = 0.01 s.
+        d_impact: d_impact, the impact moment arm, Eqs. 22 and 35 [m].
+        k_c: k_c, the model's contact stiffness K_c = k_c n̂n̂ᵀ, Eq. 4 [N/m] (the testbed
+            value).
+        H_u: H_u, last horizon step with free Δq_eq, Eqs. 26-34 [steps].
+        H_y: H_y, further steps with Δq_eq = 0; the horizon is N = H_u + H_y + 1 [steps].
+        Kp: K_p diagonal, the joint stiffness of the arm's impedance controller the model
+            assumes, Eq. 1 [N·m/rad]. None (the default) takes the arm's own, and a given
+            one must equal it (:func:`controllers.params.model_gain`); the configs give the
+            simulated arm's, ``${world.arm.Kp}``, so that the trial key records it.
+        Kd: K_d diagonal, the joint damping, Eq. 1 [N·m·s/rad]; likewise
+            (``${world.arm.Kd}``).
+        dt_d: Δt_d, the model's discretisation step, Eqs. 18-19 [s].
+        tau_max: §7.2 (DARCI), Eq. 36: joint-torque limit τ_max = −τ_min per joint [N·m],
+            in place of Eq. 34's Δq_max; None (default): off, Eq. 34 holds.
+        impulse_weight: §7.2: Eq. 35 moved into the cost, the weight of the impulse excess
+            (a hinge) [1/(N·m·s)], in place of its constraint; None (default): the
+            constraint.
+        grav_k_i: §7.2, Eq. 37 / Algorithm 1: integral gain k_i of d_grav [-]; None
             (default): no integral term. Needs ``grav_x_th``.
-        grav_x_th: Algorithm 1's threshold x_th [m]: the integral runs while ‖x_des − x_ee‖
-            < x_th and is saturated at ‖e_int‖ ≤ x_th; None (default) with grav_k_i.
-        force_margin: the lab code's margin [N]: Eq. 27's hinge starts at f_thr − margin
-            (the lab: 1 N); None (default): at f_thr, as the paper writes it.
+        grav_x_th: Algorithm 1's threshold x_th [m]: integrate while ‖goal − x_ee‖ < x_th,
+            saturated at ‖e_int‖ ≤ x_th; None (default), with grav_k_i.
+        force_margin: the lab code's margin [N]: Eq. 27's hinge starts at
+            f_thr − force_margin (the lab: 1 N); None (default): at f_thr, as the paper
+            writes it.
         force_scale: the lab code's relative force rows, c [1/N]: contact i's Eq. 27-28
             terms divided by c·|f_thr − margin − f_i| (1 within 0.01 N; the lab: c = 100);
-            None (default): unscaled, as the paper writes it. Source and measured effect:
-            docs/results.md, "The rare-force gap".
-        solver: the QP solver of each step, a name in :data:`controllers.solvers.SOLVERS`:
-            ``"daqp"`` (default) or ``"piqp"`` (controller revision 1's).
-        perturb: ε: every command Δq_eq multiplied by (1 + ε), for the noise floor of the
-            re-baseline rule (:mod:`controllers.perturbed`); None (default): off.
+            None (default): unscaled, as the paper writes it. Source and measured effect
+            of both: docs/results.md, "The rare-force gap".
+        solver: the QP solver of each step, a name in :data:`controllers.solvers.SOLVERS`
+            (controllers/solvers.py): ``"daqp"`` (default) or ``"piqp"`` (controller
+            revision 1's).
+        perturb: ε: each command Δq_eq multiplied by (1 + ε), the re-baseline's noise
+            floor (:mod:`controllers.perturbed`, docs/benchmarks.md); None (default): off.
+
+    The §7.2 options and the lab's force rows are off (None) by default; off, they are left
+    out of the trial key (:func:`campaign.identity.identity_json`).
     """
 
     alpha: float = param(239.0, lo=0.0)

@@ -20,12 +20,14 @@ __all__ = ["NaiveParams", "NaiveController"]
 
 @dataclass
 class NaiveParams:
-    """Parameters of :class:`NaiveController`.
+    """Parameters of :class:`NaiveController`; the ``controller`` group's ``naive_schema``
+    (:func:`campaign.config.register_controller_schemas`), so ``conf/controller/naive.yaml``
+    holds only what differs from these defaults.
 
     Attributes:
         speed: end-effector speed asked for [m/s]; the waypoint is ``speed·dt`` ahead.
         damping: damping λ of the least-squares step [m].
-        dq_max: bound on each component of Δq_eq per tick [rad].
+        dq_max: bound on each component of Δq_eq per control tick [rad].
     """
 
     speed: float = param(0.05, lo=0.0, lo_open=True)

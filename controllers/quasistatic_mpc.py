@@ -49,22 +49,34 @@ __all__ = ["QuasistaticMPC", "QuasistaticMPCParams"]
 
 @dataclass
 class QuasistaticMPCParams:
-    """Parameters of :class:`QuasistaticMPC` (original values of Jain et al. 2013).
+    """Parameters of :class:`QuasistaticMPC` (Jain et al. 2013, docs/design.md §2).
+
+    The one home of every default, unit and meaning: the ``controller`` group's
+    ``quasistatic_mpc_schema`` is this dataclass
+    (:func:`campaign.config.register_controller_schemas`), so
+    ``conf/controller/quasistatic_mpc.yaml`` holds only what differs from these defaults.
+    Defaults are the values of the original code (docs/design.md §2); the lab's source of
+    each is in :class:`controllers.quasistatic_paper.QuasistaticMPCPaperParams`.
 
     Attributes:
-        k_c: model contact stiffness k_c [N/m].
-        w: weight of the joint-torque term w‖K_j Δφ‖² [m²/(N·m)²].
-        delta: offset δ of the term pushing forces above threshold down [N].
-        force_rate: allowed force change rate ḟ_max, bounds |Δf_i| ≤ ḟ_max Δt [N/s].
-        hand_speed: hand speed v_hand; the hand step is v_hand Δt [m/s].
-        df_above_max: δf_max for a contact already above f_thr [N] (negative: must drop).
+        k_c: k_c, the model's contact stiffness K_c = k_c n̂n̂ᵀ [N/m].
+        w: w, weight of the joint-torque term w‖K_j Δφ‖² [m²/(N·m)²].
+        delta: δ, offset of the term Σ (Δf_i + δ)² − δ² pushing forces above f_thr down
+            [N].
+        force_rate: ḟ_max, force change bound |Δf_i| ≤ ḟ_max·Δt below threshold [N/s].
+        hand_speed: v_hand, hand step Δx_g = min(‖goal − x_ee‖, v_hand·Δt) [m/s].
+        df_above_max: δf_max for a contact already above f_thr [N] (negative: the force
+            must drop).
         df_above_min: δf_min for a contact already above f_thr [N].
-        Kp: joint stiffness diagonal, K_j = K_p [N·m/rad]; None (the default) takes the
-            arm's own, and a given one must equal it (:func:`controllers.params.model_gain`).
-        solver: the QP solver of each step, a name in :data:`controllers.solvers.SOLVERS`:
-            ``"daqp"`` (default) or ``"piqp"`` (controller revision 1's).
-        perturb: ε: every command Δq_eq multiplied by (1 + ε), for the noise floor of the
-            re-baseline rule (:mod:`controllers.perturbed`); None (default): off.
+        Kp: K_j = K_p diagonal, the joint stiffness of the arm's impedance controller
+            [N·m/rad]. None (the default) takes the arm's own, and a given one must equal
+            it (:func:`controllers.params.model_gain`); the configs give the simulated
+            arm's, ``${world.arm.Kp}``, so that the trial key records it.
+        solver: the QP solver of each step, a name in :data:`controllers.solvers.SOLVERS`
+            (controllers/solvers.py): ``"daqp"`` (default) or ``"piqp"`` (controller
+            revision 1's).
+        perturb: ε: each command Δq_eq multiplied by (1 + ε), the re-baseline's noise
+            floor (:mod:`controllers.perturbed`, docs/benchmarks.md); None (default): off.
     """
 
     k_c: float = param(1000.0, lo=0.0)

@@ -48,19 +48,52 @@ PERIOD_CAP_TICKS = 2
 
 @dataclass
 class QuasistaticMPCPaperParams(QuasistaticMPCParams):
-    """Parameters of :class:`QuasistaticMPCPaper`; sources in
-    conf/controller/quasistatic_mpc_paper.yaml and docs/quasistatic_original.md.
+    """Parameters of :class:`QuasistaticMPCPaper`, the lab's values (docs/quasistatic_original.md).
+
+    The one home of every default, unit and source: the ``controller`` group's
+    ``quasistatic_mpc_paper_schema`` is this dataclass
+    (:func:`campaign.config.register_controller_schemas`), so
+    ``conf/controller/quasistatic_mpc_paper.yaml`` holds only the arm's gains.
+
+    Sources: hrl-haptic-manip, branch mpc_quasi-static_three_link_tests at 5436e2e;
+    ES = hrl_haptic_controllers_darpa_m3/src/hrl_haptic_controllers_darpa_m3/epc_skin.py,
+    ESM = .../epc_skin_math.py, SW = sandbox_advait_darpa_m3/src/mid_level_control/
+    switch_among_controllers_node.py, SIM = hrl_software_simulation_darpa_m3/src/simulator.cpp.
 
     Attributes:
-        The QP's own parameters (k_c, w, delta, force_rate, hand_speed, df_above_max,
-        df_above_min, Kp) are :class:`QuasistaticMPCParams`'s, with the same defaults; the
-        loop adds:
+        k_c: k_c, contact stiffness K_ci = k_c n̂n̂ᵀ, fixed: the online estimate is
+            commented out [N/m] (SW:638 'k': 1000.; ES:326-341).
+        w: w, weight of the "min jerk" term w‖K_j Δφ‖² [m²/(N·m)²] (ES:631
+            jerk_opt_weight).
+        delta: δ, offset of Σ (Δf_i + δ)² − δ² for forces above f_thr [N] (ESM:193-194).
+        force_rate: ḟ_max, force change bound |Δf_i| ≤ ḟ_max·min(N, 2)·Δt [N/s] (ES:630,
+            705; period cap ES:578).
+        hand_speed: v_hand, hand step Δx_g = min(‖goal − x_ee‖, v_hand·Δt), 0.5 mm per
+            10 ms [m/s] (SW:640; ES:686, 460-473).
+        df_above_max: δf_max for a contact already above f_thr: the force must drop [N]
+            (ES:941).
+        df_above_min: δf_min for a contact already above f_thr [N] (ES:942).
+        Kp: K_j = K_p diagonal, joint stiffness [N·m/rad]: the simulated arm's
+            (three_link_planar_common.py:26 b_jt_kp; docs/design.md §1); None takes the
+            arm's own, and a given one must equal it (:func:`controllers.params.model_gain`).
+        solver: the QP solver of each step, ``"daqp"`` (default) or ``"piqp"`` (controller
+            revision 1's); the testbed's choice of arithmetic (controllers/solvers.py), not
+            the lab's.
+        perturb: ε: each command Δq_eq times (1 + ε), the re-baseline's noise floor
+            (docs/benchmarks.md); None (default): off. The testbed's, not the lab's.
+        ep_lag_ticks: L, command built on the equilibrium of L ticks ago,
+            q_eq[k+1] = q_eq[k−L] + Δφ_k [ticks] (stale echo: ES:880-883, 1000;
+            gen_sim_arms.py:44,51-53,73-76; SIM:101-105, 127-142; inference, ~60 %).
+        obs_delay_ticks: d, QP built on the observation of d ticks ago: q, skin and echo
+            came in one 10 ms publication [ticks] (SIM:101-105, simulator.h:445-450;
+            inference).
+        control_period_ticks: N, a new command every N ticks, q_eq held between (N = 2 with
+            L = 0 is the other explanation, a 20 ms loop) [ticks] (SW:649 'time_step': 0.01).
+        jep_box_scale: b, bounds b(q_min − φ) ≤ Δφ ≤ b(q_max − φ); 0 = off [-]
+            (ESM:207-217 "HACK ... lb = lb * 10.").
 
-        ep_lag_ticks: L, age of the equilibrium the command is built on,
-            q_eq[k+1] = q_eq[k−L] + Δφ_k [ticks].
-        obs_delay_ticks: d, age of the observation the QP is built on [ticks].
-        control_period_ticks: N, a new command every N ticks, q_eq held between [ticks].
-        jep_box_scale: b, bounds b(q_min − φ) ≤ Δφ ≤ b(q_max − φ); 0 turns them off [-].
+    The QP's own parameters (k_c to perturb) are :class:`QuasistaticMPCParams`'s, with the
+    same defaults.
     """
 
     ep_lag_ticks: int = param(1, lo=0, hi=100, kind=int)

@@ -3,6 +3,12 @@
 :data:`CONTROLLERS` maps a configuration name (``conf/controller/<name>.yaml``) to the
 controller class and its parameter dataclass. Every controller class takes
 ``(arm, f_threshold, dt, params)``; adding one is one line here.
+
+:data:`SCHEMAS` holds, per controller, the configuration schema made from its parameter
+dataclass by :func:`param_schema` (the same fields and defaults, every field typed ``Any``),
+which :func:`campaign.config.register_controller_schemas` registers as the ``controller``
+group's ``<kind>_schema``: the dataclass is the one home of every default, and
+``conf/controller/*.yaml`` hold only what differs from it.
 """
 
 from __future__ import annotations
@@ -24,7 +30,8 @@ from controllers.qp import solve_hinge_qp
 from controllers.quasistatic_mpc import QuasistaticMPC, QuasistaticMPCParams
 from controllers.quasistatic_paper import QuasistaticMPCPaper, QuasistaticMPCPaperParams
 
-__all__ = ["CONTROLLERS", "compile_kernels", "make_controller", "make_params"]
+__all__ = ["CONTROLLERS", "SCHEMAS", "compile_kernels", "make_controller", "make_params",
+           "param_schema"]
 
 #: name -> (controller class, parameter dataclass)
 #: (Each class is called as ``cls(arm, f_threshold, dt, params)``.)
@@ -34,6 +41,38 @@ CONTROLLERS: dict[str, tuple[Callable[..., Controller], type]] = {
     "quasistatic_mpc_paper": (QuasistaticMPCPaper, QuasistaticMPCPaperParams),
     "naive": (NaiveController, NaiveParams),
 }
+
+
+def param_schema(cls: type) -> type:
+    """The configuration schema of parameter dataclass ``cls``: a plain dataclass
+    ``<cls>Schema`` (in this module, so that a config holding it pickles) with the same
+    fields in the same order and the same defaults, each typed ``Any``.
+
+    Not ``cls`` itself: OmegaConf would check its types as the config is composed, and a
+    typed list field (``Kp: list[float] | None``) cannot take the ``${world.arm.Kp}`` link
+    there, since OmegaConf resolves an interpolation merged into a typed list in the context
+    of the config being merged; and it would also call ``cls.__post_init__``. The schema
+    gives the composed config its keys and defaults; types and ranges stay the dataclass's
+    own check (:func:`make_params`), so every bad value is refused in the same words.
+    """
+    specs: list[tuple[str, Any, Any]] = []
+    for f in dataclasses.fields(cls):
+        if f.default_factory is not dataclasses.MISSING:
+            default = dataclasses.field(default_factory=f.default_factory)
+        else:
+            default = dataclasses.field(default=f.default)
+        specs.append((f.name, Any, default))
+    name = f"{cls.__name__}Schema"
+    schema = dataclasses.make_dataclass(name, specs)
+    schema.__module__, schema.__qualname__ = __name__, name
+    schema.__doc__ = (f"The configuration schema of :class:`{cls.__module__}.{cls.__name__}` "
+                      "(:func:`param_schema`): its fields and defaults, typed Any.")
+    globals()[name] = schema
+    return schema
+
+
+#: name -> the configuration schema of its parameter dataclass (:func:`param_schema`)
+SCHEMAS: dict[str, type] = {name: param_schema(cls) for name, (_, cls) in CONTROLLERS.items()}
 
 
 def make_params(name: str, params: dict[str, Any] | None = None) -> Any:

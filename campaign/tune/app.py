@@ -224,7 +224,7 @@ def run(cfg: DictConfig, command: str | None = None) -> TuneResult:
     c.task.validate()
     for g in [*c.training.groups, *(c.validation.groups if c.validation.candidates else [])]:
         dataclasses.replace(c.world, n_objects=g.n_objects).validate()
-    space = SearchSpace(c.space, dict(c.controller.params),
+    space = SearchSpace(c.space, c.controller.param_values(),
                         [*c.training.thresholds, *c.training.also_used_at,
                          *(c.validation.thresholds if c.validation.candidates else [])])
     # Built once here so that gains other than the simulated arm's (controller.params.Kp

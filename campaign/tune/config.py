@@ -16,7 +16,12 @@ from dataclasses import dataclass, field
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
-from campaign.config import ExperimentConf, check_executor, check_folder_name, register_arm_schemas
+from campaign.config import (
+    ExperimentConf,
+    check_executor,
+    check_folder_name,
+    register_group_schemas,
+)
 from campaign.tune.schedule import OriginalSchedule
 from clutterbench.errors import ConfigError
 
@@ -177,7 +182,7 @@ def register_tune_configs() -> None:
     """Register the schemas; ``conf/tune.yaml`` lists ``tune_schema`` first."""
     cs = ConfigStore.instance()
     cs.store(name="tune_schema", node=TuneConfig)
-    register_arm_schemas(cs)
+    register_group_schemas(cs)
 
 
 def _finite(key: str, value: float, lo: float = -math.inf, *, strict: bool = False) -> None:
