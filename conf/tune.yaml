@@ -13,7 +13,7 @@ tune:
   progress: true
 
 # The searched parameters: range [lo, hi], scale, start x0 (null: the base controller's
-# value, conf/controller/dynamic_mpc.yaml = the original values with dq_max 0.1 rad).
+# value, controllers/dynamic_mpc.py's DynamicMPCParams = the original values with dq_max 0.1 rad).
 # Ranges are the original ones (docs/design.md §3). The annealer works on [0, 1] per parameter;
 # log: true searches log(value) uniformly. Log scale for the parameters spanning two to four
 # decades whose effect is multiplicative: the weights ζ and μ (the QP's solution depends on

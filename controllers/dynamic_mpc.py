@@ -154,7 +154,7 @@ class DynamicMPCParams:
             (controllers/solvers.py): ``"daqp"`` (default) or ``"piqp"`` (controller
             revision 1's).
         perturb: ε: each command Δq_eq multiplied by (1 + ε), the re-baseline's noise
-            floor (:mod:`controllers.perturbed`, docs/benchmarks.md); None (default): off.
+            floor (:mod:`controllers.perturbed`, docs/benchmarks.md) [-]; None (default): off.
 
     The §7.2 options and the lab's force rows are off (None) by default; off, they are left
     out of the trial key (:func:`campaign.identity.identity_json`).

@@ -76,7 +76,7 @@ class QuasistaticMPCParams:
             (controllers/solvers.py): ``"daqp"`` (default) or ``"piqp"`` (controller
             revision 1's).
         perturb: ε: each command Δq_eq multiplied by (1 + ε), the re-baseline's noise
-            floor (:mod:`controllers.perturbed`, docs/benchmarks.md); None (default): off.
+            floor (:mod:`controllers.perturbed`, docs/benchmarks.md) [-]; None (default): off.
     """
 
     k_c: float = param(1000.0, lo=0.0)

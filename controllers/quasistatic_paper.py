@@ -80,7 +80,7 @@ class QuasistaticMPCPaperParams(QuasistaticMPCParams):
             revision 1's); the testbed's choice of arithmetic (controllers/solvers.py), not
             the lab's.
         perturb: ε: each command Δq_eq times (1 + ε), the re-baseline's noise floor
-            (docs/benchmarks.md); None (default): off. The testbed's, not the lab's.
+            (docs/benchmarks.md) [-]; None (default): off. The testbed's, not the lab's.
         ep_lag_ticks: L, command built on the equilibrium of L ticks ago,
             q_eq[k+1] = q_eq[k−L] + Δφ_k [ticks] (stale echo: ES:880-883, 1000;
             gen_sim_arms.py:44,51-53,73-76; SIM:101-105, 127-142; inference, ~60 %).

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import inspect
 import os
+import re
 
 # Single-threaded BLAS, as in campaign workers (see campaign/__init__.py); set before numpy.
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
@@ -13,6 +15,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+import yaml
 from omegaconf import OmegaConf
 
 from controllers.base import Contacts
@@ -24,16 +27,64 @@ from worlds.params import TaskParams, WorldParams, paper_arm
 CONTROLLER_CONF = Path(__file__).resolve().parents[1] / "conf" / "controller"
 
 
-def controller_conf(name: str | Path, world: WorldParams | None = None) -> dict[str, Any]:
-    """conf/controller/<name>.yaml (or the controller config at a path) as a campaign
-    resolves it: its interpolations (the arm's gains, ``${world.arm.Kp}``) taken from
-    ``world`` (default: ``WorldParams()``)."""
+def controller_node(name: str | Path) -> Any:
+    """conf/controller/<name>.yaml (or the controller config at a path, in a
+    ``<dir>/controller/`` folder) composed as a campaign composes it, over its schema
+    (``<kind>_schema``: every parameter with its default), in the default campaign config;
+    the ``controller`` node, unresolved."""
+    from hydra import compose, initialize_config_module
+
+    from campaign.config import register_configs
+
     path = name if isinstance(name, Path) else CONTROLLER_CONF / f"{name}.yaml"
-    root = OmegaConf.create({"world": OmegaConf.structured(world or WorldParams()),
-                             "controller": OmegaConf.load(path)})
-    resolved = OmegaConf.to_container(root, resolve=True)
+    assert path.parent.name == "controller", path
+    overrides = [f"controller={path.stem}"]
+    if path.parent.resolve() != CONTROLLER_CONF:
+        overrides.append(f"hydra.searchpath=[file://{path.parent.parent.resolve()}]")
+    register_configs()
+    with initialize_config_module(config_module="conf", version_base="1.3"):
+        return compose("config", overrides=overrides).controller
+
+
+def controller_conf(name: str | Path, world: WorldParams | None = None) -> dict[str, Any]:
+    """:func:`controller_node` resolved: its interpolations (the arm's gains,
+    ``${world.arm.Kp}``) taken from ``world`` (default: the composed one, whose arm is
+    ``WorldParams()``'s), as a plain dict."""
+    node = controller_node(name)
+    root = node._get_root()
+    if world is not None:
+        root.world = OmegaConf.structured(world)
+    resolved = OmegaConf.to_container(node, resolve=True)
     assert isinstance(resolved, dict)
-    return resolved["controller"]
+    return resolved
+
+
+def attribute_docs(cls: type) -> dict[str, str]:
+    """The ``Attributes:`` section of a dataclass's docstring: field name -> its entry
+    (continuation lines joined)."""
+    doc = inspect.getdoc(cls) or ""
+    section = doc.split("Attributes:", 1)[1] if "Attributes:" in doc else ""
+    entries: dict[str, str] = {}
+    name = None
+    for line in section.splitlines():
+        head = re.match(r"    (\w+): (.*)", line)
+        if head:
+            name = head.group(1)
+            entries[name] = head.group(2)
+        elif line.startswith("        ") and name:
+            entries[name] += " " + line.strip()
+        elif line.strip() and not line.startswith(" "):
+            break  # the section's end: a paragraph at the docstring's own indentation
+        else:
+            name = None if not line.strip() else name
+    return entries
+
+
+def controller_yaml(name: str) -> dict[str, Any]:
+    """conf/controller/<name>.yaml as written (no composition, no interpolation)."""
+    doc = yaml.safe_load((CONTROLLER_CONF / f"{name}.yaml").read_text())
+    assert isinstance(doc, dict)
+    return doc
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -162,8 +162,9 @@ def test_a_failing_summary_after_error_rows_still_exits_non_zero(tmp_path):
     ("+world.arm.radiuss=1", "did you mean world.arm.radius?"),
     ("+task.nosuch=3", "task.nosuch=3: is not a key of the configuration; task has "
                        "f_threshold"),
-    ("+controller.params.sped=1", "controller.params.sped=1: not a parameter of naive; "
-                                  "did you mean controller.params.speed?"),
+    # The params node has its schema (naive_schema, from NaiveParams): the same rule.
+    ("+controller.params.sped=1", "controller.params.sped=1: is not a key of the "
+                                  "configuration; did you mean controller.params.speed?"),
     ("+world.space.n_leafs=3", "did you mean world.space.n_leaves?"),
 ])
 def test_a_key_added_with_plus_that_no_schema_declares_is_refused(tmp_path, override, says):

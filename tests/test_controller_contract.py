@@ -12,6 +12,7 @@ fails, forget a trial on ``reset()``, and never import the simulator. Tests of o
 from __future__ import annotations
 
 import dataclasses
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -19,12 +20,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from conftest import controller_conf, fail_every_solve, random_contacts
+from conftest import (
+    attribute_docs,
+    controller_conf,
+    controller_node,
+    fail_every_solve,
+    random_contacts,
+)
+from omegaconf import OmegaConf
 
 from clutterbench.errors import ConfigError
 from controllers.base import Command, Controller, Observation
 from controllers.params import MODEL_GAINS
-from controllers.registry import CONTROLLERS, make_controller, make_params
+from controllers.registry import CONTROLLERS, SCHEMAS, make_controller, make_params
 from worlds.params import ArmParams, paper_arm
 
 ARM = paper_arm()
@@ -62,19 +70,68 @@ def test_registry_builds_it_with_defaults(name: str) -> None:
     assert ctl.name == name
 
 
+#: Every ``controller=<file>`` choice of the package.
+FILES = sorted(CONF.glob("*.yaml"))
+
+
+def _own_params(path: Path) -> dict:
+    """The ``params`` a controller YAML and the YAMLs it extends (its defaults list, other
+    than its schema) write out, unresolved; the file's own last."""
+    raw = yaml.safe_load(path.read_text())
+    params: dict = {}
+    for entry in raw.get("defaults", []):
+        if isinstance(entry, str) and entry != "_self_" and not entry.endswith("_schema"):
+            params |= _own_params(path.parent / f"{entry}.yaml")
+    return params | (raw.get("params") or {})
+
+
+@pytest.mark.parametrize("path", FILES, ids=lambda p: p.stem)
+def test_yaml_holds_only_what_differs_from_the_dataclass_defaults(path: Path) -> None:
+    """The parameter dataclass is the one home of every default: a YAML is composed over
+    its kind's schema and writes out only the values that differ from the dataclass's, and
+    the modelled gains as links to the world's arm (``${world.arm.Kp}``, so that the trial
+    key records them)."""
+    raw = yaml.safe_load(path.read_text())
+    kind = raw.get("kind") or raw["name"]
+    defaults = dataclasses.asdict(CONTROLLERS[kind][1]())
+    assert raw["defaults"][-1] == "_self_"
+    assert OmegaConf.get_type(controller_node(path.stem).params) is SCHEMAS[kind]
+    for key, value in (raw.get("params") or {}).items():
+        assert key in defaults, f"{path.name}: {key} is no parameter of {kind}"
+        if key in MODEL_GAINS:
+            assert value == f"${{world.arm.{key}}}", path.name
+        else:
+            assert value != defaults[key], f"{path.name}: {key}: {value} is the default"
+    gains = [g for g in MODEL_GAINS if g in defaults]
+    assert all(_own_params(path)[g] == f"${{world.arm.{g}}}" for g in gains), path.name
+
+
+@pytest.mark.parametrize("path", FILES, ids=lambda p: p.stem)
+def test_composed_config_is_the_dataclass_defaults_with_the_yaml_overrides(path: Path) -> None:
+    """What ``--cfg job`` shows and a trial runs: every parameter, in the dataclass's
+    order, with its default unless a YAML of the chain sets it; the gains are the arm's."""
+    conf = controller_conf(path)
+    assert conf["name"] == path.stem
+    kind = conf.get("kind") or conf["name"]
+    cls = CONTROLLERS[kind][1]
+    assert list(conf["params"]) == [f.name for f in dataclasses.fields(cls)]
+    arm = dataclasses.asdict(ArmParams())
+    own = {k: arm[k] if k in MODEL_GAINS else v for k, v in _own_params(path).items()}
+    assert conf["params"] == dataclasses.asdict(cls()) | own
+    assert make_params(kind, conf["params"]) == cls(**own)
+
+
 @pytest.mark.parametrize("name", NAMES)
-def test_yaml_lists_every_parameter_with_its_default(name: str) -> None:
-    """Every parameter is listed with its default, except the modelled gains, which the YAML
-    takes from the world's arm (``${world.arm.Kp}``, so that the trial key records them)."""
-    raw = yaml.safe_load((CONF / f"{name}.yaml").read_text())
-    conf = controller_conf(name)
-    assert conf["name"] == name
-    params = make_params(name, conf["params"])
-    gains = [g for g in MODEL_GAINS if hasattr(params, g)]
-    assert all(raw["params"][g] == f"${{world.arm.{g}}}" for g in gains)
-    assert all(getattr(params, g) == getattr(ArmParams(), g) for g in gains)
-    assert dataclasses.replace(params, **dict.fromkeys(gains)) == CONTROLLERS[name][1]()
-    assert set(conf["params"]) == {f.name for f in dataclasses.fields(type(params))}
+def test_every_parameter_is_documented_in_its_dataclass(name: str) -> None:
+    """The dataclass's docstring (``Attributes:``) is where each parameter's meaning, unit
+    and source live now that the YAMLs no longer list them: every field has an entry, and
+    every numeric one a unit in brackets."""
+    cls = CONTROLLERS[name][1]
+    docs = attribute_docs(cls)
+    for f in dataclasses.fields(cls):
+        assert f.name in docs, f"{cls.__name__}.{f.name} is not documented"
+        if f.metadata.get("kind") is not str:
+            assert re.search(r"\[[^\]]+\]", docs[f.name]), f"{f.name}: no unit: {docs[f.name]}"
 
 
 def test_every_controller_config_selects_a_registered_controller() -> None:

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from conftest import controller_conf, random_contacts
+from conftest import attribute_docs, controller_conf, random_contacts
 from reference_arm import point_jacobian
 
 from controllers.base import Contacts, Observation
@@ -200,7 +200,8 @@ def test_reset_forgets_the_history() -> None:
 # ---------------------------------------------------------------- registry and YAML
 def test_registry_builds_it_from_its_yaml_with_every_parameter_unit_and_source() -> None:
     text = (CONF / "quasistatic_mpc_paper.yaml").read_text()
-    assert yaml.safe_load(text)["params"]["Kp"] == "${world.arm.Kp}"  # the arm's gains
+    # The defaults are the lab's (the dataclass's); the YAML names only the arm's gains.
+    assert yaml.safe_load(text)["params"] == {"Kp": "${world.arm.Kp}"}
     conf = controller_conf("quasistatic_mpc_paper")
     assert conf["name"] == "quasistatic_mpc_paper"
     params = make_params("quasistatic_mpc_paper", conf["params"])
@@ -208,11 +209,13 @@ def test_registry_builds_it_from_its_yaml_with_every_parameter_unit_and_source()
     assert set(conf["params"]) == set(vars(QuasistaticMPCPaperParams()))
     c = make_controller("quasistatic_mpc_paper", conf["params"], ARM, 5.0, 0.01)
     assert isinstance(c, QuasistaticMPCPaper) and c.name == "quasistatic_mpc_paper"
-    # The lab's parameters carry a unit and a source line; the solver and the perturbation
-    # are the testbed's choices of arithmetic (controllers/solvers.py), not the lab's.
+    # The lab's parameters carry a unit and a source line in the dataclass's docstring; the
+    # solver and the perturbation are the testbed's choices of arithmetic
+    # (controllers/solvers.py), not the lab's.
+    docs = attribute_docs(QuasistaticMPCPaperParams)
     for key in set(conf["params"]) - {"solver", "perturb"}:
-        line = next(ln for ln in text.splitlines() if re.match(rf"\s+{key}:", ln))
-        assert re.search(r"\[[^\]]+\]", line) and re.search(r"\([^)]*:\d", line), line
+        entry = docs[key]
+        assert re.search(r"\[[^\]]+\]", entry) and re.search(r"\([^)]*:\d", entry), entry
 
 
 def test_todays_quasistatic_mpc_is_still_registered_with_its_values() -> None:

@@ -133,9 +133,12 @@ def write_pareto(evals: pd.DataFrame, names: Sequence[str], tolerance: int, best
 
 def tuned_config_text(name: str, params: dict[str, Any], header: Sequence[str]) -> str:
     """The tuned controller config (fields of campaign.config.ControllerConf) with a
-    comment header."""
+    comment header: composed over ``dynamic_mpc_schema`` as the package's controller configs
+    are (a key that is no parameter is refused as it is composed), and, a record of the
+    tuned point, with every parameter written out."""
     # Block style, as the hand-written controller configs: the params are all scalars now
     # (the gains are ${world.arm.*} references), which flow style would put on one line.
-    body = yaml.safe_dump({"name": name, "kind": "dynamic_mpc", "params": params},
+    body = yaml.safe_dump({"defaults": ["dynamic_mpc_schema", "_self_"], "name": name,
+                           "kind": "dynamic_mpc", "params": params},
                           sort_keys=False, default_flow_style=False, allow_unicode=True)
     return "".join(f"# {line}\n" if line else "#\n" for line in header) + body
