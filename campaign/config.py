@@ -10,11 +10,12 @@ The ``world`` and ``task`` nodes are the testbed's own dataclasses
 wrong type in any knob fails when Hydra composes the config, naming the key.
 
 Controller parameters have one home, each controller's parameter dataclass
-(:data:`controllers.registry.CONTROLLERS`): :func:`register_controller_schemas` stores it as
-the ``controller`` group's ``<kind>_schema`` (its fields and defaults), which every
+(:data:`controllers.registry.CONTROLLERS`): :func:`register_controller_schemas` stores its
+fields and defaults as the ``controller`` group's ``<kind>_schema``, which every
 ``conf/controller/*.yaml`` lists first, so the YAML holds only what differs from the
 dataclass's defaults (and the ``${world.arm.Kp}`` links) and the composed
-``controller.params`` holds every field. Types and ranges are checked by the dataclass itself (:func:`clutterbench.params.check_fields`, when
+``controller.params`` holds every field. Types and ranges are checked by the dataclass
+itself (:func:`clutterbench.params.check_fields`, when
 :func:`controllers.registry.make_params` builds it) before any trial runs.
 """
 
@@ -108,8 +109,9 @@ class ControllerConf:
     A ``conf/controller/*.yaml`` lists its kind's ``<kind>_schema`` first
     (:func:`register_controller_schemas`), which gives ``params`` every field of the
     controller's parameter dataclass with its default; without it (a config written
-    before), ``params`` is a free dict of overrides. Either way :func:`controllers.registry.make_params` checks
-    them (:meth:`param_values` gives them as a dict).
+    before), ``params`` is a free dict of overrides. Either way
+    :func:`controllers.registry.make_params` checks them (:meth:`param_values` gives them
+    as a dict).
     """
 
     name: str = MISSING
