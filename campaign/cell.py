@@ -21,6 +21,7 @@ from campaign.config import (
     ExecutorConf,
     StoreConf,
     check_campaign,
+    check_controller_selected,
     check_known_keys,
 )
 from campaign.execute import backend, execute, stop_workers
@@ -97,6 +98,7 @@ def plan_cell(cfg: DictConfig | Any, store_path: str | Path) -> CellPlan:
         ConfigError: naming the first bad key; nothing has been written.
     """
     check_known_keys(cfg)
+    check_controller_selected(cfg)
     campaign: CampaignConf = _as(CampaignConf, cfg.campaign)
     store_conf: StoreConf = _as(StoreConf, cfg.store)
     executor: ExecutorConf = _as(ExecutorConf, cfg.executor)

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from hydra.core.config_store import ConfigStore
-from omegaconf import MISSING
+from omegaconf import MISSING, DictConfig, OmegaConf
 
 from clutterbench.errors import ConfigError
 from clutterbench.keys import check_known_keys
@@ -38,7 +38,8 @@ from worlds.spatial_params import SpatialArmParams
 __all__ = ["CampaignConf", "StoreConf", "ExecutorConf", "ControllerConf", "FaultConf",
            "ExperimentConf", "Config", "register_configs", "register_group_schemas",
            "register_arm_schemas", "register_controller_schemas", "check_campaign",
-           "check_executor", "check_folder_name", "check_known_keys"]
+           "check_controller_selected", "check_executor", "check_folder_name",
+           "check_known_keys"]
 
 
 @dataclass
@@ -185,6 +186,21 @@ def register_controller_schemas(cs: ConfigStore) -> None:
     for kind, schema in SCHEMAS.items():
         cs.store(group="controller", name=f"{kind}_schema", node=schema,
                  package="controller.params")
+
+
+def check_controller_selected(cfg: Any) -> None:
+    """Refuse a config whose ``controller`` names no controller config: ``controller.name``
+    unset, as when a ``<kind>_schema`` of the group (which only gives ``params``) is chosen
+    as ``controller=dynamic_mpc_schema``.
+
+    Raises:
+        ConfigError: ``controller.name``.
+    """
+    node = cfg.controller if isinstance(cfg, DictConfig) else None
+    if isinstance(node, DictConfig) and OmegaConf.is_missing(node, "name"):
+        raise ConfigError("controller.name", "???", "not set: choose a controller config, "
+                          "e.g. controller=dynamic_mpc (a <kind>_schema is only the parameter "
+                          "schema the configs are composed over)")
 
 
 def check_folder_name(key: str, name: str) -> None:

@@ -42,6 +42,7 @@ from campaign.config import (
     ControllerConf,
     ExperimentConf,
     StoreConf,
+    check_controller_selected,
     check_executor,
     register_group_schemas,
 )
@@ -321,6 +322,7 @@ def _replay_all(root: Path, cfg: DictConfig) -> int:
 def run(cfg: DictConfig) -> int:
     """The app: check everything, run (or replay) the trial, compare, draw; its status."""
     check_known_keys(cfg)
+    check_controller_selected(cfg)
     opts: TrialConf = OmegaConf.to_object(cfg.trial)  # type: ignore[assignment]
     root = Path(to_absolute_path(cfg.store.path)) if cfg.store.path else None
     if root is not None:

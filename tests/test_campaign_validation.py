@@ -177,6 +177,17 @@ def test_a_key_added_with_plus_that_no_schema_declares_is_refused(tmp_path, over
     assert not store.exists()
 
 
+def test_a_parameter_schema_chosen_as_the_controller_is_refused(tmp_path):
+    """``controller=naive_schema`` is an option of the group (the schema the controller
+    configs are composed over) but names no controller: refused, naming controller.name."""
+    store = tmp_path / "s"
+    res = run_app(store, *FAST[1:], "controller=naive_schema", "campaign.n_trials=1",
+                  check=False)
+    assert res.returncode == 2, res.stderr
+    assert "controller.name='???': not set: choose a controller config" in res.stderr
+    assert not store.exists()
+
+
 def test_a_sweep_naming_a_missing_config_option_is_refused_and_writes_nothing(tmp_path):
     """``-m controller=dynamic_mpc,naiv``: one line, status 2, no Hydra folder left behind
     and no warning with a site-packages path."""

@@ -28,7 +28,7 @@ from hydra.utils import to_absolute_path
 from omegaconf import DictConfig, OmegaConf
 from scipy.optimize import dual_annealing
 
-from campaign.config import check_known_keys
+from campaign.config import check_controller_selected, check_known_keys
 from campaign.execute import backend
 from campaign.kernels import compile_first
 from campaign.markers import INFLIGHT, clear_dead_inflight
@@ -219,6 +219,7 @@ def run(cfg: DictConfig, command: str | None = None) -> TuneResult:
         ConfigError: naming the first bad key; nothing has been run or written.
     """
     check_known_keys(cfg)
+    check_controller_selected(cfg)
     c: TuneConfig = OmegaConf.to_object(cfg)  # type: ignore[assignment]
     check_tune(c)
     c.task.validate()
