@@ -21,6 +21,7 @@ from campaign.config import (
     ExecutorConf,
     StoreConf,
     check_campaign,
+    check_controller_selected,
     check_known_keys,
 )
 from campaign.execute import backend, execute, stop_workers
@@ -97,6 +98,7 @@ def plan_cell(cfg: DictConfig | Any, store_path: str | Path) -> CellPlan:
         ConfigError: naming the first bad key; nothing has been written.
     """
     check_known_keys(cfg)
+    check_controller_selected(cfg)
     campaign: CampaignConf = _as(CampaignConf, cfg.campaign)
     store_conf: StoreConf = _as(StoreConf, cfg.store)
     executor: ExecutorConf = _as(ExecutorConf, cfg.executor)
@@ -107,7 +109,7 @@ def plan_cell(cfg: DictConfig | Any, store_path: str | Path) -> CellPlan:
     arm = world.arm_model()
     task.validate()
     kind = ctrl.kind or ctrl.name
-    params = dataclasses.asdict(make_params(kind, dict(ctrl.params)))  # all defaults filled
+    params = dataclasses.asdict(make_params(kind, ctrl.param_values()))  # all defaults filled
     # Built once here, as every trial will build it, so that a controller that cannot run on
     # this arm is refused before any work starts: above all modelled gains other than the
     # simulated arm's (controller.params.Kp against world.arm.Kp, both named).

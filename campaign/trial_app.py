@@ -42,8 +42,9 @@ from campaign.config import (
     ControllerConf,
     ExperimentConf,
     StoreConf,
+    check_controller_selected,
     check_executor,
-    register_arm_schemas,
+    register_group_schemas,
 )
 from campaign.execute import backend, execute
 from campaign.kernels import compile_first
@@ -111,7 +112,7 @@ class TrialAppConfig(ExperimentConf):
 def register_configs() -> None:
     cs = ConfigStore.instance()
     cs.store(name="trial_schema", node=TrialAppConfig)
-    register_arm_schemas(cs)
+    register_group_schemas(cs)
 
 
 def _writable_file(key: str, value: str, suffixes: tuple[str, ...]) -> Path:
@@ -184,7 +185,7 @@ def _spec_from_config(cfg: DictConfig, index: int) -> TrialSpec:
     arm = world.arm_model()
     task.validate()
     kind = ctrl.kind or ctrl.name
-    params = dataclasses.asdict(make_params(kind, dict(ctrl.params)))
+    params = dataclasses.asdict(make_params(kind, ctrl.param_values()))
     make_controller(kind, params, arm, task.f_threshold, world.control_dt)
     return trial_spec(campaign, world, task, ctrl.name, kind, params, index,
                       trajectories=True)
@@ -321,6 +322,7 @@ def _replay_all(root: Path, cfg: DictConfig) -> int:
 def run(cfg: DictConfig) -> int:
     """The app: check everything, run (or replay) the trial, compare, draw; its status."""
     check_known_keys(cfg)
+    check_controller_selected(cfg)
     opts: TrialConf = OmegaConf.to_object(cfg.trial)  # type: ignore[assignment]
     root = Path(to_absolute_path(cfg.store.path)) if cfg.store.path else None
     if root is not None:

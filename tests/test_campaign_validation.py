@@ -162,8 +162,9 @@ def test_a_failing_summary_after_error_rows_still_exits_non_zero(tmp_path):
     ("+world.arm.radiuss=1", "did you mean world.arm.radius?"),
     ("+task.nosuch=3", "task.nosuch=3: is not a key of the configuration; task has "
                        "f_threshold"),
-    ("+controller.params.sped=1", "controller.params.sped=1: not a parameter of naive; "
-                                  "did you mean controller.params.speed?"),
+    # The params node has its schema (naive_schema, from NaiveParams): the same rule.
+    ("+controller.params.sped=1", "controller.params.sped=1: is not a key of the "
+                                  "configuration; did you mean controller.params.speed?"),
     ("+world.space.n_leafs=3", "did you mean world.space.n_leaves?"),
 ])
 def test_a_key_added_with_plus_that_no_schema_declares_is_refused(tmp_path, override, says):
@@ -173,6 +174,17 @@ def test_a_key_added_with_plus_that_no_schema_declares_is_refused(tmp_path, over
     res = run_app(store, *FAST, "campaign.n_trials=1", override, check=False)
     assert res.returncode == 2, res.stderr
     assert says in res.stderr, res.stderr
+    assert not store.exists()
+
+
+def test_a_parameter_schema_chosen_as_the_controller_is_refused(tmp_path):
+    """``controller=naive_schema`` is an option of the group (the schema the controller
+    configs are composed over) but names no controller: refused, naming controller.name."""
+    store = tmp_path / "s"
+    res = run_app(store, *FAST[1:], "controller=naive_schema", "campaign.n_trials=1",
+                  check=False)
+    assert res.returncode == 2, res.stderr
+    assert "controller.name='???': not set: choose a controller config" in res.stderr
     assert not store.exists()
 
 

@@ -28,7 +28,7 @@ from hydra.utils import to_absolute_path
 from omegaconf import DictConfig, OmegaConf
 from scipy.optimize import dual_annealing
 
-from campaign.config import check_known_keys
+from campaign.config import check_controller_selected, check_known_keys
 from campaign.execute import backend
 from campaign.kernels import compile_first
 from campaign.markers import INFLIGHT, clear_dead_inflight
@@ -219,12 +219,13 @@ def run(cfg: DictConfig, command: str | None = None) -> TuneResult:
         ConfigError: naming the first bad key; nothing has been run or written.
     """
     check_known_keys(cfg)
+    check_controller_selected(cfg)
     c: TuneConfig = OmegaConf.to_object(cfg)  # type: ignore[assignment]
     check_tune(c)
     c.task.validate()
     for g in [*c.training.groups, *(c.validation.groups if c.validation.candidates else [])]:
         dataclasses.replace(c.world, n_objects=g.n_objects).validate()
-    space = SearchSpace(c.space, dict(c.controller.params),
+    space = SearchSpace(c.space, c.controller.param_values(),
                         [*c.training.thresholds, *c.training.also_used_at,
                          *(c.validation.thresholds if c.validation.candidates else [])])
     # Built once here so that gains other than the simulated arm's (controller.params.Kp
