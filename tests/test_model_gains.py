@@ -123,17 +123,19 @@ def test_a_campaign_with_a_stale_model_is_refused_before_anything_is_written(
     assert not store.exists()
 
 
-#: Trial 0's key in shipped configurations, as computed before the gains came from the
-#: world (main at 84b2e7b): the stored campaigns resume only while these stay the same.
+#: Trial 0's key in shipped configurations, as computed when controller revision 2 made the
+#: QP solver part of every key (controllers/revision.py; commit 5ab0e09, before the
+#: controller YAMLs were composed over their schemas): stored campaigns resume only while
+#: these stay the same. (Revision 1's keys, e.g. dynamic_mpc's e5ac50a7…, name piqp trials.)
 KEYS = {
-    ("dynamic_mpc", False): "e5ac50a7384056ac30e6eab24b83c71f",
-    ("quasistatic_mpc", False): "229d3af1a1822bcd6820d80bd72777b8",
-    ("quasistatic_mpc_paper", False): "fb6d472312e918b0007c73257c8c1d54",
-    ("naive", False): "c6e79dadfa67b97e23deb0776fda072c",
-    ("dynamic_mpc", True): "b364f5fbbbf605ef7ead71754b98ad89",
-    ("quasistatic_mpc", True): "25ae60b74918d37ddf4a8ee26537fa84",
-    ("quasistatic_mpc_paper", True): "b14e13e25d9a0d987c4016a82ac32138",
-    ("naive", True): "4a097fadad682dc4bec60d01a4994930",
+    ("dynamic_mpc", False): "9ad8047b2cc4d8b92d11051948bfab36",
+    ("quasistatic_mpc", False): "4104aee9a7bf6ca203b3ba8897a200e6",
+    ("quasistatic_mpc_paper", False): "c05d6dbbc80c51e74df865a6f3ea9acf",
+    ("naive", False): "c5d6c6828fe777087d7d4c6b744ce708",
+    ("dynamic_mpc", True): "b1769311d743c7630db1263a4c926226",
+    ("quasistatic_mpc", True): "fbcd05725224ead3748ab4b49adf255d",
+    ("quasistatic_mpc_paper", True): "6dcb15e7adf5ec3b0383559510cacfed",
+    ("naive", True): "507a43c35500e3bc232380032b1cdc21",
 }
 
 
