@@ -57,8 +57,12 @@ def _range(meta: Mapping[str, Any]) -> str:
     return "must be " + " and ".join(parts)
 
 
-def check_fields(params: Any, prefix: str) -> None:
+def check_fields(params: Any, prefix: str, coerce: bool = True) -> None:
     """Coerce and range-check every field declared with :func:`param`, in place.
+
+    With ``coerce=False`` the values are checked and left as they are: for parameters that
+    are part of a trial's identity as given (the world, the task), where turning a 1 into
+    1.0 would change the key of a trial built in code.
 
     Raises:
         ConfigError: naming ``<prefix>.<field>`` for a wrong type or an out-of-range value.
@@ -84,4 +88,5 @@ def check_fields(params: Any, prefix: str) -> None:
             high_bad = v >= meta["hi"] if meta["hi_open"] else v > meta["hi"]
             if low_bad or high_bad:
                 raise ConfigError(key, value, _range(meta))
-        setattr(params, f.name, value)
+        if coerce:
+            setattr(params, f.name, value)

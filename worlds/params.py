@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from clutterbench.errors import ConfigError
+from clutterbench.params import check_fields, param
 from worlds.arm import PlanarArm
 from worlds.spatial_params import SpaceParams, SpatialArmParams
 
@@ -117,14 +118,14 @@ PLANAR_ONLY = ("n_objects", "obstacle_radius", "region_x", "region_y", "spacing_
 class WorldParams:
     """Clutter, goals, contact and simulation rates (docs/design.md §1)."""
 
-    n_objects: int = 20  # number of obstacles (paper: 20 low, 80 high clutter)
-    obstacle_radius: float = 0.01  # [m]
+    n_objects: int = param(20, lo=0, kind=int)  # number of obstacles (paper: 20 low, 80 high clutter)
+    obstacle_radius: float = param(0.01, lo=0.0, lo_open=True)  # [m]
     region_x: list[float] = field(default_factory=lambda: [0.2, 0.8])  # obstacle centres [m]
     region_y: list[float] = field(default_factory=lambda: [-0.6, 0.6])  # [m]
-    spacing_radii: float = 2.0  # minimum centre-to-centre distance, in obstacle radii
+    spacing_radii: float = param(2.0, lo=0.0, lo_open=True)  # min. centre distance, in obstacle radii
     movable: bool = False  # planar sliding obstacles instead of fixed ones
-    movable_mass: float = 1.0  # [kg]
-    movable_friction: float = 2.0  # sliding friction force of a movable obstacle [N]
+    movable_mass: float = param(1.0, lo=0.0, lo_open=True)  # [kg]
+    movable_friction: float = param(2.0, lo=0.0)  # sliding friction force of a movable obstacle [N]
     goal_r: list[float] = field(default_factory=lambda: [0.5, 0.7])  # from joint 0 [m]
     goal_theta_deg: list[float] = field(default_factory=lambda: [-30.0, 30.0])  # about +x
     # "uniform": one goal per layout, uniform in goal_r x goal_theta_deg (docs/design.md §1).
@@ -140,14 +141,16 @@ class WorldParams:
     # Keep obstacle surfaces clear of the goal (of every grid goal in grid mode) by the
     # arm's radius; the original campaign did not.
     goal_clearance: bool = True
-    contact_stiffness: float = 48000.0  # effective arm-object stiffness [N/m]
-    contact_damping: float = 20.0  # [N·s/m] (docs/design.md §7 prototype value; ODE's was ~1)
-    friction: float = 0.4  # arm-object friction coefficient
-    taxel_spacing: float = 0.01  # [m] (100 taxels per metre)
-    noise_threshold: float = 0.5  # taxel reports contact above this force [N]
-    physics_dt: float = 0.001  # impedance control and physics step [s] (1 kHz)
-    control_dt: float = 0.01  # controller period [s] (100 Hz)
-    max_placement_draws: int = 200000  # give up placing clutter after this many draws
+    contact_stiffness: float = param(48000.0, lo=0.0, lo_open=True)  # arm-object stiffness [N/m]
+    # [N·s/m] (docs/design.md §7 prototype value; ODE's was ~1)
+    contact_damping: float = param(20.0, lo=0.0)
+    friction: float = param(0.4, lo=0.0)  # arm-object friction coefficient
+    taxel_spacing: float = param(0.01, lo=0.0, lo_open=True)  # [m] (100 taxels per metre)
+    noise_threshold: float = param(0.5, lo=0.0)  # taxel reports contact above this force [N]
+    physics_dt: float = param(0.001, lo=0.0, lo_open=True)  # physics step [s] (1 kHz)
+    control_dt: float = param(0.01, lo=0.0, lo_open=True)  # controller period [s] (100 Hz)
+    # give up placing clutter after this many draws (≥ n_objects, checked by validate)
+    max_placement_draws: int = param(200000, lo=1, kind=int)
     # The arm: an ArmParams (planar) or a SpatialArmParams, as the ``arm`` config group
     # selects (conf/arm/*.yaml); None means the paper's planar arm. Typed Any because
     # OmegaConf has no unions of structured configs: each group option carries its schema.
@@ -230,13 +233,9 @@ class WorldParams:
         return world
 
     def _check_common(self) -> None:
-        """The values both kinds of world use: contact, skin and rates."""
-        for key in ("contact_stiffness", "taxel_spacing", "physics_dt", "control_dt"):
-            _positive(f"world.{key}", getattr(self, key))
-        for key in ("contact_damping", "friction", "noise_threshold"):
-            v = getattr(self, key)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
-                raise ConfigError(f"world.{key}", v, "must be a number ≥ 0")
+        """Every declared range (:func:`clutterbench.params.check_fields`, values left as
+        given: they are the trials' identity), then what ties the rates together."""
+        check_fields(self, "world", coerce=False)
         ratio = self.control_dt / self.physics_dt
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise ConfigError(
@@ -285,19 +284,10 @@ class WorldParams:
         return arm
 
     def _validate_planar(self) -> PlanarArm:
-        if not isinstance(self.n_objects, int) or self.n_objects < 0:
-            raise ConfigError("world.n_objects", self.n_objects, "must be a whole number ≥ 0")
-        if (not isinstance(self.max_placement_draws, int)
-                or self.max_placement_draws < max(1, self.n_objects)):
-            raise ConfigError("world.max_placement_draws", self.max_placement_draws,
-                              f"must be a whole number ≥ world.n_objects={self.n_objects} "
-                              "(and ≥ 1: the goal needs a draw too)")
         self._check_common()
-        for key in ("obstacle_radius", "movable_mass", "spacing_radii"):
-            _positive(f"world.{key}", getattr(self, key))
-        v = self.movable_friction
-        if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
-            raise ConfigError("world.movable_friction", v, "must be a number ≥ 0")
+        if self.max_placement_draws < self.n_objects:
+            raise ConfigError("world.max_placement_draws", self.max_placement_draws,
+                              f"must be ≥ world.n_objects={self.n_objects}")
         x0, x1 = _pair("world.region_x", self.region_x)
         y0, y1 = _pair("world.region_y", self.region_y)
         r0, r1 = _pair("world.goal_r", self.goal_r)
@@ -355,24 +345,21 @@ class WorldParams:
 class TaskParams:
     """What the controller must do, and when a trial ends (paper §6)."""
 
-    f_threshold: float = 5.0  # allowed contact force, given to the controller [N]
-    success_radius: float = 0.02  # success when the end effector is this close [m]
-    max_force: float = 100.0  # failure when any taxel measures more [N]
-    timeout: float = 100.0  # failure after this much simulated time [s]
+    f_threshold: float = param(5.0, lo=0.0, lo_open=True)  # allowed contact force [N]
+    success_radius: float = param(0.02, lo=0.0, lo_open=True)  # success this close [m]
+    max_force: float = param(100.0, lo=0.0, lo_open=True)  # failure above this force [N]
+    timeout: float = param(100.0, lo=0.0, lo_open=True)  # failure after this long [s]
     # Stuck rule of the original campaign (off when stuck_window is 0): the trial fails as
     # "stuck" when the mean end-effector position over the last stuck_average seconds has
     # moved less than stuck_distance from the same mean stuck_window seconds earlier.
-    stuck_window: float = 0.0  # [s]; the original: 1000 samples at 100 Hz = 10 s
+    stuck_window: float = param(0.0, lo=0.0)  # [s], 0: off; the original: 1000 samples at 100 Hz
     stuck_average: float = 0.5  # [s]; the original: 50 samples at 100 Hz
     stuck_distance: float = 0.001  # [m]
 
     def validate(self) -> None:
-        for key in ("f_threshold", "success_radius", "max_force", "timeout"):
-            _positive(f"task.{key}", getattr(self, key))
-        if not (isinstance(self.stuck_window, int | float) and math.isfinite(self.stuck_window)
-                and self.stuck_window >= 0):
-            raise ConfigError("task.stuck_window", self.stuck_window,
-                              "must be a number ≥ 0 (0 turns the stuck rule off)")
+        """Every declared range (values left as given: they are the trials' identity), then
+        the rules that tie values together."""
+        check_fields(self, "task", coerce=False)
         if self.stuck_window > 0:
             _positive("task.stuck_average", self.stuck_average)
             _positive("task.stuck_distance", self.stuck_distance)
