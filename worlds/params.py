@@ -118,14 +118,14 @@ PLANAR_ONLY = ("n_objects", "obstacle_radius", "region_x", "region_y", "spacing_
 class WorldParams:
     """Clutter, goals, contact and simulation rates (docs/design.md §1)."""
 
-    n_objects: int = param(20, lo=0, kind=int)  # number of obstacles (paper: 20 low, 80 high clutter)
+    n_objects: int = param(20, lo=0, kind=int)  # obstacles (paper: 20 low, 80 high clutter)
     obstacle_radius: float = param(0.01, lo=0.0, lo_open=True)  # [m]
     region_x: list[float] = field(default_factory=lambda: [0.2, 0.8])  # obstacle centres [m]
     region_y: list[float] = field(default_factory=lambda: [-0.6, 0.6])  # [m]
-    spacing_radii: float = param(2.0, lo=0.0, lo_open=True)  # min. centre distance, in obstacle radii
+    spacing_radii: float = param(2.0, lo=0.0, lo_open=True)  # min. spacing [obstacle radii]
     movable: bool = False  # planar sliding obstacles instead of fixed ones
     movable_mass: float = param(1.0, lo=0.0, lo_open=True)  # [kg]
-    movable_friction: float = param(2.0, lo=0.0)  # sliding friction force of a movable obstacle [N]
+    movable_friction: float = param(2.0, lo=0.0)  # a movable obstacle's sliding friction [N]
     goal_r: list[float] = field(default_factory=lambda: [0.5, 0.7])  # from joint 0 [m]
     goal_theta_deg: list[float] = field(default_factory=lambda: [-30.0, 30.0])  # about +x
     # "uniform": one goal per layout, uniform in goal_r x goal_theta_deg (docs/design.md §1).

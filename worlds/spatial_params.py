@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from clutterbench.errors import ConfigError
+from clutterbench.params import check_fields, param
 
 __all__ = ["SpatialArmParams", "SpaceParams", "AXES"]
 
@@ -131,6 +132,10 @@ class SpatialArmParams:
         return np.deg2rad(np.asarray(self.q0_deg, dtype=float))
 
 
+#: The kinds of 3-D world (``world.space.kind``).
+SPACE_KINDS = ("foliage", "posts")
+
+
 @dataclass
 class SpaceParams:
     """The 3-D world of a spatial arm (``world.space.*``; unused by planar arms, and left out
@@ -144,30 +149,30 @@ class SpaceParams:
     # against the arm's start pose, the §8 tests). ``name`` labels the arrangement: the
     # report groups trials by it (conf/space/*.yaml).
     name: str = "foliage"
-    kind: str = "foliage"
-    ground_z: float = 0.0  # height of the ground plane [m]
+    kind: str = param("foliage", kind=str, choices=SPACE_KINDS)
+    ground_z: float = param(0.0)  # height of the ground plane [m]
     region_x: list[float] = field(default_factory=lambda: [0.15, 0.75])  # clutter [m]
     region_y: list[float] = field(default_factory=lambda: [-0.75, 0.3])  # [m]
-    n_trunks: int = 6
-    trunk_radius: float = 0.02  # [m]
-    trunk_height: float = 0.6  # above the ground [m]
-    n_leaves: int = 50
+    n_trunks: int = param(6, lo=0, kind=int)
+    trunk_radius: float = param(0.02, lo=0.0, lo_open=True)  # [m]
+    trunk_height: float = param(0.6, lo=0.0, lo_open=True)  # above the ground [m]
+    n_leaves: int = param(50, lo=0, kind=int)
     # A leaf: a thin box (full sizes [m]) on a stem of stem_length rising from an anchor on
     # the ground, free to tip about two horizontal axes against torsional springs.
     leaf_size: list[float] = field(default_factory=lambda: [0.10, 0.05, 0.004])
-    leaf_mass: float = 0.02  # [kg]
+    leaf_mass: float = param(0.02, lo=0.0, lo_open=True)  # [kg]
     stem_length: list[float] = field(default_factory=lambda: [0.1, 0.35])  # range [m]
     # Torsional stiffness and damping of each stem axis [N·m/rad], [N·m·s/rad]: at a
     # 0.2 m stem, 0.3 N·m/rad is 7.5 N/m at the leaf, a few newtons to push it aside.
-    leaf_stiffness: float = 0.3
-    leaf_damping: float = 0.01
-    spacing: float = 0.06  # minimum distance between trunk and anchor centres [m]
+    leaf_stiffness: float = param(0.3, lo=0.0, lo_open=True)
+    leaf_damping: float = param(0.01, lo=0.0)
+    spacing: float = param(0.06, lo=0.0, lo_open=True)  # min. trunk/anchor centre distance [m]
     # Goals: radius from the base's vertical axis, angle about +x, height above the ground.
     goal_r: list[float] = field(default_factory=lambda: [0.35, 0.65])  # [m]
     goal_theta_deg: list[float] = field(default_factory=lambda: [-90.0, 30.0])
     goal_z: list[float] = field(default_factory=lambda: [0.05, 0.30])  # [m]
-    goal_clearance: float = 0.06  # obstacles' surfaces at least this far from the goal [m]
-    start_clearance: float = 0.04  # and from the arm in its start pose [m]
+    goal_clearance: float = param(0.06, lo=0.0)  # obstacles' surfaces this far from the goal [m]
+    start_clearance: float = param(0.04, lo=0.0)  # and from the arm in its start pose [m]
     max_placement_draws: int = 20000
     # kind="posts": each post [link, along, side, gap, ahead] stands beside link ``link``'s
     # body axis at fraction ``along`` of its length, in the (perturbed) start pose: on the
@@ -175,25 +180,23 @@ class SpaceParams:
     # ``gap`` from the arm's (0: touching; < 0: pressed in), moved ``ahead`` along the
     # link's horizontal direction [m]. Vertical foam-covered rods standing on the ground.
     posts: list[Any] = field(default_factory=list)  # of [int, float, int, float, float]
-    post_radius: float = 0.03  # rod and foam cover [m]
-    post_height: float = 0.35  # above the ground: below the shoulder, above the hand [m]
+    post_radius: float = param(0.03, lo=0.0, lo_open=True)  # rod and foam cover [m]
+    post_height: float = param(0.35, lo=0.0, lo_open=True)  # under the shoulder, over the hand [m]
     # The foam cover's contact stiffness and damping [N/m], [N·s/m] (in series with the
     # arm's world.contact_stiffness, as PyBullet combines two soft bodies).
-    post_stiffness: float = 3000.0
-    post_damping: float = 30.0
-    post_jitter: float = 0.01  # each post's uniform ± shift along the link [m]
-    start_jitter_deg: float = 0.0  # each start-pose joint's uniform ± perturbation [deg]
+    post_stiffness: float = param(3000.0, lo=0.0, lo_open=True)
+    post_damping: float = param(30.0, lo=0.0)
+    post_jitter: float = param(0.01, lo=0.0)  # each post's uniform ± shift along the link [m]
+    start_jitter_deg: float = param(0.0, lo=0.0)  # each start-pose joint's ± perturbation [deg]
     # kind="posts": the goal, from the hand's position in the unperturbed start pose [m].
     goal_offset: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
 
     #: The values of :attr:`kind`.
-    KINDS = ("foliage", "posts")
+    KINDS = SPACE_KINDS
 
     def check(self, prefix: str = "world.space") -> None:
         """Raise ConfigError naming the first bad key."""
-        if self.kind not in self.KINDS:
-            raise ConfigError(f"{prefix}.kind", self.kind,
-                              f"choose one of {', '.join(self.KINDS)}")
+        check_fields(self, prefix, coerce=False)  # the declared ranges; values as given
         if not isinstance(self.name, str) or not self.name:
             raise ConfigError(f"{prefix}.name", self.name, "needs a non-empty label")
         _numbers(f"{prefix}.goal_offset", self.goal_offset, (3,))
@@ -214,22 +217,6 @@ class SpaceParams:
         size = _numbers(f"{prefix}.leaf_size", self.leaf_size, (3,))
         if np.any(size <= 0):
             raise ConfigError(f"{prefix}.leaf_size", size.tolist(), "must all be positive")
-        for key in ("trunk_radius", "trunk_height", "leaf_mass", "leaf_stiffness",
-                    "spacing", "post_radius", "post_height", "post_stiffness"):
-            v = getattr(self, key)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
-                raise ConfigError(f"{prefix}.{key}", v, "must be a positive number")
-        for key in ("leaf_damping", "goal_clearance", "start_clearance", "post_damping",
-                    "post_jitter", "start_jitter_deg"):
-            v = getattr(self, key)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
-                raise ConfigError(f"{prefix}.{key}", v, "must be a number ≥ 0")
-        if not isinstance(self.ground_z, int | float) or not math.isfinite(self.ground_z):
-            raise ConfigError(f"{prefix}.ground_z", self.ground_z, "must be a finite number")
-        for key in ("n_trunks", "n_leaves"):
-            v = getattr(self, key)
-            if not isinstance(v, int) or v < 0:
-                raise ConfigError(f"{prefix}.{key}", v, "must be a whole number ≥ 0")
         if (not isinstance(self.max_placement_draws, int)
                 or self.max_placement_draws < max(1, self.n_trunks + self.n_leaves)):
             raise ConfigError(f"{prefix}.max_placement_draws", self.max_placement_draws,
