@@ -2,6 +2,7 @@
 
     python benchmarks/bench_spatial.py [--ticks 400] [--repeats 5] [--controller naive]
     python benchmarks/bench_spatial.py --preset foliage --repeats 20   # the §7 campaign's
+    python benchmarks/bench_spatial.py --preset foliage --repeats 40 --solvers daqp piqp
 
 With ``--preset foliage`` it runs ``--repeats`` trials of ``+preset=foliage`` (its world,
 task and ``dynamic_mpc_darci``; ``--controller`` another of the preset's) and prints the
@@ -53,11 +54,14 @@ def _world(arm: str) -> WorldParams:
     return world
 
 
-def _preset(name: str, controller: str) -> tuple[WorldParams, TaskParams, dict]:
-    """A preset's world, task and controller parameters, as the campaign composes them."""
+def _preset(name: str, controller: str, overrides: tuple[str, ...] = ()
+            ) -> tuple[WorldParams, TaskParams, dict]:
+    """A preset's world, task and controller parameters, as the campaign composes them
+    (with ``overrides``, e.g. ``controller.params.solver=piqp``)."""
     register_configs()
     with initialize_config_module(config_module="conf", version_base="1.3"):
-        cfg = compose("config", overrides=[f"+preset={name}", f"controller={controller}"])
+        cfg = compose("config", overrides=[f"+preset={name}", f"controller={controller}",
+                                           *overrides])
     world, task = OmegaConf.to_object(cfg.world), OmegaConf.to_object(cfg.task)
     assert isinstance(world, WorldParams) and isinstance(task, TaskParams)
     params = OmegaConf.to_container(cfg.controller.params, resolve=True)
@@ -66,9 +70,10 @@ def _preset(name: str, controller: str) -> tuple[WorldParams, TaskParams, dict]:
                          "params": params}
 
 
-def steps_by_contacts(preset: str, controller: str, trials: int) -> None:
+def steps_by_contacts(preset: str, controller: str, trials: int,
+                      overrides: tuple[str, ...] = ()) -> None:
     """Step times of ``trials`` trials of ``preset``, binned by contacts at the tick."""
-    world, task, ctrl_conf = _preset(preset, controller)
+    world, task, ctrl_conf = _preset(preset, controller, overrides)
     arm = world.validate_spatial()
     ctrl = make_controller(ctrl_conf["kind"], ctrl_conf["params"], arm, task.f_threshold,
                            world.control_dt)
@@ -84,7 +89,8 @@ def steps_by_contacts(preset: str, controller: str, trials: int) -> None:
         for t, c in zip(rec.step_times, rec.log.contacts, strict=False):
             n = len(c)
             times[next(b for b in bins if b[0] <= n <= b[1])].append(t)
-    print(f"+preset={preset}, {controller}: {trials} trials, {sim:.0f} s simulated in "
+    print(f"+preset={preset}, {controller} {' '.join(overrides)}: {trials} trials, "
+          f"{sim:.0f} s simulated in "
           f"{wall:.0f} s ({sim / wall:.1f}x real time)")
     print("  contacts | ticks | step median [ms] | p99 [ms]")
     for (lo, hi), ts in times.items():
@@ -110,9 +116,13 @@ def main() -> None:
     ap.add_argument("--controller", default=None,
                     help="naive by default; with --preset, dynamic_mpc_darci")
     ap.add_argument("--preset", default=None, help="time a 3-D preset's trials (foliage)")
+    ap.add_argument("--solvers", nargs="*", default=[], metavar="NAME",
+                    help="with --preset: time the controller on each QP solver, one run")
     args = ap.parse_args()
     if args.preset:
-        steps_by_contacts(args.preset, args.controller or "dynamic_mpc_darci", args.repeats)
+        for solver in args.solvers or [None]:
+            steps_by_contacts(args.preset, args.controller or "dynamic_mpc_darci", args.repeats,
+                              () if solver is None else (f"controller.params.solver={solver}",))
         return
     args.controller = args.controller or "naive"
 
