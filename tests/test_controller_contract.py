@@ -230,3 +230,17 @@ def test_controllers_never_import_the_simulator() -> None:
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=120, check=True, cwd=Path(__file__).resolve().parents[1])
     assert res.stdout.strip() == "False"
+
+
+@pytest.mark.parametrize("name", ["dynamic_mpc", "quasistatic_mpc", "quasistatic_mpc_paper"])
+def test_perturb_scales_every_command_and_nothing_else(name: str) -> None:
+    """controller.params.perturb = ε: each command is the unperturbed one times (1 + ε),
+    to the last bit of that product, and the status is the same (the noise floor of the
+    re-baseline rule, docs/benchmarks.md)."""
+    plain = make_controller(name, {}, ARM, 5.0, 0.01)
+    scaled = make_controller(name, {"perturb": 1e-7}, ARM, 5.0, 0.01)
+    for obs in observations(3, 6):
+        a, b = plain.step(obs), scaled.step(obs)
+        np.testing.assert_array_equal(b.dq_eq, np.asarray(a.dq_eq) * (1.0 + 1e-7))
+        assert (a.solved, a.status) == (b.solved, b.status)
+        assert np.any(a.dq_eq != b.dq_eq) or not np.any(a.dq_eq)
