@@ -24,8 +24,11 @@ Two criteria, on the trials valid (no error row) in every store:
    95 % per test would fail an equivalent change most of the time.
 2. **Per-trial outcome agreement.** The share of trials whose outcome (success, stuck, …)
    is the same in ``new`` as in ``old`` must not be lower than the share that is the same in
-   ``floor``: the criterion fails when the paired interval of agree(new) − agree(floor)
-   lies wholly below 0 (same level as above).
+   ``floor``: per cell, the criterion fails when the paired interval of
+   agree(new) − agree(floor) lies wholly below 0 (same level as above); pooled over every
+   cell, when an exact one-sided McNemar test on the trials where exactly one of ``new``
+   and ``floor`` left the old outcome says ``new`` leaves it more often (p below the same
+   per-test level, as one more test of the family).
 
 The same Table 1 check is also run on ``floor`` against ``old``: a harmless change must pass
 it, which shows the check is not too strict for this campaign. Reads the datasets only.
@@ -38,6 +41,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
+from scipy import stats
 
 from clutterbench.errors import DatasetError
 
@@ -46,7 +50,7 @@ from .load import Dataset, read_grouped_forces
 from .stats import percentile_interval, resample_counts, rng_for
 from .table1 import percentile_column
 
-__all__ = ["Change", "Equivalence", "check_equivalence", "equivalence_markdown",
+__all__ = ["Change", "Equivalence", "Pooled", "check_equivalence", "equivalence_markdown",
            "table1_statistics"]
 
 #: The trial columns that make a trial the same trial in every store.
@@ -89,6 +93,21 @@ class Change:
 
 
 @dataclass(frozen=True)
+class Pooled:
+    """Outcome agreement pooled over every cell: trials whose outcome differs from the old
+    store's in ``new`` and in ``floor``, those where only one of them differs, and the
+    exact one-sided McNemar p-value that ``new`` differs more often."""
+
+    n: int
+    changed_new: int
+    changed_floor: int
+    only_new: int
+    only_floor: int
+    p_value: float
+    passed: bool
+
+
+@dataclass(frozen=True)
 class Equivalence:
     """The check's result: every change, the calibration on the floor store, the verdict."""
 
@@ -97,11 +116,12 @@ class Equivalence:
     n_trials: dict[tuple[str, int, float], int]
     level: float
     per_test_level: float
+    pooled: Pooled
     notes: list[str] = field(default_factory=list)
 
     @property
     def passed(self) -> bool:
-        return all(c.passed for c in self.changes)
+        return all(c.passed for c in self.changes) and self.pooled.passed
 
     @property
     def floor_passed(self) -> bool:
@@ -227,11 +247,12 @@ def check_equivalence(old: Dataset, new: Dataset, floor: Dataset, *,
     qs = tuple(percentiles)
     settings = sorted({k[1:] for k in by_store[0]})
     n_controllers = len({k[0] for k in by_store[0]})
-    n_tests = len(settings) * n_controllers * (len(table1_statistics(qs)) + 1)
+    n_tests = len(settings) * n_controllers * (len(table1_statistics(qs)) + 1) + 1
     per_test = 1.0 - (1.0 - level) / n_tests
     changes: list[Change] = []
     floor_changes: list[Change] = []
     n_trials = {}
+    left_new, left_floor = [], []  # per trial: outcome differs from the old store's
     for setting in settings:
         rows = keys[(keys.n_objects == setting[0]) & (keys.f_threshold == setting[1])]
         first = rows[rows.controller == rows.controller.iloc[0]]
@@ -252,13 +273,22 @@ def check_equivalence(old: Dataset, new: Dataset, floor: Dataset, *,
         for ctrl in sorted({k[0] for k in by_store[0] if k[1:] == setting}):
             a, b, c = (s[(ctrl, *setting)] for s in by_store)
             n_trials[(ctrl, *setting)] = a.success.size
+            left_new.append(a.outcome != b.outcome)
+            left_floor.append(a.outcome != c.outcome)
             agree_new, agree_floor = _agreement(a, b, w), _agreement(a, c, w)
             lo, hi = percentile_interval(agree_new - agree_floor, per_test)
             e_new, e_floor = (float(_agreement(a, x, ones)[0]) for x in (b, c))
             changes.append(Change(ctrl, *setting, "agreement", e_floor, e_new, lo, hi,
                                   bool(not hi < 0.0)))
+    dn, dfl = np.concatenate(left_new), np.concatenate(left_floor)
+    only_new, only_floor = int(np.sum(dn & ~dfl)), int(np.sum(dfl & ~dn))
+    p = (stats.binomtest(only_new, only_new + only_floor, 0.5, alternative="greater").pvalue
+         if only_new + only_floor else 1.0)
+    pooled = Pooled(n=int(dn.size), changed_new=int(dn.sum()), changed_floor=int(dfl.sum()),
+                    only_new=only_new, only_floor=only_floor, p_value=float(p),
+                    passed=bool(p >= 1.0 - per_test))
     return Equivalence(changes=changes, floor_changes=floor_changes, n_trials=n_trials,
-                       level=level, per_test_level=per_test)
+                       level=level, per_test_level=per_test, pooled=pooled)
 
 
 def _fmt(stat: str, x: float) -> str:
@@ -294,14 +324,20 @@ def equivalence_markdown(eq: Equivalence, labels: tuple[str, str, str]) -> str:
             f" | {scale * c.change:+.2f}{unit} | [{scale * c.low:+.2f}, {scale * c.high:+.2f}] "
             f"| {scale * f.change:+.2f}{unit} | [{scale * f.low:+.2f}, {scale * f.high:+.2f}] "
             f"| {'ok' if c.passed else 'OUTSIDE'}{'' if f.passed else ' (floor outside)'} |")
-    failed = [c for c in eq.changes if not c.passed]
+    pl = eq.pooled
+    lines.append(
+        f"| all cells | outcome changed against {old} (n={pl.n}) | {pl.changed_floor} ({floor}) "
+        f"| {pl.changed_new} | only {new}: {pl.only_new}, only {floor}: {pl.only_floor} | "
+        f"McNemar p = {pl.p_value:.3g} | | | {'ok' if pl.passed else 'LOWER'} |")
+    failed = [c for c in eq.changes if not c.passed] + ([] if pl.passed else [pl])
+    n_criteria = len(eq.changes) + 1
     verdict = ("**Verdict: equivalent**" if eq.passed else
-               f"**Verdict: not equivalent** ({len(failed)} of {len(eq.changes)} criteria fail)")
+               f"**Verdict: not equivalent** ({len(failed)} of {n_criteria} criteria fail)")
     calib = ("the floor store passes the same Table 1 check" if eq.floor_passed else
              f"the floor store FAILS the Table 1 check in "
              f"{sum(not c.passed for c in eq.floor_changes)} places: the check is too strict "
              "for this campaign, or the floor is not harmless")
     return (head + "\n".join(lines) + "\n\n"
             f"{verdict}: per-test intervals at {100 * eq.per_test_level:.3f} % "
-            f"(familywise {100 * eq.level:g} %, Bonferroni over {len(eq.changes)} tests); "
+            f"(familywise {100 * eq.level:g} %, Bonferroni over {n_criteria} tests); "
             f"{calib}.\n")

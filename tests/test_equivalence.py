@@ -63,8 +63,9 @@ def test_identical_stores_pass_with_every_change_zero(tmp_path: Path) -> None:
     assert all(c.change == 0.0 for c in eq.changes + eq.floor_changes)
     agreement = [c for c in eq.changes if c.statistic == "agreement"]
     assert len(agreement) == len(CELLS) and all(c.new == c.old == 1.0 for c in agreement)
-    # 8 cells x (success, p99, p99.9, max, time, agreement): Bonferroni over 48 tests
-    assert eq.per_test_level == pytest.approx(1 - 0.05 / 48)
+    # 8 cells x (success, p99, p99.9, max, time, agreement) + pooled agreement: 49 tests
+    assert eq.per_test_level == pytest.approx(1 - 0.05 / 49)
+    assert (eq.pooled.n, eq.pooled.changed_new, eq.pooled.p_value) == (8 * T, 0, 1.0)
     assert "**Verdict: equivalent**" in equivalence_markdown(eq, ("a", "b", "c"))
 
 
@@ -74,7 +75,7 @@ def test_a_harmless_reshuffle_passes_table1_and_a_noisier_one_fails_agreement(
     criterion passes (familywise 95 %: at least 8 of 10 campaigns), but new agrees with old
     less often than the floor does, which the agreement criterion refuses (at least 8 of
     10); with the roles swapped the agreement criterion passes."""
-    table1_pass = agreement_fail = swapped_pass = 0
+    table1_pass = agreement_fail = swapped_pass = pooled_fail = 0
     for b in range(10):
         eq = run(tmp_path / f"{b}", {"seed": 100 + b, "redraw": 0.6},
                  {"seed": 200 + b, "redraw": 0.2}, base=b)
@@ -82,11 +83,15 @@ def test_a_harmless_reshuffle_passes_table1_and_a_noisier_one_fails_agreement(
         assert any(c.change != 0.0 for c in table1)
         table1_pass += all(c.passed for c in table1)
         agreement_fail += any(not c.passed for c in eq.changes if c.statistic == "agreement")
+        pooled_fail += not eq.pooled.passed
+        assert eq.pooled.changed_new > eq.pooled.changed_floor
         sw = run(tmp_path / f"{b}s", {"seed": 200 + b, "redraw": 0.2},
                  {"seed": 100 + b, "redraw": 0.6}, base=b)
-        swapped_pass += all(c.passed for c in sw.changes if c.statistic == "agreement")
+        swapped_pass += (all(c.passed for c in sw.changes if c.statistic == "agreement")
+                         and sw.pooled.passed)
     assert table1_pass >= 8 and agreement_fail >= 8 and swapped_pass >= 8, (
         table1_pass, agreement_fail, swapped_pass)
+    assert pooled_fail >= 9, pooled_fail  # pooled over 8 cells: more power than any one
 
 
 def test_a_real_change_of_the_success_rate_fails(tmp_path: Path) -> None:
