@@ -146,12 +146,19 @@ def _valid_trials(dataset: Dataset) -> pd.DataFrame:
 
 
 def _matched(stores: Sequence[Dataset]) -> pd.DataFrame:
-    """The match keys of the trials valid in every store, sorted."""
+    """The match keys of the trials valid in every store and for every controller of their
+    setting (an error row anywhere drops that trial from each controller, as the layout
+    bootstrap and Table 1's shared-success times need the same trials in every cell), sorted.
+    """
     keys = None
     for d in stores:
         k = _valid_trials(d)[list(MATCH)].drop_duplicates()
         keys = k if keys is None else keys.merge(k, on=list(MATCH))
     assert keys is not None
+    trial = [*SETTING, "trial_index", "layout_seed"]
+    n_ctrl = keys.groupby(list(SETTING))["controller"].transform("nunique")
+    n_here = keys.groupby(trial)["controller"].transform("nunique")
+    keys = keys[n_here == n_ctrl]
     return keys.sort_values(list(MATCH)).reset_index(drop=True)
 
 

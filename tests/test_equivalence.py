@@ -120,3 +120,18 @@ def test_the_success_interval_has_the_paired_normal_width(tmp_path: Path) -> Non
             continue
         z = stats.norm.ppf(1 - (1 - eq.per_test_level) / 2)
         assert (c.high - c.low) / 2 == pytest.approx(z * se, rel=0.2)
+
+
+def test_an_error_row_drops_that_trial_from_every_cell_of_its_setting(tmp_path: Path) -> None:
+    """A trial that errored in one store and one controller is left out of every store and
+    every controller of its setting (the cells must hold the same trials), and nowhere else."""
+    stores = [load_dataset(campaign(tmp_path / name, 0)) for name in ("old", "new", "floor")]
+    t = stores[1].trials
+    hit = ((t.controller == "qs") & (t.n_objects == 20) & (t.f_threshold == 5.0)
+           & (t.trial_index == 7))
+    stores[1].trials.loc[hit, "outcome"] = "error"
+    eq = check_equivalence(*stores, n_resamples=200, seed=1)
+    n = eq.n_trials
+    assert n[("dyn", 20, 5.0)] == n[("qs", 20, 5.0)] == T - 1
+    assert all(v == T for k, v in n.items() if k[1:] != (20, 5.0))
+    assert eq.passed and eq.pooled.n == 8 * T - 2
