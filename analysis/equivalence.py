@@ -37,7 +37,7 @@ it, which shows the check is not too strict for this campaign. Reads the dataset
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
@@ -117,7 +117,6 @@ class Equivalence:
     level: float
     per_test_level: float
     pooled: Pooled
-    notes: list[str] = field(default_factory=list)
 
     @property
     def passed(self) -> bool:

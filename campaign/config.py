@@ -122,14 +122,10 @@ class ControllerConf:
     def param_values(self) -> dict[str, Any]:
         """``params`` as a dict: the fields of the schema instance that
         ``OmegaConf.to_object`` made of a schema node, or the free dict's items."""
-        return params_dict(self.params)
-
-
-def params_dict(params: Any) -> dict[str, Any]:
-    """Controller parameters as a dict, from a dataclass instance (a schema's) or a mapping."""
-    if dataclasses.is_dataclass(params) and not isinstance(params, type):
-        return {f.name: getattr(params, f.name) for f in dataclasses.fields(params)}
-    return dict(params or {})
+        p = self.params
+        if dataclasses.is_dataclass(p) and not isinstance(p, type):
+            return {f.name: getattr(p, f.name) for f in dataclasses.fields(p)}
+        return dict(p or {})
 
 
 @dataclass

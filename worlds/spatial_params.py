@@ -191,8 +191,6 @@ class SpaceParams:
     # kind="posts": the goal, from the hand's position in the unperturbed start pose [m].
     goal_offset: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
 
-    #: The values of :attr:`kind`.
-    KINDS = SPACE_KINDS
 
     def check(self, prefix: str = "world.space") -> None:
         """Raise ConfigError naming the first bad key."""
