@@ -79,6 +79,10 @@ def _app(cfg: DictConfig) -> None:
     warning = result.environments.warning()
     if warning:
         print(f"clutter-report: warning: {warning}", file=sys.stderr)
+    for part, missing in result.incomplete:
+        print(f"clutter-report: note: {part}: left out, its batch lacks "
+              f"{', '.join(missing)} (moved out or damaged); its trials were run again "
+              "and are stored whole", file=sys.stderr)
 
 
 def main() -> None:

@@ -80,7 +80,7 @@ def load_spatial(root: str | Path, keys: Sequence[str]) -> SpatialData | None:
     """The 3-D trials among ``keys`` (the report's trials, after its revision and duplicate
     rules) with their samples; None when the store has none (or parts older than the
     ``world`` column)."""
-    files = ds.list_parts(root, ds.TRIALS)
+    files = ds.trial_parts(root)
     if not files or not all("world" in ds.read_part_schema(f).names for f in files):
         return None
     t = ds.read_trials(root, _TRIAL_COLUMNS).to_pandas()

@@ -90,6 +90,9 @@ class Dataset:
         feasible: per trial row, the feasibility reference's answer (True/False, NaN where
             the trial has none), or None when the dataset has no feasibility table.
         feasibility_method: method and resolution of those answers, for the notes.
+        incomplete: trials parts left out because a twin table of their batch is missing
+            or unreadable, each with those tables (their trials count as not stored: the
+            campaign runs them again).
     """
 
     path: Path
@@ -106,6 +109,7 @@ class Dataset:
     feasible: pd.Series | None = None
     feasibility_method: str = ""
     unselected_keys: frozenset[str] = frozenset()
+    incomplete: tuple[tuple[Path, tuple[str, ...]], ...] = ()
 
 
 #: Trial columns that may differ between two runs of the same (deterministic) trial: wall
@@ -242,10 +246,12 @@ class _TrialsRead(NamedTuple):
 
 def _read_trials(root: Path, setting_columns: Sequence[str], revision: int | None
                  ) -> _TrialsRead:
-    files = _table_files(root, TRIALS_DIR, required=True)
+    _table_files(root, TRIALS_DIR, required=True)  # the folder must exist
+    files = ds.trial_parts(root)  # whole batches only (a twin missing: left out)
     if not files:
         raise DatasetError(
-            f"{root / TRIALS_DIR}: no trial files (part-*.parquet); nothing to report"
+            f"{root / TRIALS_DIR}: no trial files (part-*.parquet) whose batch is whole; "
+            "nothing to report"
         )
     schemas = _check_columns(files, (*TRIAL_COLUMNS, *REQUIRED_SETTING_COLUMNS))
     # Optional setting columns (e.g. campaign) count only when every file has them.
@@ -442,6 +448,30 @@ def _select_controllers(trials: pd.DataFrame, part_of: pd.Series, wanted: Sequen
             left_out)
 
 
+def _check_incomplete(root: Path, stored: set[str]
+                      ) -> tuple[tuple[Path, tuple[str, ...]], ...]:
+    """The trials parts whose batch is not whole (:func:`ds.incomplete_trial_parts`), once
+    every trial they hold is stored whole elsewhere (run again by the campaign): the report
+    then notes them. A trial stored only in such a part is missing some of its samples, and
+    the report refuses to go on without it rather than report a silent subset.
+
+    Raises:
+        DatasetError: naming the part, the tables its batch lacks and the way out.
+    """
+    found = tuple((f, tuple(m)) for f, m in ds.incomplete_trial_parts(root))
+    for f, missing in found:
+        keys = set(ds.read_part(f, ["trial_key"])["trial_key"].to_pylist())
+        lost = sorted(keys - stored)
+        if lost:
+            raise DatasetError(
+                f"{f}: its batch lacks its {', '.join(missing)} part (moved out or damaged), "
+                f"so its {len(keys)} trial(s) count as not stored ({lost[0]}"
+                f"{', ...' if len(lost) > 1 else ''}): rerun the campaign that wrote them, "
+                "which runs them again, then report; or move this part out too to report "
+                "without them")
+    return found
+
+
 def load_dataset(
     path: str | Path, setting_columns: Sequence[str] = DEFAULT_SETTING_COLUMNS,
     testbed_revision: int | None = None, controllers: Sequence[str] = (),
@@ -470,17 +500,18 @@ def load_dataset(
             f"{root}: {what}; pass store.path=<dir> pointing at a campaign's results (it "
             "holds trials/ and forces/)"
         )
+    _table_files(root, FORCES_DIR, required=True)  # the folder must exist
     read = _read_trials(root, setting_columns, testbed_revision)
     trials, part_of, unselected = _select_controllers(read.trials, read.part_of, controllers,
                                                       root)
-    _table_files(root, FORCES_DIR, required=True)  # the folder must exist
     # A forces part counts only beside its trials twin (docs/dataset.md).
     forces_files = ds.committed_forces(root)
     _check_columns(forces_files, FORCE_COLUMNS)
     expected = (trials[SAMPLES_COLUMN].fillna(0).to_numpy(np.int64)
                 if SAMPLES_COLUMN in trials else None)
     feasible, method = _read_feasibility(root, trials)
-    return Dataset(path=root, trials=trials, forces_files=forces_files,
+    incomplete = _check_incomplete(root, set(read.trials["trial_key"]) | read.other_revision_keys)
+    return Dataset(incomplete=incomplete, path=root, trials=trials, forces_files=forces_files,
                    setting_columns=read.settings, prediction=_read_prediction(root),
                    metadata=read.metadata, testbed_revision=read.revision,
                    other_revision_keys=read.other_revision_keys, trial_files=tuple(part_of),

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from clutterbench.errors import DatasetError
+from clutterbench.errors import ConfigError
 
 from .cells import Cells, build_cells
 from .comparisons import compute_comparisons
@@ -35,7 +35,14 @@ from .prediction import summarise_prediction
 from .sections import FIGURES, SECTIONS, Context
 from .table1 import compute_table1
 
-__all__ = ["ReportOptions", "ReportResult", "build_report"]
+__all__ = ["ReportOptions", "ReportResult", "build_report", "check_out", "MARKER"]
+
+#: The file a report folder holds so that a later report may replace it: the tool replaces
+#: only a folder it wrote itself (or an empty one), never one a user made.
+MARKER = ".clutter-report"
+#: What a report folder written before the marker existed holds (its files only, no
+#: sub-folder): such a folder is recognised as a report and may be replaced too.
+_LEGACY_SUFFIXES = frozenset({".md", ".html", ".png", ".csv", ".tex"})
 
 
 @dataclass(frozen=True)
@@ -49,6 +56,7 @@ class ReportResult:
     comparisons: pd.DataFrame
     seconds: dict[str, float]
     environments: Environments
+    incomplete: tuple[tuple[Path, tuple[str, ...]], ...] = ()
 
 
 def _exceedance_curves(cells: Cells, forces: GroupedForces, points: int) -> pd.DataFrame:
@@ -86,6 +94,11 @@ def _provenance(ds: Dataset, cells: Cells, forces: GroupedForces) -> list[str]:
         f"- Trials: {len(t):,} ({n_err:,} error trials, excluded from every statistic)"
         + (f"; {len(ds.duplicates):,} repeated row(s) of the same trials (stored twice by "
            "concurrent writers) counted once" if ds.duplicates else ""),
+        *([f"- Left out: {len(ds.incomplete):,} trials part(s) whose batch is not whole ("
+           + "; ".join(f"{f.name} lacks {', '.join(m)}" for f, m in ds.incomplete[:3])
+           + ("; ..." if len(ds.incomplete) > 3 else "")
+           + "); every trial they hold was run again and is stored whole"]
+          if ds.incomplete else []),
         f"- Force samples used: {forces.n_samples:,}"
         + (f"; {forces.n_excluded:,} of error, other-revision or unselected trials left out"
            if forces.n_excluded else "")
@@ -150,6 +163,8 @@ def build_report(store_path: str | Path, options: ReportOptions | None = None) -
         DatasetError: the dataset is missing, incomplete or inconsistent.
     """
     options = options or ReportOptions()
+    # The store's own checks come first (load_dataset), then report.out's, before any work.
+    final = check_out(Path(store_path), options.out) if Path(store_path).is_dir() else None
     seconds: dict[str, float] = {}
     t0 = time.perf_counter()
     ds = load_dataset(store_path, options.setting_columns, options.testbed_revision,
@@ -181,10 +196,7 @@ def build_report(store_path: str | Path, options: ReportOptions | None = None) -
     seconds["statistics"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    final = Path(options.out) if options.out is not None else ds.path / "report"
-    if final.exists() and not final.is_dir():
-        raise DatasetError(f"{final}: the report folder is a file; move it or pass "
-                           "report.out=<folder>")
+    assert final is not None  # load_dataset refused a store that is no folder
     final.parent.mkdir(parents=True, exist_ok=True)
     # Written in a temporary folder beside the final one and moved into place when whole,
     # so an interrupted report never leaves old and new files mixed.
@@ -202,7 +214,62 @@ def build_report(store_path: str | Path, options: ReportOptions | None = None) -
     seconds["write"] = time.perf_counter() - t0
     files = {k: final / v.name for k, v in files.items()}
     return ReportResult(final, files, table1, comparisons, seconds,
-                        environments_of(ds.trials))
+                        environments_of(ds.trials), ds.incomplete)
+
+
+def _is_report(folder: Path) -> bool:
+    """Whether ``folder`` is a report this tool wrote: it holds :data:`MARKER`, or (written
+    before the marker existed) a ``report.md`` and nothing but report files."""
+    if (folder / MARKER).is_file():
+        return True
+    entries = list(folder.iterdir())
+    return ((folder / "report.md").is_file()
+            and all(e.is_file() and not e.is_symlink() and e.suffix in _LEGACY_SUFFIXES
+                    for e in entries))
+
+
+def check_out(store: Path, out: Path | str | None) -> Path:
+    """The report folder for the store at ``store`` (``report.out``, or
+    ``<store>/report`` when None), checked before any work: replacing it must delete
+    nothing the tool did not write.
+
+    Refused, naming ``report.out``: the store itself, a folder that holds it, a folder
+    inside it other than ``<store>/report``, a file, and an existing folder that is neither
+    empty nor a report this tool wrote (:func:`_is_report`).
+
+    Raises:
+        ConfigError: naming ``report.out`` and why.
+    """
+    given = "<store.path>/report" if out is None else str(out)
+    store_abs = Path(os.path.realpath(store))
+    default = store_abs / "report"
+    final = default if out is None else Path(os.path.realpath(Path(out)))
+    if final == store_abs or store_abs.is_relative_to(final):
+        raise ConfigError("report.out", given, f"holds the store {store}: a report there "
+                          "would replace the trials; choose a folder outside it")
+    if final.is_relative_to(store_abs) and final != default:
+        raise ConfigError("report.out", given, f"is inside the store {store}, which holds "
+                          f"only its data and its report folder ({default}); choose "
+                          "report.out outside it, or leave it unset")
+    if final.exists() or final.is_symlink():
+        if not final.is_dir():
+            raise ConfigError("report.out", given, "is a file; give a folder")
+        if any(final.iterdir()) and not _is_report(final):
+            raise ConfigError("report.out", given, f"is a folder that is neither empty nor "
+                              f"a report (no {MARKER}): the report replaces its folder "
+                              "whole; choose a new or empty folder")
+    probe = final
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir():
+        raise ConfigError("report.out", given, f"{probe} is a file, not a folder")
+    if not os.access(probe, os.W_OK | os.X_OK) or (
+            final.exists() and not os.access(final.parent, os.W_OK | os.X_OK)):
+        where = final.parent if final.exists() else probe
+        raise ConfigError("report.out", given, f"cannot be written: {where} is not "
+                          "writable (a read-only store?); pass report.out=<a writable "
+                          "folder>")
+    return final
 
 
 def _replace_folder(new: Path, final: Path) -> None:
@@ -245,4 +312,6 @@ def _write_all(out: Path, ds: Dataset, cells: Cells, forces: GroupedForces,
     files["report.md"] = out / "report.md"
     (out / "report.html").write_text(report_html(md, out), encoding="utf-8")
     files["report.html"] = out / "report.html"
+    (out / MARKER).write_text("written by clutter-report: the next report replaces this "
+                              "folder whole\n", encoding="utf-8")
     return files, figures, md

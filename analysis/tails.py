@@ -28,6 +28,8 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pyarrow as pa
+import pyarrow.compute as pc
 
 from clutterbench import dataset
 
@@ -115,7 +117,9 @@ def tail_sources(root: str | Path, trials: pd.DataFrame, cell_of: np.ndarray,
         f = g["force"].to_numpy(np.float32)
         forces_by_cell.setdefault(c, []).append(f)
         lab_by_cell.setdefault(c, []).append(f[-LAB_BUFFER:])
-    has_traj = bool(dataset.committed_samples(root, dataset.TRAJECTORIES))
+    # Per trial: a store may hold trials with and without trajectories (written before
+    # stores recorded which they keep); a trial without one has no stuck or sliding phase.
+    traj_keys = _trajectory_keys(root)
     rows = []
     for c in sorted(forces_by_cell):
         f = np.concatenate(forces_by_cell[c]).astype(float)
@@ -126,13 +130,15 @@ def tail_sources(root: str | Path, trials: pd.DataFrame, cell_of: np.ndarray,
         tail = (pd.concat([v.assign(trial_key=k) for k, v in tails.items()])
                 if tails else pd.DataFrame(columns=[*cols, "run_pos", "links_at_tick", "span"]))
         phase = np.where(tail["run_pos"].to_numpy() < IMPACT_TICKS, "impact", "")
+        has_traj = np.isin(tail["trial_key"].to_numpy(object), list(traj_keys))
         impact_speed_tail = impact_speed_all = np.nan
-        if has_traj and tails:
+        with_traj = [k for k in keys if k in traj_keys]
+        if with_traj and tails:
             dt = _control_dt(info.loc[keys[0], "world_params"])
             stuck = np.zeros(len(tail), bool)
             speeds_tail: list[float] = []
             speeds_all: list[float] = []
-            trajs = dataset.read_trajectories(root, keys).to_pandas()
+            trajs = dataset.read_trajectories(root, with_traj).to_pandas()
             trajs["trial_key"] = trajs["trial_key"].astype(str)
             tail_key = tail["trial_key"].to_numpy()
             for key, tr in trajs.groupby("trial_key"):
@@ -150,10 +156,8 @@ def tail_sources(root: str | Path, trials: pd.DataFrame, cell_of: np.ndarray,
             impact_speed_tail = float(np.median(speeds_tail)) if speeds_tail else np.nan
             impact_speed_all = float(np.median(speeds_all)) if speeds_all else np.nan
         multi = tail["links_at_tick"].to_numpy() >= 2
-        if has_traj:
-            phase = np.where(phase != "", phase, np.where(multi, "several links", "sliding"))
-        else:
-            phase = np.where(phase != "", phase, np.where(multi, "several links", "unknown"))
+        phase = np.where(phase != "", phase, np.where(
+            multi, "several links", np.where(has_traj, "sliding", "unknown")))
         n = max(len(tail), 1)
         row: dict[str, object] = {"cell": labels[c], f"p{q:g}": p,
                                   "samples_above": len(tail), "trials_above": len(tails)}
@@ -177,6 +181,15 @@ def tail_sources(root: str | Path, trials: pd.DataFrame, cell_of: np.ndarray,
         row["samples dropped by the lab's buffer"] = int(len(f) - len(lab))
         rows.append(row)
     return pd.DataFrame(rows) if rows else None
+
+
+def _trajectory_keys(root: str | Path) -> set[str]:
+    """The keys of the trials whose trajectory is stored."""
+    keys: set[str] = set()
+    for part in dataset.committed_samples(root, dataset.TRAJECTORIES):
+        col = dataset.read_part(part, ["trial_key"])["trial_key"]
+        keys.update(str(k) for k in pc.unique(col.cast(pa.string())).to_pylist())
+    return keys
 
 
 def _has_ticks(part: Path) -> bool:

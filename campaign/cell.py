@@ -25,7 +25,14 @@ from campaign.config import (
     check_known_keys,
 )
 from campaign.execute import backend, execute, stop_workers
-from campaign.identity import identity_json, layout_seed, trial_key
+from campaign.identity import (
+    CONTROLLER_REVISION,
+    SCHEMA_VERSION,
+    TESTBED_REVISION,
+    identity_json,
+    layout_seed,
+    trial_key,
+)
 from campaign.kernels import compile_first
 from campaign.markers import clear_dead_inflight, owner_tag
 from campaign.signals import StoppedError, stop_on_signals
@@ -116,9 +123,13 @@ def plan_cell(cfg: DictConfig | Any, store_path: str | Path) -> CellPlan:
     make_controller(kind, params, arm, task.f_threshold, world.control_dt)
     faults = {i: "raise" for i in campaign.faults.raise_at}
     faults |= {i: "kill" for i in campaign.faults.kill_at}
-    store = ResultStore(store_path, metadata={"config": OmegaConf.to_container(cfg)
-                                              if isinstance(cfg, DictConfig) else None})
+    store = ResultStore(store_path, metadata={
+        "config": OmegaConf.to_container(cfg) if isinstance(cfg, DictConfig) else None,
+        # What the trial keys were hashed with, so a reader can recompute them.
+        "revisions": {"schema": SCHEMA_VERSION, "testbed": TESTBED_REVISION,
+                      "controller": CONTROLLER_REVISION}})
     store.check_writable()
+    store.check_trajectories(store_conf.trajectories)
     specs = [
         trial_spec(campaign, world, task, ctrl.name, kind, params, i, fault=faults.get(i, ""),
                    inflight_dir=str(store.inflight_dir), parent=owner_tag(),
@@ -152,6 +163,7 @@ def run_cell(plan: CellPlan) -> CellReport:
     """
     t0 = time.perf_counter()
     store = plan.store
+    store.record_trajectories(plan.store_conf.trajectories)
     store.remove_orphans()
     clear_dead_inflight(store.inflight_dir)
     stored = store.stored_outcomes()

@@ -29,7 +29,8 @@ from controllers.revision import CONTROLLER_REVISION
 from worlds.revision import TESTBED_REVISION
 
 __all__ = ["CONTROLLER_REVISION", "SCHEMA_VERSION", "TESTBED_REVISION", "layout_seed",
-           "training_seed", "canonical_json", "identity_json", "trial_key", "tuning_setting_key",
+           "training_seed", "canonical_json", "identity_json", "trial_key", "row_key",
+           "older_row_key", "KEY_COLUMNS", "tuning_setting_key",
            "evaluation_key"]
 
 
@@ -81,6 +82,32 @@ def trial_key(identity: dict[str, Any]) -> str:
     """32 hex characters naming a trial: hash of its canonical identity, with the schema
     version, the testbed revision and the controllers' revision."""
     return _hash(canonical_json(_versioned(identity))).hex()
+
+
+#: The trial-row columns a trial's key is hashed from (beside the versions).
+KEY_COLUMNS = ("trial_index", "layout_seed", "goal_index", "controller", "controller_kind",
+               "world_params", "task_params", "controller_params")
+
+
+def _row_identity(row: dict[str, Any]) -> dict[str, Any]:
+    ident = {k: row[k] for k in KEY_COLUMNS[:5]}
+    return ident | {"world": row["world_params"], "task": row["task_params"],
+                    "controller_params": row["controller_params"]}
+
+
+def row_key(row: dict[str, Any]) -> str:
+    """The key this code gives a stored trial row: its stored identity (the row's own
+    JSON text, not re-parsed) hashed with this code's versions. Equal to the row's
+    ``trial_key`` exactly when the row is intact and of this code's revisions."""
+    return trial_key(_row_identity(row))
+
+
+def older_row_key(row: dict[str, Any]) -> str:
+    """The key a row got from controller revision 1, before the controllers' revision
+    entered the keys (schema version and the row's testbed revision only)."""
+    ident = {"schema": SCHEMA_VERSION, "testbed_revision": row.get("testbed_revision"),
+             **_row_identity(row)}
+    return _hash(canonical_json(ident)).hex()
 
 
 def tuning_setting_key(world: Any, task: Any, cost: Any, base: dict[str, Any],

@@ -23,16 +23,24 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.compute as pc
 
-from campaign.identity import identity_json, trial_key
+from campaign.identity import (
+    CONTROLLER_REVISION,
+    SCHEMA_VERSION,
+    TESTBED_REVISION,
+    identity_json,
+    older_row_key,
+    row_key,
+    trial_key,
+)
 from campaign.worker import TrialResult, TrialSpec
 from clutterbench import dataset
 from clutterbench.environment import environment_json
-from clutterbench.errors import ConfigError
+from clutterbench.errors import ConfigError, DatasetError
 from controllers.registry import make_params
 from worlds.params import TaskParams, WorldParams
-from worlds.revision import TESTBED_REVISION
 
-__all__ = ["StoredTrial", "stored_trials", "spec_from_row", "compare", "why_different",
+__all__ = ["StoredTrial", "stored_trials", "spec_from_row", "check_key", "compare",
+           "why_different",
            "check_replayable", "ROW_FIELDS"]
 
 #: The trial-row fields a replay must repeat exactly (wall-clock times excluded).
@@ -53,9 +61,10 @@ class StoredTrial:
     trajectories: pa.Table
 
 
-def stored_trials(root: str | Path, key: str | None = None) -> list[StoredTrial]:
-    """The stored trials of ``key`` (one), or every stored trial but error rows
-    (``key`` None): each trial's first row under the dataset's duplicate rule.
+def stored_trials(root: str | Path, key: str | None = None, *, with_errors: bool = False
+                  ) -> list[StoredTrial]:
+    """The stored trials of ``key`` (one), or every stored trial (``key`` None), error rows
+    only ``with_errors``: each trial's first row under the dataset's duplicate rule.
 
     Raises:
         ConfigError: naming ``store.path`` (no dataset there) or ``trial.key`` (not stored).
@@ -64,17 +73,17 @@ def stored_trials(root: str | Path, key: str | None = None) -> list[StoredTrial]
     root = Path(root)
     check_replayable(root)
     rows: list[tuple[dict[str, Any], dict[str, Any]]] = []
-    for part in dataset.list_parts(root, dataset.TRIALS):
+    for part in dataset.trial_parts(root):
         table = dataset.read_part(part)
         if key is not None:
             table = table.filter(pc.equal(table["trial_key"], key))
-        prov = dataset.read_provenance(table.schema) or {}
+        prov = (dataset.read_provenance(table.schema) or {}) | {"_part": str(part)}
         rows.extend((r, prov) for r in table.to_pylist())
     keep = dataset.first_of_each([r["trial_key"] for r, _ in rows])
     rows = [rp for rp, k in zip(rows, keep, strict=True) if k]
     if key is not None and not rows:
         raise ConfigError("trial.key", key, f"is not a trial stored in {root}")
-    if key is None:
+    if key is None and not with_errors:
         rows = [(r, p) for r, p in rows if r["outcome"] != dataset.Outcome.ERROR]
     keys = [r["trial_key"] for r, _ in rows]
     forces = dataset.read_forces(root, keys)
@@ -88,13 +97,63 @@ def stored_trials(root: str | Path, key: str | None = None) -> list[StoredTrial]
                         of(trajectories, r["trial_key"])) for r, p in rows]
 
 
+def _where(stored: StoredTrial) -> str:
+    part = stored.provenance.get("_part")
+    return f"{part}: " if part else ""
+
+
+def check_key(stored: StoredTrial) -> str | None:
+    """Recompute the stored row's key from the row (:func:`campaign.identity.row_key`).
+
+    Returns None when it is the row's ``trial_key`` (an intact row of this code's
+    revisions: a replay may call itself bit for bit), or the reason it cannot be, for a
+    row another revision stored (its key is that revision's).
+
+    Raises:
+        DatasetError: the row does not hash to its key under any revision: it was edited
+            or damaged (naming the part, the key and what the row hashes to).
+    """
+    row = stored.row
+    key = row["trial_key"]
+    mine = row_key(row)
+    if mine == key:
+        return None
+    revs = stored.provenance.get("revisions") or {}
+    theirs = {"schema": revs.get("schema", stored.provenance.get("schema_version")),
+              "testbed": row.get("testbed_revision"), "controller": revs.get("controller")}
+    ours = {"schema": SCHEMA_VERSION, "testbed": TESTBED_REVISION,
+            "controller": CONTROLLER_REVISION}
+    other = [f"{k} {theirs[k]} (this code: {ours[k]})" for k in ours
+             if theirs[k] is not None and theirs[k] != ours[k]]
+    if older_row_key(row) == key:
+        other.append(f"controller revision 1 (this code: {CONTROLLER_REVISION})")
+    if other:
+        return ("the row was stored by another revision (" + "; ".join(other) + "): its "
+                "key is that revision's, and this replay is a trial of this code's")
+    raise DatasetError(
+        f"{_where(stored)}the row of trial {key} does not hash to its key (its fields hash "
+        f"to {mine}): it was edited or damaged, and no replay can stand for it. Move that "
+        "part and its twins out of the store and rerun the campaign to run the trial again")
+
+
 def spec_from_row(row: dict[str, Any], *, trajectories: bool = True) -> TrialSpec:
     """The spec a stored row was run from: its world, task and controller as the row
-    stores them (not as today's config files say), its layout seed, goal and index."""
-    world = WorldParams.from_identity(json.loads(row["world_params"]))
-    task = TaskParams(**json.loads(row["task_params"]))
+    stores them (not as today's config files say), its layout seed, goal and index, and
+    the key this code gives it.
+
+    Raises:
+        DatasetError: a field that is not the JSON of its kind (a damaged row).
+    """
+    try:
+        world_doc, task_doc, params_doc = (json.loads(row[c]) for c in (
+            "world_params", "task_params", "controller_params"))
+    except (TypeError, ValueError) as err:
+        raise DatasetError(f"the row of trial {row.get('trial_key')}: a parameters field "
+                           f"is not JSON ({err}): a damaged row") from err
+    world = WorldParams.from_identity(world_doc)
+    task = TaskParams(**task_doc)
     kind = row["controller_kind"]
-    params = dataclasses.asdict(make_params(kind, json.loads(row["controller_params"])))
+    params = dataclasses.asdict(make_params(kind, params_doc))
     ident = identity_json(world, task, params)
     key = trial_key({"trial_index": row["trial_index"], "layout_seed": row["layout_seed"],
                      "goal_index": row["goal_index"], "controller": row["controller"],

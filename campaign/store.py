@@ -19,6 +19,7 @@ from __future__ import annotations
 import contextlib
 import errno
 import fcntl
+import json
 import os
 import stat
 import time
@@ -35,6 +36,10 @@ from clutterbench.entry import short_path
 from clutterbench.errors import ConfigError, DatasetError
 
 __all__ = ["ResultStore"]
+
+#: The store's own record of the optional samples tables it keeps, written by the first
+#: campaign run that stores a trial in it: ``{"trajectories": true|false}``.
+MANIFEST = "store.json"
 
 _ORPHAN_AGE = 120.0  # [s] a lone forces part younger than this may belong to a live writer
 #: [s] An empty claim younger than this may be one being written (by an earlier version,
@@ -284,6 +289,75 @@ class ResultStore:
                     f.unlink()
             except FileNotFoundError:
                 pass
+
+    # ------------------------------------------------------------------ what it keeps
+    def kept_trajectories(self) -> bool | None:
+        """Whether the store keeps every trial's trajectory (``store.trajectories``): as its
+        :data:`MANIFEST` says, or, for a store written before the manifest existed, whether
+        any of its batches holds trajectories; None for a store without trials yet.
+
+        Raises:
+            DatasetError: a manifest that cannot be read.
+        """
+        manifest = self.path / MANIFEST
+        if manifest.exists():
+            try:
+                doc = json.loads(manifest.read_text())
+                kept = doc["trajectories"]
+                if not isinstance(kept, bool):
+                    raise TypeError(f"trajectories is {kept!r}, not true or false")
+            except (OSError, ValueError, KeyError, TypeError) as err:
+                raise DatasetError(f"{manifest}: damaged store manifest ({err}); it "
+                                   "records whether the store keeps trajectories: write "
+                                   '{"trajectories": true} or false into it') from err
+            return kept
+        parts = dataset.trial_parts(self.path)
+        if not parts:
+            return None
+        return any(dataset.TRAJECTORIES in (dataset.declared_twins(dataset.read_part_schema(p))
+                                            or ()) for p in parts) or bool(
+            dataset.committed_samples(self.path, dataset.TRAJECTORIES))
+
+    def check_trajectories(self, wanted: bool) -> None:
+        """Refuse a run whose ``store.trajectories`` differs from what the store keeps, so
+        that its trials never mix with and without trajectories (nothing is written).
+
+        Raises:
+            ConfigError: naming ``store.trajectories``, what the store keeps and the way out.
+        """
+        kept = self.kept_trajectories()
+        if kept is None or kept == wanted:
+            return
+        have = "keeps every trial's trajectory" if kept else "keeps no trajectories"
+        raise ConfigError(
+            "store.trajectories", str(wanted).lower(),
+            f"the store {short_path(self.path)} {have} ({MANIFEST}), and its trials must "
+            f"not mix with and without them: rerun with store.trajectories="
+            f"{str(kept).lower()}, or choose another store.path")
+
+    def record_trajectories(self, wanted: bool) -> None:
+        """Write the :data:`MANIFEST` if the store has none (whole or not at all; a
+        concurrent writer may win the race), then check ``wanted`` against it."""
+        manifest = self.path / MANIFEST
+        if not manifest.exists():
+            kept = self.kept_trajectories()
+            doc = {"trajectories": wanted if kept is None else kept}
+            self.path.mkdir(parents=True, exist_ok=True)
+            tmp = self.path / f".tmp-{inflight_name()}-{MANIFEST}"
+            try:
+                tmp.write_text(json.dumps(doc) + "\n")
+                try:
+                    os.link(tmp, manifest)  # fails when another writer made it first
+                except FileExistsError:
+                    pass
+                except OSError:  # no hard links here: the first to create it writes it
+                    with contextlib.suppress(FileExistsError):
+                        fd = os.open(manifest, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+                        with os.fdopen(fd, "w") as fh:
+                            fh.write(json.dumps(doc) + "\n")
+            finally:
+                tmp.unlink(missing_ok=True)
+        self.check_trajectories(wanted)
 
     # ------------------------------------------------------------------ checks
     def check_writable(self) -> None:

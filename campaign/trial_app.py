@@ -50,6 +50,7 @@ from campaign.execute import backend, execute
 from campaign.kernels import compile_first
 from campaign.replay import (
     StoredTrial,
+    check_key,
     check_replayable,
     compare,
     spec_from_row,
@@ -63,7 +64,7 @@ from clutterbench.errors import ConfigError
 from clutterbench.keys import check_known_keys
 from controllers.registry import make_controller, make_params
 from worlds.params import TaskParams, WorldParams
-from worlds.record import TrialRecord
+from worlds.record import Outcome, TrialRecord
 
 __all__ = ["TrialConf", "TrialAppConfig", "main", "run", "OLD_FLAGS"]
 
@@ -262,9 +263,20 @@ def _describe(spec: TrialSpec, rec: TrialRecord) -> str:
 
 
 def _verdict(stored: StoredTrial, spec: TrialSpec, result: TrialResult) -> tuple[bool, str]:
-    """Whether the replay is the stored trial bit for bit, and the lines that say so."""
+    """Whether the replay is the stored trial bit for bit, and the lines that say so: only
+    of a row whose key was recomputed from the row (:func:`campaign.replay.check_key`) and
+    is the key of the trial replayed."""
     diffs = compare(stored, result)
     key = stored.row["trial_key"]
+    other = check_key(stored)
+    if other is None and spec.key != key:
+        other = (f"its identity, rebuilt from the row by this code, hashes to another key "
+                 f"({spec.key}): the code that reads rows changed")
+    if other is not None:
+        what = ("its records are the same" if not diffs
+                else "and it differs: " + "; ".join(diffs[:3]))
+        return False, (f"replay: not a replay of the stored trial {key} bit for bit: {other}"
+                       f"; {what}")
     if not diffs:
         what = (f"outcome, duration, {result.row['n_steps']} ticks, "
                 f"{result.row['n_force_samples']} force samples")
@@ -283,19 +295,32 @@ def _verdict(stored: StoredTrial, spec: TrialSpec, result: TrialResult) -> tuple
 
 
 def _replay_all(root: Path, cfg: DictConfig) -> int:
-    """Replay every stored trial (not the error rows) on the configured executor; print
-    how many are bit for bit their stored selves, and the first that are not."""
-    stored = stored_trials(root)
+    """Replay every stored trial (not the error rows, which stored no samples: they are
+    counted and named) on the configured executor; print how many are bit for bit their
+    stored selves, and the first that are not. A row that does not hash to its key is
+    refused before any trial runs."""
+    everything = stored_trials(root, with_errors=True)
+    errors = [s for s in everything if s.row["outcome"] == Outcome.ERROR]
+    stored = [s for s in everything if s.row["outcome"] != Outcome.ERROR]
+    if errors:
+        print(f"{PROG}: note: {len(errors)} error row(s) of {root} not replayed (they hold "
+              "the exception, no samples to compare; campaign.retry_errors=true reruns "
+              f"them): {', '.join(s.row['trial_key'] for s in errors[:3])}"
+              f"{', ...' if len(errors) > 3 else ''}", file=sys.stderr)
     if not stored:
-        raise ConfigError("store.path", str(root), "holds no trials to replay")
+        raise ConfigError("store.path", str(root), "holds no trials to replay"
+                          + (f" ({len(errors)} error rows only)" if errors else ""))
     executor = OmegaConf.to_object(cfg.executor)
     check_executor(executor)  # type: ignore[arg-type]
-    by_key = {s.row["trial_key"]: s for s in stored}
+    for s in stored:
+        check_key(s)  # a damaged row refuses the whole command before any work
     specs = {}
+    by_key = {}
     for s in stored:
         spec = spec_from_row(s.row, trajectories=bool(s.trajectories.num_rows))
-        # Results come back under the stored key, whatever this code would hash.
-        specs[s.row["trial_key"]] = dataclasses.replace(spec, key=s.row["trial_key"])
+        # Results come back under the key this code gives the row.
+        specs[spec.key] = spec
+        by_key[spec.key] = s
     bad: list[str] = []
     bar = tqdm(total=len(specs), desc=f"replaying {root.name}", unit="trial")
 
@@ -337,7 +362,14 @@ def run(cfg: DictConfig) -> int:
             raise ConfigError("trial.key", opts.key, "needs the store that holds it: "
                               "store.path=DIR")
         stored = stored_trials(root, opts.key)[0]
-        spec = dataclasses.replace(spec_from_row(stored.row), key=opts.key)
+        if stored.row["outcome"] == Outcome.ERROR:
+            error = (stored.row.get("error") or "").strip().splitlines()
+            raise ConfigError("trial.key", opts.key, "is an error row: the stored trial "
+                              f"raised ({error[-1] if error else 'no message'}) and stored "
+                              "no samples to replay against; campaign.retry_errors=true "
+                              "runs it again into the store")
+        check_key(stored)  # an edited or damaged row is refused (DatasetError)
+        spec = spec_from_row(stored.row)
     else:
         spec = _spec_from_config(cfg, opts.index)
         if root is not None:

@@ -31,12 +31,14 @@ def test_lost_forces_part_is_refused_naming_the_trial_and_the_file(tmp_path):
     root = write_dataset(tmp_path / "ds", trials, forces, n_parts=2)
     lost = sorted((root / "forces").glob("part-*.parquet"))[1]
     lost.unlink()
-    with pytest.raises(DatasetError, match="force samples") as err:
+    with pytest.raises(DatasetError, match="lacks its forces part") as err:
         _forces(root)
     msg = str(err.value)
-    assert lost.name in msg and "missing" in msg and "rerun the campaign" in msg
+    assert lost.name in msg and "rerun the campaign" in msg
     gone = set(pq.read_table(root / "trials" / lost.name)["trial_key"].to_pylist())
     assert any(k in msg for k in gone)  # names one of the trials whose samples are gone
+    # Those trials count as not stored: the resume's reader does not see them.
+    assert not gone & set(dataset.read_trials(root, ["trial_key"])["trial_key"].to_pylist())
 
 
 def test_truncated_forces_of_one_trial_are_refused(tmp_path):
@@ -82,6 +84,9 @@ def test_repeats_that_differ_are_refused_naming_the_columns(tmp_path):
     t = t.set_column(t.schema.get_field_index("outcome"), "outcome",
                      pa.array(["error"] * t.num_rows))
     pq.write_table(t, root / "trials" / "part-other-00001.parquet")
+    # A second writer writes its batch whole: the forces twin too.
+    fsrc = root / "forces" / src.name
+    pq.write_table(pq.read_table(fsrc), root / "forces" / "part-other-00001.parquet")
     with pytest.raises(DatasetError, match="duplicated trial_key.*different.*outcome"):
         load_dataset(root)
 
@@ -130,6 +135,7 @@ def test_report_is_replaced_whole(tmp_path):
     out = root / "report"
     out.mkdir()
     (out / "stale-from-an-older-report.csv").write_text("old")
+    (out / "report.md").write_text("# an older report, written before the marker")
     build_report(root, ReportOptions(figures=False))
     assert not (out / "stale-from-an-older-report.csv").exists()
     assert (out / "report.md").exists() and (out / "table1.csv").exists()

@@ -7,7 +7,8 @@ checksums, verified whenever it is read. A batch of trials is a ``forces`` part 
 the world measures ground truth, a ``truth`` part) and a ``trials`` part of the same name,
 renamed in that order: **a samples part counts only beside its trials twin**
 (:func:`committed_forces`, :func:`committed_samples`); a lone one is what a crash between
-the renames leaves.
+the renames leaves. The trials part names the samples tables written beside it, and counts
+only while each of them is there (:func:`trial_parts`): a batch is whole, or absent.
 """
 
 from __future__ import annotations
@@ -46,11 +47,14 @@ from .schema import (
     PredictionRow,
     TrialRow,
     dataset_provenance,
+    declared_twins,
     read_provenance,
+    with_twins,
 )
 
 __all__ = [
-    "PART_RE", "TMP_RE", "SAMPLE_TABLES", "list_parts", "committed_forces",
+    "PART_RE", "TMP_RE", "SAMPLE_TABLES", "list_parts", "twins_of", "trial_parts",
+    "incomplete_trial_parts", "committed_forces",
     "committed_samples", "check_version", "read_part", "read_truth", "truth_table",
     "read_trajectories", "trajectories_table",
     "read_part_schema",
@@ -86,10 +90,49 @@ def list_parts(root: str | Path, table: str) -> list[Path]:
 SAMPLE_TABLES = (FORCES, TRUTH, TRAJECTORIES)
 
 
+def _readable(f: Path) -> bool:
+    """Whether part ``f`` exists and its footer reads (a truncated part's does not)."""
+    try:
+        pq.read_metadata(f)
+    except (OSError, pa.ArrowException):
+        return False
+    return True
+
+
+def incomplete_trial_parts(root: str | Path) -> list[tuple[Path, list[str]]]:
+    """The trials parts that do not count, each with the twin tables it lacks: a part
+    counts only when every samples table its batch was written with (its declared twins,
+    :func:`~clutterbench.dataset.schema.declared_twins`) still holds a readable part of its
+    name. A batch missing a twin (moved out after a damage message, truncated, lost) is
+    absent as a whole, so the campaign runs its trials again and no reader sees a trial
+    with some of its samples gone. Parts written before twins were declared need only
+    their forces twin. A trials part whose own footer cannot be read is not judged here:
+    reading it names it as damaged."""
+    out = []
+    for f in list_parts(root, TRIALS):
+        try:
+            schema = pq.read_schema(f)
+        except (OSError, pa.ArrowException):
+            continue  # damaged itself: read_part names it
+        twins = declared_twins(schema)
+        missing = [t for t in (twins if twins is not None else (FORCES,))
+                   if not _readable(Path(root) / t / f.name)]
+        if missing:
+            out.append((f, missing))
+    return out
+
+
+def trial_parts(root: str | Path) -> list[Path]:
+    """The trials parts that count (:func:`incomplete_trial_parts` says which do not),
+    sorted by name."""
+    left_out = {f for f, _ in incomplete_trial_parts(root)}
+    return [f for f in list_parts(root, TRIALS) if f not in left_out]
+
+
 def committed_samples(root: str | Path, table: str) -> list[Path]:
     """The parts of a samples table (:data:`SAMPLE_TABLES`) that count: those whose trials
-    twin (same name) exists."""
-    committed = {p.name for p in list_parts(root, TRIALS)}
+    twin (same name) counts (:func:`trial_parts`)."""
+    committed = {p.name for p in trial_parts(root)}
     return [f for f in list_parts(root, table) if f.name in committed]
 
 
@@ -98,14 +141,33 @@ def committed_forces(root: str | Path) -> list[Path]:
     return committed_samples(root, FORCES)
 
 
-def _damaged(f: Path, err: Exception) -> DatasetError:
-    """The error for a part that cannot be read, saying what to do about it."""
+def twins_of(f: Path) -> list[Path]:
+    """The other parts of the batch that part ``f`` belongs to (a trials part and its
+    samples parts share one name): those that exist, trials first. Empty for a part of a
+    side table (feasibility, prediction), which has no twins."""
     table = f.parent.name
-    twin = (f" and {FORCES if table == TRIALS else TRIALS}/{f.name} if present,"
-            if table in (TRIALS, FORCES) else "")
-    return DatasetError(
-        f"{f}: damaged or unreadable Parquet part ({err}). Move it,{twin} out of the store: "
-        "readers then read the rest, and rerunning the campaign runs those trials again")
+    if table not in (TRIALS, *SAMPLE_TABLES):
+        return []
+    root = f.parent.parent
+    return [root / t / f.name for t in (TRIALS, *SAMPLE_TABLES)
+            if t != table and (root / t / f.name).exists()]
+
+
+def _damaged(f: Path, err: Exception) -> DatasetError:
+    """The error for a part that cannot be read, saying what to do about it: move it out
+    with every twin of its batch, so that its trials are absent (and rerun), never
+    present with some of their samples missing."""
+    twins = twins_of(f)
+    if f.parent.name in (TRIALS, *SAMPLE_TABLES):
+        what = ("Move it" + "".join(f", {t.parent.name}/{t.name}" for t in twins[:-1])
+                + (f" and {twins[-1].parent.name}/{twins[-1].name}" if twins else "")
+                + " out of the store together (one batch of trials: its rows and samples); "
+                "readers then read the rest, and rerunning the campaign runs those trials "
+                "again")
+    else:
+        what = ("Move it out of the store: readers then read the rest, and rerunning its "
+                "command computes what it held again")
+    return DatasetError(f"{f}: damaged or unreadable Parquet part ({err}). {what}")
 
 
 def check_version(f: Path, schema: pa.Schema) -> pa.Schema:
@@ -168,11 +230,12 @@ def iter_part_batches(f: Path, columns: Sequence[str], batch_size: int
 
 def read_parts(root: str | Path, table: str, columns: Sequence[str] | None = None
                ) -> pa.Table | None:
-    """Every part of one table concatenated (only ``columns``), or None when it has none.
+    """Every part of one table concatenated (only ``columns``), or None when it has none;
+    of the trials table, the parts that count (:func:`trial_parts`).
 
     Types are unified across parts (the first prediction parts, written through pandas,
     hold ``large_string`` where later ones hold ``string``)."""
-    files = list_parts(root, table)
+    files = trial_parts(root) if table == TRIALS else list_parts(root, table)
     if not files:
         return None
     return pa.concat_tables([read_part(f, columns) for f in files],
@@ -432,14 +495,18 @@ class PartWriter:
         ftable = forces_table(keys, forces)
         name = self._next_name()
         write_part(self.root, FORCES, name, ftable, self.metadata)
+        twins = [FORCES]
         if truth is not None and any(t is not None and len(t) for t in truth):
             write_part(self.root, TRUTH, name, truth_table(keys, truth), self.metadata)
+            twins.append(TRUTH)
         if trajectories is not None and any(t is not None for t in trajectories):
             logs = [None if t is None else t[0] for t in trajectories]
             times = [np.zeros(0) if t is None else t[1] for t in trajectories]
             write_part(self.root, TRAJECTORIES, name, trajectories_table(keys, logs, times),
                        self.metadata)
-        return write_part(self.root, TRIALS, name, trials, self.metadata)
+            twins.append(TRAJECTORIES)
+        # The trials part names its twins: it counts only while each of them is there.
+        return write_part(self.root, TRIALS, name, trials, with_twins(self.metadata, twins))
 
     def write(self, table_name: str, rows: Sequence[FeasibilityRow | PredictionRow]) -> Path:
         """One part of an optional table (``feasibility``, ``prediction``) from rows of its

@@ -24,7 +24,8 @@ from clutterbench import __version__
 from clutterbench.environment import numeric_environment
 
 __all__ = [
-    "SCHEMA_VERSION", "FORCES_VERSION", "META_KEY", "TRIALS", "FORCES", "TRUTH",
+    "SCHEMA_VERSION", "FORCES_VERSION", "META_KEY", "TWINS_FIELD", "with_twins",
+    "declared_twins", "TRIALS", "FORCES", "TRUTH",
     "TRAJECTORIES", "FEASIBILITY", "PREDICTION", "TRAJECTORIES_SCHEMA", "Outcome",
     "TrialRow", "FeasibilityRow", "PredictionRow",
     "TRIALS_SCHEMA", "FORCES_SCHEMA", "TRUTH_SCHEMA", "FEASIBILITY_SCHEMA", "PREDICTION_SCHEMA",
@@ -45,6 +46,8 @@ FORCES_VERSION = 2
 
 #: Schema-metadata key of the provenance document of every part file.
 META_KEY = "clutterbench"
+#: Provenance field of a trials part naming the samples tables written beside it.
+TWINS_FIELD = "twins"
 
 # The tables, each a folder of part files under the dataset directory.
 TRIALS = "trials"
@@ -253,6 +256,25 @@ def dataset_provenance(config: dict[str, Any] | None = None) -> dict[str, str]:
     return provenance({"schema_version": SCHEMA_VERSION, "forces_version": FORCES_VERSION,
                        "source": source_revision(),
                        "environment": numeric_environment(), **(config or {})})
+
+
+def with_twins(metadata: dict[str, str], twins: list[str]) -> dict[str, str]:
+    """A trials part's schema metadata: ``metadata`` (a part's provenance) naming, under
+    ``twins``, the samples tables written for its batch (:func:`declared_twins`)."""
+    doc = json.loads(metadata.get(META_KEY, "{}"))
+    return {**metadata, META_KEY: json.dumps(doc | {TWINS_FIELD: sorted(twins)},
+                                             sort_keys=True, default=str)}
+
+
+def declared_twins(schema: pa.Schema) -> tuple[str, ...] | None:
+    """The samples tables a trials part's batch was written with (its twins, each a part of
+    the same name that must exist for the part's trials to count), or None for a part
+    written before parts declared them."""
+    doc = read_provenance(schema) or {}
+    twins = doc.get(TWINS_FIELD)
+    if not isinstance(twins, list) or not all(isinstance(t, str) for t in twins):
+        return None
+    return tuple(twins)
 
 
 def read_provenance(schema: pa.Schema) -> dict[str, Any] | None:
