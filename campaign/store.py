@@ -330,7 +330,7 @@ class ResultStore:
             return
         have = "keeps every trial's trajectory" if kept else "keeps no trajectories"
         raise ConfigError(
-            "store.trajectories", str(wanted).lower(),
+            "store.trajectories", wanted,
             f"the store {short_path(self.path)} {have} ({MANIFEST}), and its trials must "
             f"not mix with and without them: rerun with store.trajectories="
             f"{str(kept).lower()}, or choose another store.path")
