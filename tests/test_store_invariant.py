@@ -1,8 +1,8 @@
 """The store's invariant, as a property (issue 37): whatever the interleaving of batches
 written, writers killed mid-batch, resumes, parts damaged and then moved out of the store
-as their message says, samples parts lost alone or truncated in place, and reports, every trial a reader sees is complete in every table
-its batch was written with, or not stored at all; and resuming always ends with every
-trial stored whole.
+as their message says, samples parts lost alone or truncated in place, and reports, every
+trial a reader sees is complete in every table its batch was written with, or not stored
+at all; and resuming always ends with every trial stored whole.
 
 The writes are the store's own (:class:`clutterbench.dataset.PartWriter`, the resume's
 :meth:`campaign.store.ResultStore.remove_orphans` and ``stored_outcomes``); the trials are
