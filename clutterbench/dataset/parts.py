@@ -91,12 +91,15 @@ SAMPLE_TABLES = (FORCES, TRUTH, TRAJECTORIES)
 
 
 def _readable(f: Path) -> bool:
-    """Whether part ``f`` exists and its footer reads (a truncated part's does not)."""
+    """Whether part ``f`` exists and ends as a whole Parquet file does (its footer's magic
+    bytes; a truncated part's do not). Four bytes read, not the footer: this runs for every
+    twin whenever a store is read. Damage inside a page is found when the part is read."""
     try:
-        pq.read_metadata(f)
-    except (OSError, pa.ArrowException):
+        with open(f, "rb") as fh:
+            fh.seek(-4, os.SEEK_END)
+            return fh.read(4) == b"PAR1"
+    except OSError:  # missing, or shorter than four bytes
         return False
-    return True
 
 
 def incomplete_trial_parts(root: str | Path) -> list[tuple[Path, list[str]]]:
