@@ -5,6 +5,7 @@ reads what presses on it, and a trial is reproducible bit for bit."""
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pybullet as p
@@ -175,3 +176,76 @@ def test_bad_space_values_are_refused_naming_the_key(world):
     far = dataclasses.replace(world, space=SpaceParams(goal_r=[0.5, 2.0]))
     with pytest.raises(ConfigError, match="outside the arm's reach"):
         far.validate_spatial()
+
+
+def _composed_world(*overrides: str) -> WorldParams:
+    """The world a campaign command composes from ``overrides`` (Hydra, as the app does)."""
+    from hydra import compose, initialize_config_module
+    from omegaconf import OmegaConf
+
+    from campaign.config import register_configs
+
+    register_configs()
+    with initialize_config_module(config_module="conf", version_base="1.3"):
+        cfg = compose("config", overrides=list(overrides))
+    world = OmegaConf.to_object(cfg.world)
+    assert isinstance(world, WorldParams)
+    return world
+
+
+#: Every shipped 3-D world: the presets and each space option under the 7-DoF arm.
+_SPACE_OPTIONS = sorted((Path(__file__).resolve().parents[1] / "conf" / "space").glob("*.yaml"))
+_SHIPPED_SPACES = [["+preset=foliage"], ["+preset=post"], ["+preset=multicontact"],
+                   ["arm=darci"]] + [["arm=darci", f"space={p.stem}"] for p in _SPACE_OPTIONS]
+
+
+@pytest.mark.parametrize("overrides", _SHIPPED_SPACES, ids=" ".join)
+def test_shipped_3d_worlds_pass_the_packing_bound(overrides):
+    world = _composed_world(*overrides)
+    world.validate_spatial()
+    if world.space.kind == "foliage":
+        assert world.space.n_trunks + world.space.n_leaves <= world.space.packing_capacity()
+
+
+def test_the_packing_bound_is_the_disc_area_over_the_grown_region():
+    space = SpaceParams()  # 0.6 x 1.05 m, 6 cm apart
+    assert space.packing_capacity() == int(0.66 * 1.11 / (np.pi * 0.03 ** 2))  # 259
+    # A hexagonal packing that fits (rows 6 cm apart in x, 6·√3/2 cm in y) stays under it.
+    rows = int(1.05 / (0.06 * np.sqrt(3) / 2)) + 1
+    assert rows * (int(0.6 / 0.06) + 1) <= space.packing_capacity()
+
+
+@pytest.mark.parametrize("overrides", [["+preset=foliage"], ["arm=darci", "space=foliage"]],
+                         ids=" ".join)
+def test_more_trunks_than_fit_are_refused_before_any_trial(overrides):
+    from clutterbench.errors import ConfigError
+
+    world = _composed_world(*overrides, "world.space.n_trunks=10000")
+    with pytest.raises(ConfigError) as err:
+        world.validate_spatial()
+    assert err.value.key == "world.space.n_trunks"
+    bound = world.space.packing_capacity()
+    assert f"at most {bound} centres" in str(err.value) and bound < 10000
+
+
+def test_more_trunks_than_fit_exit_2_naming_the_key_and_the_bound(tmp_path):
+    from campaign_helpers import run_app
+
+    store = tmp_path / "ds"
+    res = run_app(store, "arm=darci", "space=foliage", "world.space.n_trunks=10000",
+                  "campaign.progress=false", check=False)
+    assert res.returncode == 2, res.stderr
+    assert "world.space.n_trunks=10000" in res.stderr and "at most 259 centres" in res.stderr
+    assert "max_placement_draws" not in res.stderr
+    assert not store.exists()
+
+
+def test_a_leaf_size_of_the_wrong_shape_says_what_leaf_size_holds(world):
+    from clutterbench.errors import ConfigError
+
+    bad = dataclasses.replace(world, space=SpaceParams(leaf_size=[0.1, 0.05]))
+    with pytest.raises(ConfigError) as err:
+        bad.validate_spatial()
+    assert err.value.key == "world.space.leaf_size"
+    assert "needs shape [3]" in str(err.value) and "[length, width, thickness]" in str(err.value)
+    assert "joint" not in str(err.value)

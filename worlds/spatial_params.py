@@ -33,15 +33,17 @@ AXES: dict[str, tuple[float, float, float]] = {
 }
 
 
-def _numbers(key: str, value: object, shape: tuple[int, ...]) -> np.ndarray:
-    """``value`` as a finite float array of ``shape``, or ConfigError naming ``key``."""
+def _numbers(key: str, value: object, shape: tuple[int, ...],
+             what: str = "one entry per joint") -> np.ndarray:
+    """``value`` as a finite float array of ``shape``, or ConfigError naming ``key`` and
+    ``what`` its entries are."""
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         raise ConfigError(key, value, "needs numbers") from None
     if arr.shape != shape:
         raise ConfigError(key, np.asarray(value).tolist(),
-                          f"needs shape {list(shape)} (one entry per joint)"
+                          f"needs shape {list(shape)} ({what})"
                           if len(shape) else "needs one number")
     if not np.all(np.isfinite(arr)):
         raise ConfigError(key, arr.tolist(), "needs finite numbers (no nan or inf)")
@@ -90,14 +92,17 @@ class SpatialArmParams:
         if bad:
             raise ConfigError(f"{prefix}.joint_axes", list(self.joint_axes),
                               f"{bad[0]!r} is not one of {', '.join(AXES)}")
-        _numbers(f"{prefix}.joint_offsets", self.joint_offsets, (m, 3))
-        _numbers(f"{prefix}.tip_offset", self.tip_offset, (3,))
-        _numbers(f"{prefix}.base_xyz", self.base_xyz, (3,))
-        _numbers(f"{prefix}.com", self.com, (m, 3))
+        _numbers(f"{prefix}.joint_offsets", self.joint_offsets, (m, 3),
+                 "one [x, y, z] per joint [m]")
+        _numbers(f"{prefix}.tip_offset", self.tip_offset, (3,),
+                 "[x, y, z] in the last link's frame [m]")
+        _numbers(f"{prefix}.base_xyz", self.base_xyz, (3,), "[x, y, z] of joint 0 [m]")
+        _numbers(f"{prefix}.com", self.com, (m, 3), "one [x, y, z] per joint [m]")
         masses = _numbers(f"{prefix}.masses", self.masses, (m,))
         if np.any(masses <= 0):
             raise ConfigError(f"{prefix}.masses", masses.tolist(), "must all be positive")
-        inertia = _numbers(f"{prefix}.inertia", self.inertia, (m, 3))
+        inertia = _numbers(f"{prefix}.inertia", self.inertia, (m, 3),
+                           "three principal moments per joint [kg·m²]")
         if np.any(inertia <= 0):
             raise ConfigError(f"{prefix}.inertia", inertia.tolist(), "must all be positive")
         # Principal moments of a real body obey the triangle inequality.
@@ -197,10 +202,12 @@ class SpaceParams:
         check_fields(self, prefix, coerce=False)  # the declared ranges; values as given
         if not isinstance(self.name, str) or not self.name:
             raise ConfigError(f"{prefix}.name", self.name, "needs a non-empty label")
-        _numbers(f"{prefix}.goal_offset", self.goal_offset, (3,))
+        _numbers(f"{prefix}.goal_offset", self.goal_offset, (3,),
+                 "[dx, dy, dz] from the hand in the start pose [m]")
         posts = [list(x) for x in self.posts]
         if posts:
-            arr = _numbers(f"{prefix}.posts", posts, (len(posts), 5))
+            arr = _numbers(f"{prefix}.posts", posts, (len(posts), 5),
+                           "one [link, along, side, gap, ahead] per post")
             if np.any(np.abs(arr[:, 2]) != 1):
                 raise ConfigError(f"{prefix}.posts", posts,
                                   "each post's third entry (side) must be +1 or -1")
@@ -208,14 +215,42 @@ class SpaceParams:
             raise ConfigError(f"{prefix}.posts", posts, "a world of kind 'posts' needs posts")
         for key in ("region_x", "region_y", "stem_length", "goal_r", "goal_theta_deg",
                     "goal_z"):
-            v = _numbers(f"{prefix}.{key}", getattr(self, key), (2,))
+            v = _numbers(f"{prefix}.{key}", getattr(self, key), (2,), "a range [low, high]")
             if not v[0] < v[1]:
                 raise ConfigError(f"{prefix}.{key}", v.tolist(),
                                   "needs two increasing numbers [low, high]")
-        size = _numbers(f"{prefix}.leaf_size", self.leaf_size, (3,))
+        size = _numbers(f"{prefix}.leaf_size", self.leaf_size, (3,),
+                        "a leaf's full sizes [length, width, thickness] [m]")
         if np.any(size <= 0):
             raise ConfigError(f"{prefix}.leaf_size", size.tolist(), "must all be positive")
         if (not isinstance(self.max_placement_draws, int)
                 or self.max_placement_draws < max(1, self.n_trunks + self.n_leaves)):
             raise ConfigError(f"{prefix}.max_placement_draws", self.max_placement_draws,
                               "must be a whole number ≥ world.space.n_trunks + n_leaves")
+        if self.kind == "foliage":
+            self._check_packing(prefix)
+
+    def packing_capacity(self) -> int:
+        """An upper bound on how many trunks and leaf anchors fit in the region: their
+        centres lie in region_x × region_y, at least ``spacing`` s apart, so discs of
+        radius s/2 about them are disjoint and lie inside the region grown by s/2 on each
+        side. Their total area, n·π(s/2)², cannot exceed that rectangle's, (w + s)(h + s):
+        a necessary condition for placement (the other clearances only lower the true
+        count)."""
+        (x0, x1), (y0, y1), s = self.region_x, self.region_y, self.spacing
+        return math.floor((x1 - x0 + s) * (y1 - y0 + s) / (math.pi * (s / 2) ** 2))
+
+    def _check_packing(self, prefix: str) -> None:
+        """Refuse more trunks and leaves than :meth:`packing_capacity`, naming the larger
+        count's key: no budget of draws could place them."""
+        capacity = self.packing_capacity()
+        n = self.n_trunks + self.n_leaves
+        if n <= capacity:
+            return
+        key = "n_trunks" if self.n_trunks >= self.n_leaves else "n_leaves"
+        raise ConfigError(
+            f"{prefix}.{key}", getattr(self, key),
+            f"{self.n_trunks} trunks + {self.n_leaves} leaves cannot be placed: at most "
+            f"{capacity} centres {self.spacing} m apart (world.space.spacing) fit in "
+            f"x∈{list(self.region_x)}, y∈{list(self.region_y)}; lower {prefix}.{key} or "
+            "widen the region")
