@@ -19,8 +19,9 @@ import pyarrow as pa
 import pyarrow.compute as pc
 
 from clutterbench import dataset as ds
-from clutterbench.errors import DatasetError
+from clutterbench.errors import ConfigError, DatasetError
 
+from .matched import clash_error, first_clash
 from .schema import (
     DEFAULT_SETTING_COLUMNS,
     ENVIRONMENT_COLUMN,
@@ -240,6 +241,18 @@ class _TrialsRead(NamedTuple):
     duplicates: frozenset[tuple[str, str]]
 
 
+def _check_setting_columns(setting_columns: Sequence[str], schemas: Sequence[pa.Schema],
+                           root: Path) -> None:
+    """Refuse a setting column that no trials part has (``report.setting_columns``), naming
+    the columns there are. The default ones that older stores lack are skipped instead."""
+    have = list(dict.fromkeys(n for s in schemas for n in s.names))
+    for c in setting_columns:
+        if c not in have and c not in DEFAULT_SETTING_COLUMNS:
+            raise ConfigError("report.setting_columns", list(setting_columns),
+                              f"{c!r} is not a column of {root / TRIALS_DIR}; its columns "
+                              f"are {', '.join(have)}")
+
+
 def _read_trials(root: Path, setting_columns: Sequence[str], revision: int | None
                  ) -> _TrialsRead:
     files = _table_files(root, TRIALS_DIR, required=True)
@@ -248,6 +261,7 @@ def _read_trials(root: Path, setting_columns: Sequence[str], revision: int | Non
             f"{root / TRIALS_DIR}: no trial files (part-*.parquet); nothing to report"
         )
     schemas = _check_columns(files, (*TRIAL_COLUMNS, *REQUIRED_SETTING_COLUMNS))
+    _check_setting_columns(setting_columns, schemas, root)
     # Optional setting columns (e.g. campaign) count only when every file has them.
     settings = tuple(
         c for c in setting_columns if all(c in s.names for s in schemas)
@@ -425,6 +439,29 @@ def _read_feasibility(root: Path, trials: pd.DataFrame) -> tuple[pd.Series | Non
     return feasible.reset_index(drop=True), "; ".join(methods)
 
 
+def _full_rows(root: Path, trials: pd.DataFrame, part_of: pd.Series, rows: Sequence[int]
+               ) -> pd.DataFrame:
+    """Every stored column of some trials (positions in ``trials``), read again from their
+    parts: what the narrow read leaves out (their parameters, their environment)."""
+    keys = trials["trial_key"].astype(str).iloc[list(rows)].tolist()
+    names = set(part_of.iloc[list(rows)])
+    files = [f for f in _table_files(root, TRIALS_DIR, required=True) if f.name in names]
+    wanted = pc.field("trial_key").isin(keys)
+    found = pd.concat([ds.read_part(f, filters=wanted).to_pandas() for f in files],
+                      ignore_index=True)
+    return found.drop_duplicates("trial_key").set_index("trial_key").loc[keys].reset_index()
+
+
+def _refuse_clashes(root: Path, trials: pd.DataFrame, part_of: pd.Series,
+                    settings: Sequence[str]) -> None:
+    """Refuse valid trials of one controller name that share a setting, trial_index and
+    layout_seed (two configurations under one name: they cannot be matched), naming what
+    differs between them in every column the store holds."""
+    clash = first_clash(trials, settings)
+    if clash:
+        raise clash_error(_full_rows(root, trials, part_of, clash), settings)
+
+
 def _select_controllers(trials: pd.DataFrame, part_of: pd.Series, wanted: Sequence[str],
                         root: Path) -> tuple[pd.DataFrame, pd.Series, frozenset[str]]:
     """Keep the trials of the ``wanted`` controllers (all when empty); the others' keys."""
@@ -460,8 +497,10 @@ def load_dataset(
 
     Raises:
         DatasetError: the directory, a table or a column is missing, trial keys repeat,
-            trials of several testbed revisions would be pooled, or a selected controller
-            has no trials.
+            trials of several testbed revisions would be pooled, a selected controller
+            has no trials, or one controller name holds several trials of one setting,
+            trial_index and layout_seed (naming the columns that differ between them).
+        ConfigError: a setting column that no trials part has (``report.setting_columns``).
     """
     root = Path(path)
     if not root.is_dir():
@@ -473,6 +512,7 @@ def load_dataset(
     read = _read_trials(root, setting_columns, testbed_revision)
     trials, part_of, unselected = _select_controllers(read.trials, read.part_of, controllers,
                                                       root)
+    _refuse_clashes(root, trials, part_of, read.settings)
     _table_files(root, FORCES_DIR, required=True)  # the folder must exist
     # A forces part counts only beside its trials twin (docs/dataset.md).
     forces_files = ds.committed_forces(root)
@@ -486,3 +526,4 @@ def load_dataset(
                    other_revision_keys=read.other_revision_keys, trial_files=tuple(part_of),
                    expected_samples=expected, duplicates=read.duplicates, feasible=feasible,
                    feasibility_method=method, unselected_keys=unselected)
+

@@ -5,6 +5,7 @@ that the compared controllers all completed (the paper's "intersection").
 
 from __future__ import annotations
 
+import json
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -14,10 +15,104 @@ import pandas as pd
 from clutterbench.errors import DatasetError
 
 from .cells import Cells
+from .schema import ERROR_OUTCOME, JSON_COLUMNS, RESULT_COLUMNS
 from .stats import percentile_interval, rng_for, wilcoxon_paired
 
 __all__ = ["MatchedTimes", "matched_success_times", "intersection_times", "PairTimes",
-           "pair_times"]
+           "pair_times", "first_clash", "differing_entries", "clash_error"]
+
+
+#: Columns of a match key: trial i of a setting, the same environment for every controller.
+_MATCH_KEY = ["setting", "trial_index", "layout_seed", "controller"]
+
+#: How many differing entries a clash names (a world's parameters may differ in many).
+_NAMED = 4
+
+
+def first_clash(trials: pd.DataFrame, setting_columns: Sequence[str]) -> list[int]:
+    """Positions in ``trials`` of the first valid trials that share a match key (their
+    setting, trial_index and layout_seed) under one controller name; empty when none do."""
+    key = [*setting_columns, "trial_index", "layout_seed", "controller"]
+    valid = (trials["outcome"].astype(str) != ERROR_OUTCOME).to_numpy()
+    frame = trials.loc[valid, key].set_axis(np.flatnonzero(valid))
+    dup = frame.duplicated(keep=False).to_numpy()
+    if not dup.any():
+        return []
+    same = frame.eq(frame.iloc[np.argmax(dup)]).all(axis=1)
+    return frame.index[same.to_numpy()].tolist()
+
+
+def _flat(doc: object, prefix: str) -> dict[str, str]:
+    """A JSON document's leaves as ``prefix.key.sub`` → the value as JSON text."""
+    if isinstance(doc, dict):
+        out: dict[str, str] = {}
+        for k, v in doc.items():
+            out.update(_flat(v, f"{prefix}.{k}"))
+        return out
+    return {prefix: json.dumps(doc, sort_keys=True)}
+
+
+def _entries(row: pd.Series) -> dict[str, str]:
+    """A trial row's configuration as text by name: its columns but those of the result,
+    the JSON ones spread into their keys (``controller_params.solver``)."""
+    out: dict[str, str] = {}
+    for c, v in row.items():
+        name = str(c)
+        if name in RESULT_COLUMNS:
+            continue
+        if name in JSON_COLUMNS and isinstance(v, str):
+            try:
+                out.update(_flat(json.loads(v), name))
+                continue
+            except ValueError:
+                pass
+        out[name] = "null" if v is None or (isinstance(v, float) and np.isnan(v)) else str(v)
+    return out
+
+
+def differing_entries(rows: pd.DataFrame) -> dict[str, list[str]]:
+    """What tells trials apart: each configuration entry (:func:`_entries`) whose values
+    differ between ``rows``, and those values (``(absent)`` where a row lacks it)."""
+    each = [_entries(r) for _, r in rows.iterrows()]
+    names = list(dict.fromkeys(k for e in each for k in e))
+    out = {}
+    for k in names:
+        values = [e.get(k, "(absent)") for e in each]
+        if len(set(values)) > 1:
+            out[k] = list(dict.fromkeys(values))
+    return out
+
+
+def _short(text: str, width: int = 30) -> str:
+    return text if len(text) <= width else text[:width - 1] + "…"
+
+
+def clash_error(rows: pd.DataFrame, setting_columns: Sequence[str]) -> DatasetError:
+    """The refusal of trials that share a match key under one controller name (``rows``,
+    with every column at hand), naming the columns that differ between them and the two
+    ways out."""
+    first = rows.iloc[0]
+    setting = ", ".join(f"{c}={first[c]}" for c in setting_columns)
+    where = (f"controller {first['controller']!r} has several trials with trial_index="
+             f"{first['trial_index']} layout_seed={first['layout_seed']} in one setting "
+             f"({setting})")
+    diff = differing_entries(rows)
+    if diff:
+        named = [f"{k} ({' / '.join(_short(v) for v in vs)})"
+                 for k, vs in list(diff.items())[:_NAMED]]
+        more = f" and {len(diff) - _NAMED} more" if len(diff) > _NAMED else ""
+        what = f"; its {len(rows)} differ in {', '.join(named)}{more}"
+    else:
+        what = f"; its {len(rows)} differ in no stored column but trial_key"
+    fix = ("; run each configuration under its own controller.name=<name> (its trials are "
+           "run again under that name)")
+    # A plain column may become a setting; a controller's own (its kind, its parameters)
+    # would put each controller in a setting of its own, with nothing to compare.
+    splits = [k for k in diff if "." not in k and k != "controller_kind"]
+    if splits:
+        fix += (", or tell them apart in the report: "
+                f"report.setting_columns=[{','.join([*setting_columns, *splits])}]")
+    return DatasetError(where + what + fix)
 
 
 def matched_success_times(trials: pd.DataFrame, cells: Cells) -> pd.DataFrame:
@@ -27,8 +122,13 @@ def matched_success_times(trials: pd.DataFrame, cells: Cells) -> pd.DataFrame:
 
     Raises:
         DatasetError: a controller has two valid trials with the same match key in a setting
-            (e.g. two parameter sets under one controller name).
+            (e.g. two parameter sets under one controller name), naming what differs
+            between them among the columns of ``trials``
+            (:func:`analysis.load.load_dataset` refuses them first, naming every column).
     """
+    clash = first_clash(trials, cells.setting_columns)
+    if clash:
+        raise clash_error(trials.iloc[clash], cells.setting_columns)
     v = cells.valid
     frame = pd.DataFrame(
         {
@@ -41,16 +141,7 @@ def matched_success_times(trials: pd.DataFrame, cells: Cells) -> pd.DataFrame:
             ),
         }
     )
-    key = ["setting", "trial_index", "layout_seed", "controller"]
-    dup = frame.duplicated(key)
-    if dup.any():
-        first = frame.loc[dup].iloc[0]
-        raise DatasetError(
-            f"controller {first['controller']!r} has several trials with trial_index="
-            f"{first['trial_index']} layout_seed={first['layout_seed']} in one setting; add "
-            "the column that tells them apart to report.setting_columns, or rename the controller"
-        )
-    wide = frame.set_index(key)["time"].unstack("controller")
+    wide = frame.set_index(_MATCH_KEY)["time"].unstack("controller")
     return wide.reindex(columns=[c for c in cells.controllers if c in wide.columns])
 
 

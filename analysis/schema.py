@@ -25,6 +25,8 @@ __all__ = [
     "ENVIRONMENT_COLUMN",
     "UNVERSIONED_REVISION",
     "SAMPLES_COLUMN",
+    "RESULT_COLUMNS",
+    "JSON_COLUMNS",
 ]
 
 TRIALS_DIR = dataset.TRIALS
@@ -63,6 +65,20 @@ REQUIRED_SETTING_COLUMNS: tuple[str, ...] = ("n_objects", "movable", "f_threshol
 #: Columns of this list that a dataset lacks are skipped, unless they are required.
 DEFAULT_SETTING_COLUMNS: tuple[str, ...] = ("campaign", "world", "n_objects", "movable",
                                             "f_threshold")
+
+#: Trial columns that say what happened in a trial (the rest say what ran): two runs of one
+#: configuration differ in these, so they never tell two configurations apart.
+RESULT_COLUMNS: tuple[str, ...] = (
+    "trial_key", "outcome", "success", "duration", "time_to_complete", "path_length",
+    "final_distance", "max_force", "max_force_truth", "n_force_samples", "n_steps",
+    "solver_failures", "step_time_median", "step_time_p99", "step_time_max",
+    "build_time_median", "solve_time_median", "wall_time", "error", "attempts",
+)
+
+#: Trial columns holding a JSON document (docs/dataset.md): a difference between two trials
+#: is named by the key inside, e.g. ``controller_params.solver``.
+JSON_COLUMNS: tuple[str, ...] = ("controller_params", "world_params", "task_params",
+                                 "environment")
 
 FORCE_COLUMNS: tuple[str, ...] = ("trial_key", "force")
 

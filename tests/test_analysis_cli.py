@@ -74,6 +74,16 @@ def test_cli_refuses_a_bad_report_option_naming_the_key(tmp_path: Path) -> None:
     assert "Traceback" not in proc.stderr and not (root / "report").exists()
 
 
+def test_cli_refuses_a_setting_column_the_store_lacks(tmp_path: Path) -> None:
+    root = write_tiny(tmp_path / "ds")
+    proc = _run([f"store.path={root}", "report.setting_columns=[n_objects,solver]"], tmp_path)
+    assert proc.returncode == 2, proc.stderr
+    line = proc.stderr.strip()
+    assert "\n" not in line and line.startswith("clutter-report: error: report.setting_columns=")
+    assert "'solver' is not a column of" in line and "f_threshold" in line
+    assert "Traceback" not in proc.stderr and not (root / "report").exists()
+
+
 def test_report_keys_are_the_options_fields() -> None:
     """conf/report.yaml's report.* is ReportOptions: every key of one is a field of the
     other, so the app, the library and the statistics read one declaration."""

@@ -192,3 +192,67 @@ def test_parts_of_older_schema_versions_read_as_today(tmp_path):
     assert len(got.force) == len(ref.force)
     for a, b in zip(got.force, ref.force, strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+def _two_solvers(root: Path, **extra) -> Path:
+    """A store holding two solvers' trials under one controller name (and a second
+    controller beside them): trial 0 of "dyn" twice, its parameters differing in solver."""
+    params = ['{"alpha": 1.0, "solver": "daqp"}', '{"alpha": 1.0, "solver": "piqp"}',
+              '{"alpha": 2.0}']
+    return write_dataset(root, {
+        "controller": ["dyn", "dyn", "qs"], "trial_index": [0, 0, 0],
+        "outcome": ["success"] * 3, "trial_key": ["k-daqp", "k-piqp", "k-qs"],
+        "controller_params": params, **extra})
+
+
+def test_two_configurations_under_one_controller_name_are_refused_naming_what_differs(
+        tmp_path):
+    root = _two_solvers(tmp_path / "ds")
+    with pytest.raises(DatasetError) as err:
+        build_report(root, ReportOptions(figures=False))
+    msg = str(err.value)
+    assert "controller 'dyn' has several trials with trial_index=0" in msg
+    assert 'controller_params.solver ("daqp" / "piqp")' in msg
+    assert "alpha" not in msg and "trial_key" not in msg.split("differ in")[1]
+    assert "controller.name=<name>" in msg
+    # A controller's own parameters are no setting: every controller would be alone in one.
+    assert "report.setting_columns" not in msg
+    assert not (root / "report").exists()
+
+
+def test_a_clash_in_a_plain_column_names_it_as_a_setting_column(tmp_path):
+    root = _two_solvers(tmp_path / "ds", campaign=["a", "b", "a"])
+    narrow = ("n_objects", "movable", "f_threshold")
+    with pytest.raises(DatasetError) as err:
+        build_report(root, ReportOptions(figures=False, setting_columns=narrow))
+    msg = str(err.value)
+    assert "campaign (a / b)" in msg
+    assert "report.setting_columns=[n_objects,movable,f_threshold,campaign]" in msg
+    # The suggested columns report it.
+    build_report(root, ReportOptions(figures=False, setting_columns=(*narrow, "campaign")))
+
+
+def test_the_backstop_of_matched_times_names_what_differs_in_the_columns_it_has(tmp_path):
+    from analysis.matched import matched_success_times
+    from analysis.synthetic import complete_trials
+
+    trials = complete_trials({"controller": ["dyn", "dyn"], "trial_index": [0, 0],
+                              "outcome": ["success"] * 2, "trial_key": ["a", "b"],
+                              "task_params": ['{"timeout": 10}', '{"timeout": 20}']})
+    cells = build_cells(trials, ("n_objects", "movable", "f_threshold"))
+    with pytest.raises(DatasetError, match=r"task_params.timeout \(10 / 20\)"):
+        matched_success_times(trials, cells)
+
+
+def test_a_setting_column_the_store_lacks_is_refused_naming_the_columns(tmp_path):
+    from clutterbench.errors import ConfigError
+
+    trials, forces = tiny_frames()
+    root = write_dataset(tmp_path / "ds", trials, forces)
+    with pytest.raises(ConfigError) as err:
+        build_report(root, ReportOptions(figures=False,
+                                         setting_columns=("n_objects", "solver")))
+    assert err.value.key == "report.setting_columns"
+    msg = str(err.value)
+    assert "'solver' is not a column of" in msg and "controller_params" in msg
+    assert "several trials" not in msg and not (root / "report").exists()
