@@ -14,6 +14,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from clutterbench.commands import command_line
+
 from .cells import Cells
 from .stats import wilson_interval
 from .tables import Block, DisplayTable, fmt_pct
@@ -78,10 +80,11 @@ def unanswered_note(frame: pd.DataFrame, store: str | Path) -> str | None:
     missing = int((frame["n_valid"] - frame["n_known"]).sum())
     if not missing:
         return None
+    command = command_line("clutter-feasibility", {"store.path": store})
     return (f"{missing:,} of the {int(frame['n_valid'].sum()):,} valid trials have no "
             "feasibility answer (stored after the last clutter-feasibility run, or it was "
             "interrupted): the feasible shares are over the answered trials only (the "
-            f"\"known\" count). Run `clutter-feasibility store.path={store}` to answer them.")
+            f"\"known\" count). Run `{command}` to answer them.")
 
 
 def feasibility_display(frame: pd.DataFrame, method: str, store: str | Path = "DIR"

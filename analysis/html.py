@@ -20,6 +20,8 @@ import markdown
 import numpy as np
 import pandas as pd
 
+from clutterbench.commands import command_line
+
 from .cells import Cells
 from .schema import ERROR_OUTCOME
 
@@ -81,7 +83,7 @@ def worst_trials_markdown(trials: pd.DataFrame, cells: Cells, store: Path,
                           per_cell: int = WORST_PER_CELL) -> list[str]:
     """Markdown lines: per cell, its ``per_cell`` trials most worth a look (errors first,
     then failures, then the largest maximum force), each with the command that replays,
-    animates and plots it."""
+    animates and plots it (quoted: pasted into a shell, it runs as written)."""
     lines = ["## Trials worth a look", "",
              f"Per cell, up to {per_cell} trials: errors, then failures, then the largest "
              "maximum force. Each command replays the trial from the store, checks it "
@@ -99,10 +101,10 @@ def worst_trials_markdown(trials: pd.DataFrame, cells: Cells, store: Path,
         for r in mine.head(per_cell).itertuples(index=False):
             short = str(r.trial_key)[:8]
             # Animations are drawn for planar arms only (clutter-trial refuses the rest).
-            video = ("" if getattr(r, "world", "planar") not in ("planar", None)
-                     else f"trial.out={short}.mp4 ")
-            cmd = (f"clutter-trial store.path={store} trial.key={r.trial_key} "
-                   f"{video}trial.plots={short}")
+            video = ({} if getattr(r, "world", "planar") not in ("planar", None)
+                     else {"trial.out": f"{short}.mp4"})
+            cmd = command_line("clutter-trial", {"store.path": store, "trial.key": r.trial_key,
+                                                 **video, "trial.plots": short})
             force = "n/a" if r.force_ < 0 else f"{r.force_:.1f}"
             lines.append(f"| {cell['label']} | {r.trial_index} | {r.outcome} | {force} | "
                          f"`{cmd}` |")
@@ -112,9 +114,14 @@ def worst_trials_markdown(trials: pd.DataFrame, cells: Cells, store: Path,
 def report_html(md: str, folder: Path, title: str = "Reaching-in-clutter campaign report"
                 ) -> str:
     """The HTML of ``md`` (the text of ``report.md`` in ``folder``), its PNG figures
-    embedded from ``folder``."""
+    embedded from ``folder``; any HTML in ``md`` is shown as text, not rendered."""
     conv = markdown.Markdown(extensions=["tables", "toc", "sane_lists"],
                              extension_configs={"toc": {"toc_depth": "2-3"}})
+    # No markup of the text's own: it holds strings from the store (campaign, controller
+    # and world names), which must show as text. Without Markdown's raw-HTML rules, a
+    # ``<script>`` in a campaign's name is escaped like any other ``<`` (as html.escape).
+    conv.preprocessors.deregister("html_block")
+    conv.inlinePatterns.deregister("html")
     body = conv.convert(md)
 
     def embed(m: re.Match[str]) -> str:

@@ -131,14 +131,15 @@ def test_analysis_reads_the_dataset_only() -> None:
     """analysis/ never imports the testbed, the controllers or the campaign runner; of the
     shared base it imports only the dataset module, the errors, the one way a picture is
     saved (``clutterbench.figures``: matplotlib and an atomic write, nothing of the
-    testbed) and the one way a parameter is checked (``clutterbench.params``), and its
+    testbed), the one way a parameter is checked (``clutterbench.params``) and the one way
+    a command line is printed (``clutterbench.commands``), and its
     command line (``__main__.py``) the entry wrapper every command ends
     through and the strict-keys rule every command's configuration passes."""
     import ast
 
     forbidden = {"worlds", "controllers", "campaign"}
     allowed_base = {"clutterbench.dataset", "clutterbench.errors", "clutterbench.figures",
-                    "clutterbench.params"}
+                    "clutterbench.params", "clutterbench.commands"}
     for path in (Path(__file__).resolve().parents[1] / "analysis").glob("*.py"):
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.Import):

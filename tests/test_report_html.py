@@ -4,6 +4,7 @@ anchors, and the commands that replay each cell's worst trials."""
 from __future__ import annotations
 
 import base64
+import html
 import io
 import re
 import shutil
@@ -99,3 +100,45 @@ def test_a_browser_opens_the_page_and_decodes_every_figure(tmp_path: Path):
     dom = out.stdout
     assert f'data-figures="{n_figures}"' in dom, (out.stderr[-2000:], dom[:500])
     assert n_figures >= 3
+
+
+def test_strings_from_the_store_are_text_in_the_html_not_markup(tmp_path: Path):
+    from synthetic_dataset import tiny_frames
+
+    from analysis.synthetic import write_dataset
+
+    trials, forces = tiny_frames()
+    name = "<script>alert(1)</script><b>x</b>"
+    trials["campaign"] = name
+    trials["controller"] = trials["controller"].replace({"dyn": "<i>dyn</i>"})
+    root = write_dataset(tmp_path / "ds", trials, forces)
+    res = build_report(root, ReportOptions(figures=False, n_resamples=0))
+    text = (res.out / "report.html").read_text()
+    page = _Page()
+    page.feed(text)
+    assert len(page.tags["script"]) == 1  # the report's own sorting script, no other
+    assert "b" not in page.tags and "i" not in page.tags
+    assert html.escape(name, quote=False) in text and "&lt;i&gt;dyn&lt;/i&gt;" in text
+    assert "<i>dyn</i>" in "".join(page.cells)  # shown as text in the tables
+    assert name in (res.out / "report.md").read_text()  # the Markdown keeps the name as is
+
+
+def test_replay_commands_are_quoted_so_a_store_path_with_a_space_pastes(tmp_path: Path):
+    import shlex
+
+    from synthetic_dataset import tiny_frames
+
+    from analysis.synthetic import write_dataset
+
+    trials, forces = tiny_frames()
+    root = write_dataset(tmp_path / "my store, 2nd", trials, forces)
+    res = build_report(root, ReportOptions(figures=False, n_resamples=0))
+    md = (res.out / "report.md").read_text()
+    commands = re.findall(r"`(clutter-trial [^`]*)`", md)
+    assert len(commands) == 14  # up to three per cell: 3 + 3 in the first setting, 2 + 2 + 2 + 2
+    for cmd in commands:
+        args = shlex.split(cmd)
+        assert args[0] == "clutter-trial" and len(args) == 5
+        # The shell's word, as Hydra reads it (a comma unquoted would be a sweep).
+        assert args[1] == f'store.path="{root}"'
+        assert args[2].startswith("trial.key=") and args[2][10:] in set(trials["trial_key"])
