@@ -202,7 +202,8 @@ def answer_store(path: str | Path, resolution_deg: float = 1.5, n_jobs: int = 2,
                           "must be in (0, 10] degrees")
     root = Path(path)
     if not dataset.list_parts(root, dataset.TRIALS):
-        raise DatasetError(f"{root}: no trials to answer (is --store a campaign's store?)")
+        raise DatasetError(f"{root}: no trials to answer; store.path= must name a campaign's "
+                           "store (it holds trials/)")
     problems, _ = _problems(root)
     if not problems:
         return Answered(0, 0, 0)

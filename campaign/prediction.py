@@ -29,6 +29,7 @@ from hydra.utils import to_absolute_path
 from omegaconf import MISSING, DictConfig, OmegaConf
 from tqdm.auto import tqdm
 
+from campaign.store import ResultStore
 from clutterbench import dataset
 from clutterbench.dataset import PredictionRow
 from clutterbench.entry import exit_on_error, refuse_old_flags, run_hydra_app
@@ -142,17 +143,40 @@ def _existing(store: Path) -> list[Path]:
     return dataset.list_parts(store, dataset.PREDICTION)
 
 
+def check_store(store: Path) -> None:
+    """Refuse, before any reach, a ``store.path`` that cannot take the table: missing, a
+    file, not a campaign's store (no ``trials/``: the report reads the table beside a
+    campaign's trials) or not writable.
+
+    Raises:
+        ConfigError: naming ``store.path`` and what is wrong with it.
+    """
+    if not store.exists():
+        raise ConfigError("store.path", str(store), "no such folder; pass a campaign's store "
+                          "(it holds trials/)")
+    if not store.is_dir():
+        raise ConfigError("store.path", str(store), "is a file, not a folder; pass a "
+                          "campaign's store (it holds trials/)")
+    if not (store / dataset.TRIALS).is_dir():
+        raise ConfigError("store.path", str(store), f"holds no {dataset.TRIALS}/: not a "
+                          "campaign's store, whose report would read the table beside its "
+                          "trials")
+    ResultStore(store).check_writable()
+
+
 def run_experiment(store: str | Path, setup: PredictionSetup | None = None, *,
                    replace: bool = False, progress: bool = True) -> pd.DataFrame:
     """Run both settings and write the prediction table into the store; returns it.
 
     Raises:
-        ConfigError: ``store.path`` when it already holds a prediction table and ``replace``
-            is off (two experiments' rows would be pooled by the report), or a bad setup.
+        ConfigError: ``store.path`` when it is no campaign's writable store
+            (:func:`check_store`) or already holds a prediction table and ``replace`` is
+            off (two experiments' rows would be pooled by the report), or a bad setup.
     """
     setup = setup or PredictionSetup()
     setup.check()
     store = Path(store)
+    check_store(store)
     old = _existing(store)
     if old and not replace:
         raise ConfigError("store.path", str(store), f"already holds a prediction table "

@@ -97,6 +97,19 @@ def test_bad_resolution_is_refused_before_any_work(tmp_path):
         answer_store(tmp_path, resolution_deg=0.0)
 
 
+def test_a_store_without_trials_is_refused_naming_store_path_not_the_old_flag(tmp_path):
+    import subprocess
+    import sys
+
+    res = subprocess.run([sys.executable, "-m", "campaign.feasibility",
+                          f"store.path={tmp_path}"], capture_output=True, text=True,
+                         timeout=120)
+    assert res.returncode == 2, res.stderr
+    assert "no trials to answer" in res.stderr and "store.path=" in res.stderr
+    assert "--store" not in res.stderr
+    assert not (tmp_path / dataset.FEASIBILITY).exists()
+
+
 def test_answers_are_written_per_batch_so_a_kill_keeps_the_finished_layouts(tmp_path,
                                                                            monkeypatch):
     import campaign.feasibility as feas

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -61,13 +62,14 @@ def test_prediction_error_is_well_below_actual_change(tmp_path):
 @pytest.mark.slow
 def test_a_second_experiment_replaces_the_first_only_when_asked(tmp_path):
     tiny = PredictionSetup(n_starts=1, n_goals=1, n_objects=5, every=5, max_ticks=20)
-    first = run_experiment(tmp_path, tiny, progress=False)
-    (part,) = dataset.list_parts(tmp_path, dataset.PREDICTION)
+    store = write_tiny(tmp_path / "ds")
+    first = run_experiment(store, tiny, progress=False)
+    (part,) = dataset.list_parts(store, dataset.PREDICTION)
     with pytest.raises(ConfigError, match="replace=true"):
-        run_experiment(tmp_path, tiny, progress=False)
-    assert dataset.list_parts(tmp_path, dataset.PREDICTION) == [part]
-    again = run_experiment(tmp_path, tiny, replace=True, progress=False)
-    (new,) = dataset.list_parts(tmp_path, dataset.PREDICTION)
+        run_experiment(store, tiny, progress=False)
+    assert dataset.list_parts(store, dataset.PREDICTION) == [part]
+    again = run_experiment(store, tiny, replace=True, progress=False)
+    (new,) = dataset.list_parts(store, dataset.PREDICTION)
     assert new != part
     assert again.equals(first)  # deterministic: the same setup gives the same rows
 
@@ -78,3 +80,50 @@ def test_console_script_refuses_a_bad_value_naming_it(tmp_path):
                          timeout=120)
     assert res.returncode == 2 and "prediction.every" in res.stderr
     assert not (tmp_path / dataset.PREDICTION).exists()
+
+
+def test_console_script_refuses_a_store_path_that_is_a_file_before_any_reach(tmp_path):
+    file = tmp_path / "trials.parquet"
+    file.write_text("not a store")
+    t0 = time.perf_counter()
+    res = subprocess.run([sys.executable, "-m", "campaign.prediction", f"store.path={file}"],
+                         capture_output=True, text=True, timeout=120)
+    # Refused at once: the experiment's reaches take minutes (110 s with the defaults).
+    assert time.perf_counter() - t0 < 30
+    assert res.returncode == 2, res.stderr
+    line = res.stderr.strip()
+    assert line == (f"clutter-prediction: error: store.path={str(file)!r}: is a file, not a "
+                    "folder; pass a campaign's store (it holds trials/)")
+    assert file.read_text() == "not a store"
+
+
+@pytest.mark.parametrize("case, says", [
+    ("missing", "no such folder"),
+    ("no trials", "holds no trials/: not a campaign's store"),
+    ("read-only", "is not writable"),
+])
+def test_a_store_that_cannot_take_the_table_is_refused_before_any_reach(tmp_path, monkeypatch,
+                                                                       case, says):
+    import os
+
+    import campaign.prediction as prediction
+
+    store = tmp_path / "ds"
+    if case == "no trials":
+        store.mkdir()
+    elif case == "read-only":
+        write_tiny(store)
+        real = os.access
+        # The tests may run as root, whom permission bits do not stop: pretend the store
+        # is on a read-only mount (access(2) answers EROFS there, for root too).
+        monkeypatch.setattr(os, "access", lambda p, mode: False
+                            if str(p).startswith(str(store)) else real(p, mode))
+
+    def no_reach(*args, **kwargs):
+        raise AssertionError("a reach ran before the store was checked")
+
+    monkeypatch.setattr(prediction, "sample_setup", no_reach)
+    with pytest.raises(ConfigError, match=says) as err:
+        run_experiment(store, progress=False)
+    assert err.value.key == "store.path"
+    assert not (store / dataset.PREDICTION).exists()
