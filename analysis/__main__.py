@@ -73,6 +73,8 @@ def _app(cfg: DictConfig) -> None:
                        kept="the previous report, if any, is intact (the new one was being "
                        "written beside it and is removed); the store was not changed"):
         store, options = options_from_config(cfg)
+        if store.is_dir():  # else build_report says what is wrong with the store
+            options.check_folder(store)
         result = build_report(store, options)
     stages = ", ".join(f"{k} {v:.1f} s" for k, v in result.seconds.items())
     print(f"report: {result.out / 'report.md'} ({len(result.files)} files; {stages})")

@@ -8,6 +8,7 @@ its default and checked in one place.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -72,3 +73,29 @@ class ReportOptions:
         if not self.percentiles or any(not 0.0 < q < 100.0 for q in self.percentiles):
             raise ConfigError("report.percentiles", list(self.percentiles),
                               "expected values in (0, 100)")
+
+    def folder(self, store: str | Path) -> Path:
+        """Where the report of the store at ``store`` goes: ``out``, else
+        ``<store>/report``."""
+        return Path(self.out) if self.out is not None else Path(store) / "report"
+
+    def check_folder(self, store: str | Path) -> None:
+        """Refuse, before anything is read, a report folder that cannot be written: the
+        report is written beside it (in its parent, created if missing) and moved into
+        place, so that parent, or the nearest folder above it that exists, must be
+        writable (a read-only store's default ``<store>/report`` is not).
+
+        Raises:
+            ConfigError: naming ``report.out``, the folder that is not writable, and
+                ``report.out=<a writable folder>``.
+        """
+        final = self.folder(store)
+        probe = final.parent
+        while not probe.exists() and probe != probe.parent:
+            probe = probe.parent
+        if probe.is_dir() and not os.access(probe, os.W_OK | os.X_OK):
+            where = "" if self.out is not None else " (the default, inside the store)"
+            raise ConfigError("report.out", str(final),
+                              f"{probe} is not writable{where}, so the report cannot be "
+                              "written there (a read-only store?); pass "
+                              "report.out=<a writable folder>")

@@ -13,6 +13,7 @@ import pytest
 from synthetic_dataset import DYN, QS, samples, write_tiny
 
 from analysis.synthetic import synthetic_prediction
+from clutterbench.errors import ConfigError
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -82,6 +83,51 @@ def test_cli_refuses_a_setting_column_the_store_lacks(tmp_path: Path) -> None:
     assert "\n" not in line and line.startswith("clutter-report: error: report.setting_columns=")
     assert "'solver' is not a column of" in line and "f_threshold" in line
     assert "Traceback" not in proc.stderr and not (root / "report").exists()
+
+
+def _read_only(monkeypatch: pytest.MonkeyPatch, folder: Path) -> None:
+    """Make ``folder`` and everything in it look read-only to os.access: the tests may run
+    as root, whom permission bits do not stop, where a read-only mount would (access(2)
+    answers EROFS there, for root too)."""
+    real = os.access
+    monkeypatch.setattr(os, "access", lambda p, mode: (not mode & os.W_OK and real(p, mode))
+                        if str(p).startswith(str(folder)) else real(p, mode))
+
+
+def test_a_read_only_stores_report_is_refused_before_reading_naming_report_out(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture
+) -> None:
+    import analysis.__main__ as app
+    import analysis.report
+
+    root = write_tiny(tmp_path / "ro")
+    _read_only(monkeypatch, root)
+
+    def no_read(*args, **kwargs):
+        raise AssertionError("the store was read before its report folder was checked")
+
+    monkeypatch.setattr(analysis.report, "load_dataset", no_read)
+    monkeypatch.setattr(sys, "argv", ["clutter-report", f"store.path={root}"])
+    with pytest.raises(SystemExit) as done:
+        app.main()
+    assert done.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and err.startswith(f"clutter-report: error: report.out='{root}/report'")
+    assert f"{root} is not writable" in err and "report.out=<a writable folder>" in err
+    assert not (root / "report").exists()
+
+
+def test_a_read_only_store_reports_into_a_writable_report_out(tmp_path: Path,
+                                                               monkeypatch: pytest.MonkeyPatch
+                                                               ) -> None:
+    from analysis.options import ReportOptions
+
+    root = write_tiny(tmp_path / "ro")
+    _read_only(monkeypatch, root)
+    ReportOptions(out=tmp_path / "elsewhere" / "report").check_folder(root)  # creatable
+    with pytest.raises(ConfigError, match="report.out") as err:
+        ReportOptions(out=root / "sub" / "report").check_folder(root)
+    assert f"{root} is not writable, so" in str(err.value)  # the nearest folder that exists
 
 
 def test_report_keys_are_the_options_fields() -> None:
