@@ -143,7 +143,7 @@ def test_a_report_refuses_a_batch_missing_a_twin_until_its_trials_are_run_again(
     root = tmp_path / "s"
     w = dataset.PartWriter(root)
     part = w.write_batch(_rows(["a", "b"]), _forces(2), _truth(2))
-    w.write_batch(_rows(["c"]), _forces(1), _truth(1))
+    w.write_batch(_rows(["c"], trial_index=[2]), _forces(1), _truth(1))
     (root / "truth" / part.name).unlink()
     with pytest.raises(DatasetError, match="lacks its truth part"):
         load_dataset(root)
