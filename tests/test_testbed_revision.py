@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 from hydra import compose, initialize_config_module
@@ -47,6 +48,13 @@ def _two_revisions(tmp_path: Path) -> Path:
     new = t.filter(pq.read_table(f).column("n_objects").to_numpy() != 20)
     pq.write_table(old.drop_columns(["testbed_revision"]), f)
     pq.write_table(new, f.with_name("part-new-00000.parquet"))
+    # Each batch is whole: its forces beside it.
+    fp = root / "forces" / f.name
+    samples = pq.read_table(fp)
+    mine = np.isin(samples["trial_key"].cast(pa.string()).to_numpy(zero_copy_only=False),
+                   new["trial_key"].to_numpy(zero_copy_only=False))
+    pq.write_table(samples.filter(pa.array(~mine)), fp)
+    pq.write_table(samples.filter(pa.array(mine)), fp.with_name("part-new-00000.parquet"))
     return root
 
 
