@@ -47,9 +47,9 @@ import numpy as np  # noqa: E402
 
 from controllers.base import ArmModel, Contacts, Observation  # noqa: E402
 from controllers.registry import make_controller  # noqa: E402
-from worlds.arm import PlanarArm  # noqa: E402
 from worlds.params import paper_arm  # noqa: E402
-from worlds.spatial_arm import SpatialArm  # noqa: E402
+from worlds.planar.arm import PlanarArm  # noqa: E402
+from worlds.spatial.arm import SpatialArm  # noqa: E402
 
 CONTACT_BINS = ((0, 0), (1, 2), (3, 5), (6, 10), (11, 20), (21, 10**6))
 
@@ -86,7 +86,7 @@ def darci_arm() -> SpatialArm:
 
     import yaml
 
-    from worlds.spatial_params import SpatialArmParams
+    from worlds.spatial.params import SpatialArmParams
 
     path = pathlib.Path(__file__).resolve().parents[1] / "conf" / "arm" / "darci.yaml"
     doc = yaml.safe_load(path.read_text())
@@ -192,8 +192,8 @@ def closed_loop(name: str, trials: int, f_threshold: float, seed: int,
                 setup: tuple[str, dict] | None = None) -> list[dict]:
     """Step times of ``trials`` real trials (80 objects), binned by contact count."""
     from campaign.identity import layout_seed
-    from worlds.clutter import make_layout
     from worlds.params import TaskParams, WorldParams
+    from worlds.planar.clutter import make_layout
     from worlds.trial import run_trial
 
     world, task = WorldParams(n_objects=80), TaskParams(f_threshold=f_threshold, timeout=30.0)

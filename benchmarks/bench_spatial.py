@@ -36,13 +36,13 @@ from omegaconf import OmegaConf
 from campaign.config import register_configs
 from campaign.identity import layout_seed
 from controllers.registry import compile_kernels, make_controller
-from worlds.clutter import make_layout
-from worlds.foliage import make_space_layout
 from worlds.params import TaskParams, WorldParams
-from worlds.scene import Scene
-from worlds.skin3d import Skin3D
-from worlds.spatial_scene import SpatialScene
-from worlds.spatial_trial import run_spatial_trial
+from worlds.planar.clutter import make_layout
+from worlds.planar.scene import Scene
+from worlds.spatial.foliage import make_space_layout
+from worlds.spatial.scene import SpatialScene
+from worlds.spatial.skin import Skin3D
+from worlds.spatial.trial import run_spatial_trial
 
 
 def _world(arm: str) -> WorldParams:

@@ -22,9 +22,9 @@ import numpy as np
 import pybullet as p
 
 from controllers.naive import NaiveController
-from worlds.clutter import make_layout
 from worlds.params import TaskParams, WorldParams
-from worlds.scene import Scene, obstacle_shape_count
+from worlds.planar.clutter import make_layout
+from worlds.planar.scene import Scene, obstacle_shape_count
 from worlds.trial import run_trial
 
 

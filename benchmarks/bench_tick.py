@@ -36,13 +36,13 @@ import numpy as np
 import pybullet
 from omegaconf import OmegaConf
 
-import worlds.scene as scene_module
+import worlds.planar.scene as scene_module
 import worlds.trial as trial_module
 from campaign.identity import layout_seed
 from controllers.registry import compile_kernels, make_controller
-from worlds.clutter import make_layout
 from worlds.params import TaskParams, WorldParams
-from worlds.scene import Scene
+from worlds.planar.clutter import make_layout
+from worlds.planar.scene import Scene
 
 
 def paper_rules() -> tuple[dict[str, Any], dict[str, Any]]:

@@ -31,8 +31,8 @@ from bench_tick import PAPER_TASK, PAPER_WORLD  # the paper preset's rules, one 
 from campaign.identity import layout_seed
 from controllers.perturbed import Perturbed
 from controllers.registry import compile_kernels, make_controller
-from worlds.clutter import make_layout
 from worlds.params import TaskParams, WorldParams
+from worlds.planar.clutter import make_layout
 from worlds.trial import run_trial
 
 CONTROLLERS = ("dynamic_mpc", "quasistatic_mpc_paper", "quasistatic_mpc")

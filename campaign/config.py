@@ -33,7 +33,7 @@ from clutterbench.errors import ConfigError
 from clutterbench.keys import check_known_keys
 from controllers.registry import SCHEMAS
 from worlds.params import ArmParams, TaskParams, WorldParams
-from worlds.spatial_params import SpatialArmParams
+from worlds.spatial.params import SpatialArmParams
 
 __all__ = ["CampaignConf", "StoreConf", "ExecutorConf", "ControllerConf", "FaultConf",
            "ExperimentConf", "Config", "register_configs", "register_group_schemas",

@@ -1,4 +1,4 @@
-"""The geometric feasibility reference (worlds/feasibility.py) for a campaign's layouts.
+"""The geometric feasibility reference (worlds/planar/feasibility.py) for a campaign's layouts.
 
 ``clutter-feasibility store.path=results/paper`` answers every trial of a store: for each
 distinct layout among its trials (world parameters, layout seed, success radius) one
@@ -9,7 +9,7 @@ the feasible share beside every success rate.
 
 :func:`feasibility_for_campaign` answers layouts of a campaign that need not have run
 (benchmarks/bench_feasibility.py): layouts are made exactly as the trials make them
-(``campaign.identity.layout_seed`` and ``worlds.clutter.make_layout``): in grid goal mode
+(``campaign.identity.layout_seed`` and ``worlds.planar.clutter.make_layout``): in grid goal mode
 layout ``l`` carries trials ``l·g .. l·g + g − 1`` (goal ``i % g``, see campaign/cell.py).
 """
 
@@ -38,14 +38,14 @@ from clutterbench.dataset import FeasibilityRow
 from clutterbench.entry import BUSY, exit_on_error, refuse_old_flags, run_hydra_app
 from clutterbench.errors import ConfigError, DatasetError
 from clutterbench.keys import check_known_keys
-from worlds.clutter import grid_goals, make_layout
-from worlds.feasibility import (
+from worlds.params import WorldParams
+from worlds.planar.clutter import grid_goals, make_layout
+from worlds.planar.feasibility import (
     METHOD,
     FeasibilityResult,
     check_feasibility_goals,
     layout_feasibility,
 )
-from worlds.params import WorldParams
 
 __all__ = ["TrialFeasibility", "feasibility_for_campaign", "feasible_share",
            "LayoutProblem", "solve_layout", "answer_store", "Answered", "main"]

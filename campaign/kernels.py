@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import controllers
-import worlds
+import worlds.planar
 from controllers.registry import compile_kernels
 
 __all__ = ["compile_first", "kernels_cached", "is_compile_note", "NOTE_AFTER"]
@@ -37,12 +37,12 @@ def is_compile_note(line: str) -> bool:
 def kernels_cached() -> bool:
     """Whether numba's on-disk cache holds, for every module whose kernels
     :func:`controllers.registry.compile_kernels` compiles (the controllers' and the arm
-    model's, ``worlds/arm.py``), an index newer than the module's source: then the workers
+    model's, ``worlds/planar/arm.py``), an index newer than the module's source: then the workers
     load them in about a second and nothing needs compiling first. (numba keeps its cache
     in ``__pycache__`` beside the source; a cache elsewhere reads as cold, which costs one
     compile-or-load here, about 2 s.)"""
     sources = [*Path(next(iter(controllers.__path__))).glob("*.py"),
-               Path(next(iter(worlds.__path__))) / "arm.py"]
+               Path(next(iter(worlds.planar.__path__))) / "arm.py"]
     for src in sources:
         if "cache=True" not in src.read_text(encoding="utf-8"):
             continue

@@ -5,7 +5,7 @@ Random start configurations × random goals, each reached once in free space and
 one set of fixed objects (the paper: 10 × 5, 20 objects). Each reach is an ordinary trial
 (:func:`worlds.trial.run_trial`: its ending rules, with the timeout set to ``max_ticks``)
 from the start configuration; the objects come from the clutter sampler
-(:func:`worlds.clutter.sample_obstacles`, clear of every start pose and every goal). At
+(:func:`worlds.planar.clutter.sample_obstacles`, clear of every start pose and every goal). At
 every ``every``-th control tick the controller solves as usual; then the *whole* planned
 sequence of equilibrium angles is played open loop over the horizon, the actual joint
 angles are recorded beside the predicted ones, and the state is restored before only the
@@ -38,10 +38,10 @@ from clutterbench.params import check_fields, param
 from controllers.base import Command, Observation
 from controllers.dynamic_mpc import DynamicMPC
 from controllers.registry import make_controller
-from worlds.arm import PlanarArm
-from worlds.clutter import Layout, sample_goal, sample_obstacles, segment_distances
 from worlds.params import TaskParams, WorldParams
-from worlds.scene import Scene
+from worlds.planar.arm import PlanarArm
+from worlds.planar.clutter import Layout, sample_goal, sample_obstacles, segment_distances
+from worlds.planar.scene import Scene
 from worlds.trial import run_trial
 
 __all__ = ["PredictionSetup", "sample_starts", "sample_setup", "predict_one",

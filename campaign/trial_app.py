@@ -206,9 +206,9 @@ class _Ran:
 def _run_one(spec: TrialSpec, opts: TrialConf, outputs: _Outputs) -> _Ran:
     """Run the spec's trial in this process (its per-tick log kept; frames, pace and the
     viewer as asked)."""
-    from worlds.animation import FrameRecorder, Pacer
-    from worlds.scene import connect_gui
-    from worlds.spatial_trial import run_spatial_trial
+    from worlds.bullet import connect_gui
+    from worlds.planar.animation import FrameRecorder, Pacer
+    from worlds.spatial.trial import run_spatial_trial
     from worlds.trial import run_trial
 
     arm, layout, controller = build_trial(spec)
@@ -229,7 +229,7 @@ def _run_one(spec: TrialSpec, opts: TrialConf, outputs: _Outputs) -> _Ran:
             pr(k, obs, cmd, scene)
 
     if world.spatial:
-        from worlds.spatial_scene import SpatialScene
+        from worlds.spatial.scene import SpatialScene
 
         scene = SpatialScene.build_world(world, arm, layout)
         rec = run_spatial_trial(
@@ -363,14 +363,14 @@ def run(cfg: DictConfig) -> int:
              f"{spec.task.f_threshold:g} N | trial {spec.trial_index}")
     if outputs.picture is not None:
         if spec.world.spatial:
-            from worlds.picture3d import save_spatial_picture
+            from worlds.spatial.picture import save_spatial_picture
 
             save_spatial_picture(outputs.picture, ran.scene.cid, ran.scene.arm_id, arm,
                                  layout.goal,
                                  rec, spec.task.success_radius, title=title)
         else:
-            from worlds.picture import save_trial_picture
-            from worlds.taxels import TaxelSkin
+            from worlds.planar.picture import save_trial_picture
+            from worlds.planar.taxels import TaxelSkin
 
             save_trial_picture(outputs.picture, arm, layout, rec, q0=spec.world.arm.q0,
                                skin=TaxelSkin.build(arm, spec.world.taxel_spacing),
@@ -378,7 +378,7 @@ def run(cfg: DictConfig) -> int:
                                success_radius=spec.task.success_radius)
         print(f"picture: {outputs.picture}")
     if outputs.out is not None:
-        from worlds.animation import save_animation
+        from worlds.planar.animation import save_animation
 
         fps = opts.rate / (ran.frames.every * spec.world.control_dt)
         save_animation(outputs.out, ran.frames, goal=np.asarray(layout.goal),

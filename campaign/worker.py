@@ -2,7 +2,7 @@
 
 Runs in joblib or Dask worker processes, so it lives in an importable module and keeps
 everything picklable. The PyBullet client is created lazily in the worker itself
-(:func:`worlds.scene.client`). A trial that raises comes back as an error row; a worker
+(:func:`worlds.bullet.client`). A trial that raises comes back as an error row; a worker
 that dies leaves an *in-flight marker* naming its trial, which the parent uses to tell
 which trial killed it.
 """
@@ -25,12 +25,12 @@ from clutterbench.dataset import Outcome, TrialRow
 from clutterbench.environment import environment_json
 from controllers.base import Controller
 from controllers.registry import make_controller
-from worlds.clutter import make_layout
-from worlds.foliage import make_space_layout
 from worlds.params import TaskParams, WorldParams
+from worlds.planar.clutter import make_layout
 from worlds.record import ForceSamples, StepLog, TrialRecord, TruthSamples
 from worlds.revision import TESTBED_REVISION
-from worlds.spatial_trial import run_spatial_trial
+from worlds.spatial.foliage import make_space_layout
+from worlds.spatial.trial import run_spatial_trial
 from worlds.trial import run_trial
 
 __all__ = ["TrialSpec", "TrialResult", "run_spec", "trial_row", "error_result", "build_trial"]
@@ -140,8 +140,9 @@ def error_result(spec: TrialSpec, message: str, wall: float = 0.0) -> TrialResul
 
 
 def build_trial(spec: TrialSpec) -> tuple[Any, Any, Controller]:
-    """The arm model, layout (planar :class:`worlds.clutter.Layout` or 3-D
-    :class:`worlds.foliage.SpaceLayout`) and controller of a spec, as its trial runs them."""
+    """The arm model, layout (planar :class:`worlds.planar.clutter.Layout` or 3-D
+    :class:`worlds.spatial.foliage.SpaceLayout`) and controller of a spec, as its trial runs
+    them."""
     world = spec.world
     arm = world.arm_model()
     controller = make_controller(spec.controller_kind, spec.controller_params, arm,

@@ -6,7 +6,7 @@ returned ``dq_eq`` to the equilibrium angles q_eq that the joint impedance contr
 (Eq. 1) tracks until the next tick.
 
 Arm model quantities come from any object satisfying :class:`ArmModel`, such as
-:class:`worlds.arm.PlanarArm`; controllers depend on that protocol only.
+:class:`worlds.planar.arm.PlanarArm`; controllers depend on that protocol only.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ __all__ = ["ArmModel", "Contacts", "Observation", "Command", "Controller", "wayp
 
 
 class ArmModel(Protocol):
-    """What a controller may ask of the arm (see :class:`worlds.arm.PlanarArm`)."""
+    """What a controller may ask of the arm (see :class:`worlds.planar.arm.PlanarArm`)."""
 
     @property
     def q_min(self) -> np.ndarray:

@@ -311,7 +311,8 @@ def main(argv: list[str] | None = None) -> None:
             "## Which failures were avoidable (feasibility reference)", "",
             "`clutter-feasibility store.path=results/paper`: for every trial, whether a "
             "collision-free path exists from the start pose to the goal region among the "
-            "fixed obstacles (worlds/feasibility.py; a lower bound on the feasible share).", "",
+            "fixed obstacles (worlds/planar/feasibility.py; a lower bound on the feasible "
+            "share).", "",
             (rep / "feasibility.md").read_text(), "",
             "## Success against clutter density, beside the lab's planner", "",
             "Our layouts hold only fixed obstacles; the lab's planner counts are for layouts "

@@ -20,8 +20,8 @@ from omegaconf import OmegaConf
 
 from controllers.base import Contacts
 from controllers.registry import compile_kernels
-from worlds.arm import PlanarArm
 from worlds.params import TaskParams, WorldParams, paper_arm
+from worlds.planar.arm import PlanarArm
 
 #: The controller configs (``controller=<name>``).
 CONTROLLER_CONF = Path(__file__).resolve().parents[1] / "conf" / "controller"

@@ -1,18 +1,18 @@
 """Slower second implementations of the arm model's quantities, for the tests only.
 
-:class:`worlds.arm.PlanarArm` computes M, C and contact Jacobians with small ``numba``
+:class:`worlds.planar.arm.PlanarArm` computes M, C and contact Jacobians with small ``numba``
 kernels; the functions here compute the same quantities (or ones the kernels rest on)
 another way, in plain numpy, so that the tests can check one against the other, and against
 PyBullet and finite differences. Nothing in production imports this module.
 
-Notation as in :mod:`worlds.arm`: ``m`` joints, ``q``, ``qdot`` ∈ ℝ^m [rad], [rad/s].
+Notation as in :mod:`worlds.planar.arm`: ``m`` joints, ``q``, ``qdot`` ∈ ℝ^m [rad], [rad/s].
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from worlds.arm import PlanarArm
+from worlds.planar.arm import PlanarArm
 
 __all__ = ["christoffel_coriolis", "com_jacobians", "com_positions", "kinetic_energy",
            "mass_matrix_derivatives", "point_jacobian"]

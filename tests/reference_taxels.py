@@ -1,12 +1,12 @@
 """The skin's numpy implementation, kept as the reference the numba kernel is checked
-against (worlds/taxels.py's ``_measure_kernel``; it was the skin until the kernel replaced
+against (worlds/planar/taxels.py's ``_measure_kernel``; it was the skin until the kernel replaced
 it for speed). Test-only."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from worlds.taxels import TaxelSkin
+from worlds.planar.taxels import TaxelSkin
 
 
 def nearest(skin: TaxelSkin, P: np.ndarray, U: np.ndarray, links: np.ndarray,

@@ -9,8 +9,8 @@ import numpy as np
 import yaml
 
 from controllers.base import Contacts, Observation
-from worlds.spatial_arm import SpatialArm
-from worlds.spatial_params import SpatialArmParams
+from worlds.spatial.arm import SpatialArm
+from worlds.spatial.params import SpatialArmParams
 
 ROOT = Path(__file__).resolve().parents[1]
 

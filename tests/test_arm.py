@@ -15,10 +15,10 @@ from reference_arm import (
 )
 
 from clutterbench.errors import ConfigError
-from worlds.arm import PlanarArm
-from worlds.clutter import Layout
 from worlds.params import WorldParams
-from worlds.scene import Scene
+from worlds.planar.arm import PlanarArm
+from worlds.planar.clutter import Layout
+from worlds.planar.scene import Scene
 
 
 @pytest.fixture

@@ -16,7 +16,7 @@ from omegaconf import OmegaConf
 from campaign.cell import plan_cell
 from campaign.config import register_configs
 from worlds.params import ArmParams, WorldParams
-from worlds.spatial_params import SpatialArmParams
+from worlds.spatial.params import SpatialArmParams
 
 
 def _compose(*overrides: str):

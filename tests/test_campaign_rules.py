@@ -12,11 +12,11 @@ from campaign.cell import plan_cell
 from campaign.config import register_configs
 from clutterbench.errors import ConfigError
 from controllers.base import Command, Controller, Observation
-from worlds.clutter import Layout, grid_goals, make_layout
 from worlds.params import TaskParams, WorldParams
+from worlds.planar.clutter import Layout, grid_goals, make_layout
+from worlds.planar.scene import Scene
 from worlds.record import Outcome
 from worlds.rules import StuckRule
-from worlds.scene import Scene
 from worlds.trial import run_trial
 
 

@@ -11,8 +11,8 @@ import pytest
 
 from campaign.identity import layout_seed
 from controllers.registry import make_controller
-from worlds.clutter import make_layout
 from worlds.params import TaskParams, WorldParams
+from worlds.planar.clutter import make_layout
 from worlds.trial import run_trial
 
 pytestmark = pytest.mark.slow

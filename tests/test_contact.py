@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from reference_arm import point_jacobian
 
-from worlds.clutter import Layout
 from worlds.params import WorldParams
-from worlds.scene import Scene
-from worlds.taxels import TaxelSkin
+from worlds.planar.clutter import Layout
+from worlds.planar.scene import Scene
+from worlds.planar.taxels import TaxelSkin
 
 
 def _press(arm, friction: float, side: float, link: int = 2, frac: float = 0.5):

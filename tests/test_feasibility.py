@@ -1,4 +1,4 @@
-"""The geometric feasibility reference (worlds/feasibility.py) on layouts of known answer,
+"""The geometric feasibility reference (worlds/planar/feasibility.py) on layouts of known answer,
 and its collision check and paths against the simulator's."""
 
 from __future__ import annotations
@@ -10,16 +10,16 @@ import pybullet as p
 import pytest
 
 from clutterbench.errors import ConfigError
-from worlds.arm import PlanarArm
-from worlds.clutter import Layout, make_layout, segment_distances
-from worlds.feasibility import (
+from worlds.params import WorldParams, paper_arm
+from worlds.planar.arm import PlanarArm
+from worlds.planar.clutter import Layout, make_layout, segment_distances
+from worlds.planar.feasibility import (
     METHOD,
     arm_clearances,
     check_feasibility,
     layout_feasibility,
 )
-from worlds.params import WorldParams, paper_arm
-from worlds.scene import Scene
+from worlds.planar.scene import Scene
 
 R_OBS = 0.01
 H = math.radians(1.5)
@@ -41,7 +41,7 @@ def _dense(path: np.ndarray, arm: PlanarArm, max_move: float = 2e-5) -> np.ndarr
 
 
 def _independent_min_clearance(arm: PlanarArm, qs: np.ndarray, centers: np.ndarray) -> float:
-    """Smallest clearance along configurations qs (n, 3), from worlds.clutter's distances
+    """Smallest clearance along configurations qs (n, 3), from worlds.planar.clutter's distances
     (a separate implementation from the search's kernels), vectorised over qs."""
     th = arm.base_angle + np.cumsum(qs, axis=1)
     steps = arm.link_lengths * np.stack([np.cos(th), np.sin(th)], axis=-1).transpose(2, 0, 1)

@@ -21,8 +21,8 @@ from campaign.store import ResultStore
 from campaign.worker import trial_row
 from clutterbench import dataset
 from clutterbench.errors import ConfigError
-from worlds.clutter import grid_goals, make_layout
-from worlds.feasibility import check_feasibility_goals
+from worlds.planar.clutter import grid_goals, make_layout
+from worlds.planar.feasibility import check_feasibility_goals
 
 
 def _store_of_unrun_trials(tmp_path: Path) -> tuple[Path, list]:

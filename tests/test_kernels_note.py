@@ -38,7 +38,7 @@ def test_the_cache_is_warm_only_when_every_kernel_module_has_a_newer_index(tmp_p
     src.write_text("@njit(cache=True)\ndef f(): pass\n")
     fake = SimpleNamespace(__path__=[str(pkg)])
     monkeypatch.setattr(kernels, "controllers", fake)
-    monkeypatch.setattr(kernels, "worlds", fake)
+    monkeypatch.setattr(kernels, "worlds", SimpleNamespace(planar=fake))
     assert not kernels.kernels_cached()  # never compiled
     index = pkg / "__pycache__" / "arm.f-1.py311.nbi"
     index.write_text("")

@@ -11,11 +11,11 @@ import numpy as np
 import pybullet as p
 import pytest
 
-import worlds.scene as scene_module
+import worlds.planar.scene as scene_module
 from clutterbench.errors import SceneError
-from worlds.clutter import Layout, make_layout
 from worlds.params import WorldParams
-from worlds.scene import MAX_COMPOUND_SHAPES, Scene, compound_groups, obstacle_shape_count
+from worlds.planar.clutter import Layout, make_layout
+from worlds.planar.scene import MAX_COMPOUND_SHAPES, Scene, compound_groups, obstacle_shape_count
 
 
 def _ray_hits(sc: Scene, centers: np.ndarray) -> np.ndarray:

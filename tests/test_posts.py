@@ -14,12 +14,12 @@ import pytest
 from spatial_helpers import darci_params
 
 from clutterbench.errors import ConfigError
-from worlds.foliage import make_space_layout
 from worlds.params import TaskParams, WorldParams
-from worlds.skin3d import Skin3D
-from worlds.spatial_params import SpaceParams
-from worlds.spatial_scene import LEAVES_PER_BODY, SpatialScene
-from worlds.spatial_trial import SpatialWorld, truth_forces
+from worlds.spatial.foliage import make_space_layout
+from worlds.spatial.params import SpaceParams
+from worlds.spatial.scene import LEAVES_PER_BODY, SpatialScene
+from worlds.spatial.skin import Skin3D
+from worlds.spatial.trial import SpatialWorld, truth_forces
 
 FOREARM, HAND = 4, 6
 
@@ -142,7 +142,7 @@ def test_dense_foliage_is_held_whole_and_starts_without_interpenetration():
 
 def test_a_post_trial_stores_ground_truth_per_tick_above_the_noise_threshold():
     from controllers.registry import make_controller
-    from worlds.spatial_trial import run_spatial_trial
+    from worlds.spatial.trial import run_spatial_trial
 
     world = dataclasses.replace(_world(posts=[[FOREARM, 0.6, -1, 0.02, 0.0]],
                                        goal_offset=[0.0, -0.3, 0.0]), control_dt=0.04,

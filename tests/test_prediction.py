@@ -14,8 +14,8 @@ from analysis.load import load_dataset
 from campaign.prediction import PredictionSetup, run_experiment, sample_setup, summarise
 from clutterbench import dataset
 from clutterbench.errors import ConfigError
-from worlds.clutter import segment_distances
 from worlds.params import WorldParams
+from worlds.planar.clutter import segment_distances
 
 
 def test_setup_objects_clear_every_start_pose_and_goal():

@@ -235,8 +235,8 @@ LAB_SPEED = 0.025
 def free_space():
     """Time and speed to the goal (0.6, 0) and the eight grid goals (r 0.5, 0.6, 0.7 m),
     no obstacles, success radius 1.5 cm (the lab's stopping distance, SW:918)."""
-    from worlds.clutter import Layout, grid_goals
     from worlds.params import TaskParams, WorldParams
+    from worlds.planar.clutter import Layout, grid_goals
     from worlds.trial import run_trial
 
     world, task = WorldParams(n_objects=0), TaskParams(success_radius=0.015)

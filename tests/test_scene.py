@@ -8,9 +8,9 @@ import pytest
 from reference_arm import kinetic_energy
 from scipy.integrate import solve_ivp
 
-from worlds.clutter import Layout
 from worlds.params import WorldParams
-from worlds.scene import Scene
+from worlds.planar.clutter import Layout
+from worlds.planar.scene import Scene
 
 EMPTY = Layout(np.zeros((0, 2)), 0.01, np.array([0.6, 0.0]))
 

@@ -14,9 +14,9 @@ import pytest
 import yaml
 
 from clutterbench.errors import ConfigError, SceneError
-from worlds.spatial_arm import SpatialArm
-from worlds.spatial_params import SpatialArmParams
-from worlds.spatial_scene import SpatialArmScene, load_arm
+from worlds.spatial.arm import SpatialArm
+from worlds.spatial.params import SpatialArmParams
+from worlds.spatial.scene import SpatialArmScene, load_arm
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -9,10 +9,10 @@ import pytest
 from test_spatial_arm import darci_params
 
 from controllers.registry import make_controller
-from worlds.foliage import make_space_layout
 from worlds.params import TaskParams, WorldParams
-from worlds.spatial_params import SpaceParams
-from worlds.spatial_trial import run_spatial_trial
+from worlds.spatial.foliage import make_space_layout
+from worlds.spatial.params import SpaceParams
+from worlds.spatial.trial import run_spatial_trial
 
 
 @pytest.mark.slow

@@ -13,13 +13,13 @@ from test_spatial_arm import darci_params
 
 from clutterbench.errors import SceneError
 from controllers.base import Command, Controller, Observation
-from worlds.foliage import SpaceLayout, arm_segments, make_space_layout
 from worlds.params import TaskParams, WorldParams
-from worlds.skin3d import Skin3D
-from worlds.spatial_arm import SpatialArm
-from worlds.spatial_params import SpaceParams
-from worlds.spatial_scene import SpatialScene
-from worlds.spatial_trial import run_spatial_trial
+from worlds.spatial.arm import SpatialArm
+from worlds.spatial.foliage import SpaceLayout, arm_segments, make_space_layout
+from worlds.spatial.params import SpaceParams
+from worlds.spatial.scene import SpatialScene
+from worlds.spatial.skin import Skin3D
+from worlds.spatial.trial import run_spatial_trial
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import reference_taxels
 
-from worlds.taxels import TaxelSkin
+from worlds.planar.taxels import TaxelSkin
 
 
 def test_layout_has_taxels_every_centimetre_on_both_sides_plus_tip(arm):

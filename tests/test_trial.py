@@ -7,10 +7,10 @@ import pytest
 from reference_arm import point_jacobian
 
 from controllers.naive import NaiveController
-from worlds.clutter import Layout, make_layout
 from worlds.params import TaskParams, WorldParams
+from worlds.planar.clutter import Layout, make_layout
+from worlds.planar.scene import Scene
 from worlds.record import Outcome
-from worlds.scene import Scene
 from worlds.trial import run_trial
 
 

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from controllers.naive import NaiveController
-from worlds.animation import FrameRecorder, simulator_arm, simulator_obstacles
-from worlds.clutter import make_layout
 from worlds.params import TaskParams, WorldParams
-from worlds.scene import Scene
-from worlds.taxels import TaxelSkin
+from worlds.planar.animation import FrameRecorder, simulator_arm, simulator_obstacles
+from worlds.planar.clutter import make_layout
+from worlds.planar.scene import Scene
+from worlds.planar.taxels import TaxelSkin
 from worlds.trial import run_trial
 
 

@@ -17,8 +17,8 @@ import numpy as np
 
 from clutterbench.errors import ConfigError
 from clutterbench.params import check_fields, param
-from worlds.arm import PlanarArm
-from worlds.spatial_params import SpaceParams, SpatialArmParams
+from worlds.planar.arm import PlanarArm
+from worlds.spatial.params import SpaceParams, SpatialArmParams
 
 __all__ = ["ArmParams", "WorldParams", "TaskParams", "paper_arm"]
 
@@ -201,8 +201,8 @@ class WorldParams:
         return self._validate_planar()
 
     def arm_model(self) -> Any:
-        """Check every value; the arm's model, planar (:class:`worlds.arm.PlanarArm`) or
-        spatial (:class:`worlds.spatial_arm.SpatialArm`)."""
+        """Check every value; the arm's model, planar (:class:`worlds.planar.arm.PlanarArm`) or
+        spatial (:class:`worlds.spatial.arm.SpatialArm`)."""
         return self.validate_spatial() if self.spatial else self._validate_planar()
 
     def identity(self) -> dict[str, Any]:
@@ -245,8 +245,8 @@ class WorldParams:
 
     def validate_spatial(self) -> Any:
         """Check a spatial arm's world; returns its model
-        (:class:`worlds.spatial_arm.SpatialArm`)."""
-        from worlds.spatial_arm import SpatialArm  # Pinocchio only where a spatial arm runs
+        (:class:`worlds.spatial.arm.SpatialArm`)."""
+        from worlds.spatial.arm import SpatialArm  # Pinocchio only where a spatial arm runs
 
         if not self.spatial:
             raise ConfigError("arm", type(self.arm).__name__, "is not a spatial arm")
@@ -258,7 +258,7 @@ class WorldParams:
                               "a spatial arm's goals are drawn in world.space (uniform only)")
         arm = SpatialArm(self.arm)
         if self.space.kind == "posts":
-            from worlds.foliage import check_posts, make_post_layout
+            from worlds.spatial.foliage import check_posts, make_post_layout
 
             check_posts(self.space, arm)
             # The unperturbed arrangement, so that a post cutting into the arm is refused

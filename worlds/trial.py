@@ -18,19 +18,19 @@ from typing import Protocol
 import numpy as np
 
 from controllers.base import Command, Contacts, Controller, Observation
-from worlds.arm import PlanarArm
-from worlds.clutter import Layout
 from worlds.params import TaskParams, WorldParams
+from worlds.planar.arm import PlanarArm
+from worlds.planar.clutter import Layout
+from worlds.planar.scene import Scene
+from worlds.planar.taxels import TaxelSkin
 from worlds.record import BodyForces, ForceSamples, Outcome, StepLog, TrialRecord, TruthSamples
 from worlds.rules import TickView, ending_rules
-from worlds.scene import Scene
-from worlds.taxels import TaxelSkin
 
 __all__ = ["run_trial", "run_loop", "TickProbe", "TrialWorld", "PlanarWorld"]
 
 #: Called at every control tick after the controller's step and before its command is
 #: applied, with the tick index, the observation, the command and the scene: the §5
-#: experiment looks ahead from there (:meth:`worlds.scene.Scene.look_ahead`). It must leave
+#: experiment looks ahead from there (:meth:`worlds.planar.scene.Scene.look_ahead`). It must leave
 #: the scene's state as it found it.
 TickProbe = Callable[[int, Observation, Command, Scene], None]
 
@@ -38,7 +38,7 @@ TickProbe = Callable[[int, Observation, Command, Scene], None]
 class TrialWorld(Protocol):
     """What the trial loop needs of a built world: its senses, its physics and its metric
     (the planar one, :class:`PlanarWorld`; the spatial one,
-    :class:`worlds.spatial_trial.SpatialWorld`)."""
+    :class:`worlds.spatial.trial.SpatialWorld`)."""
 
     d: int  # Cartesian dimensions of positions
     measures_truth: bool  # whether :meth:`truth` measures (else the record says NaN)
@@ -111,7 +111,7 @@ def run_trial(
 
     Args:
         world, task: validated parameters (see :mod:`worlds.params`).
-        layout: obstacles and goal (see :func:`worlds.clutter.make_layout`).
+        layout: obstacles and goal (see :func:`worlds.planar.clutter.make_layout`).
         controller: any :class:`controllers.base.Controller`; it is reset first.
         arm: the arm model, when the caller already built it from ``world.arm``.
         log: keep a per-tick :class:`StepLog` in the record.

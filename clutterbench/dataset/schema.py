@@ -125,7 +125,7 @@ class TrialRow:
 
 @dataclass(frozen=True)
 class FeasibilityRow:
-    """One row of the optional ``feasibility`` table (worlds/feasibility.py)."""
+    """One row of the optional ``feasibility`` table (worlds/planar/feasibility.py)."""
 
     trial_key: str
     feasible: bool

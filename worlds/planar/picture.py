@@ -13,10 +13,10 @@ from matplotlib.patches import Circle, Polygon  # noqa: E402
 
 from clutterbench.figures import save_figure  # noqa: E402
 from controllers.base import Contacts  # noqa: E402
-from worlds.arm import PlanarArm  # noqa: E402
-from worlds.clutter import Layout  # noqa: E402
+from worlds.planar.arm import PlanarArm  # noqa: E402
+from worlds.planar.clutter import Layout  # noqa: E402
+from worlds.planar.taxels import TaxelSkin  # noqa: E402
 from worlds.record import TrialRecord  # noqa: E402
-from worlds.taxels import TaxelSkin  # noqa: E402
 
 __all__ = ["draw_world", "save_trial_picture"]
 

@@ -2,10 +2,10 @@
 impedance control with gravity compensation (Eq. 1), among 3-D clutter.
 
 The torque at every physics step is τ = K_p (q_eq − q) − K_d q̇ + Ĝ(q), with Ĝ the model's
-estimate (:meth:`worlds.spatial_arm.SpatialArm.gravity_compensation`; exact unless the
+estimate (:meth:`worlds.spatial.arm.SpatialArm.gravity_compensation`; exact unless the
 arm's ``gravity_model_scale`` says otherwise), as DARCI's low-level controller did (§4.2).
 
-The clutter (:class:`worlds.foliage.SpaceLayout`): a ground plane, trunks as static
+The clutter (:class:`worlds.spatial.foliage.SpaceLayout`): a ground plane, trunks as static
 cylinders, and the leaves as one multibody whose every leaf hangs on two revolute joints
 (about x, then y) at its anchor, held upright by torsional springs τ = −k θ − c θ̇ applied
 at every physics step; or the §8 posts, static cylinders whose foam cover is a soft contact
@@ -23,12 +23,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from clutterbench.errors import SceneError
-from worlds.bullet import p
-from worlds.foliage import SpaceLayout
+from worlds.bullet import client, p
 from worlds.params import WorldParams
-from worlds.scene import client
-from worlds.spatial_arm import SpatialArm
-from worlds.spatial_params import SpaceParams
+from worlds.spatial.arm import SpatialArm
+from worlds.spatial.foliage import SpaceLayout
+from worlds.spatial.params import SpaceParams
 
 __all__ = ["SpatialArmScene", "SpatialScene", "load_arm"]
 

@@ -30,7 +30,7 @@ from matplotlib.patches import Circle  # noqa: E402
 
 from controllers.base import Command, Observation  # noqa: E402
 from worlds.bullet import p  # noqa: E402
-from worlds.scene import Scene  # noqa: E402
+from worlds.planar.scene import Scene  # noqa: E402
 
 __all__ = ["Frame", "FrameRecorder", "Pacer", "save_animation", "simulator_obstacles",
            "simulator_arm", "VIDEO_SUFFIXES"]

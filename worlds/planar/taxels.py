@@ -14,7 +14,7 @@ import numba
 import numpy as np
 
 from controllers.base import Contacts
-from worlds.arm import PlanarArm
+from worlds.planar.arm import PlanarArm
 
 __all__ = ["TaxelSkin"]
 
@@ -209,7 +209,7 @@ class TaxelSkin:
 
         Args:
             P, U: joint positions (m+1, 2) [m] and unit link directions (m, 2), as
-                :meth:`worlds.arm.PlanarArm.link_frames` returns them.
+                :meth:`worlds.planar.arm.PlanarArm.link_frames` returns them.
             links, points, forces: as for :meth:`measure`.
         """
         if not len(links):

@@ -60,8 +60,8 @@ import numba
 import numpy as np
 
 from clutterbench.errors import ConfigError
-from worlds.arm import PlanarArm
-from worlds.clutter import Layout
+from worlds.planar.arm import PlanarArm
+from worlds.planar.clutter import Layout
 
 __all__ = ["FeasibilityResult", "METHOD", "arm_clearances", "check_feasibility",
            "check_feasibility_goals", "layout_feasibility"]
@@ -694,7 +694,7 @@ def layout_feasibility(
     goals: np.ndarray | None = None,
     **kwargs: float | bool,
 ) -> list[FeasibilityResult]:
-    """Feasibility of a :class:`~worlds.clutter.Layout`'s goal (or of ``goals`` (g, 2)
+    """Feasibility of a :class:`~worlds.planar.clutter.Layout`'s goal (or of ``goals`` (g, 2)
     among its obstacles). Movable obstacles are ignored, as the original lab's planner
     ignored them: a movable layout is searched as an empty world."""
     centers = np.zeros((0, 2)) if layout.movable else layout.centers

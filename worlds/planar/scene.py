@@ -1,6 +1,6 @@
 """The PyBullet scene: the arm, the clutter, compliant contact and joint impedance control.
 
-One ``p.DIRECT`` client per process, connected lazily by :func:`client` inside whichever
+One ``p.DIRECT`` client per process, connected lazily by :func:`worlds.bullet.client` in whichever
 process runs trials (the only global state of the project). Each trial resets that
 client's world and builds it again from the parameters, which takes about a millisecond.
 
@@ -16,42 +16,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from clutterbench.errors import SceneError
-from worlds.arm import PlanarArm
-from worlds.bullet import p
-from worlds.clutter import Layout
+from worlds.bullet import client, p
 from worlds.params import WorldParams
+from worlds.planar.arm import PlanarArm
+from worlds.planar.clutter import Layout
 
-__all__ = ["client", "Scene", "compound_groups", "obstacle_shape_count", "MAX_COMPOUND_SHAPES"]
+__all__ = ["Scene", "compound_groups", "obstacle_shape_count", "MAX_COMPOUND_SHAPES"]
 
-_CLIENT: int | None = None
 _OBSTACLE_HEIGHT = 0.2  # [m]; the arm moves in z = 0, so any height well above 2 r works
-
-
-def client() -> int:
-    """This process's PyBullet client (connected on first use)."""
-    global _CLIENT
-    if _CLIENT is None or not p.isConnected(_CLIENT):
-        _CLIENT = p.connect(p.DIRECT)
-    return _CLIENT
-
-
-def connect_gui() -> int:
-    """Make this process's client PyBullet's viewer (``clutter-trial trial.gui=true``): the
-    same physics, drawn in a window as it steps. Needs a display.
-
-    Raises:
-        SceneError: PyBullet could not open its window.
-    """
-    global _CLIENT
-    if _CLIENT is not None and p.isConnected(_CLIENT):
-        p.disconnect(_CLIENT)
-    cid = p.connect(p.GUI)
-    if cid < 0:
-        raise SceneError("PyBullet could not open its viewer window (p.connect(p.GUI) "
-                         "failed): is a display available?")
-    p.configureDebugVisualizer(p.COV_ENABLE_GUI, 0, physicsClientId=cid)
-    _CLIENT = cid
-    return cid
 
 
 @dataclass

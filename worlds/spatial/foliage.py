@@ -2,7 +2,7 @@
 
 Foliage (``world.space.kind=foliage``): trunks are vertical cylinders standing on the
 ground; each leaf is a thin box on a stem rising from an anchor on the ground, free to tip
-about two horizontal axes against torsional springs (:mod:`worlds.spatial_scene` builds
+about two horizontal axes against torsional springs (:mod:`worlds.spatial.scene` builds
 them). Placement is rejection sampling with a fixed budget: trunk and anchor centres at
 least ``spacing`` apart in x–y, every obstacle clear of the goal and of the arm in its start
 pose.
@@ -19,8 +19,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from clutterbench.errors import ConfigError, PlacementError
-from worlds.spatial_arm import SpatialArm
-from worlds.spatial_params import SpaceParams
+from worlds.spatial.arm import SpatialArm
+from worlds.spatial.params import SpaceParams
 
 __all__ = ["SpaceLayout", "make_space_layout", "make_foliage_layout", "make_post_layout",
            "sample_space_goal", "arm_segments", "check_posts"]

@@ -16,12 +16,12 @@ from collections.abc import Callable
 import numpy as np
 
 from controllers.base import Command, Contacts, Controller, Observation
-from worlds.foliage import SpaceLayout
 from worlds.params import TaskParams, WorldParams
 from worlds.record import BodyForces, TrialRecord
-from worlds.skin3d import Skin3D
-from worlds.spatial_arm import SpatialArm
-from worlds.spatial_scene import SpatialScene
+from worlds.spatial.arm import SpatialArm
+from worlds.spatial.foliage import SpaceLayout
+from worlds.spatial.scene import SpatialScene
+from worlds.spatial.skin import Skin3D
 from worlds.trial import run_loop
 
 __all__ = ["run_spatial_trial", "truth_forces", "SpatialWorld"]
@@ -35,7 +35,7 @@ def truth_forces(force: np.ndarray, bodies: list[tuple[int, int]]
 
     Args:
         force: each contact's force on the arm, (n, 3) [N]; bodies: each contact's body
-            (:meth:`worlds.spatial_scene.SpatialScene.contacts`).
+            (:meth:`worlds.spatial.scene.SpatialScene.contacts`).
     """
     per: dict[tuple[int, int], np.ndarray] = {}
     for f, key in zip(force, bodies, strict=True):
@@ -102,7 +102,7 @@ def run_spatial_trial(world: WorldParams, task: TaskParams, layout: SpaceLayout,
     Args:
         world, task: validated parameters (``world.arm`` a spatial arm).
         layout: trunks, leaves or posts, start pose and goal
-            (:func:`worlds.foliage.make_space_layout`).
+            (:func:`worlds.spatial.foliage.make_space_layout`).
         controller: any :class:`controllers.base.Controller` for a 3-D arm; reset first.
         arm: the arm model, when the caller already built it.
         log: keep a per-tick :class:`StepLog` in the record.

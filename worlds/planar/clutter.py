@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from clutterbench.errors import PlacementError
-from worlds.arm import PlanarArm
 from worlds.params import WorldParams
+from worlds.planar.arm import PlanarArm
 
 __all__ = ["Layout", "make_layout", "grid_goals", "sample_goal", "sample_obstacles",
            "segment_distances"]

@@ -1,9 +1,9 @@
 """The description of a spatial serial arm, as the ``arm`` config group's schema for 3-D arms
 (``conf/arm/darci.yaml``).
 
-One description feeds the simulator and the controllers' model: :func:`worlds.urdf.arm_urdf`
-writes it as URDF, which PyBullet loads for the simulation and Pinocchio for the model
-(:class:`worlds.spatial_arm.SpatialArm`), so the two cannot drift.
+One description feeds the simulator and the controllers' model:
+:func:`worlds.spatial.urdf.arm_urdf` writes it as URDF, which PyBullet loads for the simulation
+and Pinocchio for the model (:class:`worlds.spatial.arm.SpatialArm`), so the two cannot drift.
 
 Conventions: joint ``i`` rotates link ``i`` about ``joint_axes[i]`` of its own frame; the
 frame of link ``i`` sits at joint ``i``, placed at ``joint_offsets[i]`` in the frame of link

@@ -5,7 +5,7 @@ axis, each ring ``n_around`` taxels round its circumference (``n_around`` =
 round(2πr / spacing), at least 4); the last link also has one taxel at the tip, as DARCI's
 sleeve did (§4.2). Each contact force is assigned to its nearest taxel on the same link; a
 taxel measures the component of its summed force along its inward normal and reports
-contact above the noise threshold — the planar skin's rule (:mod:`worlds.taxels`) on a
+contact above the noise threshold — the planar skin's rule (:mod:`worlds.planar.taxels`) on a
 cylinder.
 """
 
@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers.base import Contacts
-from worlds.spatial_arm import SpatialArm
+from worlds.spatial.arm import SpatialArm
 
 __all__ = ["Skin3D"]
 
@@ -99,7 +99,7 @@ class Skin3D:
                ) -> tuple[np.ndarray, np.ndarray]:
         """World positions (k, 3) [m] and outward normals (k, 3) of the taxels ``taxels``
         (every taxel when None, k = T), from the link frames
-        (:meth:`worlds.spatial_arm.SpatialArm.link_frames`)."""
+        (:meth:`worlds.spatial.arm.SpatialArm.link_frames`)."""
         t = slice(None) if taxels is None else taxels
         link = self.link[t]
         R = rot[link]

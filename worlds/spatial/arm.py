@@ -1,8 +1,9 @@
 """Kinematics and rigid-body dynamics of a spatial serial arm, computed by Pinocchio.
 
-The model is built from the same URDF text the simulator loads (:func:`worlds.urdf.arm_urdf`),
-so the controllers' model and the simulated arm are one description. Quantities (paper,
-list of symbols and Eqs. 1-3; m joints, d = 3 Cartesian dimensions):
+The model is built from the same URDF text the simulator loads
+(:func:`worlds.spatial.urdf.arm_urdf`), so the controllers' model and the simulated arm are one
+description. Quantities (paper, list of symbols and Eqs. 1-3; m joints, d = 3 Cartesian
+dimensions):
 
 - ``M(q)`` ∈ ℝ^{m×m}: joint-space mass matrix (Eq. 2), Pinocchio's CRBA;
 - ``C(q, q̇)`` ∈ ℝ^{m×m}: Coriolis/centrifugal matrix in Christoffel form, so that
@@ -12,8 +13,8 @@ list of symbols and Eqs. 1-3; m joints, d = 3 Cartesian dimensions):
 - ``J_ee(q)`` ∈ ℝ^{3×m}: the hand's Jacobian; ``J_c(q)`` ∈ ℝ^{3×m}: the Jacobian of a point
   fixed on link j (columns beyond j are zero; Eq. 3).
 
-Free of PyBullet, as the planar :class:`worlds.arm.PlanarArm` is, so that controllers can use
-it through :class:`controllers.base.ArmModel`.
+Free of PyBullet, as the planar :class:`worlds.planar.arm.PlanarArm` is, so that controllers can
+use it through :class:`controllers.base.ArmModel`.
 """
 
 from __future__ import annotations
@@ -21,8 +22,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from worlds.spatial_params import SpatialArmParams
-from worlds.urdf import arm_urdf, link_segments
+from worlds.spatial.params import SpatialArmParams
+from worlds.spatial.urdf import arm_urdf, link_segments
 
 __all__ = ["SpatialArm"]
 

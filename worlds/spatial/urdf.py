@@ -13,7 +13,7 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from worlds.spatial_params import AXES, SpatialArmParams
+from worlds.spatial.params import AXES, SpatialArmParams
 
 __all__ = ["arm_urdf", "link_segments", "BASE_LINK", "link_name", "joint_name"]
 
