@@ -39,9 +39,9 @@ from controllers.registry import compile_kernels, make_controller
 from worlds.params import TaskParams, WorldParams
 from worlds.planar.clutter import make_layout
 from worlds.planar.scene import Scene
-from worlds.spatial.foliage import make_space_layout
 from worlds.spatial.scene import SpatialScene
 from worlds.spatial.skin import Skin3D
+from worlds.spatial.spaces import make_space_layout
 from worlds.spatial.trial import run_spatial_trial
 
 

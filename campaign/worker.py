@@ -29,7 +29,7 @@ from worlds.params import TaskParams, WorldParams
 from worlds.planar.clutter import make_layout
 from worlds.record import ForceSamples, StepLog, TrialRecord, TruthSamples
 from worlds.revision import TESTBED_REVISION
-from worlds.spatial.foliage import make_space_layout
+from worlds.spatial.spaces import make_space_layout
 from worlds.spatial.trial import run_spatial_trial
 from worlds.trial import run_trial
 
@@ -141,7 +141,7 @@ def error_result(spec: TrialSpec, message: str, wall: float = 0.0) -> TrialResul
 
 def build_trial(spec: TrialSpec) -> tuple[Any, Any, Controller]:
     """The arm model, layout (planar :class:`worlds.planar.clutter.Layout` or 3-D
-    :class:`worlds.spatial.foliage.SpaceLayout`) and controller of a spec, as its trial runs
+    :class:`worlds.spatial.layout.SpaceLayout`) and controller of a spec, as its trial runs
     them."""
     world = spec.world
     arm = world.arm_model()

@@ -15,10 +15,11 @@ from spatial_helpers import darci_params
 
 from clutterbench.errors import ConfigError
 from worlds.params import TaskParams, WorldParams
-from worlds.spatial.foliage import make_space_layout
+from worlds.spatial.foliage import LEAVES_PER_BODY
 from worlds.spatial.params import SpaceParams
-from worlds.spatial.scene import LEAVES_PER_BODY, SpatialScene
+from worlds.spatial.scene import SpatialScene
 from worlds.spatial.skin import Skin3D
+from worlds.spatial.spaces import make_space_layout
 from worlds.spatial.trial import SpatialWorld, truth_forces
 
 FOREARM, HAND = 4, 6

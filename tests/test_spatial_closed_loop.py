@@ -10,8 +10,8 @@ from test_spatial_arm import darci_params
 
 from controllers.registry import make_controller
 from worlds.params import TaskParams, WorldParams
-from worlds.spatial.foliage import make_space_layout
 from worlds.spatial.params import SpaceParams
+from worlds.spatial.spaces import make_space_layout
 from worlds.spatial.trial import run_spatial_trial
 
 

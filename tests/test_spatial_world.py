@@ -15,10 +15,11 @@ from clutterbench.errors import SceneError
 from controllers.base import Command, Controller, Observation
 from worlds.params import TaskParams, WorldParams
 from worlds.spatial.arm import SpatialArm
-from worlds.spatial.foliage import SpaceLayout, arm_segments, make_space_layout
+from worlds.spatial.layout import SpaceLayout, arm_segments
 from worlds.spatial.params import SpaceParams
 from worlds.spatial.scene import SpatialScene
 from worlds.spatial.skin import Skin3D
+from worlds.spatial.spaces import make_space_layout
 from worlds.spatial.trial import run_spatial_trial
 
 

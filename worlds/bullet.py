@@ -18,7 +18,7 @@ from types import ModuleType
 
 from clutterbench.errors import SceneError
 
-__all__ = ["p", "client", "connect_gui"]
+__all__ = ["p", "client", "connect_gui", "static_body"]
 
 
 def _import_quietly() -> ModuleType:
@@ -69,3 +69,12 @@ def connect_gui() -> int:
     p.configureDebugVisualizer(p.COV_ENABLE_GUI, 0, physicsClientId=cid)
     _CLIENT = cid
     return cid
+
+
+def static_body(cid: int, shape: int, position: list[float], friction: float) -> int:
+    """A fixed body of one collision ``shape`` at ``position`` [m] in client ``cid``, with
+    the given sliding friction; its body id."""
+    body = p.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=shape,
+                             basePosition=position, physicsClientId=cid)
+    p.changeDynamics(body, -1, lateralFriction=friction, physicsClientId=cid)
+    return body

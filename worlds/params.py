@@ -175,10 +175,10 @@ class WorldParams:
     def obstacle_count(self) -> int:
         """The obstacles of a layout: ``n_objects`` in the plane, trunks and leaves (or
         posts) in 3-D (the trials' ``n_objects`` column, and part of their layout seeds)."""
-        if self.spatial and self.space.kind == "posts":
-            return len(self.space.posts)
         if self.spatial:
-            return int(self.space.n_trunks + self.space.n_leaves)
+            from worlds.spatial.spaces import space_kind
+
+            return space_kind(self.space).obstacle_count(self.space)
         return self.n_objects
 
     @property
@@ -247,40 +247,19 @@ class WorldParams:
         """Check a spatial arm's world; returns its model
         (:class:`worlds.spatial.arm.SpatialArm`)."""
         from worlds.spatial.arm import SpatialArm  # Pinocchio only where a spatial arm runs
+        from worlds.spatial.spaces import space_kind
 
         if not self.spatial:
             raise ConfigError("arm", type(self.arm).__name__, "is not a spatial arm")
         self._check_common()
         self.arm.check()
+        space = space_kind(self.space)
         self.space.check()
         if self.goal_mode != "uniform":
             raise ConfigError("world.goal_mode", self.goal_mode,
                               "a spatial arm's goals are drawn in world.space (uniform only)")
         arm = SpatialArm(self.arm)
-        if self.space.kind == "posts":
-            from worlds.spatial.foliage import check_posts, make_post_layout
-
-            check_posts(self.space, arm)
-            # The unperturbed arrangement, so that a post cutting into the arm is refused
-            # before any trial runs (a perturbed one is checked per trial).
-            make_post_layout(dataclasses.replace(self.space, start_jitter_deg=0.0,
-                                                 post_jitter=0.0), arm, 0)
-            goal = arm.fk(self.arm.q0) + np.asarray(self.space.goal_offset, dtype=float)
-            if np.linalg.norm(goal - self.arm.base_xyz) > arm.reach:
-                raise ConfigError("world.space.goal_offset", list(self.space.goal_offset),
-                                  f"puts the goal {goal.round(3).tolist()} outside the "
-                                  f"arm's reach of {arm.reach:.3f} m")
-            return arm
-        base = np.asarray(self.arm.base_xyz, dtype=float)
-        r1 = self.space.goal_r[1]
-        z0, z1 = self.space.goal_z
-        lowest = self.space.ground_z + z0
-        far = math.hypot(r1, max(abs(base[2] - lowest),
-                                 abs(base[2] - self.space.ground_z - z1)))
-        if far > arm.reach:
-            raise ConfigError("world.space.goal_r", list(self.space.goal_r),
-                              f"goals up to {far:.3f} m from the shoulder are outside the "
-                              f"arm's reach of {arm.reach:.3f} m")
+        space.check(self.space, arm)
         return arm
 
     def _validate_planar(self) -> PlanarArm:

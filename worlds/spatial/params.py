@@ -132,10 +132,6 @@ class SpatialArmParams:
         return np.deg2rad(np.asarray(self.q0_deg, dtype=float))
 
 
-#: The kinds of 3-D world (``world.space.kind``).
-SPACE_KINDS = ("foliage", "posts")
-
-
 @dataclass
 class SpaceParams:
     """The 3-D world of a spatial arm (``world.space.*``; unused by planar arms, and left out
@@ -149,7 +145,7 @@ class SpaceParams:
     # against the arm's start pose, the §8 tests). ``name`` labels the arrangement: the
     # report groups trials by it (conf/space/*.yaml).
     name: str = "foliage"
-    kind: str = param("foliage", kind=str, choices=SPACE_KINDS)
+    kind: str = "foliage"  # one of worlds.spatial.spaces.SPACES, which checks it
     ground_z: float = param(0.0)  # height of the ground plane [m]
     region_x: list[float] = field(default_factory=lambda: [0.15, 0.75])  # clutter [m]
     region_y: list[float] = field(default_factory=lambda: [-0.75, 0.3])  # [m]
@@ -204,8 +200,6 @@ class SpaceParams:
             if np.any(np.abs(arr[:, 2]) != 1):
                 raise ConfigError(f"{prefix}.posts", posts,
                                   "each post's third entry (side) must be +1 or -1")
-        if self.kind == "posts" and not posts:
-            raise ConfigError(f"{prefix}.posts", posts, "a world of kind 'posts' needs posts")
         for key in ("region_x", "region_y", "stem_length", "goal_r", "goal_theta_deg",
                     "goal_z"):
             v = _numbers(f"{prefix}.{key}", getattr(self, key), (2,))

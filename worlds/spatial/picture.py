@@ -18,7 +18,7 @@ from clutterbench.figures import save_figure  # noqa: E402
 from worlds.bullet import p  # noqa: E402
 from worlds.record import TrialRecord  # noqa: E402
 from worlds.spatial.arm import SpatialArm  # noqa: E402
-from worlds.spatial.foliage import arm_segments  # noqa: E402
+from worlds.spatial.layout import arm_segments  # noqa: E402
 
 __all__ = ["simulator_shapes", "save_spatial_picture"]
 

@@ -5,13 +5,14 @@ The torque at every physics step is τ = K_p (q_eq − q) − K_d q̇ + Ĝ(q), w
 estimate (:meth:`worlds.spatial.arm.SpatialArm.gravity_compensation`; exact unless the
 arm's ``gravity_model_scale`` says otherwise), as DARCI's low-level controller did (§4.2).
 
-The clutter (:class:`worlds.spatial.foliage.SpaceLayout`): a ground plane, trunks as static
-cylinders, and the leaves as one multibody whose every leaf hangs on two revolute joints
-(about x, then y) at its anchor, held upright by torsional springs τ = −k θ − c θ̇ applied
-at every physics step; or the §8 posts, static cylinders whose foam cover is a soft contact
-(``world.space.post_stiffness``). After building, the scene asks the simulator what it holds
-(shape counts, and a ray cast down onto every trunk, leaf and post) and raises SceneError
-when anything is missing.
+The clutter (:class:`worlds.spatial.layout.SpaceLayout`): a ground plane, and the obstacles
+the space's kind builds (:mod:`worlds.spatial.spaces`): trunks as static cylinders and the
+leaves as multibodies whose every leaf hangs on two revolute joints (about x, then y) at its
+anchor, held upright by torsional springs τ = −k θ − c θ̇ that the scene applies at every
+physics step (:mod:`worlds.spatial.foliage`); or the §8 posts, static cylinders whose foam
+cover is a soft contact (:mod:`worlds.spatial.posts`). After building, the scene asks the
+simulator what it holds (shape counts, and a ray cast down onto every trunk, leaf and post)
+and raises SceneError when anything is missing.
 """
 
 from __future__ import annotations
@@ -23,11 +24,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from clutterbench.errors import SceneError
-from worlds.bullet import client, p
+from worlds.bullet import client, p, static_body
 from worlds.params import WorldParams
 from worlds.spatial.arm import SpatialArm
-from worlds.spatial.foliage import SpaceLayout
+from worlds.spatial.foliage import LEAVES_PER_BODY
+from worlds.spatial.layout import SpaceLayout
 from worlds.spatial.params import SpaceParams
+from worlds.spatial.spaces import space_kind
 
 __all__ = ["SpatialArmScene", "SpatialScene", "load_arm"]
 
@@ -127,81 +130,6 @@ class SpatialArmScene:
         """What the world applies before each physics step besides the arm's torques."""
 
 
-def _static(cid: int, shape: int, position: list[float], friction: float) -> int:
-    body = p.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=shape,
-                             basePosition=position, physicsClientId=cid)
-    p.changeDynamics(body, -1, lateralFriction=friction, physicsClientId=cid)
-    return body
-
-
-#: Leaves per multibody. PyBullet truncates a multibody of more than 128 links without a
-#: word (80 leaves, 160 links, came back short and failed later), so the leaves are split
-#: into bodies of at most this many (two links each); :meth:`SpatialScene.check_built`
-#: counts what the simulator holds.
-LEAVES_PER_BODY = 50
-
-
-def _build_leaves(cid: int, layout: SpaceLayout, space: SpaceParams, friction: float
-                  ) -> tuple[int, ...]:
-    """The multibodies holding the leaves, :data:`LEAVES_PER_BODY` each (leaf i in body
-    i // LEAVES_PER_BODY): per leaf a massless-ish gimbal link (about x) and the leaf link
-    (about y) carrying the box at the stem's top."""
-    n = len(layout.anchors)
-    return tuple(_build_leaf_body(cid, layout, space, friction,
-                                  range(i0, min(n, i0 + LEAVES_PER_BODY)))
-                 for i0 in range(0, n, LEAVES_PER_BODY))
-
-
-def _build_leaf_body(cid: int, layout: SpaceLayout, space: SpaceParams, friction: float,
-                     leaves: range) -> int:
-    """One multibody holding the leaves ``leaves`` (their link 2j, 2j + 1: the j-th)."""
-    n = len(leaves)
-    half = [float(x) / 2 for x in space.leaf_size]
-    masses, shapes, positions, orientations, parents, axes, inertial = [], [], [], [], [], [], []
-    for j, i in enumerate(leaves):
-        box = p.createCollisionShape(
-            p.GEOM_BOX, halfExtents=half,
-            collisionFramePosition=[0.0, 0.0, float(layout.stems[i])],
-            collisionFrameOrientation=p.getQuaternionFromEuler([0.0, 0.0, float(layout.yaw[i])]),
-            physicsClientId=cid)
-        ax, ay = (float(v) for v in layout.anchors[i])
-        masses += [1e-3, float(space.leaf_mass)]
-        shapes += [-1, box]
-        positions += [[ax, ay, float(space.ground_z)], [0.0, 0.0, 0.0]]
-        orientations += [[0.0, 0.0, 0.0, 1.0]] * 2
-        parents += [0, 2 * j + 1]  # the gimbal on the base, the leaf on its gimbal
-        axes += [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]
-        inertial += [[0.0, 0.0, 0.0], [0.0, 0.0, float(layout.stems[i])]]
-    body = p.createMultiBody(
-        baseMass=0.0, baseCollisionShapeIndex=-1, basePosition=[0.0, 0.0, 0.0],
-        linkMasses=masses, linkCollisionShapeIndices=shapes,
-        linkVisualShapeIndices=[-1] * (2 * n), linkPositions=positions,
-        linkOrientations=orientations, linkInertialFramePositions=inertial,
-        linkInertialFrameOrientations=[[0.0, 0.0, 0.0, 1.0]] * (2 * n),
-        linkParentIndices=parents, linkJointTypes=[p.JOINT_REVOLUTE] * (2 * n),
-        linkJointAxis=axes, physicsClientId=cid)
-    lx, ly, lz = space.leaf_size
-    if p.getNumJoints(body, physicsClientId=cid) != 2 * n:
-        raise SceneError(f"the simulator holds {p.getNumJoints(body, physicsClientId=cid)} "
-                         f"joints of a leaf body, its {n} leaves have {2 * n}")
-    for j, i in enumerate(leaves):
-        s2 = float(layout.stems[i]) ** 2
-        m = float(space.leaf_mass)
-        # A box at the stem's top: its own inertia plus m·s² about the tipping axes.
-        p.changeDynamics(body, 2 * j, localInertiaDiagonal=[1e-6, 1e-6, 1e-6],
-                         physicsClientId=cid)
-        p.changeDynamics(body, 2 * j + 1, lateralFriction=friction, jointDamping=0.0,
-                         linearDamping=0.0, angularDamping=0.0,
-                         localInertiaDiagonal=[m * (ly * ly + lz * lz) / 12 + m * s2,
-                                               m * (lx * lx + lz * lz) / 12 + m * s2,
-                                               m * (lx * lx + ly * ly) / 12],
-                         physicsClientId=cid)
-    joints = list(range(2 * n))
-    p.setJointMotorControlArray(body, joints, p.VELOCITY_CONTROL, forces=[0.0] * len(joints),
-                                physicsClientId=cid)
-    return body
-
-
 @dataclass
 class SpatialScene(SpatialArmScene):
     """A spatial arm among trunks and leaves over a ground plane.
@@ -224,7 +152,8 @@ class SpatialScene(SpatialArmScene):
     @staticmethod
     def build_world(world: WorldParams, arm: SpatialArm, layout: SpaceLayout,
                     cid: int | None = None) -> SpatialScene:
-        """Reset the client's world and build arm, ground, trunks and leaves in it.
+        """Reset the client's world and build the arm, the ground and the layout's obstacles
+        in it (as the space's kind builds them, :mod:`worlds.spatial.spaces`).
 
         Raises:
             SceneError: the simulator does not hold every body and shape the layout has.
@@ -235,26 +164,12 @@ class SpatialScene(SpatialArmScene):
                           contact_stiffness=world.contact_stiffness,
                           contact_damping=world.contact_damping)
         plane = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=cid)
-        ground = _static(cid, plane, [0.0, 0.0, float(space.ground_z)], world.friction)
-        h = float(space.trunk_height)
-        cyl = p.createCollisionShape(p.GEOM_CYLINDER, radius=float(space.trunk_radius),
-                                     height=h, physicsClientId=cid)
-        trunks = tuple(_static(cid, cyl, [float(x), float(y), float(space.ground_z) + h / 2],
-                               world.friction) for x, y in layout.trunks)
-        leaves = _build_leaves(cid, layout, space, world.friction)
-        posts: tuple[int, ...] = ()
-        if len(layout.posts):
-            hp = float(space.post_height)
-            rod = p.createCollisionShape(p.GEOM_CYLINDER, radius=float(space.post_radius),
-                                         height=hp, physicsClientId=cid)
-            posts = tuple(_static(cid, rod, [float(x), float(y), float(space.ground_z) + hp / 2],
-                                  world.friction) for x, y in layout.posts)
-            for b in posts:  # the foam cover
-                p.changeDynamics(b, -1, contactStiffness=float(space.post_stiffness),
-                                 contactDamping=float(space.post_damping), physicsClientId=cid)
-        joints = tuple(list(range(p.getNumJoints(b, physicsClientId=cid))) for b in leaves)
-        scene = SpatialScene(cid, arm_id, arm, ground, trunks, leaves, joints,
-                             float(space.leaf_stiffness), float(space.leaf_damping), posts)
+        ground = static_body(cid, plane, [0.0, 0.0, float(space.ground_z)], world.friction)
+        bodies = space_kind(space).build(cid, world, layout)
+        joints = tuple(list(range(p.getNumJoints(b, physicsClientId=cid))) for b in bodies.leaves)
+        scene = SpatialScene(cid, arm_id, arm, ground, bodies.trunks, bodies.leaves, joints,
+                             float(space.leaf_stiffness), float(space.leaf_damping),
+                             bodies.posts)
         scene.check_built(layout, space)
         return scene
 

@@ -19,7 +19,7 @@ from controllers.base import Command, Contacts, Controller, Observation
 from worlds.params import TaskParams, WorldParams
 from worlds.record import BodyForces, TrialRecord
 from worlds.spatial.arm import SpatialArm
-from worlds.spatial.foliage import SpaceLayout
+from worlds.spatial.layout import SpaceLayout
 from worlds.spatial.scene import SpatialScene
 from worlds.spatial.skin import Skin3D
 from worlds.trial import run_loop
@@ -102,7 +102,7 @@ def run_spatial_trial(world: WorldParams, task: TaskParams, layout: SpaceLayout,
     Args:
         world, task: validated parameters (``world.arm`` a spatial arm).
         layout: trunks, leaves or posts, start pose and goal
-            (:func:`worlds.spatial.foliage.make_space_layout`).
+            (:func:`worlds.spatial.spaces.make_space_layout`).
         controller: any :class:`controllers.base.Controller` for a 3-D arm; reset first.
         arm: the arm model, when the caller already built it.
         log: keep a per-tick :class:`StepLog` in the record.
