@@ -47,8 +47,8 @@ import numpy as np  # noqa: E402
 
 from controllers.base import ArmModel, Contacts, Observation  # noqa: E402
 from controllers.registry import make_controller  # noqa: E402
-from worlds.params import paper_arm  # noqa: E402
 from worlds.planar.arm import PlanarArm  # noqa: E402
+from worlds.planar.params import paper_arm  # noqa: E402
 from worlds.spatial.arm import SpatialArm  # noqa: E402
 
 CONTACT_BINS = ((0, 0), (1, 2), (3, 5), (6, 10), (11, 20), (21, 10**6))
@@ -194,7 +194,7 @@ def closed_loop(name: str, trials: int, f_threshold: float, seed: int,
     from campaign.identity import layout_seed
     from worlds.params import TaskParams, WorldParams
     from worlds.planar.clutter import make_layout
-    from worlds.trial import run_trial
+    from worlds.planar.trial import run_trial
 
     world, task = WorldParams(n_objects=80), TaskParams(f_threshold=f_threshold, timeout=30.0)
     arm = world.validate()

@@ -74,7 +74,7 @@ def steps_by_contacts(preset: str, controller: str, trials: int,
                       overrides: tuple[str, ...] = ()) -> None:
     """Step times of ``trials`` trials of ``preset``, binned by contacts at the tick."""
     world, task, ctrl_conf = _preset(preset, controller, overrides)
-    arm = world.validate_spatial()
+    arm = world.validate()
     ctrl = make_controller(ctrl_conf["kind"], ctrl_conf["params"], arm, task.f_threshold,
                            world.control_dt)
     compile_kernels(arm)
@@ -127,7 +127,7 @@ def main() -> None:
     args.controller = args.controller or "naive"
 
     world = _world("darci")
-    arm = world.validate_spatial()
+    arm = world.validate()
     layout = make_space_layout(world.space, arm, layout_seed(0, 56, 1))
     scene = SpatialScene.build_world(world, arm, layout)
     q0 = arm.params.q0

@@ -25,7 +25,7 @@ from controllers.naive import NaiveController
 from worlds.params import TaskParams, WorldParams
 from worlds.planar.clutter import make_layout
 from worlds.planar.scene import Scene, obstacle_shape_count
-from worlds.trial import run_trial
+from worlds.planar.trial import run_trial
 
 
 def physics_steps_per_second(n_objects: int, repeats: int, steps: int = 5000

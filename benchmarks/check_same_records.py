@@ -33,7 +33,7 @@ from controllers.perturbed import Perturbed
 from controllers.registry import compile_kernels, make_controller
 from worlds.params import TaskParams, WorldParams
 from worlds.planar.clutter import make_layout
-from worlds.trial import run_trial
+from worlds.planar.trial import run_trial
 
 CONTROLLERS = ("dynamic_mpc", "quasistatic_mpc_paper", "quasistatic_mpc")
 

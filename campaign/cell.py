@@ -106,7 +106,7 @@ def plan_cell(cfg: DictConfig | Any, store_path: str | Path) -> CellPlan:
     task: TaskParams = _as(TaskParams, cfg.task)
     ctrl: ControllerConf = _as(ControllerConf, cfg.controller)
     check_campaign(campaign, store_conf, executor)
-    arm = world.arm_model()
+    arm = world.validate()
     task.validate()
     kind = ctrl.kind or ctrl.name
     params = dataclasses.asdict(make_params(kind, ctrl.param_values()))  # all defaults filled
@@ -124,9 +124,7 @@ def plan_cell(cfg: DictConfig | Any, store_path: str | Path) -> CellPlan:
                    inflight_dir=str(store.inflight_dir), parent=owner_tag(),
                    trajectories=store_conf.trajectories)
         for i in range(campaign.first_trial, campaign.first_trial + campaign.n_trials)]
-    label = (f"{ctrl.name} | {world.obstacle_count} obj{' movable' if world.movable else ''}"
-             f"{' 3-D' if world.spatial else ''} | "
-             f"{task.f_threshold:g} N")
+    label = f"{ctrl.name} | {world.kind.cell_label(world)} | {task.f_threshold:g} N"
     return CellPlan(label, store, store_conf, executor, campaign, specs)
 
 
@@ -188,7 +186,7 @@ def run_cell(plan: CellPlan) -> CellReport:
         last_flush = time.monotonic()
 
     if pending:  # before the bar, which would sit at 0 while the workers compile
-        compile_first(plan.specs[0].world.arm_model(), "clutter-campaign")
+        compile_first(plan.specs[0].world.validate(), "clutter-campaign")
     bar = tqdm(total=len(plan.specs), initial=len(plan.specs) - len(pending), desc=plan.label,
                unit="trial", disable=not plan.campaign.progress or not pending, leave=True)
 

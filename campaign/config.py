@@ -32,8 +32,8 @@ from omegaconf import MISSING, DictConfig, OmegaConf
 from clutterbench.errors import ConfigError
 from clutterbench.keys import check_known_keys
 from controllers.registry import SCHEMAS
-from worlds.params import ArmParams, TaskParams, WorldParams
-from worlds.spatial.params import SpatialArmParams
+from worlds.params import TaskParams, WorldParams
+from worlds.registry import WORLD_KINDS
 
 __all__ = ["CampaignConf", "StoreConf", "ExecutorConf", "ControllerConf", "FaultConf",
            "ExperimentConf", "Config", "register_configs", "register_group_schemas",
@@ -163,11 +163,13 @@ def register_group_schemas(cs: ConfigStore) -> None:
 
 
 def register_arm_schemas(cs: ConfigStore) -> None:
-    """The ``arm`` group's schemas: each ``conf/arm/*.yaml`` lists the one it fills
-    (``planar_schema`` or ``spatial_schema``), so every arm is type-checked as it is
-    composed into ``world.arm``."""
-    cs.store(group="arm", name="planar_schema", node=ArmParams, package="world.arm")
-    cs.store(group="arm", name="spatial_schema", node=SpatialArmParams, package="world.arm")
+    """The arm schemas, one per world kind (:data:`worlds.registry.WORLD_KINDS`), as
+    ``schema/arm/<kind>`` at ``world.arm``: each ``conf/arm/*.yaml`` lists its kind's first
+    (``defaults: [/schema/arm/spatial, _self_]``) and names its ``kind``, so every arm is
+    type-checked as it is composed. They live in a group of their own so that the ``arm``
+    group offers arms only (``arm=<TAB>``, and the options a wrong name is told)."""
+    for name, kind in WORLD_KINDS.items():
+        cs.store(group="schema/arm", name=name, node=kind.schema, package="world.arm")
 
 
 def register_controller_schemas(cs: ConfigStore) -> None:

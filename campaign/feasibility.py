@@ -46,6 +46,7 @@ from worlds.planar.feasibility import (
     check_feasibility_goals,
     layout_feasibility,
 )
+from worlds.registry import require
 
 __all__ = ["TrialFeasibility", "feasibility_for_campaign", "feasible_share",
            "LayoutProblem", "solve_layout", "answer_store", "Answered", "main"]
@@ -77,8 +78,12 @@ def feasibility_for_campaign(
 
     Returns:
         one record per trial, in trial order (``world.goals_per_layout`` per layout).
+
+    Raises:
+        ConfigError: a world kind the joint-grid search does not run on (the registry's
+            refusal), or a bad value.
     """
-    arm = world.validate()
+    arm = require(world, PROG).validate(world)
     per_layout = world.goals_per_layout
     goals = grid_goals(world) if world.goal_mode == "grid" else None
     out = []
@@ -122,7 +127,7 @@ def _world(world_json: str) -> WorldParams:
 def solve_layout(problem: LayoutProblem, resolution_deg: float) -> list[FeasibilityRow]:
     """The rows of one layout's trials."""
     world = _world(problem.world_json)
-    arm = world.validate()
+    arm = require(world, PROG).validate(world)
     layout = make_layout(world, arm, problem.layout_seed, 0)
     goals = (grid_goals(world)[list(problem.goal_indices)] if world.goal_mode == "grid"
              else np.repeat(layout.goal[None], len(problem.keys), axis=0))
@@ -206,7 +211,8 @@ def answer_store(path: str | Path, resolution_deg: float = 1.5, n_jobs: int = 2,
     problems, _ = _problems(root)
     if not problems:
         return Answered(0, 0, 0)
-    _world(problems[0].world_json).validate()  # an unsupported arm fails before any work
+    first = _world(problems[0].world_json)
+    require(first, PROG).validate(first)  # an unsupported kind fails before any work
     store = ResultStore(root)
     store.check_writable()
     names = {layout_claim(pr): pr for pr in problems}

@@ -3,7 +3,7 @@ predicts the arm.
 
 Random start configurations × random goals, each reached once in free space and once among
 one set of fixed objects (the paper: 10 × 5, 20 objects). Each reach is an ordinary trial
-(:func:`worlds.trial.run_trial`: its ending rules, with the timeout set to ``max_ticks``)
+(:func:`worlds.planar.trial.run_trial`: its ending rules, with the timeout set to ``max_ticks``)
 from the start configuration; the objects come from the clutter sampler
 (:func:`worlds.planar.clutter.sample_obstacles`, clear of every start pose and every goal). At
 every ``every``-th control tick the controller solves as usual; then the *whole* planned
@@ -42,7 +42,8 @@ from worlds.params import TaskParams, WorldParams
 from worlds.planar.arm import PlanarArm
 from worlds.planar.clutter import Layout, sample_goal, sample_obstacles, segment_distances
 from worlds.planar.scene import Scene
-from worlds.trial import run_trial
+from worlds.planar.trial import run_trial
+from worlds.registry import require
 
 __all__ = ["PredictionSetup", "sample_starts", "sample_setup", "predict_one",
            "run_experiment", "summarise", "main"]
@@ -159,7 +160,7 @@ def run_experiment(store: str | Path, setup: PredictionSetup | None = None, *,
                           f"({', '.join(p.name for p in old)}); pass replace=true to replace "
                           "it")
     world = WorldParams(n_objects=setup.n_objects)
-    arm = world.validate()
+    arm = require(world, PROG).validate(world)
     task = TaskParams(f_threshold=setup.f_threshold,
                       timeout=setup.max_ticks * world.control_dt)
     task.validate()

@@ -25,6 +25,7 @@ import dataclasses
 import os
 import sys
 import tempfile
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -64,6 +65,8 @@ from clutterbench.keys import check_known_keys
 from controllers.registry import make_controller, make_params
 from worlds.params import TaskParams, WorldParams
 from worlds.record import TrialRecord
+from worlds.registry import require
+from worlds.trial import BuiltTrial, run_built
 
 __all__ = ["TrialConf", "TrialAppConfig", "main", "run", "OLD_FLAGS"]
 
@@ -144,8 +147,9 @@ class _Outputs:
     plots: Path | None
 
 
-def check_options(opts: TrialConf, spatial: bool) -> _Outputs:
-    """Every ``trial.*`` value, before any work; ConfigError naming the first bad one."""
+def check_options(opts: TrialConf, world: WorldParams) -> _Outputs:
+    """Every ``trial.*`` value, before any work; ConfigError naming the first bad one (an
+    animation of a kind that has none refused by the registry)."""
     if opts.index < 0:
         raise ConfigError("trial.index", opts.index, "must be ≥ 0")
     if not (opts.rate > 0 and np.isfinite(opts.rate)):
@@ -157,10 +161,9 @@ def check_options(opts: TrialConf, spatial: bool) -> _Outputs:
                else _writable_file("trial.picture", opts.picture, (".png",)))
     out = None
     if opts.out is not None:
-        if spatial:
-            raise ConfigError("trial.out", opts.out, "animations are drawn for planar arms "
-                              "only; a spatial arm's trial has its picture (trial.picture), "
-                              "its plots (trial.plots) and the live view (trial.gui=true)")
+        require(world, "clutter-trial trial.out", key="trial.out", value=opts.out,
+                hint="every trial has its picture (trial.picture), its plots (trial.plots) "
+                "and the live view (trial.gui=true)")
         out = _writable_file("trial.out", opts.out, (".mp4", ".gif"))
     plots = None
     if opts.plots is not None:
@@ -182,7 +185,7 @@ def _spec_from_config(cfg: DictConfig, index: int) -> TrialSpec:
     task: TaskParams = OmegaConf.to_object(cfg.task)  # type: ignore[assignment]
     ctrl: ControllerConf = OmegaConf.to_object(cfg.controller)  # type: ignore[assignment]
     campaign: CampaignConf = OmegaConf.to_object(cfg.campaign)  # type: ignore[assignment]
-    arm = world.arm_model()
+    arm = world.validate()
     task.validate()
     kind = ctrl.kind or ctrl.name
     params = dataclasses.asdict(make_params(kind, ctrl.param_values()))
@@ -193,13 +196,13 @@ def _spec_from_config(cfg: DictConfig, index: int) -> TrialSpec:
 
 @dataclass
 class _Ran:
-    """A trial run here: its record, arm model and layout, the spatial scene it ran in
-    (None for a planar arm) and its recorded frames (None unless animated)."""
+    """A trial run here: its record, arm model and layout, the built world it ran in (its
+    scene still in the client) and its recorded frames (None unless animated)."""
 
     rec: TrialRecord
     arm: Any
     layout: Any
-    scene: Any = None
+    built: BuiltTrial
     frames: Any = None
 
 
@@ -207,10 +210,9 @@ def _run_one(spec: TrialSpec, opts: TrialConf, outputs: _Outputs) -> _Ran:
     """Run the spec's trial in this process (its per-tick log kept; frames, pace and the
     viewer as asked)."""
     from worlds.bullet import connect_gui
-    from worlds.planar.animation import FrameRecorder, Pacer
-    from worlds.spatial.trial import run_spatial_trial
-    from worlds.trial import run_trial
+    from worlds.trial import Pacer
 
+    kind = spec.world.kind
     arm, layout, controller = build_trial(spec)
     world = spec.world
     if opts.gui:
@@ -219,7 +221,7 @@ def _run_one(spec: TrialSpec, opts: TrialConf, outputs: _Outputs) -> _Ran:
     frames = None
     if outputs.out is not None:
         every = max(1, round(opts.rate / (opts.fps * world.control_dt)))
-        frames = FrameRecorder(np.asarray(arm.link_lengths, float), every)
+        frames = kind.animation(world, arm, every)
         probes.append(frames)
     if opts.gui:
         probes.append(Pacer(opts.rate))
@@ -228,17 +230,11 @@ def _run_one(spec: TrialSpec, opts: TrialConf, outputs: _Outputs) -> _Ran:
         for pr in probes:
             pr(k, obs, cmd, scene)
 
-    if world.spatial:
-        from worlds.spatial.scene import SpatialScene
-
-        scene = SpatialScene.build_world(world, arm, layout)
-        rec = run_spatial_trial(
-            world, spec.task, layout, controller, arm=arm, log=True, scene=scene,
-            probe=(lambda k, obs, cmd: probe(k, obs, cmd, scene)) if probes else None)
-        return _Ran(rec, arm, layout, scene=scene)
-    rec = run_trial(world, spec.task, layout, controller, arm=arm, log=True,
-                    probe=probe if probes else None)
-    return _Ran(rec, arm, layout, frames=frames)
+    wall0 = time.perf_counter()
+    built = kind.build(world, arm, layout)
+    rec = run_built(built, world, spec.task, controller, log=True,
+                    probe=probe if probes else None, wall0=wall0)
+    return _Ran(rec, arm, layout, built, frames)
 
 
 def _result(spec: TrialSpec, rec: TrialRecord) -> TrialResult:
@@ -248,9 +244,7 @@ def _result(spec: TrialSpec, rec: TrialRecord) -> TrialResult:
 
 
 def _describe(spec: TrialSpec, rec: TrialRecord) -> str:
-    w = spec.world
-    place = (f"{w.name} ({w.obstacle_count} bodies)" if w.spatial
-             else f"{w.obstacle_count} objects{' movable' if w.movable else ''}")
+    place = spec.world.kind.place(spec.world)
     truth = (f" (ground truth {rec.max_force_truth:.1f} N)"
              if not np.isnan(rec.max_force_truth) else "")
     return (f"{spec.controller} | {place} | {spec.task.f_threshold:g} N | trial "
@@ -347,8 +341,8 @@ def run(cfg: DictConfig) -> int:
                 print(f"{PROG}: note: trial {spec.trial_index} of this cell ({spec.key}) is "
                       f"not stored in {root}; running it without a comparison",
                       file=sys.stderr)
-    outputs = check_options(opts, spec.world.spatial)
-    compile_first(spec.world.arm_model(), PROG)
+    outputs = check_options(opts, spec.world)
+    compile_first(spec.world.validate(), PROG)
     ran = _run_one(spec, opts, outputs)
     rec, arm, layout = ran.rec, ran.arm, ran.layout
     print(_describe(spec, rec), flush=True)
@@ -358,34 +352,17 @@ def run(cfg: DictConfig) -> int:
         ok, text = _verdict(stored, spec, result)
         print(text, flush=True)
         status = 0 if ok else DIFFERS
-    title = (f"{spec.controller} | {spec.world.obstacle_count} "
-             f"{'bodies' if spec.world.spatial else 'objects'} | "
+    kind = spec.world.kind
+    title = (f"{spec.controller} | {spec.world.obstacle_count} {kind.noun} | "
              f"{spec.task.f_threshold:g} N | trial {spec.trial_index}")
     if outputs.picture is not None:
-        if spec.world.spatial:
-            from worlds.spatial.picture import save_spatial_picture
-
-            save_spatial_picture(outputs.picture, ran.scene.cid, ran.scene.arm_id, arm,
-                                 layout.goal,
-                                 rec, spec.task.success_radius, title=title)
-        else:
-            from worlds.planar.picture import save_trial_picture
-            from worlds.planar.taxels import TaxelSkin
-
-            save_trial_picture(outputs.picture, arm, layout, rec, q0=spec.world.arm.q0,
-                               skin=TaxelSkin.build(arm, spec.world.taxel_spacing),
-                               title=f"{title} (layout seed {spec.layout_seed})",
-                               success_radius=spec.task.success_radius)
+        kind.picture(outputs.picture, ran.built, rec, world=spec.world, task=spec.task,
+                     arm=arm, layout=layout, title=title, layout_seed=spec.layout_seed)
         print(f"picture: {outputs.picture}")
     if outputs.out is not None:
-        from worlds.planar.animation import save_animation
-
         fps = opts.rate / (ran.frames.every * spec.world.control_dt)
-        save_animation(outputs.out, ran.frames, goal=np.asarray(layout.goal),
-                       success_radius=spec.task.success_radius,
-                       obstacle_radius=layout.radius, f_threshold=spec.task.f_threshold,
-                       outcome=rec.outcome, duration=rec.duration, title=title,
-                       rate=opts.rate, fps=fps)
+        kind.save_animation(outputs.out, ran.frames, layout=layout, rec=rec, task=spec.task,
+                            title=title, rate=opts.rate, fps=fps)
         print(f"animation: {outputs.out} ({len(ran.frames.frames)} frames at {fps:g} fps, "
               f"×{opts.rate:g} real time)")
     if outputs.plots is not None:

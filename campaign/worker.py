@@ -26,14 +26,13 @@ from clutterbench.environment import environment_json
 from controllers.base import Controller
 from controllers.registry import make_controller
 from worlds.params import TaskParams, WorldParams
-from worlds.planar.clutter import make_layout
 from worlds.record import ForceSamples, StepLog, TrialRecord, TruthSamples
+from worlds.registry import world_kind
 from worlds.revision import TESTBED_REVISION
-from worlds.spatial.spaces import make_space_layout
-from worlds.spatial.trial import run_spatial_trial
-from worlds.trial import run_trial
+from worlds.trial import TickProbe, run_built
 
-__all__ = ["TrialSpec", "TrialResult", "run_spec", "trial_row", "error_result", "build_trial"]
+__all__ = ["TrialSpec", "TrialResult", "run_spec", "trial_row", "error_result", "build_trial",
+           "run_built_trial"]
 
 
 @dataclass(frozen=True)
@@ -140,24 +139,32 @@ def error_result(spec: TrialSpec, message: str, wall: float = 0.0) -> TrialResul
 
 
 def build_trial(spec: TrialSpec) -> tuple[Any, Any, Controller]:
-    """The arm model, layout (planar :class:`worlds.planar.clutter.Layout` or 3-D
-    :class:`worlds.spatial.layout.SpaceLayout`) and controller of a spec, as its trial runs
-    them."""
+    """The arm model, layout and controller of a spec, as its trial runs them: the world's
+    kind (:func:`worlds.registry.world_kind`) checks the world into the arm model and makes
+    the layout (planar :class:`worlds.planar.clutter.Layout`, 3-D
+    :class:`worlds.spatial.layout.SpaceLayout`)."""
     world = spec.world
-    arm = world.arm_model()
+    kind = world_kind(world)
+    arm = kind.validate(world)
     controller = make_controller(spec.controller_kind, spec.controller_params, arm,
                                  spec.task.f_threshold, world.control_dt)
-    if world.spatial:
-        return arm, make_space_layout(world.space, arm, spec.layout_seed), controller
-    return arm, make_layout(world, arm, spec.layout_seed, spec.goal_index), controller
+    return arm, kind.layout(world, arm, spec.layout_seed, spec.goal_index), controller
+
+
+def run_built_trial(spec: TrialSpec, arm: Any, layout: Any, controller: Controller, *,
+                    probe: TickProbe | None = None) -> TrialRecord:
+    """Build the spec's world from :func:`build_trial`'s arm and layout, as its kind builds
+    it, and run ``controller`` in it (the per-tick log kept when the spec asks for it;
+    ``probe`` called at every tick, :data:`worlds.trial.TickProbe`)."""
+    wall0 = time.perf_counter()
+    built = world_kind(spec.world).build(spec.world, arm, layout)
+    return run_built(built, spec.world, spec.task, controller, log=spec.trajectories,
+                     probe=probe, wall0=wall0)
 
 
 def _run(spec: TrialSpec) -> TrialRecord:
-    """Build the trial's world, layout and controller and run it: the planar loop, or the
-    spatial one for a spatial arm."""
-    arm, layout, controller = build_trial(spec)
-    run = run_spatial_trial if spec.world.spatial else run_trial
-    return run(spec.world, spec.task, layout, controller, arm=arm, log=spec.trajectories)
+    """Build the trial's world, layout and controller and run it."""
+    return run_built_trial(spec, *build_trial(spec))
 
 
 def run_spec(spec: TrialSpec) -> TrialResult:

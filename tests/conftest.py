@@ -20,8 +20,9 @@ from omegaconf import OmegaConf
 
 from controllers.base import Contacts
 from controllers.registry import compile_kernels
-from worlds.params import TaskParams, WorldParams, paper_arm
+from worlds.params import TaskParams, WorldParams
 from worlds.planar.arm import PlanarArm
+from worlds.planar.params import paper_arm
 
 #: The controller configs (``controller=<name>``).
 CONTROLLER_CONF = Path(__file__).resolve().parents[1] / "conf" / "controller"

@@ -15,7 +15,8 @@ from omegaconf import OmegaConf
 
 from campaign.cell import plan_cell
 from campaign.config import register_configs
-from worlds.params import ArmParams, WorldParams
+from worlds.params import WorldParams
+from worlds.planar.params import ArmParams
 from worlds.spatial.params import SpatialArmParams
 
 

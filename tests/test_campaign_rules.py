@@ -15,9 +15,9 @@ from controllers.base import Command, Controller, Observation
 from worlds.params import TaskParams, WorldParams
 from worlds.planar.clutter import Layout, grid_goals, make_layout
 from worlds.planar.scene import Scene
+from worlds.planar.trial import run_trial
 from worlds.record import Outcome
 from worlds.rules import StuckRule
-from worlds.trial import run_trial
 
 
 def _original_stuck_tick(x: np.ndarray, hist: int = 50, step: int = 1000,

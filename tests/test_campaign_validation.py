@@ -12,7 +12,8 @@ from campaign_helpers import FAST, run_app
 
 from campaign.store import ResultStore
 from clutterbench.errors import ConfigError
-from worlds.params import ArmParams, TaskParams, WorldParams
+from worlds.params import TaskParams, WorldParams
+from worlds.planar.params import ArmParams
 
 _ARM_LISTS = [f.name for f in dataclasses.fields(ArmParams) if f.name != "radius"]
 _WORLD_FLOATS = [f.name for f in dataclasses.fields(WorldParams)

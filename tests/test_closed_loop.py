@@ -13,7 +13,7 @@ from campaign.identity import layout_seed
 from controllers.registry import make_controller
 from worlds.params import TaskParams, WorldParams
 from worlds.planar.clutter import make_layout
-from worlds.trial import run_trial
+from worlds.planar.trial import run_trial
 
 pytestmark = pytest.mark.slow
 

@@ -8,8 +8,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from clutterbench.errors import ConfigError, PlacementError
-from worlds.params import ArmParams, TaskParams, WorldParams
+from worlds.params import TaskParams, WorldParams
 from worlds.planar.clutter import make_layout, sample_obstacles, segment_distances
+from worlds.planar.params import ArmParams
 
 
 @settings(max_examples=40, deadline=None)

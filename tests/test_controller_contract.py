@@ -33,7 +33,7 @@ from clutterbench.errors import ConfigError
 from controllers.base import Command, Controller, Observation
 from controllers.params import MODEL_GAINS
 from controllers.registry import CONTROLLERS, SCHEMAS, make_controller, make_params
-from worlds.params import ArmParams, paper_arm
+from worlds.planar.params import ArmParams, paper_arm
 
 ARM = paper_arm()
 GOAL = np.array([0.6, 0.0])

@@ -16,7 +16,7 @@ from controllers.base import Contacts, Observation
 from controllers.dynamic_mpc import DynamicMPC, DynamicMPCParams
 from controllers.qp import solve_hinge_qp
 from controllers.registry import make_controller
-from worlds.params import paper_arm
+from worlds.planar.params import paper_arm
 
 ARM = paper_arm()
 GOAL = np.array([0.6, 0.0])

@@ -10,7 +10,7 @@ import pybullet as p
 import pytest
 
 from clutterbench.errors import ConfigError
-from worlds.params import WorldParams, paper_arm
+from worlds.params import WorldParams
 from worlds.planar.arm import PlanarArm
 from worlds.planar.clutter import Layout, make_layout, segment_distances
 from worlds.planar.feasibility import (
@@ -19,6 +19,7 @@ from worlds.planar.feasibility import (
     check_feasibility,
     layout_feasibility,
 )
+from worlds.planar.params import paper_arm
 from worlds.planar.scene import Scene
 
 R_OBS = 0.01

@@ -10,7 +10,7 @@ from scipy.integrate import solve_ivp
 
 from controllers.base import Contacts
 from controllers.linear_model import continuous_model, discretise, linearise
-from worlds.params import paper_arm
+from worlds.planar.params import paper_arm
 
 ARM = paper_arm()
 K_P = np.diag([30.0, 20.0, 15.0])

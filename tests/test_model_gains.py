@@ -15,8 +15,8 @@ from campaign.config import register_configs
 from clutterbench.errors import ConfigError
 from controllers.params import MODEL_GAINS
 from controllers.registry import CONTROLLERS, make_controller
-from worlds.params import ArmParams, paper_arm
 from worlds.planar.arm import PlanarArm
+from worlds.planar.params import ArmParams, paper_arm
 
 #: Every registered controller whose parameters model a gain.
 MODELLING = sorted(name for name, (_, cls) in CONTROLLERS.items()

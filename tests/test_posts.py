@@ -39,7 +39,7 @@ def _axis_point(arm, q, link: int, along: float) -> tuple[np.ndarray, np.ndarray
 @pytest.mark.parametrize("side,gap", [(1, 0.02), (-1, 0.0), (1, 0.05)])
 def test_a_post_stands_beside_its_link_at_its_gap(side, gap):
     world = _world(posts=[[FOREARM, 0.6, side, gap, 0.0]], post_jitter=0.0)
-    arm = world.validate_spatial()
+    arm = world.validate()
     layout = make_space_layout(world.space, arm, 3)
     scene = SpatialScene.build_world(world, arm, layout)
     point, axis = _axis_point(arm, layout.q_start, FOREARM, 0.6)
@@ -57,7 +57,7 @@ def test_a_post_stands_beside_its_link_at_its_gap(side, gap):
 
 def test_the_start_pose_and_posts_are_seeded_and_perturbed():
     world = _world(posts=[[HAND, 1.0, 1, 0.01, 0.0]], start_jitter_deg=2.0, post_jitter=0.02)
-    arm = world.validate_spatial()
+    arm = world.validate()
     a, b, c = (make_space_layout(world.space, arm, s) for s in (5, 5, 6))
     assert np.array_equal(a.q_start, b.q_start) and np.array_equal(a.posts, b.posts)
     assert not np.array_equal(a.q_start, c.q_start)
@@ -68,15 +68,15 @@ def test_the_start_pose_and_posts_are_seeded_and_perturbed():
 def test_a_post_that_cuts_into_the_arm_or_names_no_link_is_refused():
     with pytest.raises(ConfigError, match="world.space.posts.*cuts into the arm"):
         # Beside the forearm but tall enough to stand in the shoulder's way.
-        _world(posts=[[FOREARM, 0.6, 1, 0.02, 0.0]], post_height=1.0).validate_spatial()
+        _world(posts=[[FOREARM, 0.6, 1, 0.02, 0.0]], post_height=1.0).validate()
     with pytest.raises(ConfigError, match="world.space.posts.*link 3 is not"):
-        _world(posts=[[3, 0.5, 1, 0.02, 0.0]]).validate_spatial()
+        _world(posts=[[3, 0.5, 1, 0.02, 0.0]]).validate()
     with pytest.raises(ConfigError, match="world.space.posts.*side"):
-        _world(posts=[[FOREARM, 0.5, 0, 0.02, 0.0]]).validate_spatial()
+        _world(posts=[[FOREARM, 0.5, 0, 0.02, 0.0]]).validate()
     with pytest.raises(ConfigError, match="world.space.kind"):
-        WorldParams(arm=darci_params(), space=SpaceParams(kind="forest")).validate_spatial()
+        WorldParams(arm=darci_params(), space=SpaceParams(kind="forest")).validate()
     with pytest.raises(ConfigError, match="world.space.posts"):
-        _world(posts=[]).validate_spatial()
+        _world(posts=[]).validate()
 
 
 def test_ground_truth_of_a_post_on_a_frictionless_arm_equals_the_skins_reading():
@@ -87,7 +87,7 @@ def test_ground_truth_of_a_post_on_a_frictionless_arm_equals_the_skins_reading()
     taxel, the part along its radial normal) read the same newtons to within 2 %."""
     world = dataclasses.replace(_world(posts=[[FOREARM, 0.6, 1, 0.0, 0.0]],
                                        post_jitter=0.0), friction=0.0)
-    arm = world.validate_spatial()
+    arm = world.validate()
     layout = make_space_layout(world.space, arm, 0)
     scene = SpatialScene.build_world(world, arm, layout)
     skin = Skin3D.build(arm, world.taxel_spacing, 0.0)
@@ -129,7 +129,7 @@ def test_dense_foliage_is_held_whole_and_starts_without_interpenetration():
     space = SpaceParams(n_trunks=8, n_leaves=80, leaf_size=[0.12, 0.07, 0.004], spacing=0.05,
                         max_placement_draws=80000)
     world = WorldParams(arm=darci_params(), space=space)
-    arm = world.validate_spatial()
+    arm = world.validate()
     layout = make_space_layout(space, arm, 2)
     scene = SpatialScene.build_world(world, arm, layout)
     assert len(scene.leaf_ids) == -(-80 // LEAVES_PER_BODY)
@@ -148,7 +148,7 @@ def test_a_post_trial_stores_ground_truth_per_tick_above_the_noise_threshold():
     world = dataclasses.replace(_world(posts=[[FOREARM, 0.6, -1, 0.02, 0.0]],
                                        goal_offset=[0.0, -0.3, 0.0]), control_dt=0.04,
                                 noise_threshold=0.2)
-    arm = world.validate_spatial()
+    arm = world.validate()
     task = TaskParams(f_threshold=5.0, success_radius=0.04, timeout=3.0)
     layout = make_space_layout(world.space, arm, 1)
     ctrl = make_controller("naive", {}, arm, task.f_threshold, world.control_dt)
@@ -166,7 +166,7 @@ def test_perturbed_posts_never_start_inside_the_arm_by_the_simulators_account():
     the simulator, over 25 seeds: the post and the arm are never closer than 0."""
     world = _world(posts=[[FOREARM, 0.6, 1, 0.02, 0.0]], start_jitter_deg=2.0,
                    post_jitter=0.03, goal_offset=[0.0, 0.3, 0.0])
-    arm = world.validate_spatial()
+    arm = world.validate()
     for seed in range(25):
         layout = make_space_layout(world.space, arm, seed)
         scene = SpatialScene.build_world(world, arm, layout)

@@ -12,7 +12,7 @@ from controllers.base import Observation
 from controllers.qp import piqp_form
 from controllers.quasistatic_mpc import QuasistaticMPC
 from controllers.registry import make_controller
-from worlds.params import paper_arm
+from worlds.planar.params import paper_arm
 
 ARM = paper_arm()
 GOAL = np.array([0.6, 0.0])

@@ -20,7 +20,7 @@ from controllers.base import Contacts, Observation
 from controllers.quasistatic_mpc import QuasistaticMPC
 from controllers.quasistatic_paper import QuasistaticMPCPaper, QuasistaticMPCPaperParams
 from controllers.registry import CONTROLLERS, make_controller, make_params
-from worlds.params import paper_arm
+from worlds.planar.params import paper_arm
 
 ARM = paper_arm()
 GOAL = np.array([0.6, 0.0])
@@ -237,7 +237,7 @@ def free_space():
     no obstacles, success radius 1.5 cm (the lab's stopping distance, SW:918)."""
     from worlds.params import TaskParams, WorldParams
     from worlds.planar.clutter import Layout, grid_goals
-    from worlds.trial import run_trial
+    from worlds.planar.trial import run_trial
 
     world, task = WorldParams(n_objects=0), TaskParams(success_radius=0.015)
     arm = world.validate()

@@ -22,7 +22,7 @@ def test_the_gravity_integral_closes_the_gap_a_gravity_model_error_leaves():
     Eq. 37 as printed the integral would push the other way and the gap would grow.)"""
     arm_p = dataclasses.replace(darci_params(), gravity_model_scale=0.9)
     world = WorldParams(arm=arm_p, space=SpaceParams(n_trunks=0, n_leaves=0))
-    arm = world.validate_spatial()
+    arm = world.validate()
     task = TaskParams(timeout=10.0, success_radius=0.005, f_threshold=5.0, max_force=100.0)
     layout = make_space_layout(world.space, arm, 5)
     gaps = {}

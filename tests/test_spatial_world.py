@@ -30,7 +30,7 @@ def world() -> WorldParams:
 
 @pytest.fixture(scope="module")
 def arm(world) -> SpatialArm:
-    return world.validate_spatial()
+    return world.validate()
 
 
 class TowardGoal(Controller):
@@ -172,7 +172,7 @@ def test_bad_space_values_are_refused_naming_the_key(world):
     from clutterbench.errors import ConfigError
     bad = dataclasses.replace(world, space=SpaceParams(goal_z=[0.3, 0.1]))
     with pytest.raises(ConfigError, match="world.space.goal_z"):
-        bad.validate_spatial()
+        bad.validate()
     far = dataclasses.replace(world, space=SpaceParams(goal_r=[0.5, 2.0]))
     with pytest.raises(ConfigError, match="outside the arm's reach"):
-        far.validate_spatial()
+        far.validate()

@@ -10,8 +10,8 @@ from controllers.naive import NaiveController
 from worlds.params import TaskParams, WorldParams
 from worlds.planar.clutter import Layout, make_layout
 from worlds.planar.scene import Scene
+from worlds.planar.trial import run_trial
 from worlds.record import Outcome
-from worlds.trial import run_trial
 
 
 def _run(world, task, layout, **kw):

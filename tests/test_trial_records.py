@@ -13,7 +13,7 @@ from worlds.planar.animation import FrameRecorder, simulator_arm, simulator_obst
 from worlds.planar.clutter import make_layout
 from worlds.planar.scene import Scene
 from worlds.planar.taxels import TaxelSkin
-from worlds.trial import run_trial
+from worlds.planar.trial import run_trial
 
 
 @pytest.fixture(scope="module")

@@ -6,38 +6,38 @@ rules (:mod:`worlds.rules`: success within ``success_radius`` of the goal; failu
 taxel measures more than ``max_force``, at ``timeout``, or, with the stuck rule on, when
 the end effector has stopped moving), asks the controller for Δq_eq and advances the
 physics ``substeps`` steps with q_eq held. The loop (:func:`run_loop`) runs on any built
-world (:class:`TrialWorld`): the planar testbed's, or a spatial arm's.
+world (:class:`TrialWorld`), whatever its kind: each world kind builds its trial
+(:meth:`worlds.registry.WorldKind.build`, a :class:`BuiltTrial`) and :func:`run_built` runs
+it.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from typing import Protocol
+from dataclasses import dataclass
+from typing import Any, Protocol
 
 import numpy as np
 
 from controllers.base import Command, Contacts, Controller, Observation
 from worlds.params import TaskParams, WorldParams
-from worlds.planar.arm import PlanarArm
-from worlds.planar.clutter import Layout
-from worlds.planar.scene import Scene
-from worlds.planar.taxels import TaxelSkin
 from worlds.record import BodyForces, ForceSamples, Outcome, StepLog, TrialRecord, TruthSamples
 from worlds.rules import TickView, ending_rules
 
-__all__ = ["run_trial", "run_loop", "TickProbe", "TrialWorld", "PlanarWorld"]
+__all__ = ["run_loop", "run_built", "BuiltTrial", "TickProbe", "TrialWorld", "Pacer"]
 
 #: Called at every control tick after the controller's step and before its command is
-#: applied, with the tick index, the observation, the command and the scene: the §5
-#: experiment looks ahead from there (:meth:`worlds.planar.scene.Scene.look_ahead`). It must leave
-#: the scene's state as it found it.
-TickProbe = Callable[[int, Observation, Command, Scene], None]
+#: applied, with the tick index, the observation, the command and the world kind's scene
+#: (:attr:`BuiltTrial.scene`): the §5 experiment looks ahead from there
+#: (:meth:`worlds.planar.scene.Scene.look_ahead`), an animation reads the simulator. It must
+#: leave the scene's state as it found it.
+TickProbe = Callable[[int, Observation, Command, Any], None]
 
 
 class TrialWorld(Protocol):
     """What the trial loop needs of a built world: its senses, its physics and its metric
-    (the planar one, :class:`PlanarWorld`; the spatial one,
+    (the planar one, :class:`worlds.planar.trial.PlanarWorld`; the spatial one,
     :class:`worlds.spatial.trial.SpatialWorld`)."""
 
     d: int  # Cartesian dimensions of positions
@@ -68,67 +68,56 @@ class TrialWorld(Protocol):
         ...
 
 
-class PlanarWorld:
-    """The planar testbed as the loop sees it: the scene, the skin and the arm's frames."""
+@dataclass
+class BuiltTrial:
+    """A trial's world built in the process's client, its arm at rest at the start pose:
+    what :func:`run_built` runs (a world kind's :meth:`~worlds.registry.WorldKind.build`).
 
-    d = 2
-    measures_truth = False
-
-    def __init__(self, scene: Scene, skin: TaxelSkin, arm: PlanarArm) -> None:
-        self.scene, self.skin, self.arm = scene, skin, arm
-        self.taxel_s = skin.s
-
-    def state(self) -> tuple[np.ndarray, np.ndarray]:
-        return self.scene.state()
-
-    def sense(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, Contacts]:
-        P, U = self.arm.link_frames(q)  # once a tick: the hand and the skin's frames
-        reading, contacts = self.skin.measure_at(P, U, *self.scene.contact_forces())
-        return P[-1], reading, contacts
-
-    def truth(self) -> BodyForces:
-        return BodyForces.empty()
-
-    def step(self, q_eq: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
-        return self.scene.step(q_eq, n)
-
-    def distance(self, a: np.ndarray, b: np.ndarray) -> float:
-        return float(np.hypot(*(a - b)))
-
-
-def run_trial(
-    world: WorldParams,
-    task: TaskParams,
-    layout: Layout,
-    controller: Controller,
-    *,
-    arm: PlanarArm | None = None,
-    log: bool = False,
-    q_start: np.ndarray | None = None,
-    probe: TickProbe | None = None,
-) -> TrialRecord:
-    """Run one trial in this process's PyBullet client and return its record.
-
-    Args:
-        world, task: validated parameters (see :mod:`worlds.params`).
-        layout: obstacles and goal (see :func:`worlds.planar.clutter.make_layout`).
-        controller: any :class:`controllers.base.Controller`; it is reset first.
-        arm: the arm model, when the caller already built it from ``world.arm``.
-        log: keep a per-tick :class:`StepLog` in the record.
-        q_start: start pose (m,) [rad]; None: ``world.arm.q0``.
-        probe: called at every tick before the command is applied (:data:`TickProbe`).
+    Attributes:
+        world: the built world as the loop sees it.
+        scene: the kind's scene in the client (a probe's last argument; a picture reads
+            its end state).
+        q_start: the start pose, where q_eq starts, (m,) [rad].
+        x_start: the hand's position there, (d,) [m].
+        goal: the goal, (d,) [m].
     """
-    wall0 = time.perf_counter()
-    arm = world.arm.build() if arm is None else arm
-    skin = TaxelSkin.build(arm, world.taxel_spacing, world.noise_threshold)
-    scene = Scene.build(world, arm, layout)
-    q_eq = (world.arm.q0 if q_start is None else np.asarray(q_start, dtype=float)).copy()
-    scene.reset_arm(q_eq)
+
+    world: TrialWorld
+    scene: Any
+    q_start: np.ndarray
+    x_start: np.ndarray
+    goal: np.ndarray
+
+
+def run_built(built: BuiltTrial, world: WorldParams, task: TaskParams, controller: Controller,
+              *, log: bool = False, probe: TickProbe | None = None,
+              wall0: float | None = None) -> TrialRecord:
+    """Run a built trial (:func:`run_loop` from its start pose); ``probe`` is called at
+    every tick with the trial's scene (:data:`TickProbe`), ``wall0`` is when the trial's
+    wall time starts (default: now)."""
+    scene = built.scene
     tick_probe = None if probe is None else (
         lambda k, obs, cmd: probe(k, obs, cmd, scene))
-    return run_loop(PlanarWorld(scene, skin, arm), world, task, controller, q_eq,
-                    arm.fk(q_eq), np.asarray(layout.goal, dtype=float), m=arm.m, log=log,
-                    probe=tick_probe, wall0=wall0)
+    return run_loop(built.world, world, task, controller, built.q_start, built.x_start,
+                    built.goal, m=len(built.q_start), log=log, probe=tick_probe, wall0=wall0)
+
+
+@dataclass
+class Pacer:
+    """A probe that holds the trial to ``rate`` simulated seconds per wall second (for the
+    live viewer): it sleeps at each tick until the wall clock has caught up."""
+
+    rate: float = 1.0
+    _start: float | None = None
+
+    def __call__(self, k: int, obs: Observation, cmd: Command, scene: Any) -> None:
+        now = time.perf_counter()
+        if self._start is None:
+            self._start = now - obs.t / self.rate
+        wait = self._start + obs.t / self.rate - now
+        if wait > 0:
+            time.sleep(wait)
+
 
 
 def run_loop(tw: TrialWorld, world: WorldParams, task: TaskParams, controller: Controller,

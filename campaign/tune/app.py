@@ -43,6 +43,7 @@ from clutterbench.entry import BUSY, exit_on_error, refuse, run_hydra_app
 from controllers.dynamic_mpc import DynamicMPCParams
 from controllers.params import MODEL_GAINS
 from controllers.registry import make_controller
+from worlds.registry import require
 
 __all__ = ["TuneResult", "main", "run", "command_line"]
 
@@ -223,6 +224,7 @@ def run(cfg: DictConfig, command: str | None = None) -> TuneResult:
     c: TuneConfig = OmegaConf.to_object(cfg)  # type: ignore[assignment]
     check_tune(c)
     c.task.validate()
+    require(c.world, "clutter-tune")  # a kind the tuner does not run on, before any work
     for g in [*c.training.groups, *(c.validation.groups if c.validation.candidates else [])]:
         dataclasses.replace(c.world, n_objects=g.n_objects).validate()
     space = SearchSpace(c.space, c.controller.param_values(),
@@ -230,7 +232,7 @@ def run(cfg: DictConfig, command: str | None = None) -> TuneResult:
                          *(c.validation.thresholds if c.validation.candidates else [])])
     # Built once here so that gains other than the simulated arm's (controller.params.Kp
     # against world.arm.Kp) are refused before any evaluation runs.
-    make_controller("dynamic_mpc", space.base, c.world.arm.build(), c.training.thresholds[0],
+    make_controller("dynamic_mpc", space.base, c.world.validate(), c.training.thresholds[0],
                     c.world.control_dt)
     trials = training_trials(c.training, c.world.goals_per_layout)
     out = Path(to_absolute_path(c.output.path))
@@ -244,7 +246,7 @@ def run(cfg: DictConfig, command: str | None = None) -> TuneResult:
                               campaign=f"tune/{c.tune.name}", inflight=inflight,
                               energy_scale=c.anneal.energy_scale, progress=c.tune.progress)
         a = c.anneal
-        compile_first(c.world.arm_model(), "clutter-tune")
+        compile_first(c.world.validate(), "clutter-tune")
         with backend(c.executor) as n_workers:
             if c.tune.progress:
                 budget = a.maxfun if a.method == "dual_annealing" else a.schedule().budget

@@ -21,9 +21,10 @@
 # - base height 0.45 m above the world's ground plane: our choice, so that the paper's
 #   goals 5-30 cm above the ground (§7.3) lie in the lower front of the workspace.
 defaults:
-  - spatial_schema
+  - /schema/arm/spatial
   - _self_
 
+kind: spatial   # the world kind (worlds/registry.py)
 name: darci
 joint_axes: [-y, -x, -z, -y, -z, -y, -x]
 joint_offsets:

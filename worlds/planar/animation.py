@@ -1,5 +1,4 @@
-"""Animations of a planar trial (GIF or MP4) and its live pace: what the simulator held,
-tick by tick.
+"""Animations of a planar trial (GIF or MP4): what the simulator held, tick by tick.
 
 A :class:`FrameRecorder` is the trial loop's probe (:data:`worlds.trial.TickProbe`): at the
 ticks it keeps it asks PyBullet where the arm's links are and where the obstacles are
@@ -13,7 +12,6 @@ or the ffmpeg binary of imageio-ffmpeg (``.mp4``).
 
 from __future__ import annotations
 
-import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,7 +30,7 @@ from controllers.base import Command, Observation  # noqa: E402
 from worlds.bullet import p  # noqa: E402
 from worlds.planar.scene import Scene  # noqa: E402
 
-__all__ = ["Frame", "FrameRecorder", "Pacer", "save_animation", "simulator_obstacles",
+__all__ = ["Frame", "FrameRecorder", "save_animation", "simulator_obstacles",
            "simulator_arm", "VIDEO_SUFFIXES"]
 
 #: The file types :func:`save_animation` writes.
@@ -115,23 +113,6 @@ def scene_is_fixed(scene: Scene) -> bool:
     return not len(scene.obstacle_positions())
 
 
-@dataclass
-class Pacer:
-    """A probe that holds the trial to ``rate`` simulated seconds per wall second (for the
-    live viewer): it sleeps at each tick until the wall clock has caught up."""
-
-    rate: float = 1.0
-    _start: float | None = None
-
-    def __call__(self, k: int, obs: Observation, cmd: Command, scene: Scene) -> None:
-        now = time.perf_counter()
-        if self._start is None:
-            self._start = now - obs.t / self.rate
-        wait = self._start + obs.t / self.rate - now
-        if wait > 0:
-            time.sleep(wait)
-
-
 def _arrows(f: Frame) -> np.ndarray:
     """Line segments (c, 2, 2) of the contact forces: from outside the arm to the taxel,
     along −n̂ (the force on the arm), ``_FORCE_SCALE`` m per N."""
@@ -142,7 +123,7 @@ def _arrows(f: Frame) -> np.ndarray:
 def save_animation(path: str | Path, rec: FrameRecorder, *, goal: np.ndarray,
                    success_radius: float, obstacle_radius: float,
                    f_threshold: float, outcome: str, duration: float, title: str = "",
-                   rate: float = 1.0, fps: int = 25) -> Path:
+                   rate: float = 1.0, fps: float = 25) -> Path:
     """Write the recorded frames as a video: the scene (obstacles, goal and its success
     radius, the arm, contact forces as arrows), the largest taxel force against time beneath
     it (with the threshold and a cursor), the time and, in the last frame, the outcome.

@@ -57,6 +57,8 @@ class SpatialArmParams:
     """
 
     name: str = "spatial"  # label of the arm (stored with every trial's world)
+    # The world kind (worlds/registry.py), as conf/arm/*.yaml names it; not in trial keys.
+    kind: str = "spatial"
     joint_axes: list[str] = field(default_factory=list)  # per joint: x, y, z, -x, -y, -z
     joint_offsets: list[list[float]] = field(default_factory=list)  # (m, 3) [m]
     tip_offset: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # [m]

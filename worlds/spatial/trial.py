@@ -1,6 +1,6 @@
 """A spatial arm's trial: one reach through 3-D clutter (§7.3 in simulation).
 
-The loop is the planar one (:func:`worlds.trial.run_loop`) on a spatial world: the 3-D
+The loop is every kind's (:func:`worlds.trial.run_loop`), here on a spatial world: the 3-D
 scene, skin and arm frames (:class:`SpatialWorld`). Beside the skin it keeps the
 simulator's own contact forces as ground truth: the largest resultant force any one body
 (trunk, leaf, post, ground) exerts on the arm (:attr:`TrialRecord.max_force_truth`), and at
@@ -11,20 +11,19 @@ under that body would read, as the paper's §8 posts measured.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
 
 import numpy as np
 
-from controllers.base import Command, Contacts, Controller, Observation
+from controllers.base import Contacts, Controller
 from worlds.params import TaskParams, WorldParams
 from worlds.record import BodyForces, TrialRecord
 from worlds.spatial.arm import SpatialArm
 from worlds.spatial.layout import SpaceLayout
 from worlds.spatial.scene import SpatialScene
 from worlds.spatial.skin import Skin3D
-from worlds.trial import run_loop
+from worlds.trial import BuiltTrial, TickProbe, run_built
 
-__all__ = ["run_spatial_trial", "truth_forces", "SpatialWorld"]
+__all__ = ["run_spatial_trial", "build_spatial_trial", "truth_forces", "SpatialWorld"]
 
 
 def truth_forces(force: np.ndarray, bodies: list[tuple[int, int]]
@@ -92,11 +91,21 @@ class SpatialWorld:
         return float(np.linalg.norm(a - b))
 
 
+def build_spatial_trial(world: WorldParams, arm: SpatialArm, layout: SpaceLayout
+                        ) -> BuiltTrial:
+    """The skin, and the 3-D scene built from ``layout`` with the arm at rest at the
+    layout's start pose (None: the arm's ``q0``)."""
+    skin = Skin3D.build(arm, world.taxel_spacing, world.noise_threshold)
+    scene = SpatialScene.build_world(world, arm, layout)
+    q_eq = (arm.params.q0 if layout.q_start is None else layout.q_start).copy()
+    scene.reset_arm(q_eq)
+    return BuiltTrial(SpatialWorld(scene, skin, arm), scene, q_eq, arm.fk(q_eq),
+                      np.asarray(layout.goal, dtype=float))
+
+
 def run_spatial_trial(world: WorldParams, task: TaskParams, layout: SpaceLayout,
                       controller: Controller, *, arm: SpatialArm | None = None,
-                      log: bool = False, scene: SpatialScene | None = None,
-                      probe: Callable[[int, Observation, Command], None] | None = None
-                      ) -> TrialRecord:
+                      log: bool = False, probe: TickProbe | None = None) -> TrialRecord:
     """Run one spatial trial in this process's PyBullet client and return its record.
 
     Args:
@@ -105,18 +114,11 @@ def run_spatial_trial(world: WorldParams, task: TaskParams, layout: SpaceLayout,
             (:func:`worlds.spatial.spaces.make_space_layout`).
         controller: any :class:`controllers.base.Controller` for a 3-D arm; reset first.
         arm: the arm model, when the caller already built it.
-        log: keep a per-tick :class:`StepLog` in the record.
-        scene: the world already built from ``layout`` (the caller keeps it, e.g. to
-            picture the end state); None builds it.
-        probe: called at every tick before the command is applied, with the tick index,
-            the observation and the command; it must leave the scene as it found it.
+        log: keep a per-tick :class:`worlds.record.StepLog` in the record.
+        probe: called at every tick before the command is applied, with the scene
+            (:data:`worlds.trial.TickProbe`); it must leave the scene as it found it.
     """
     wall0 = time.perf_counter()
-    arm = world.validate_spatial() if arm is None else arm
-    skin = Skin3D.build(arm, world.taxel_spacing, world.noise_threshold)
-    scene = SpatialScene.build_world(world, arm, layout) if scene is None else scene
-    q_eq = (arm.params.q0 if layout.q_start is None else layout.q_start).copy()
-    scene.reset_arm(q_eq)
-    return run_loop(SpatialWorld(scene, skin, arm), world, task, controller, q_eq,
-                    arm.fk(q_eq), np.asarray(layout.goal, dtype=float), m=arm.m, log=log,
-                    probe=probe, wall0=wall0)
+    arm = world.validate() if arm is None else arm
+    built = build_spatial_trial(world, arm, layout)
+    return run_built(built, world, task, controller, log=log, probe=probe, wall0=wall0)

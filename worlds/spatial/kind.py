@@ -1,0 +1,99 @@
+"""The spatial world kind (paper §7–§8): a serial arm of revolute joints
+(:class:`worlds.spatial.params.SpatialArmParams`) in a 3-D world, as the registry holds it
+(:data:`worlds.registry.WORLD_KINDS`).
+
+Its world is ``world.*`` without the planar clutter and goals (:data:`worlds.params.PLANAR_ONLY`):
+the 3-D world is ``world.space``, of one of the kinds :data:`worlds.spatial.spaces.SPACES`
+holds (foliage, posts), which counts, checks, lays out and builds its obstacles. It runs a
+campaign's and a trial's commands; the planar-only ones are refused by the registry
+(:func:`worlds.registry.require`), and so is an animation (its trial has a picture, plots
+and the live view).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, NoReturn
+
+from clutterbench.errors import ConfigError
+from worlds.params import PLANAR_ONLY, TaskParams, WorldParams
+from worlds.record import TrialRecord
+from worlds.spatial.arm import SpatialArm
+from worlds.spatial.layout import SpaceLayout
+from worlds.spatial.params import SpatialArmParams
+from worlds.spatial.spaces import space_kind
+from worlds.spatial.trial import build_spatial_trial
+from worlds.trial import BuiltTrial
+
+__all__ = ["SPATIAL", "SpatialKind"]
+
+
+class SpatialKind:
+    """A spatial arm in a 3-D world: its schema, checks, layouts, trials and picture."""
+
+    name: str = "spatial"
+    schema: type = SpatialArmParams
+    #: The world fields its trials do not depend on (left out of their identity).
+    omits: tuple[str, ...] = PLANAR_ONLY
+    #: The commands it runs besides a campaign's and a trial's (none).
+    runs: tuple[str, ...] = ()
+    noun: str = "bodies"
+
+    def validate(self, world: WorldParams) -> SpatialArm:
+        """Check every value of a spatial arm's world; its arm model (Pinocchio's)."""
+        world.check_common()
+        world.arm.check()
+        space = space_kind(world.space)
+        world.space.check()
+        if world.goal_mode != "uniform":
+            raise ConfigError("world.goal_mode", world.goal_mode,
+                              "a spatial arm's goals are drawn in world.space (uniform only)")
+        arm = SpatialArm(world.arm)
+        space.check(world.space, arm)
+        return arm
+
+    def obstacle_count(self, world: WorldParams) -> int:
+        return space_kind(world.space).obstacle_count(world.space)
+
+    def label(self, world: WorldParams) -> str:
+        return str(world.space.name)
+
+    def cell_label(self, world: WorldParams) -> str:
+        return (f"{self.obstacle_count(world)} obj{' movable' if world.movable else ''}"
+                " 3-D")
+
+    def place(self, world: WorldParams) -> str:
+        return f"{world.space.name} ({self.obstacle_count(world)} bodies)"
+
+    def layout(self, world: WorldParams, arm: SpatialArm, seed: int, goal_index: int
+               ) -> SpaceLayout:
+        """The 3-D layout of ``seed`` (one goal per layout: ``goal_index`` is 0)."""
+        return space_kind(world.space).layout(world.space, arm, seed)
+
+    def build(self, world: WorldParams, arm: SpatialArm, layout: SpaceLayout) -> BuiltTrial:
+        return build_spatial_trial(world, arm, layout)
+
+    def picture(self, path: Path, built: BuiltTrial, rec: TrialRecord, *, world: WorldParams,
+                task: TaskParams, arm: SpatialArm, layout: SpaceLayout, title: str,
+                layout_seed: int) -> None:
+        """Top and side projections of what the simulator holds at the trial's end."""
+        from worlds.spatial.picture import save_spatial_picture  # matplotlib, when drawn
+
+        save_spatial_picture(path, built.scene.cid, built.scene.arm_id, arm, layout.goal,
+                             rec, task.success_radius, title=title)
+
+    def animation(self, world: WorldParams, arm: SpatialArm, every: int) -> NoReturn:
+        """None: the registry refuses ``clutter-trial trial.out`` for this kind."""
+        from worlds.registry import require
+
+        require(world, "clutter-trial trial.out")
+        raise AssertionError("unreachable: the spatial kind runs no animation")
+
+    def save_animation(self, path: Path, recorder: Any, *, layout: SpaceLayout,
+                       rec: TrialRecord, task: TaskParams, title: str, rate: float,
+                       fps: float) -> NoReturn:
+        raise AssertionError("unreachable: the spatial kind runs no animation")
+
+
+#: The spatial world kind.
+SPATIAL = SpatialKind()
