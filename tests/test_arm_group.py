@@ -70,6 +70,7 @@ def test_the_tuner_refuses_a_spatial_arm_naming_the_key(tmp_path):
     with pytest.raises(ConfigError) as err:
         run(cfg, command="pytest")
     assert err.value.key == "arm" and "planar arms only" in str(err.value)
+    assert "clutter-tune" in str(err.value) and "'spatial'" in str(err.value)
     assert not (tmp_path / "out").exists()
 
 
