@@ -19,6 +19,7 @@ import tempfile
 import time
 
 import pyarrow.compute as pc
+from flags import add_f_threshold
 from hydra import compose, initialize_config_module
 from joblib import Parallel, delayed, parallel_config
 
@@ -44,7 +45,7 @@ def run_once(n_jobs: int, args: argparse.Namespace, store: str
     with initialize_config_module(config_module="conf", version_base="1.3"):
         cfg = compose("config", overrides=[
             f"controller={args.controller}", f"world.n_objects={args.objects}",
-            f"task.f_threshold={args.threshold}", f"task.timeout={args.timeout}",
+            f"task.f_threshold={args.f_threshold}", f"task.timeout={args.timeout}",
             f"campaign.n_trials={args.trials}", f"executor.n_jobs={n_jobs}",
             "campaign.progress=false", f"store.path={store}",
         ])
@@ -61,13 +62,13 @@ def main() -> None:
     ap.add_argument("--trials", type=int, default=24)
     ap.add_argument("--controller", default="dynamic_mpc")
     ap.add_argument("--objects", type=int, default=80)
-    ap.add_argument("--threshold", type=float, default=5.0)
+    add_f_threshold(ap)
     ap.add_argument("--timeout", type=float, default=30.0, help="trial timeout [s]")
     ap.add_argument("--repeats", type=int, default=1)
     args = ap.parse_args()
     register_configs()
     rates = {}
-    print(f"cell: {args.controller}, {args.objects} objects, {args.threshold:g} N, "
+    print(f"cell: {args.controller}, {args.objects} objects, {args.f_threshold:g} N, "
           f"{args.trials} trials of at most {args.timeout:g} s")
     for n_jobs in (1, 2):
         if n_jobs > 1:

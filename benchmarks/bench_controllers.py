@@ -44,6 +44,7 @@ import pathlib  # noqa: E402
 import time  # noqa: E402
 
 import numpy as np  # noqa: E402
+from flags import add_f_threshold, add_solvers  # noqa: E402
 
 from controllers.base import ArmModel, Contacts, Observation  # noqa: E402
 from controllers.registry import make_controller  # noqa: E402
@@ -190,20 +191,18 @@ def bench(name: str, solves: int, f_threshold: float, seed: int, rounds: int,
 
 def closed_loop(name: str, trials: int, f_threshold: float, seed: int,
                 setup: tuple[str, dict] | None = None) -> list[dict]:
-    """Step times of ``trials`` real trials (80 objects), binned by contact count."""
-    from campaign.identity import layout_seed
+    """Step times of ``trials`` real trials (80 objects), binned by contact count: trials
+    0, 1, ... of the cell in a campaign of seed ``seed``, as the campaign builds them."""
+    from harness import bench_spec, run_bench_trial
+
     from worlds.params import TaskParams, WorldParams
-    from worlds.planar.clutter import make_layout
-    from worlds.planar.trial import run_trial
 
     world, task = WorldParams(n_objects=80), TaskParams(f_threshold=f_threshold, timeout=30.0)
-    arm = world.validate()
     times, counts, failures = [], [], 0
     kind, params = setup or (name, {})
     for i in range(trials):
-        layout = make_layout(world, arm, layout_seed(seed, world.n_objects, i))
-        ctl = make_controller(kind, params, arm, f_threshold, world.control_dt)
-        rec = run_trial(world, task, layout, ctl, arm=arm, log=True)
+        rec = run_bench_trial(bench_spec(world, task, name, i, seed=seed, params=params,
+                                         kind=kind, log=True))
         assert rec.log is not None
         times.append(rec.step_times)
         counts.append([len(c) for c in rec.log.contacts[: rec.n_steps]])
@@ -224,7 +223,7 @@ def closed_loop(name: str, trials: int, f_threshold: float, seed: int,
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--solves", type=int, default=300, help="steps per cell")
-    parser.add_argument("--f-threshold", type=float, default=5.0, help="f_thr [N]")
+    add_f_threshold(parser)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--rounds", type=int, default=10,
                         help="interleaved passes over the contact counts")
@@ -237,10 +236,8 @@ def main() -> None:
     parser.add_argument("--tuned", metavar="YAML", nargs="*", default=[],
                         help="also time dynamic MPC with each config's parameters "
                              "(labelled by the file's stem)")
-    parser.add_argument("--solvers", nargs="*", default=[], metavar="NAME",
-                        help="time every QP controller on each of these solvers "
-                             "(controllers/solvers.py; labels get @NAME), one after "
-                             "the other in one run")
+    add_solvers(parser, "time every QP controller on each of these solvers "
+                "(controllers/solvers.py; labels get @NAME), one after the other in one run")
     args = parser.parse_args()
     setups: Setups = {n: (n, {}) for n in args.controllers}
     arm: ArmModel = paper_arm()

@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 
 import pyarrow.dataset as pads
+from flags import add_resamples
 
 from analysis.synthetic import synthetic_campaign
 
@@ -31,7 +32,7 @@ def main() -> int:
     ap.add_argument("--trials", type=int, default=10_000, help="trials in all")
     ap.add_argument("--samples", type=float, default=50e6, help="force samples in all (about)")
     ap.add_argument("--files-per-cell", type=int, default=2, help="part files per cell")
-    ap.add_argument("--resamples", type=int, default=1000, help="bootstrap replicates")
+    add_resamples(ap, 1000)
     ap.add_argument("--keep", type=Path, default=None, help="write the dataset here and keep it")
     args = ap.parse_args()
 

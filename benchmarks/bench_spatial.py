@@ -30,19 +30,16 @@ import statistics
 import time
 
 import numpy as np
+from flags import add_solvers
+from harness import bench_spec, run_bench_trial
 from hydra import compose, initialize_config_module
 from omegaconf import OmegaConf
 
 from campaign.config import register_configs
 from campaign.identity import layout_seed
-from controllers.registry import compile_kernels, make_controller
+from controllers.registry import compile_kernels
 from worlds.params import TaskParams, WorldParams
-from worlds.planar.clutter import make_layout
-from worlds.planar.scene import Scene
-from worlds.spatial.scene import SpatialScene
 from worlds.spatial.skin import Skin3D
-from worlds.spatial.spaces import make_space_layout
-from worlds.spatial.trial import run_spatial_trial
 
 
 def _world(arm: str) -> WorldParams:
@@ -72,18 +69,16 @@ def _preset(name: str, controller: str, overrides: tuple[str, ...] = ()
 
 def steps_by_contacts(preset: str, controller: str, trials: int,
                       overrides: tuple[str, ...] = ()) -> None:
-    """Step times of ``trials`` trials of ``preset``, binned by contacts at the tick."""
+    """Step times of ``trials`` trials of ``preset`` (trials 0, 1, ... of its cell, campaign
+    seed 0, as the campaign builds them), binned by contacts at the tick."""
     world, task, ctrl_conf = _preset(preset, controller, overrides)
-    arm = world.validate()
-    ctrl = make_controller(ctrl_conf["kind"], ctrl_conf["params"], arm, task.f_threshold,
-                           world.control_dt)
-    compile_kernels(arm)
+    compile_kernels(world.validate())
     bins = ((0, 0), (1, 2), (3, 5), (6, 10), (11, 10**6))
     times: dict[tuple[int, int], list[float]] = {b: [] for b in bins}
     wall = sim = 0.0
     for i in range(trials):
-        lay = make_space_layout(world.space, arm, layout_seed(0, world.obstacle_count, i))
-        rec = run_spatial_trial(world, task, lay, ctrl, arm=arm, log=True)
+        rec = run_bench_trial(bench_spec(world, task, controller, i, kind=ctrl_conf["kind"],
+                                         params=ctrl_conf["params"], log=True))
         assert rec.log is not None
         wall, sim = wall + rec.wall_time, sim + rec.duration
         for t, c in zip(rec.step_times, rec.log.contacts, strict=False):
@@ -116,8 +111,7 @@ def main() -> None:
     ap.add_argument("--controller", default=None,
                     help="naive by default; with --preset, dynamic_mpc_darci")
     ap.add_argument("--preset", default=None, help="time a 3-D preset's trials (foliage)")
-    ap.add_argument("--solvers", nargs="*", default=[], metavar="NAME",
-                    help="with --preset: time the controller on each QP solver, one run")
+    add_solvers(ap, "with --preset: time the controller on each QP solver, one run")
     args = ap.parse_args()
     if args.preset:
         for solver in args.solvers or [None]:
@@ -128,10 +122,10 @@ def main() -> None:
 
     world = _world("darci")
     arm = world.validate()
-    layout = make_space_layout(world.space, arm, layout_seed(0, 56, 1))
-    scene = SpatialScene.build_world(world, arm, layout)
+    # Layout 1 of a campaign of seed 0, built as its trial builds it: the arm at its start.
+    layout = world.kind.layout(world, arm, layout_seed(0, world.obstacle_count, 1), 0)
+    scene = world.kind.build(world, arm, layout).scene
     q0 = arm.params.q0
-    scene.reset_arm(q0)
     phys = _median_us(lambda: scene.step(q0, world.substeps), args.ticks)
     skin = Skin3D.build(arm, world.taxel_spacing, world.noise_threshold)
     q, _ = scene.state()
@@ -146,20 +140,18 @@ def main() -> None:
                           args.ticks)
 
     task = TaskParams(timeout=20.0, success_radius=0.04, f_threshold=5.0, max_force=100.0)
-    # Unset modelled gains are the arm's own (controllers.params.model_gain).
-    ctrl = make_controller(args.controller, None, arm, task.f_threshold, world.control_dt)
     compile_kernels(arm)
     rtf, steps = [], []
     for i in range(args.repeats):
-        lay = make_space_layout(world.space, arm, layout_seed(0, 56, i))
-        rec = run_spatial_trial(world, task, lay, ctrl, arm=arm)
+        # Unset modelled gains are the arm's own (controllers.params.model_gain).
+        rec = run_bench_trial(bench_spec(world, task, args.controller, i))
         rtf.append(rec.duration / rec.wall_time)
         steps.append(np.median(rec.step_times) * 1e6 if rec.n_steps else float("nan"))
 
     planar = WorldParams(n_objects=80)
     parm = planar.validate()
-    pscene = Scene.build(planar, parm, make_layout(planar, parm, layout_seed(0, 80, 0)))
-    pscene.reset_arm(planar.arm.q0)
+    pscene = planar.kind.build(planar, parm, planar.kind.layout(
+        planar, parm, layout_seed(0, planar.obstacle_count, 0), 0)).scene
     pphys = _median_us(lambda: pscene.step(planar.arm.q0, planar.substeps), args.ticks)
 
     print(f"spatial arm darci ({arm.m} joints, {len(skin)} taxels, "

@@ -20,12 +20,11 @@ import time
 
 import numpy as np
 import pybullet as p
+from harness import bench_spec, run_bench_trial
 
-from controllers.naive import NaiveController
 from worlds.params import TaskParams, WorldParams
 from worlds.planar.clutter import make_layout
 from worlds.planar.scene import Scene, obstacle_shape_count
-from worlds.planar.trial import run_trial
 
 
 def physics_steps_per_second(n_objects: int, repeats: int, steps: int = 5000
@@ -55,13 +54,11 @@ def physics_steps_per_second(n_objects: int, repeats: int, steps: int = 5000
 
 
 def real_time_factor(n_objects: int, trials: int) -> tuple[float, float, dict[str, int]]:
+    """Trials of the naive controller on layout seeds 0, 1, ..., as a campaign builds them."""
     world, task = WorldParams(n_objects=n_objects), TaskParams()
-    arm = world.validate()
     rtf, sps, outcomes = [], [], {}
     for seed in range(trials):
-        layout = make_layout(world, arm, seed)
-        rec = run_trial(world, task, layout,
-                        NaiveController(arm, task.f_threshold, world.control_dt), arm=arm)
+        rec = run_bench_trial(bench_spec(world, task, "naive", seed, layout_seed=seed))
         rtf.append(rec.duration / rec.wall_time)
         sps.append(rec.physics_steps / rec.wall_time)
         outcomes[rec.outcome] = outcomes.get(rec.outcome, 0) + 1

@@ -1,6 +1,6 @@
 """Where a control tick's time goes, and how close real trials run to the physics limit.
 
-    python benchmarks/bench_tick.py [--trials 8] [--objects 80] [--threshold 5]
+    python benchmarks/bench_tick.py [--trials 8] [--objects 80] [--f-threshold 5]
                                     [--paper-estimate 8] [--solvers daqp piqp]
 
 Runs real dynamic-MPC and quasistatic-MPC trials (``+preset=paper`` rules, every obstacle
@@ -20,43 +20,30 @@ present) in this process, one core, and prints, in one run:
 
 Instrumentation wraps the PyBullet module used by the scene with timers (~0.1 µs a call),
 so the breakdown's total is a little above an uninstrumented trial's; the real-time
-factors are measured without it. Run on otherwise idle cores.
+factors are measured without it. Run on otherwise idle cores. Trials are built as a
+campaign builds them (``benchmarks/harness.py``), in a campaign of seed 4242.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import statistics
 import time
 from collections import defaultdict
-from importlib import resources
 from typing import Any
 
 import numpy as np
 import pybullet
-from omegaconf import OmegaConf
+from flags import add_f_threshold, add_solvers
+from harness import PAPER_TASK, PAPER_WORLD, bench_spec, run_bench_trial
 
 import worlds.planar.scene as scene_module
-import worlds.trial as trial_module
-from campaign.identity import layout_seed
-from controllers.registry import compile_kernels, make_controller
+from campaign.worker import TrialSpec, build_trial, run_built_trial
+from controllers.registry import compile_kernels
 from worlds.params import TaskParams, WorldParams
-from worlds.planar.clutter import make_layout
 from worlds.planar.scene import Scene
-
-
-def paper_rules() -> tuple[dict[str, Any], dict[str, Any]]:
-    """The world and task keys that ``+preset=paper`` sets, read from the preset itself
-    (conf/preset/paper.yaml); the keys it sweeps (objects, threshold) are the caller's."""
-    preset = OmegaConf.load(str(resources.files("conf") / "preset" / "paper.yaml"))
-    world = OmegaConf.to_container(preset.world)
-    task = OmegaConf.to_container(preset.task)
-    assert isinstance(world, dict) and isinstance(task, dict)
-    return {str(k): v for k, v in world.items()}, {str(k): v for k, v in task.items()}
-
-
-#: The paper preset's world and task rules, one copy: the preset's.
-PAPER_WORLD, PAPER_TASK = paper_rules()
+from worlds.planar.taxels import TaxelSkin
 
 
 class _TimedPybullet:
@@ -92,27 +79,26 @@ def _timed(fn: Any, totals: dict[str, float], key: str) -> Any:
     return wrapper
 
 
-def _setup(n_objects: float, threshold: float, i: int, seed: int = 4242):
+def _spec(controller: str, n_objects: int, threshold: float, i: int,
+          params: dict | None = None, seed: int = 4242) -> TrialSpec:
+    """Trial ``i`` of the paper-rules cell, in a campaign of seed ``seed``, with its log."""
     world = WorldParams(n_objects=int(n_objects), **PAPER_WORLD)
     task = TaskParams(f_threshold=threshold, **PAPER_TASK)
-    arm = world.validate()
     task.validate()
-    li, gi = divmod(i, world.goals_per_layout)
-    layout = make_layout(world, arm, layout_seed(seed, world.n_objects, li), gi)
-    return world, task, arm, layout
+    return bench_spec(world, task, controller, i, seed=seed, params=params, log=True)
 
 
 def end_to_end(controller: str, n_objects: int, threshold: float, i: int,
                params: dict | None = None):
     """One uninstrumented trial; its record (with the q_eq log for the replay)."""
-    world, task, arm, layout = _setup(n_objects, threshold, i)
-    ctrl = make_controller(controller, params or {}, arm, threshold, world.control_dt)
-    return trial_module.run_trial(world, task, layout, ctrl, arm=arm, log=True)
+    return run_bench_trial(_spec(controller, n_objects, threshold, i, params))
 
 
 def physics_only(n_objects: int, threshold: float, i: int, q_eq_log: np.ndarray) -> float:
     """Seconds of ``stepSimulation`` alone while replaying a trial's q_eq sequence."""
-    world, _, arm, layout = _setup(n_objects, threshold, i)
+    spec = _spec("naive", n_objects, threshold, i)
+    world = spec.world
+    arm, layout, _ = build_trial(spec)
     scene = Scene.build(world, arm, layout)
     scene.reset_arm(world.arm.q0)
     cid, arm_id, joints = scene.cid, scene.arm_id, scene.joints
@@ -135,22 +121,23 @@ def physics_only(n_objects: int, threshold: float, i: int, q_eq_log: np.ndarray)
 def breakdown(controller: str, n_objects: int, threshold: float, i: int,
               params: dict | None = None) -> dict[str, float]:
     """One instrumented trial: seconds per part of the tick, and its simulated time."""
-    world, task, arm, layout = _setup(n_objects, threshold, i)
-    ctrl = make_controller(controller, params or {}, arm, threshold, world.control_dt)
+    spec = dataclasses.replace(_spec(controller, n_objects, threshold, i, params),
+                               trajectories=False)
+    arm, layout, ctrl = build_trial(spec)
     totals: dict[str, float] = defaultdict(float)
-    originals = (trial_module.TaxelSkin.measure_at, Scene.contact_forces, Scene.step)
+    originals = (TaxelSkin.measure_at, Scene.contact_forces, Scene.step)
     # The scene's step is physics plus the impedance loop around it (state reads, torques).
     scene_module.p = _TimedPybullet(totals)  # type: ignore[assignment]
-    trial_module.TaxelSkin.measure_at = _timed(originals[0], totals, "skin")  # type: ignore
+    TaxelSkin.measure_at = _timed(originals[0], totals, "skin")  # type: ignore[method-assign]
     Scene.contact_forces = _timed(originals[1], totals, "skin")  # type: ignore[method-assign]
     Scene.step = _timed(originals[2], totals, "scene step")  # type: ignore[method-assign]
     try:
         t0 = time.perf_counter()
-        rec = trial_module.run_trial(world, task, layout, ctrl, arm=arm)
+        rec = run_built_trial(spec, arm, layout, ctrl)
         wall = time.perf_counter() - t0
     finally:
         scene_module.p = pybullet
-        trial_module.TaxelSkin.measure_at = originals[0]  # type: ignore[method-assign]
+        TaxelSkin.measure_at = originals[0]  # type: ignore[method-assign]
         Scene.contact_forces, Scene.step = originals[1], originals[2]  # type: ignore
     step = float(rec.step_times.sum())
     build, solve = float(rec.build_times.sum()), float(rec.solve_times.sum())
@@ -167,18 +154,17 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--trials", type=int, default=8, help="trials per controller")
     ap.add_argument("--objects", type=int, default=80)
-    ap.add_argument("--threshold", type=float, default=5.0)
+    add_f_threshold(ap)
     ap.add_argument("--paper-estimate", type=int, default=0, metavar="K",
                     help="also time K trials of each paper cell and extrapolate")
-    ap.add_argument("--solvers", nargs="*", default=[None], metavar="NAME",
-                    help="run each controller on each of these QP solvers "
-                         "(controllers/solvers.py), one after the other in this run; "
-                         "default: the controllers' own")
+    add_solvers(ap, "run each controller on each of these QP solvers "
+                "(controllers/solvers.py), one after the other in this run; "
+                "default: the controllers' own", default=[None])
     args = ap.parse_args()
     compile_kernels(WorldParams().validate())
-    end_to_end("dynamic_mpc", 0, args.threshold, 0)  # warm caches and imports
+    end_to_end("dynamic_mpc", 0, args.f_threshold, 0)  # warm caches and imports
 
-    print(f"{args.objects} objects, {args.threshold:g} N, paper rules, "
+    print(f"{args.objects} objects, {args.f_threshold:g} N, paper rules, "
           f"{args.trials} trials per controller, one core")
     parts_all: dict[str, dict[str, float]] = {}
     runs = [(c, s) for c in ("dynamic_mpc", "quasistatic_mpc_paper") for s in args.solvers]
@@ -188,13 +174,13 @@ def main() -> None:
         rtf, rtf_phys, parts = [], [], defaultdict(float)
         outcomes: dict[str, int] = defaultdict(int)
         for i in range(args.trials):
-            rec = end_to_end(controller, args.objects, args.threshold, i, params)
+            rec = end_to_end(controller, args.objects, args.f_threshold, i, params)
             outcomes[rec.outcome] += 1
             rtf.append(rec.duration / rec.wall_time)
             # The q_eq held after tick k: the observed one plus the applied change.
-            phys = physics_only(args.objects, args.threshold, i, rec.log.q_eq + rec.log.dq_eq)
+            phys = physics_only(args.objects, args.f_threshold, i, rec.log.q_eq + rec.log.dq_eq)
             rtf_phys.append(rec.duration / phys)
-            for k, v in breakdown(controller, args.objects, args.threshold, i, params).items():
+            for k, v in breakdown(controller, args.objects, args.f_threshold, i, params).items():
                 parts[k] += v
         e2e, lim = statistics.median(rtf), statistics.median(rtf_phys)
         print(f"\n{label}: outcomes {dict(outcomes)}, "

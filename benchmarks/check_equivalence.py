@@ -15,6 +15,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from flags import add_resamples
+
 from analysis.equivalence import check_equivalence, equivalence_markdown
 from analysis.load import load_dataset
 
@@ -25,7 +27,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("new", help="store of the new arithmetic")
     ap.add_argument("floor", help="store of the old arithmetic with perturb=1e-15")
     ap.add_argument("--level", type=float, default=0.95, help="familywise level")
-    ap.add_argument("--resamples", type=int, default=2000, help="bootstrap replicates")
+    add_resamples(ap, 2000)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
     stores = [load_dataset(p) for p in (args.old, args.new, args.floor)]

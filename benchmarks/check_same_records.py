@@ -14,9 +14,13 @@ prints the largest force difference and exits 1 on any mismatch.
 EPS = 1e-15 (a few units in the last place) it shows how far the clutter's chaos carries
 a last-digit change, that is, that only bit-for-bit changes pass this comparison.
 
-``--solver NAME`` runs every QP controller on that solver (controllers/solvers.py; default:
+``--solvers NAME`` runs every QP controller on that solver (controllers/solvers.py; default:
 the controllers' own default). Records saved before controller revision 2 are piqp's:
-compare a refactor against them with ``--solver piqp``.
+compare a refactor against them with ``--solvers piqp``.
+
+Each trial is built as a campaign builds it (``benchmarks/harness.py``:
+``campaign.worker.build_trial``, the trial index of the layout and goal below, in a campaign
+of seed ``--seed``) and run in its world kind.
 """
 
 from __future__ import annotations
@@ -26,14 +30,12 @@ import sys
 import time
 
 import numpy as np
-from bench_tick import PAPER_TASK, PAPER_WORLD  # the paper preset's rules, one copy
+from flags import add_solvers
+from harness import PAPER_TASK, PAPER_WORLD, bench_spec, run_bench_trial
 
-from campaign.identity import layout_seed
 from controllers.perturbed import Perturbed
-from controllers.registry import compile_kernels, make_controller
+from controllers.registry import compile_kernels
 from worlds.params import TaskParams, WorldParams
-from worlds.planar.clutter import make_layout
-from worlds.planar.trial import run_trial
 
 CONTROLLERS = ("dynamic_mpc", "quasistatic_mpc_paper", "quasistatic_mpc")
 
@@ -46,16 +48,14 @@ def run_set(per_cell: int, seed: int, perturb: float = 0.0, solver: str | None =
             for f in (5.0, 25.0):
                 world = WorldParams(n_objects=n, **PAPER_WORLD)
                 task = TaskParams(f_threshold=f, **PAPER_TASK)
-                arm = world.validate()
                 task.validate()
                 for i in range(per_cell):
-                    li, gi = divmod(i * 3 + 1, world.goals_per_layout)
-                    layout = make_layout(world, arm, layout_seed(seed, n, li), gi)
+                    # Trial 3 i + 1 of the cell: layout (3 i + 1) // 8, grid goal (3 i + 1) % 8.
                     params = {} if solver is None else {"solver": solver}
-                    ctrl = make_controller(controller, params, arm, f, world.control_dt)
-                    if perturb:
-                        ctrl = Perturbed(ctrl, perturb)
-                    rec = run_trial(world, task, layout, ctrl, arm=arm)
+                    spec = bench_spec(world, task, controller, i * 3 + 1, seed=seed,
+                                      params=params)
+                    rec = run_bench_trial(spec, wrap=(lambda c: Perturbed(c, perturb))
+                                          if perturb else None)
                     tag = f"{controller}/{n}/{f:g}/{i}"
                     out[f"{tag}/summary"] = np.array(
                         [rec.duration, rec.n_steps, rec.solver_failures, rec.max_force])
@@ -96,14 +96,15 @@ def main() -> None:
     ap.add_argument("--tol", type=float, default=1e-6, help="force tolerance [N]")
     ap.add_argument("--perturb", type=float, default=0.0, metavar="EPS",
                     help="scale every command by (1 + EPS) (default 0: off)")
-    ap.add_argument("--solver", default=None, help="QP solver of every controller "
-                    "(controllers/solvers.py); default: the controllers' default")
+    add_solvers(ap, "the QP solver of every controller (controllers/solvers.py); default: "
+                "the controllers' default", one=True)
     args = ap.parse_args()
     if not abs(args.perturb) < 1e-3:
         ap.error(f"--perturb {args.perturb}: meant for last-digit changes, |EPS| < 1e-3")
     compile_kernels(WorldParams().validate())
     t0 = time.perf_counter()
-    records = run_set(args.per_cell, args.seed, args.perturb, args.solver)
+    records = run_set(args.per_cell, args.seed, args.perturb,
+                      args.solvers[0] if args.solvers else None)
     print(f"{len(records) // 3} trials in {time.perf_counter() - t0:.1f} s")
     if args.save:
         np.savez_compressed(args.save, **records)

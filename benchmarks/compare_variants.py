@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pyarrow.dataset as pads
+from flags import add_resamples
 
 from analysis.forces import (
     bootstrap_max_interval,
@@ -70,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("stores", nargs="+",
                     help="DIR=label[@controller], the first is the reference")
     ap.add_argument("--controller", default="dynamic_mpc")
-    ap.add_argument("--boot", type=int, default=2000, help="bootstrap replicates")
+    add_resamples(ap, 2000)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
     stores, controllers = [], []
@@ -102,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
                 "success": f"{cell.success.mean():.2f}",
                 "force limit": int((cell.outcome == "force_limit").sum()),
                 "trials with solver failures": int((cell.solver_failures > 0).sum()),
-                **_tail(forces, cell, args.boot, args.seed),
+                **_tail(forces, cell, args.resamples, args.seed),
                 "trials whose max fell / rose": f"{(change < 0).mean():.2f} / "
                                                 f"{(change > 0).mean():.2f}",
             })
