@@ -3,9 +3,9 @@ predicts the arm.
 
 Random start configurations × random goals, each reached once in free space and once among
 one set of fixed objects (the paper: 10 × 5, 20 objects). Each reach is an ordinary trial
-(:func:`worlds.trial.run_trial`: its ending rules, with the timeout set to ``max_ticks``)
+(:func:`worlds.planar.trial.run_trial`: its ending rules, with the timeout set to ``max_ticks``)
 from the start configuration; the objects come from the clutter sampler
-(:func:`worlds.clutter.sample_obstacles`, clear of every start pose and every goal). At
+(:func:`worlds.planar.clutter.sample_obstacles`, clear of every start pose and every goal). At
 every ``every``-th control tick the controller solves as usual; then the *whole* planned
 sequence of equilibrium angles is played open loop over the horizon, the actual joint
 angles are recorded beside the predicted ones, and the state is restored before only the
@@ -39,11 +39,12 @@ from clutterbench.params import check_fields, param
 from controllers.base import Command, Observation
 from controllers.dynamic_mpc import DynamicMPC
 from controllers.registry import make_controller
-from worlds.arm import PlanarArm
-from worlds.clutter import Layout, sample_goal, sample_obstacles, segment_distances
 from worlds.params import TaskParams, WorldParams
-from worlds.scene import Scene
-from worlds.trial import run_trial
+from worlds.planar.arm import PlanarArm
+from worlds.planar.clutter import Layout, sample_goal, sample_obstacles, segment_distances
+from worlds.planar.scene import Scene
+from worlds.planar.trial import run_trial
+from worlds.registry import require
 
 __all__ = ["PredictionSetup", "sample_starts", "sample_setup", "predict_one",
            "run_experiment", "summarise", "main"]
@@ -183,7 +184,7 @@ def run_experiment(store: str | Path, setup: PredictionSetup | None = None, *,
                           f"({', '.join(p.name for p in old)}); pass replace=true to replace "
                           "it")
     world = WorldParams(n_objects=setup.n_objects)
-    arm = world.validate()
+    arm = require(world, PROG).validate(world)
     task = TaskParams(f_threshold=setup.f_threshold,
                       timeout=setup.max_ticks * world.control_dt)
     task.validate()

@@ -15,8 +15,9 @@ from omegaconf import OmegaConf
 
 from campaign.cell import plan_cell
 from campaign.config import register_configs
-from worlds.params import ArmParams, WorldParams
-from worlds.spatial_params import SpatialArmParams
+from worlds.params import WorldParams
+from worlds.planar.params import ArmParams
+from worlds.spatial.params import SpatialArmParams
 
 
 def _compose(*overrides: str):
@@ -69,6 +70,7 @@ def test_the_tuner_refuses_a_spatial_arm_naming_the_key(tmp_path):
     with pytest.raises(ConfigError) as err:
         run(cfg, command="pytest")
     assert err.value.key == "arm" and "planar arms only" in str(err.value)
+    assert "clutter-tune" in str(err.value) and "'spatial'" in str(err.value)
     assert not (tmp_path / "out").exists()
 
 

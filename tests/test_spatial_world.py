@@ -14,13 +14,14 @@ from test_spatial_arm import darci_params
 
 from clutterbench.errors import SceneError
 from controllers.base import Command, Controller, Observation
-from worlds.foliage import SpaceLayout, arm_segments, make_space_layout
 from worlds.params import TaskParams, WorldParams
-from worlds.skin3d import Skin3D
-from worlds.spatial_arm import SpatialArm
-from worlds.spatial_params import SpaceParams
-from worlds.spatial_scene import SpatialScene
-from worlds.spatial_trial import run_spatial_trial
+from worlds.spatial.arm import SpatialArm
+from worlds.spatial.layout import SpaceLayout, arm_segments
+from worlds.spatial.params import SpaceParams
+from worlds.spatial.scene import SpatialScene
+from worlds.spatial.skin import Skin3D
+from worlds.spatial.spaces import make_space_layout
+from worlds.spatial.trial import run_spatial_trial
 
 
 @pytest.fixture(scope="module")
@@ -30,7 +31,7 @@ def world() -> WorldParams:
 
 @pytest.fixture(scope="module")
 def arm(world) -> SpatialArm:
-    return world.validate_spatial()
+    return world.validate()
 
 
 class TowardGoal(Controller):
@@ -172,10 +173,10 @@ def test_bad_space_values_are_refused_naming_the_key(world):
     from clutterbench.errors import ConfigError
     bad = dataclasses.replace(world, space=SpaceParams(goal_z=[0.3, 0.1]))
     with pytest.raises(ConfigError, match="world.space.goal_z"):
-        bad.validate_spatial()
+        bad.validate()
     far = dataclasses.replace(world, space=SpaceParams(goal_r=[0.5, 2.0]))
     with pytest.raises(ConfigError, match="outside the arm's reach"):
-        far.validate_spatial()
+        far.validate()
 
 
 def _composed_world(*overrides: str) -> WorldParams:
@@ -202,7 +203,7 @@ _SHIPPED_SPACES = [["+preset=foliage"], ["+preset=post"], ["+preset=multicontact
 @pytest.mark.parametrize("overrides", _SHIPPED_SPACES, ids=" ".join)
 def test_shipped_3d_worlds_pass_the_packing_bound(overrides):
     world = _composed_world(*overrides)
-    world.validate_spatial()
+    world.validate()
     if world.space.kind == "foliage":
         assert world.space.n_trunks + world.space.n_leaves <= world.space.packing_capacity()
 
@@ -222,7 +223,7 @@ def test_more_trunks_than_fit_are_refused_before_any_trial(overrides):
 
     world = _composed_world(*overrides, "world.space.n_trunks=10000")
     with pytest.raises(ConfigError) as err:
-        world.validate_spatial()
+        world.validate()
     assert err.value.key == "world.space.n_trunks"
     bound = world.space.packing_capacity()
     assert f"at most {bound} centres" in str(err.value) and bound < 10000
@@ -245,7 +246,7 @@ def test_a_leaf_size_of_the_wrong_shape_says_what_leaf_size_holds(world):
 
     bad = dataclasses.replace(world, space=SpaceParams(leaf_size=[0.1, 0.05]))
     with pytest.raises(ConfigError) as err:
-        bad.validate_spatial()
+        bad.validate()
     assert err.value.key == "world.space.leaf_size"
     assert "needs shape [3]" in str(err.value) and "[length, width, thickness]" in str(err.value)
     assert "joint" not in str(err.value)

@@ -11,7 +11,7 @@ import pinocchio as pin
 import pybullet_data
 import pytest
 
-from worlds.urdf_source import chain_segments, chain_urdf, read_chain
+from worlds.spatial.urdf_source import chain_segments, chain_urdf, read_chain
 
 DATA = Path(pybullet_data.getDataPath())
 ARMS = [("kuka_iiwa/model.urdf", (), None, 7),

@@ -1,9 +1,9 @@
 """The description of a spatial serial arm, as the ``arm`` config group's schema for 3-D arms
 (``conf/arm/darci.yaml``).
 
-One description feeds the simulator and the controllers' model: :func:`worlds.urdf.arm_urdf`
-writes it as URDF, which PyBullet loads for the simulation and Pinocchio for the model
-(:class:`worlds.spatial_arm.SpatialArm`), so the two cannot drift.
+One description feeds the simulator and the controllers' model:
+:func:`worlds.spatial.urdf.arm_urdf` writes it as URDF, which PyBullet loads for the simulation
+and Pinocchio for the model (:class:`worlds.spatial.arm.SpatialArm`), so the two cannot drift.
 
 Conventions: joint ``i`` rotates link ``i`` about ``joint_axes[i]`` of its own frame; the
 frame of link ``i`` sits at joint ``i``, placed at ``joint_offsets[i]`` in the frame of link
@@ -59,6 +59,8 @@ class SpatialArmParams:
     """
 
     name: str = "spatial"  # label of the arm (stored with every trial's world)
+    # The world kind (worlds/registry.py), as conf/arm/*.yaml names it; not in trial keys.
+    kind: str = "spatial"
     joint_axes: list[str] = field(default_factory=list)  # per joint: x, y, z, -x, -y, -z
     joint_offsets: list[list[float]] = field(default_factory=list)  # (m, 3) [m]
     tip_offset: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # [m]
@@ -137,10 +139,6 @@ class SpatialArmParams:
         return np.deg2rad(np.asarray(self.q0_deg, dtype=float))
 
 
-#: The kinds of 3-D world (``world.space.kind``).
-SPACE_KINDS = ("foliage", "posts")
-
-
 @dataclass
 class SpaceParams:
     """The 3-D world of a spatial arm (``world.space.*``; unused by planar arms, and left out
@@ -154,7 +152,7 @@ class SpaceParams:
     # against the arm's start pose, the §8 tests). ``name`` labels the arrangement: the
     # report groups trials by it (conf/space/*.yaml).
     name: str = "foliage"
-    kind: str = param("foliage", kind=str, choices=SPACE_KINDS)
+    kind: str = "foliage"  # one of worlds.spatial.spaces.SPACES, which checks it
     ground_z: float = param(0.0)  # height of the ground plane [m]
     region_x: list[float] = field(default_factory=lambda: [0.15, 0.75])  # clutter [m]
     region_y: list[float] = field(default_factory=lambda: [-0.75, 0.3])  # [m]
@@ -211,8 +209,6 @@ class SpaceParams:
             if np.any(np.abs(arr[:, 2]) != 1):
                 raise ConfigError(f"{prefix}.posts", posts,
                                   "each post's third entry (side) must be +1 or -1")
-        if self.kind == "posts" and not posts:
-            raise ConfigError(f"{prefix}.posts", posts, "a world of kind 'posts' needs posts")
         for key in ("region_x", "region_y", "stem_length", "goal_r", "goal_theta_deg",
                     "goal_z"):
             v = _numbers(f"{prefix}.{key}", getattr(self, key), (2,), "a range [low, high]")
