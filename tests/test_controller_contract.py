@@ -28,12 +28,15 @@ from conftest import (
     random_contacts,
 )
 from omegaconf import OmegaConf
+from spatial_helpers import darci_params
 
 from clutterbench.errors import ConfigError
 from controllers.base import Command, Controller, Observation
 from controllers.params import MODEL_GAINS
 from controllers.registry import CONTROLLERS, SCHEMAS, make_controller, make_params
+from worlds.params import WorldParams
 from worlds.planar.params import ArmParams, paper_arm
+from worlds.spatial.params import SpatialArmParams
 
 ARM = paper_arm()
 GOAL = np.array([0.6, 0.0])
@@ -100,23 +103,39 @@ def test_yaml_holds_only_what_differs_from_the_dataclass_defaults(path: Path) ->
         assert key in defaults, f"{path.name}: {key} is no parameter of {kind}"
         if key in MODEL_GAINS:
             assert value == f"${{world.arm.{key}}}", path.name
+        elif value == f"${{world.arm.{key}}}":  # the arm's own limit (tau_max)
+            continue
         else:
             assert value != defaults[key], f"{path.name}: {key}: {value} is the default"
     gains = [g for g in MODEL_GAINS if g in defaults]
     assert all(_own_params(path)[g] == f"${{world.arm.{g}}}" for g in gains), path.name
 
 
+def _arm_links(path: Path) -> set[str]:
+    """The arm's fields a config links to (``${world.arm.Kp}``, ``${world.arm.tau_max}``)."""
+    return {k for k, v in _own_params(path).items() if v == f"${{world.arm.{k}}}"}
+
+
+def _arm_for(path: Path) -> ArmParams | SpatialArmParams:
+    """An arm that has every field the config links to: the default planar arm, or the
+    7-DoF arm's for a config that plans with the arm's torque limit (§7.2)."""
+    planar = {f.name for f in dataclasses.fields(ArmParams)}
+    return ArmParams() if _arm_links(path) <= planar else darci_params()
+
+
 @pytest.mark.parametrize("path", FILES, ids=lambda p: p.stem)
 def test_composed_config_is_the_dataclass_defaults_with_the_yaml_overrides(path: Path) -> None:
     """What ``--cfg job`` shows and a trial runs: every parameter, in the dataclass's
     order, with its default unless a YAML of the chain sets it; the gains are the arm's."""
-    conf = controller_conf(path)
+    links = _arm_links(path)
+    arm_params = _arm_for(path)
+    conf = controller_conf(path, WorldParams(arm=arm_params))
     assert conf["name"] == path.stem
     kind = conf.get("kind") or conf["name"]
     cls = CONTROLLERS[kind][1]
     assert list(conf["params"]) == [f.name for f in dataclasses.fields(cls)]
-    arm = dataclasses.asdict(ArmParams())
-    own = {k: arm[k] if k in MODEL_GAINS else v for k, v in _own_params(path).items()}
+    arm = dataclasses.asdict(arm_params)
+    own = {k: arm[k] if k in links else v for k, v in _own_params(path).items()}
     assert conf["params"] == dataclasses.asdict(cls()) | own
     assert make_params(kind, conf["params"]) == cls(**own)
 
@@ -139,7 +158,7 @@ def test_every_controller_config_selects_a_registered_controller() -> None:
     files = sorted(CONF.glob("*.yaml"))
     assert {f.stem for f in files} >= set(CONTROLLERS)
     for path in files:
-        conf = controller_conf(path)
+        conf = controller_conf(path, WorldParams(arm=_arm_for(path)))
         assert conf["name"] == path.stem, path.name
         make_params(conf.get("kind") or conf["name"], conf["params"])
 

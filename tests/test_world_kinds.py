@@ -26,7 +26,7 @@ from worlds.params import WorldParams
 from worlds.planar.kind import PLANAR
 from worlds.planar.params import ArmParams
 from worlds.registry import WORLD_KINDS, require, stored_kind, world_kind
-from worlds.spatial.kind import SPATIAL
+from worlds.spatial.kind import SPATIAL, URDF
 from worlds.spatial.params import SpaceParams
 from worlds.spatial.spaces import SPACES, space_kind
 
@@ -42,7 +42,7 @@ def _compose(*overrides: str):
 
 
 def test_each_registry_line_is_the_kind_it_names():
-    assert WORLD_KINDS == {"planar": PLANAR, "spatial": SPATIAL}
+    assert WORLD_KINDS == {"planar": PLANAR, "spatial": SPATIAL, "urdf": URDF}
     for name, kind in WORLD_KINDS.items():
         assert kind.name == name and dataclasses.is_dataclass(kind.schema)
         assert "kind" in {f.name for f in dataclasses.fields(kind.schema)}

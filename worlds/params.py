@@ -121,9 +121,11 @@ class WorldParams:
         changes key with a knob it does not use (and a sweep of one runs the other's trials
         once); the arm's ``kind`` is left out too (the arm's own fields say it, and trials
         stored before it was written keep their keys)."""
-        omits = self.kind.omits
+        kind = self.kind
+        omits = kind.omits
         doc = dataclasses.asdict(self)
         del doc["arm"]["kind"]
+        doc["arm"] = kind.arm_identity(self.arm, doc["arm"])
         for key in omits:
             del doc[key]
         return doc

@@ -25,7 +25,7 @@ from clutterbench.errors import ConfigError
 from worlds.params import TaskParams, WorldParams
 from worlds.planar.kind import PLANAR
 from worlds.record import TrialRecord
-from worlds.spatial.kind import SPATIAL
+from worlds.spatial.kind import SPATIAL, URDF
 from worlds.trial import BuiltTrial
 
 __all__ = ["WorldKind", "WORLD_KINDS", "world_kind", "stored_kind", "require"]
@@ -39,6 +39,10 @@ class WorldKind(Protocol):
     omits: tuple[str, ...]  # ``world`` fields its trials do not depend on (not in identity)
     runs: tuple[str, ...]  # the commands it runs besides a campaign's and a trial's
     noun: str  # what its obstacles are called ("objects", "bodies")
+
+    def arm_identity(self, arm: Any, doc: dict[str, Any]) -> dict[str, Any]:
+        """The arm's part of its trials' identity, from its fields ``doc`` (``kind`` gone)."""
+        ...
 
     def validate(self, world: WorldParams) -> Any:
         """Check every value of ``world``; the arm model
@@ -91,6 +95,7 @@ class WorldKind(Protocol):
 WORLD_KINDS: dict[str, WorldKind] = {
     "planar": PLANAR,    # §6: a planar arm among capsules (worlds/planar/kind.py)
     "spatial": SPATIAL,  # §7–§8: a spatial arm in 3-D worlds (worlds/spatial/kind.py)
+    "urdf": URDF,  # the same worlds, the arm read from a URDF file (worlds/spatial/urdf_arm.py)
 }
 
 

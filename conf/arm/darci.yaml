@@ -18,6 +18,8 @@
 #   hrl_dynamic_mpc/src/hrl_dynamic_mpc/robot_manager.py:1270) mirrored to the right arm
 #   (joints about x and z change sign);
 # - Kp, Kd: the paper's §4.2 values, shoulder to wrist;
+# - tau_max: not in the paper: our choice, about half of what the gains command at a 1 rad
+#   error (dynamic MPC's Eq. 36 limit in §7.2; conf/controller/dynamic_mpc_darci.yaml);
 # - base height 0.45 m above the world's ground plane: our choice, so that the paper's
 #   goals 5-30 cm above the ground (§7.3) lie in the lower front of the workspace.
 defaults:
@@ -62,3 +64,4 @@ Kd: [2.6, 4.3, 0.64, 0.64, 0.064, 0.090, 0.090]
 base_xyz: [0.0, 0.0, 0.45]
 gravity: 9.81
 gravity_model_scale: 1.0
+tau_max: [20.0, 20.0, 20.0, 20.0, 1.5, 1.5, 1.5]  # [N·m] Eq. 36

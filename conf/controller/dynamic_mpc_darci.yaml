@@ -6,8 +6,8 @@
 # the paper kept them, but the two §7.2 retuned without giving their values: Δt_impulse =
 # 4 s (the value §8 states) and the waypoint, 3 cm (with the simulation's 1.5 cm the arm
 # stalled 10-18 cm short of goals in free space, where the 10 % gravity-model error's sag
-# balances the waypoint's pull outside d_grav's x_th; 2 of 30 foliage trials). τ_max, the impulse weight, k_i and x_th are not in the paper: our choices,
-# tau_max about half of what DARCI's gains could command at a 1 rad error.
+# balances the waypoint's pull outside d_grav's x_th; 2 of 30 foliage trials). τ_max, the impulse weight, k_i and x_th are not in the paper: our choices;
+# τ_max is the arm's (world.arm.tau_max, so this config fits any arm that states one).
 defaults:
   - dynamic_mpc
   - _self_
@@ -20,7 +20,7 @@ params:
   waypoint: 0.03      # [m] Eq. 26's waypoint step (simulation: 0.015)
   impact_dt_a: 4.0    # Δt_impulse = 4 s for every f_thr (§8)
   impact_dt_b: 0.0
-  tau_max: [20.0, 20.0, 20.0, 20.0, 1.5, 1.5, 1.5]  # [N·m] Eq. 36
+  tau_max: ${world.arm.tau_max}  # [N·m] Eq. 36: the arm's (conf/arm/*.yaml)
   impulse_weight: 100.0   # [1/(N·m·s)]
   grav_k_i: 0.05      # k_i of Algorithm 1
   grav_x_th: 0.05     # x_th of Algorithm 1 [m]

@@ -40,6 +40,10 @@ class PlanarKind:
                              "clutter-trial trial.out")
     noun: str = "objects"
 
+    def arm_identity(self, arm: ArmParams, doc: dict[str, Any]) -> dict[str, Any]:
+        """The arm's part of its trials' identity: its fields."""
+        return doc
+
     def validate(self, world: WorldParams) -> PlanarArm:
         """Check every value of a planar world; its arm model, gains included."""
         world.check_common()

@@ -23,7 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from worlds.spatial.params import SpatialArmParams
-from worlds.spatial.urdf import arm_urdf, link_segments
+from worlds.spatial.urdf_arm import UrdfArmParams
 
 __all__ = ["SpatialArm"]
 
@@ -45,21 +45,25 @@ class SpatialArm:
 
     d = 3  # Cartesian dimensions of positions, Jacobian rows and contact normals
 
-    def __init__(self, params: SpatialArmParams) -> None:
+    def __init__(self, params: SpatialArmParams | UrdfArmParams) -> None:
         self.params = params
-        self.urdf = arm_urdf(params)
-        self.model = pin.buildModelFromXML(arm_urdf(params, collision=False))
+        self.urdf = params.urdf_text()
+        self.model = pin.buildModelFromXML(params.urdf_text(collision=False))
         self.model.gravity = pin.Motion(np.array([0.0, 0.0, -params.gravity, 0, 0, 0]))
         self.data = self.model.createData()
         if self.model.nq != params.m:
             raise AssertionError(f"Pinocchio read {self.model.nq} joints, not {params.m}")
-        self._q_min = np.deg2rad(np.asarray(params.q_min_deg, dtype=float))
-        self._q_max = np.deg2rad(np.asarray(params.q_max_deg, dtype=float))
+        lo, hi = params.limits_deg()
+        self._q_min = np.deg2rad(lo)
+        self._q_max = np.deg2rad(hi)
         self._Kp = np.asarray(params.Kp, dtype=float)
         self._Kd = np.asarray(params.Kd, dtype=float)
         self.radius = float(params.radius)
-        self.segments = link_segments(params)  # (m, 3) body axis of each link, link frame
-        self.tip = np.asarray(params.tip_offset, dtype=float)
+        self.segments = params.segments()  # (m, 3) body axis of each link, link frame
+        #: The hand's tip on the last link, in its frame (m): the end of its body axis.
+        self.tip = self.segments[-1].copy()
+        #: Joint 0's origin in the world, (3,) [m]: where reach is measured from.
+        self.shoulder = params.shoulder()
         self.gravity_model_scale = float(params.gravity_model_scale)
         self._lower = np.tril_indices(params.m, -1)
 

@@ -59,7 +59,7 @@ def make_foliage_layout(space: SpaceParams, arm: SpatialArm, seed: int) -> Space
         PlacementError: the budget of draws ran out (too dense for the spacing).
     """
     rng = np.random.default_rng(seed)
-    base = np.asarray(arm.params.base_xyz, dtype=float)
+    base = arm.shoulder.copy()
     goal = sample_space_goal(rng, space, base)
     arm_pts = segment_points(*arm_segments(arm, arm.params.q0))  # the start pose, once
     leaf_reach = 0.5 * float(np.hypot(space.leaf_size[0], space.leaf_size[1]))
@@ -175,7 +175,7 @@ class Foliage:
 
     def check(self, space: SpaceParams, arm: SpatialArm) -> None:
         """Every goal the sector can draw is within the arm's reach of its shoulder."""
-        base = np.asarray(arm.params.base_xyz, dtype=float)
+        base = arm.shoulder.copy()
         r1 = space.goal_r[1]
         z0, z1 = space.goal_z
         lowest = space.ground_z + z0

@@ -23,21 +23,36 @@ from worlds.spatial.layout import SpaceLayout
 from worlds.spatial.params import SpatialArmParams
 from worlds.spatial.spaces import space_kind
 from worlds.spatial.trial import build_spatial_trial
+from worlds.spatial.urdf_arm import UrdfArmParams
 from worlds.trial import BuiltTrial
 
-__all__ = ["SPATIAL", "SpatialKind"]
+__all__ = ["SPATIAL", "URDF", "SpatialKind"]
 
 
 class SpatialKind:
-    """A spatial arm in a 3-D world: its schema, checks, layouts, trials and picture."""
+    """A spatial arm in a 3-D world: its schema, checks, layouts, trials and picture.
 
-    name: str = "spatial"
-    schema: type = SpatialArmParams
+    Two kinds share it, one per way of describing the arm: ``spatial`` (the description
+    written in the YAML, :class:`~worlds.spatial.params.SpatialArmParams`) and ``urdf`` (a
+    URDF file's, :class:`~worlds.spatial.urdf_arm.UrdfArmParams`)."""
+
     #: The world fields its trials do not depend on (left out of their identity).
     omits: tuple[str, ...] = PLANAR_ONLY
     #: The commands it runs besides a campaign's and a trial's (none).
     runs: tuple[str, ...] = ()
     noun: str = "bodies"
+
+    def __init__(self, name: str = "spatial", schema: type = SpatialArmParams) -> None:
+        self.name = name
+        self.schema = schema
+
+    def arm_identity(self, arm: SpatialArmParams | UrdfArmParams, doc: dict[str, Any]
+                     ) -> dict[str, Any]:
+        """The arm's part of its trials' identity: its fields (``doc``), the file's hash for
+        a URDF arm (a changed file is a new trial). ``tau_max`` is the controllers' (their
+        configs read it, and their parameters carry it into the key)."""
+        doc.pop("tau_max", None)
+        return doc | arm.pinned()
 
     def validate(self, world: WorldParams) -> SpatialArm:
         """Check every value of a spatial arm's world; its arm model (Pinocchio's)."""
@@ -95,5 +110,6 @@ class SpatialKind:
         raise AssertionError("unreachable: the spatial kind runs no animation")
 
 
-#: The spatial world kind.
+#: The spatial world kinds: the arm written in its YAML, and the arm of a URDF file.
 SPATIAL = SpatialKind()
+URDF = SpatialKind("urdf", UrdfArmParams)

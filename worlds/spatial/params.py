@@ -79,6 +79,10 @@ class SpatialArmParams:
     # times this: 1 is exact, another value is the gravity-model error that the dynamic
     # MPC's integral term (Eq. 37, Algorithm 1) is there to correct.
     gravity_model_scale: float = 1.0
+    # The joint-torque limit the controllers plan with (Eq. 36) [N·m], one per joint; the
+    # controllers' configs read it (``${world.arm.tau_max}``), so it enters their keys, not
+    # the world's (worlds/spatial/kind.py). None: the arm states none.
+    tau_max: list[float] | None = None
 
     @property
     def m(self) -> int:
@@ -137,6 +141,35 @@ class SpatialArmParams:
     @property
     def q0(self) -> np.ndarray:
         return np.deg2rad(np.asarray(self.q0_deg, dtype=float))
+
+    # The description as :class:`worlds.spatial.arm.SpatialArm` reads it (the same four
+    # methods as a URDF arm's, worlds/spatial/urdf_arm.py).
+    def urdf_text(self, collision: bool = True) -> str:
+        """The URDF that the simulator (``collision``) and the model load."""
+        from worlds.spatial.urdf import arm_urdf  # it imports this module
+
+        return arm_urdf(self, collision=collision)
+
+    def segments(self) -> np.ndarray:
+        """Each link's body axis in its frame, (m, 3) [m] (zero: no body)."""
+        from worlds.spatial.urdf import link_segments
+
+        return link_segments(self)
+
+    def limits_deg(self) -> tuple[np.ndarray, np.ndarray]:
+        """The joint limits [deg], (m,) each."""
+        return (np.asarray(self.q_min_deg, dtype=float),
+                np.asarray(self.q_max_deg, dtype=float))
+
+    def shoulder(self) -> np.ndarray:
+        """Joint 0's origin in the world, (3,) [m]: it does not move."""
+        return (np.asarray(self.base_xyz, dtype=float)
+                + np.asarray(self.joint_offsets[0], dtype=float))
+
+    def pinned(self) -> dict[str, str]:
+        """What the trials' identity holds beyond the fields: nothing (the YAML is the
+        whole description)."""
+        return {}
 
 
 @dataclass

@@ -91,7 +91,7 @@ def make_post_layout(space: SpaceParams, arm: SpatialArm, seed: int) -> SpaceLay
     params = arm.params
     q0 = params.q0
     jitter = np.deg2rad(space.start_jitter_deg)
-    lo, hi = np.deg2rad(params.q_min_deg), np.deg2rad(params.q_max_deg)
+    lo, hi = arm.q_min, arm.q_max
     for _ in range(POST_DRAWS):
         q_start = np.clip(q0 + rng.uniform(-jitter, jitter, arm.m), lo, hi)
         shifts = rng.uniform(-space.post_jitter, space.post_jitter, len(space.posts))
@@ -132,7 +132,7 @@ class Posts:
         make_post_layout(dataclasses.replace(space, start_jitter_deg=0.0, post_jitter=0.0),
                          arm, 0)
         goal = arm.fk(arm.params.q0) + np.asarray(space.goal_offset, dtype=float)
-        if np.linalg.norm(goal - arm.params.base_xyz) > arm.reach:
+        if np.linalg.norm(goal - arm.shoulder) > arm.reach:
             raise ConfigError("world.space.goal_offset", list(space.goal_offset),
                               f"puts the goal {goal.round(3).tolist()} outside the "
                               f"arm's reach of {arm.reach:.3f} m")

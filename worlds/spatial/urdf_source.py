@@ -11,6 +11,7 @@ and one link per joint keeps the simulator's joint indices the model's.
 
 from __future__ import annotations
 
+import warnings
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -210,7 +211,10 @@ def chain_segments(chain: Chain) -> np.ndarray:
 def _capsule(segment: np.ndarray, radius: float) -> str:
     length = float(np.linalg.norm(segment))
     rot, _ = Rotation.align_vectors([segment / length], [[0.0, 0.0, 1.0]])
-    return (f'<collision><origin xyz="{_xyz(segment / 2)}" rpy="{_xyz(rot.as_euler("xyz"))}"/>'
+    with warnings.catch_warnings():  # a segment along ±x: any third angle turns it right
+        warnings.simplefilter("ignore", UserWarning)
+        rpy = rot.as_euler("xyz")
+    return (f'<collision><origin xyz="{_xyz(segment / 2)}" rpy="{_xyz(rpy)}"/>'
             f'<geometry><capsule radius="{radius!r}" length="{length!r}"/></geometry>'
             "</collision>")
 
