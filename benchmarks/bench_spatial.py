@@ -3,6 +3,7 @@
     python benchmarks/bench_spatial.py [--ticks 400] [--repeats 5] [--controller naive]
     python benchmarks/bench_spatial.py --preset foliage --repeats 20   # the §7 campaign's
     python benchmarks/bench_spatial.py --preset foliage --repeats 40 --solvers daqp piqp
+    python benchmarks/bench_spatial.py --preset foliage --arm iiwa   # any 3-D arm
 
 With ``--preset foliage`` it runs ``--repeats`` trials of ``+preset=foliage`` (its world,
 task and ``dynamic_mpc_darci``; ``--controller`` another of the preset's) and prints the
@@ -111,16 +112,19 @@ def main() -> None:
     ap.add_argument("--controller", default=None,
                     help="naive by default; with --preset, dynamic_mpc_darci")
     ap.add_argument("--preset", default=None, help="time a 3-D preset's trials (foliage)")
+    ap.add_argument("--arm", default="darci",
+                    help="the arm (conf/arm/NAME.yaml of a 3-D kind: darci, iiwa, panda)")
     add_solvers(ap, "with --preset: time the controller on each QP solver, one run")
     args = ap.parse_args()
     if args.preset:
         for solver in args.solvers or [None]:
             steps_by_contacts(args.preset, args.controller or "dynamic_mpc_darci", args.repeats,
-                              () if solver is None else (f"controller.params.solver={solver}",))
+                              (f"arm={args.arm}",) + (() if solver is None else
+                                                      (f"controller.params.solver={solver}",)))
         return
     args.controller = args.controller or "naive"
 
-    world = _world("darci")
+    world = _world(args.arm)
     arm = world.validate()
     # Layout 1 of a campaign of seed 0, built as its trial builds it: the arm at its start.
     layout = world.kind.layout(world, arm, layout_seed(0, world.obstacle_count, 1), 0)

@@ -71,3 +71,20 @@ def test_bad_files_and_joints_are_named(tmp_path):
         "</robot>")
     with pytest.raises(ValueError, match="serial chain"):
         read_chain(forked)
+
+
+def test_an_inertia_no_rigid_body_has_is_refused_naming_the_link():
+    """pybullet_data's xArm6 gives links 2 and 3 principal moments that break the triangle
+    inequality: PyBullet zeroes them without a word (its log says "Bad inertia tensor
+    properties"), while the model would keep them. The arm's check refuses the file."""
+    from clutterbench.errors import ConfigError
+    from worlds.spatial.urdf_arm import UrdfArmParams
+
+    arm = UrdfArmParams(urdf="xarm/xarm6_robot.urdf", tip_offset=[0.0, 0.0, 0.05],
+                        q0_deg=[0.0] * 6, Kp=[1.0] * 6, Kd=[1.0] * 6, tau_max=[1.0] * 6)
+    with pytest.raises(ConfigError, match="joint2.*no rigid body") as err:
+        arm.check()
+    assert err.value.key == "world.arm.urdf"
+    chain = read_chain(DATA / "xarm/xarm6_robot.urdf")
+    a, b, c = np.linalg.eigvalsh(chain.bodies[1].inertia)
+    assert c > a + b  # the file's own numbers, not a rounding of ours

@@ -130,6 +130,19 @@ class UrdfArmParams:
         except (ValueError, OSError) as err:
             raise ConfigError(f"{prefix}.urdf", self.urdf, str(err)) from None
         m = len(chain.names)
+        for name, body in zip(chain.names, chain.bodies, strict=True):
+            # PyBullet zeroes an inertia no rigid body has, without a word (seen on
+            # pybullet_data's xArm6), while the model would keep it: refuse it here.
+            moments = np.linalg.eigvalsh(body.inertia)
+            tol = 1e-9 * max(float(moments.max()), 1e-12)
+            if body.mass <= 0 or moments.min() <= 0 or moments[2] > moments[0] + moments[1] + tol:
+                raise ConfigError(f"{prefix}.urdf", self.urdf,
+                                  f"the link moved by {name} (with what rides on it) has mass "
+                                  f"{body.mass:g} kg and principal moments "
+                                  f"{np.round(moments, 6).tolist()} kg·m², which no rigid body "
+                                  "has (each must be positive and at most the sum of the other "
+                                  "two); the simulator would zero them while the model kept "
+                                  "them: fix the file's <inertia>")
         for key, shape, what in (("tip_offset", (3,), "[x, y, z] in the last link's frame [m]"),
                                  ("base_xyz", (3,), "[x, y, z] of the root link [m]"),
                                  ("base_rpy_deg", (3,), "[roll, pitch, yaw] [deg]")):
