@@ -23,11 +23,11 @@ from clutterbench.errors import DatasetError
 
 from .schema import (
     DEFAULT_SETTING_COLUMNS,
-    ENVIRONMENT_COLUMN,
     FEASIBILITY_COLUMNS,
     FEASIBILITY_DIR,
     FORCE_COLUMNS,
     FORCES_DIR,
+    OPTIONAL_TRIAL_COLUMNS,
     PREDICTION_COLUMNS,
     PREDICTION_DIR,
     REQUIRED_SETTING_COLUMNS,
@@ -268,12 +268,12 @@ def _read_trials(root: Path, setting_columns: Sequence[str], revision: int | Non
     # each file); the others' rows are filled with nulls by the permissive concat.
     versioned = [REVISION_COLUMN in s.names for s in schemas]
     extra = [] if REVISION_COLUMN in columns else [REVISION_COLUMN]
-    # Likewise the environment column (null for parts written before it existed).
-    with_env = [ENVIRONMENT_COLUMN in s.names for s in schemas]
+    # Likewise the optional columns (null for parts written before they existed).
+    optional = [[c for c in OPTIONAL_TRIAL_COLUMNS if c in s.names and c not in columns]
+                for s in schemas]
     # File by file, so that a damaged part is named (a dataset scan would not say which).
-    tables = [ds.read_part(f, columns + (extra if v else []) + ([ENVIRONMENT_COLUMN] if e
-                                                                 else []))
-              for f, v, e in zip(files, versioned, with_env, strict=True)]
+    tables = [ds.read_part(f, columns + (extra if v else []) + o)
+              for f, v, o in zip(files, versioned, optional, strict=True)]
     table = pa.concat_tables(tables, promote_options="permissive")
     revisions = _revisions(table, any(versioned))
     trials = table.drop_columns([c for c in extra if c in table.column_names]).to_pandas()

@@ -23,6 +23,8 @@ __all__ = [
     "ERROR_OUTCOME",
     "REVISION_COLUMN",
     "ENVIRONMENT_COLUMN",
+    "STATUSES_COLUMN",
+    "OPTIONAL_TRIAL_COLUMNS",
     "UNVERSIONED_REVISION",
     "SAMPLES_COLUMN",
 ]
@@ -55,6 +57,15 @@ TRIAL_COLUMNS: tuple[str, ...] = (
 
 #: The optional trial column checked against the forces table (older datasets lack it).
 SAMPLES_COLUMN = "n_force_samples"
+
+#: The optional column counting each trial's commands by status (``{"elastic:impulse+box":
+#: 12}``; null in parts written before it existed).
+STATUSES_COLUMN = dataset.STATUSES_COLUMN
+
+#: Trial columns read where a part has them (null in the rows of parts that lack them): the
+#: numerical environment, and what the solver-failure section reads.
+OPTIONAL_TRIAL_COLUMNS: tuple[str, ...] = (ENVIRONMENT_COLUMN, STATUSES_COLUMN,
+                                           "solver_failures", "n_steps", "duration")
 
 #: Setting columns every dataset has (docs/dataset.md); a missing one is an error.
 REQUIRED_SETTING_COLUMNS: tuple[str, ...] = ("n_objects", "movable", "f_threshold")

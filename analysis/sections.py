@@ -24,6 +24,14 @@ from .feasibility import compute_feasibility, feasibility_display
 from .html import worst_trials_markdown
 from .load import Dataset, GroupedForces
 from .options import ReportOptions
+from .qp_failures import (
+    FLAG_SHARE,
+    HOLD_FACTOR,
+    HOLD_LIMIT,
+    failure_markdown,
+    failure_table,
+    force_runs,
+)
 from .table1 import table1_display
 from .tables import DisplayTable, write_csv
 from .tails import tail_markdown, tail_sources
@@ -204,6 +212,37 @@ def _tails(c: Context) -> Part:
     return Part([text], _csv(c.out, tails, "tail_sources.csv"))
 
 
+def _failures(c: Context) -> Part:
+    runs = force_runs(c.ds.path, c.ds.trials)
+    table = failure_table(c.ds.trials, c.cells, runs)
+    if table.empty:
+        return Part()
+    rule = ("" if runs is not None else " (The store's forces hold no ticks, forces version "
+            "1: no sustained-force rule.)")
+    text = "\n".join([
+        "## Solver failures and sustained forces", "",
+        "Per cell, the ticks whose controller did not solve its problem as designed, by "
+        "kind (`action:conflict`: held = q_eq kept, elastic = the QP with its rows as exact "
+        "penalties, fallback = q_eq moved toward q; the conflict is the constraint families "
+        "of the phase-one LP's certificate, `consistent` when the rows were feasible; "
+        "`unrecorded`: a row stored before the kinds were, its solver failures), 'q_eq "
+        "unsolved': the ticks whose command no QP solved (held or fallback), and the "
+        f"sustained-force rule: the longest run of ticks with a taxel above "
+        f"{HOLD_FACTOR:g} × f_thr, and the trials holding one for more than {HOLD_LIMIT:g} s "
+        f"(analysis/qp_failures.py). Named first: the cells where more than "
+        f"{100 * FLAG_SHARE:g} % of ticks failed.{rule}", "",
+        *failure_markdown(table), ""])
+    md = c.out / "solver_failures.md"
+    md.write_text("\n".join(failure_markdown(table)) + "\n", encoding="utf-8")
+    files = {"solver_failures.md": md}
+    if runs is not None:
+        per_trial = c.ds.trials[["trial_key", "controller"]].assign(
+            cell=c.cells.cells["label"].to_numpy()[c.cells.trial_cell],
+            longest_hold_s=runs.to_numpy())
+        files.update(_csv(c.out, per_trial, "sustained_forces.csv"))
+    return Part([text], {**_csv(c.out, table, "solver_failures.csv"), **files})
+
+
 def _worst(c: Context) -> Part:
     text = "\n".join(worst_trials_markdown(c.ds.trials, c.cells, c.ds.path))
     return Part([text] if text else [])
@@ -212,6 +251,7 @@ def _worst(c: Context) -> Part:
 #: The report's sections, in the order of ``report.md``.
 SECTIONS: tuple[Section, ...] = (
     Section("table1", _table1),
+    Section("solver failures", _failures),
     Section("significance", _significance),
     Section("speedup", _speedup),
     Section("feasibility", _feasibility),

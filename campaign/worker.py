@@ -9,6 +9,7 @@ which trial killed it.
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import time
@@ -130,6 +131,8 @@ def trial_row(spec: TrialSpec, rec: TrialRecord | None, error: str | None, wall:
         attempts=spec.attempt,
         version=__version__,
         environment=environment_json(),
+        step_statuses=None if error is not None else json.dumps(rec.step_statuses,
+                                                                 sort_keys=True),
     ).as_dict()
 
 

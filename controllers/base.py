@@ -141,7 +141,12 @@ class Command:
         build_time: time spent preparing the problem data [s].
         solve_time: time spent in the solver [s].
         solved: False when the solver failed and the controller fell back to holding q_eq.
-        status: solver status text, for the trial record.
+        status: ``"solved"`` when the controller's problem was solved as designed, else
+            what it did and why, for the trial record (the testbed counts every issued
+            command's status other than ``"solved"``: ``TrialRecord.step_statuses``, the
+            ``step_statuses`` column). Dynamic MPC's are ``"<action>:<kind>"``, the kind
+            from :func:`controllers.elastic.diagnose` (``"held:impulse+box"``); the
+            quasistatic MPCs' are their solver's status (``"DAQP_INFEASIBLE"``).
         issued: False on a tick where the controller sends no new command and holds its last
             one (a controller slower than the tick); the stuck rule samples only issued
             commands, as the original campaign's monitor did.

@@ -63,6 +63,7 @@ from clutterbench.errors import ConfigError
 from clutterbench.params import check_fields, param
 from controllers.base import ArmModel, Command, Controller, Observation
 from controllers.condensed_qp import Horizon, Tick, assemble, step_form
+from controllers.elastic import Conflict, diagnose, row_families
 from controllers.linear_model import FrozenState, LinearModel, jacobians_with_ee
 from controllers.params import PREFIX, gains
 from controllers.qp import HingeQP
@@ -299,6 +300,8 @@ class DynamicMPC(Controller):
             f_scale=0.0 if p.force_scale is None else float(p.force_scale))
         self._hz = tuple(self.horizon)
         self.solver = make_solver(p.solver)
+        #: The family of each row of the QP's A (:func:`controllers.elastic.row_families`).
+        self.families = row_families(N, m, not impulse_soft, tau_limit)
         self._last: tuple | None = None
         self._prediction: Prediction | None = None
         self.n_failures = 0
@@ -366,6 +369,11 @@ class DynamicMPC(Controller):
         qp = cq.qp._replace(mask_A=self._mask_A, mask_H=self._causal(n))
         return Build(qp=qp, model=lm, x_free=cq.x_free, Gam=cq.Gam)
 
+    def diagnose(self, obs: Observation) -> Conflict:
+        """Which constraint families of this tick's QP conflict: the phase-one LP of
+        :func:`controllers.elastic.diagnose` on the QP as :meth:`step` assembles it."""
+        return diagnose(assemble(tuple(self.tick(obs)), self._hz)[1].qp, self.families)
+
     def _causal(self, n: int) -> np.ndarray:
         """Structural non-zeros of the hinge rows for n contacts: Δq_eq[j] reaches the
         states from step j on (cached per n); the impulse hinges (Eq. 35 soft) last."""
@@ -389,8 +397,11 @@ class DynamicMPC(Controller):
         if not sol.solved:
             self.n_failures += 1
             self._last = None
+            conflict = self.diagnose(obs)
+            kind = conflict.kind if conflict.infeasible else sol.status
+            build_time = time.perf_counter() - t0 - sol.solve_time
             return Command(dq_eq=np.zeros(m), build_time=build_time,
-                           solve_time=sol.solve_time, solved=False, status=sol.status)
+                           solve_time=sol.solve_time, solved=False, status=f"held:{kind}")
         self._last = (obs, sol.u)
         return Command(dq_eq=sol.u[:m].copy(), build_time=build_time,
                        solve_time=sol.solve_time)

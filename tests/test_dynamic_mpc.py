@@ -246,7 +246,7 @@ def test_infeasible_problem_holds_q_eq() -> None:
                       x_ee=obs.x_ee, goal=GOAL)
     ctl = DynamicMPC(ARM, 5.0, 0.01)
     cmd = ctl.step(obs)
-    assert not cmd.solved and "INFEASIBLE" in cmd.status
+    assert not cmd.solved and cmd.status == "held:impulse+box"
     assert np.all(cmd.dq_eq == 0.0) and ctl.n_failures == 1 and ctl.last_prediction is None
 
 

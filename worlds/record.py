@@ -144,6 +144,9 @@ class TrialRecord:
         max_force: largest taxel force seen (0 if none) [N].
         n_steps: number of controller steps taken.
         solver_failures: controller steps where the solver failed and q_eq was held.
+        step_statuses: how many issued commands had each status other than ``"solved"``
+            (:attr:`controllers.base.Command.status`, e.g. dynamic MPC's
+            ``"held:impulse+box"``), {status: ticks}.
         step_times: wall time of every controller step (build + solve), shape (n_steps,) [s].
         build_times, solve_times: its two parts, shape (n_steps,) [s].
         wall_time: wall-clock time of the whole trial, set-up included [s].
@@ -173,6 +176,7 @@ class TrialRecord:
     log: StepLog | None = None
     max_force_truth: float = float("nan")
     truth: TruthSamples = field(default_factory=TruthSamples.empty)
+    step_statuses: dict[str, int] = field(default_factory=dict)
 
     @property
     def force_samples(self) -> np.ndarray:

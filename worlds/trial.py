@@ -148,6 +148,7 @@ def run_loop(tw: TrialWorld, world: WorldParams, task: TaskParams, controller: C
     truth_rows: list[tuple[int, str, float, int, float]] = []
     step_t, build_t, solve_t = (np.zeros(n_max) for _ in range(3))
     failures = 0
+    statuses: dict[str, int] = {}
     path = 0.0
     x_prev = x_start
     logs: dict[str, list] = {k: [] for k in ("t", "q", "qdot", "q_eq", "x_ee", "dq_eq", "c",
@@ -200,6 +201,8 @@ def run_loop(tw: TrialWorld, world: WorldParams, task: TaskParams, controller: C
             probe(k, obs, cmd)
         if not cmd.solved:
             failures += 1
+        if cmd.issued and cmd.status != "solved":
+            statuses[cmd.status] = statuses.get(cmd.status, 0) + 1
         else:
             q_eq = q_eq + cmd.dq_eq
         if log:
@@ -231,6 +234,7 @@ def run_loop(tw: TrialWorld, world: WorldParams, task: TaskParams, controller: C
         max_force=max_force,
         n_steps=k,
         solver_failures=failures,
+        step_statuses=statuses,
         step_times=step_t[:k].copy(),
         build_times=build_t[:k].copy(),
         solve_times=solve_t[:k].copy(),

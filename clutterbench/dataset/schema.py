@@ -29,7 +29,8 @@ __all__ = [
     "TRAJECTORIES", "FEASIBILITY", "PREDICTION", "TRAJECTORIES_SCHEMA", "Outcome",
     "TrialRow", "FeasibilityRow", "PredictionRow",
     "TRIALS_SCHEMA", "FORCES_SCHEMA", "TRUTH_SCHEMA", "FEASIBILITY_SCHEMA", "PREDICTION_SCHEMA",
-    "REVISION_COLUMN", "UNVERSIONED_REVISION", "ENVIRONMENT_COLUMN", "row_schema",
+    "REVISION_COLUMN", "UNVERSIONED_REVISION", "ENVIRONMENT_COLUMN", "STATUSES_COLUMN",
+    "row_schema",
     "provenance", "dataset_provenance", "read_provenance", "source_revision",
 ]
 
@@ -63,6 +64,11 @@ REVISION_COLUMN = "testbed_revision"
 #: Trial column naming the numerical environment (package builds, BLAS kernel) that ran the
 #: trial (clutterbench/environment.py); null in parts written before it existed.
 ENVIRONMENT_COLUMN = "environment"
+
+#: Trial column counting the controller's commands by status (the ticks whose problem was not
+#: solved as designed, and what the controller did: ``{"elastic:impulse+box": 12}``;
+#: controllers/base.py, ``Command.status``); null in parts written before it existed.
+STATUSES_COLUMN = "step_statuses"
 
 #: Revision of trials stored before :data:`REVISION_COLUMN` existed: the 16-obstacle testbed.
 UNVERSIONED_REVISION = 1
@@ -120,6 +126,7 @@ class TrialRow:
     attempts: int
     version: str  # clutterbench version that ran the trial
     environment: str | None  # JSON: the builds that decide its bits (clutterbench.environment)
+    step_statuses: str | None  # JSON {status: ticks} of commands not "solved"; null: unrecorded
 
     def as_dict(self) -> dict[str, Any]:
         """The row as a plain dict, keys in column order."""
