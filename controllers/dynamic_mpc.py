@@ -49,6 +49,14 @@ of the existing configurations stay as they were:
 
 H_u = 2, H_y = 3 at 25 Hz (dt = 0.04 s, ``dt_d`` = 0.04 s) is a setting of the existing
 parameters.
+
+A tick whose QP the solver does not solve (issue 39; controller revision 3) is never a
+held press: :mod:`controllers.elastic` names the conflicting constraint families (a
+phase-one LP's certificate), then solves the *elastic* QP, every row of A (Eqs. 32-33, 35,
+36) an exact ℓ1 penalty ρ (``rho_impulse``, ``rho_joint_limits``, ``rho_torques``) and the
+box kept, which is feasible by construction (docs/design.md §2.2); only if that fails too
+is q_eq moved toward q. The status says which (``"elastic:impulse+box"``); a tick whose QP
+is solved is computed exactly as before.
 """
 
 from __future__ import annotations
@@ -63,10 +71,10 @@ from clutterbench.errors import ConfigError
 from clutterbench.params import check_fields, param
 from controllers.base import ArmModel, Command, Controller, Observation
 from controllers.condensed_qp import Horizon, Tick, assemble, step_form
-from controllers.elastic import Conflict, diagnose, row_families
+from controllers.elastic import diagnose, elastic_qp, row_families
 from controllers.linear_model import FrozenState, LinearModel, jacobians_with_ee
 from controllers.params import PREFIX, gains
-from controllers.qp import HingeQP
+from controllers.qp import HingeQP, solve_hinge_qp
 from controllers.solvers import SOLVERS, make_solver
 
 __all__ = ["Build", "DynamicMPC", "DynamicMPCParams", "Prediction", "gravity_integral",
@@ -151,6 +159,13 @@ class DynamicMPCParams:
             terms divided by c·|f_thr − margin − f_i| (1 within 0.01 N; the lab: c = 100);
             None (default): unscaled, as the paper writes it. Source and measured effect
             of both: docs/results.md, "The rare-force gap".
+        rho_impulse: ρ, the exact ℓ1 penalty of Eq. 35's rows in the elastic QP solved on
+            a tick whose QP is infeasible (:mod:`controllers.elastic`, docs/design.md
+            §2.2) [1/(N·m·s)]; 100, the weight ``dynamic_mpc_darci`` gives Eq. 35 in its
+            cost. (At 10⁶ it would minimise the impulse excess first, and on trial 6 of
+            issue 39 that pressed harder: 104 N.)
+        rho_joint_limits: ρ of the joint-limit rows (Eqs. 32-33) there [1/rad].
+        rho_torques: ρ of Eq. 36's torque rows there [1/(N·m)].
         solver: the QP solver of each step, a name in :data:`controllers.solvers.SOLVERS`
             (controllers/solvers.py): ``"daqp"`` (default) or ``"piqp"`` (controller
             revision 1's).
@@ -183,6 +198,9 @@ class DynamicMPCParams:
     grav_x_th: float | None = param(None, lo=0.0, lo_open=True)
     force_margin: float | None = param(None, lo=0.0)
     force_scale: float | None = param(None, lo=0.0, lo_open=True)
+    rho_impulse: float = param(100.0, lo=0.0, lo_open=True)
+    rho_joint_limits: float = param(1.0e4, lo=0.0, lo_open=True)
+    rho_torques: float = param(100.0, lo=0.0, lo_open=True)
     solver: str = param("daqp", kind=str, choices=tuple(SOLVERS))
     perturb: float | None = param(None, lo=-1e-6, hi=1e-6)
 
@@ -302,6 +320,9 @@ class DynamicMPC(Controller):
         self.solver = make_solver(p.solver)
         #: The family of each row of the QP's A (:func:`controllers.elastic.row_families`).
         self.families = row_families(N, m, not impulse_soft, tau_limit)
+        #: ρ of each row of A in the elastic QP, by family (the box stays a constraint).
+        self.elastic_weights = np.array(
+            [p.rho_impulse, p.rho_joint_limits, p.rho_torques, np.nan])[self.families]
         self._last: tuple | None = None
         self._prediction: Prediction | None = None
         self.n_failures = 0
@@ -369,11 +390,6 @@ class DynamicMPC(Controller):
         qp = cq.qp._replace(mask_A=self._mask_A, mask_H=self._causal(n))
         return Build(qp=qp, model=lm, x_free=cq.x_free, Gam=cq.Gam)
 
-    def diagnose(self, obs: Observation) -> Conflict:
-        """Which constraint families of this tick's QP conflict: the phase-one LP of
-        :func:`controllers.elastic.diagnose` on the QP as :meth:`step` assembles it."""
-        return diagnose(assemble(tuple(self.tick(obs)), self._hz)[1].qp, self.families)
-
     def _causal(self, n: int) -> np.ndarray:
         """Structural non-zeros of the hinge rows for n contacts: Δq_eq[j] reaches the
         states from step j on (cached per n); the impulse hinges (Eq. 35 soft) last."""
@@ -395,13 +411,32 @@ class DynamicMPC(Controller):
         build_time = time.perf_counter() - t0 - sol.solve_time
         self._prediction = None
         if not sol.solved:
-            self.n_failures += 1
-            self._last = None
-            conflict = self.diagnose(obs)
-            kind = conflict.kind if conflict.infeasible else sol.status
-            build_time = time.perf_counter() - t0 - sol.solve_time
-            return Command(dq_eq=np.zeros(m), build_time=build_time,
-                           solve_time=sol.solve_time, solved=False, status=f"held:{kind}")
+            return self._recover(obs, t, sol.status, t0, sol.solve_time)
         self._last = (obs, sol.u)
         return Command(dq_eq=sol.u[:m].copy(), build_time=build_time,
                        solve_time=sol.solve_time)
+
+    def _recover(self, obs: Observation, t: Tick, status: str, t0: float, solve_time: float
+                 ) -> Command:
+        """The command of a tick whose QP the solver did not solve (status ``status``):
+        the conflict diagnosed (:func:`controllers.elastic.diagnose`), then the elastic QP
+        (:func:`controllers.elastic.elastic_qp`, feasible by construction) solved in its
+        place; only when that fails too, the fallback q_eq → q
+        (:func:`controllers.elastic.toward_q`). ``t0``: when the step began; ``solve_time``:
+        the failed solve's."""
+        m = self.arm.m
+        self.n_failures += 1
+        qp = assemble(tuple(t), self._hz)[1].qp._replace(
+            mask_A=self._mask_A, mask_H=self._causal(t.forces.size))
+        conflict = diagnose(qp, self.families)
+        kind = conflict.kind if conflict.infeasible else status
+        sol = solve_hinge_qp(elastic_qp(qp, self.elastic_weights), True, self.solver)
+        solve_time += sol.solve_time
+        build_time = time.perf_counter() - t0 - solve_time
+        if sol.solved:
+            self._last = (obs, sol.u)
+            return Command(dq_eq=sol.u[:m].copy(), build_time=build_time,
+                           solve_time=solve_time, status=f"elastic:{kind}")
+        self._last = None
+        return Command(dq_eq=np.zeros(m), build_time=build_time, solve_time=solve_time,
+                       solved=False, status=f"held:{kind}")

@@ -220,7 +220,9 @@ def test_solver_failure_holds_q_eq(name: str, solver: str,
     if not qp_controller:
         assert cmd.solved
         return
-    assert not cmd.solved and cmd.status == status
+    # Dynamic MPC names what it did and why ("held:DAQP_ITERLIMIT": its elastic QP
+    # failed too, and the rows were consistent).
+    assert not cmd.solved and cmd.status.split(":")[-1] == status
     assert np.all(cmd.dq_eq == 0.0)
 
 

@@ -14,6 +14,7 @@ from scipy.optimize import Bounds, LinearConstraint, minimize
 from clutterbench.errors import ConfigError
 from controllers.base import Contacts, Observation
 from controllers.dynamic_mpc import DynamicMPC, DynamicMPCParams
+from controllers.elastic import elastic_qp
 from controllers.qp import solve_hinge_qp
 from controllers.registry import make_controller
 from worlds.params import paper_arm
@@ -185,18 +186,25 @@ def test_step_solves_the_qp_that_build_returns(n: int, solver: str) -> None:
     """step() hands the assembled QP to the presolve inside one kernel call (step_form);
     build() returns the same assembly (assemble) for solve_hinge_qp to presolve from Python.
     The same Δq_eq to the last bit, for every contact count (20 contacts takes piqp's sparse
-    path), and the prediction is that of the step."""
+    path), and the prediction is that of the step. Where that QP fails (these fast arms:
+    Eq. 35), the step's command is the elastic QP's (controllers/elastic.py), likewise."""
     rng = np.random.default_rng(200 + n)
     ctl = DynamicMPC(ARM, 5.0, 0.01, DynamicMPCParams(solver=solver))
+    elastic = 0
     for _ in range(5):
         obs = random_observation(rng, n, qdot_scale=0.2)
         cmd = ctl.step(obs)
-        ref = solve_hinge_qp(ctl.build(obs)[0], solver=ctl.solver)
-        assert cmd.solved == ref.solved
+        qp = ctl.build(obs)[0]
+        ref = solve_hinge_qp(qp, solver=ctl.solver)
+        if not ref.solved:
+            ref = solve_hinge_qp(elastic_qp(qp, ctl.elastic_weights), solver=ctl.solver)
+            assert cmd.status.startswith("elastic:")
+            elastic += 1
+        assert cmd.solved and ref.solved
         np.testing.assert_array_equal(cmd.dq_eq, ref.u[:3])
-        if cmd.solved:
-            assert ctl.last_prediction is not None
-            np.testing.assert_array_equal(ctl.last_prediction.dq_eq[: ctl.nu].ravel(), ref.u)
+        assert ctl.last_prediction is not None
+        np.testing.assert_array_equal(ctl.last_prediction.dq_eq[: ctl.nu].ravel(), ref.u)
+    assert elastic < 5
 
 
 def at_rest(q_deg, contacts: Contacts | None = None) -> Observation:
@@ -239,15 +247,24 @@ def test_forces_near_threshold_stay_within_it() -> None:
     assert np.all(ctl.last_prediction.forces[: ctl.nu] <= 5.0 + 0.01)
 
 
-def test_infeasible_problem_holds_q_eq() -> None:
-    """A joint rate far beyond the impulse bound of Eq. 35 makes the QP infeasible."""
+def test_infeasible_problem_is_solved_elastic() -> None:
+    """A joint rate far beyond the impulse bound of Eq. 35 makes the QP infeasible: the
+    step solves the elastic QP instead, whose plan predicts less impulse excess over the
+    horizon than holding q_eq would (Eq. 35's rows, from the prediction)."""
     obs = at_rest([-50.0, 70.0, 145.0])
     obs = Observation(t=0.0, q=obs.q, qdot=np.array([3.0, -3.0, 3.0]), q_eq=obs.q_eq,
                       x_ee=obs.x_ee, goal=GOAL)
     ctl = DynamicMPC(ARM, 5.0, 0.01)
     cmd = ctl.step(obs)
-    assert not cmd.solved and cmd.status == "held:impulse+box"
-    assert np.all(cmd.dq_eq == 0.0) and ctl.n_failures == 1 and ctl.last_prediction is None
+    assert cmd.solved and cmd.status == "elastic:impulse+box" and ctl.n_failures == 1
+    pred, b = ctl.last_prediction, ctl.build(obs)
+    assert pred is not None
+    M2 = 2.0 * ARM.mass_matrix(obs.q)
+
+    def excess(qdot: np.ndarray) -> float:
+        return float(np.maximum(np.abs(qdot @ M2.T) - ctl.impulse_max, 0.0).sum())
+
+    assert excess(pred.qdot) < 0.5 * excess(b.x_free[1:, :3])
 
 
 # ---------------------------------------------------------------- registry and config

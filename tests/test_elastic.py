@@ -1,6 +1,8 @@
 """Issue 39: which constraints of a failed dynamic-MPC QP conflict (the phase-one LP and its
-Farkas certificate), checked on closed-form problems and on QPs captured from real trials
-(tests/data/failing_qps.npz, made by tests/data/make_failing_qps.py)."""
+Farkas certificate), and the elastic QP solved in its place (feasible by construction, the
+same minimiser as the QP where that is feasible), checked on closed-form problems, against
+a second solver and on QPs captured from real trials (tests/data/failing_qps.npz, made by
+tests/data/make_failing_qps.py)."""
 
 from __future__ import annotations
 
@@ -8,13 +10,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import random_contacts
 from scipy.optimize import linprog
 
 from controllers.base import Contacts, Observation
-from controllers.dynamic_mpc import DynamicMPC
-from controllers.elastic import FAMILIES, diagnose, row_families
+from controllers.dynamic_mpc import DynamicMPC, DynamicMPCParams
+from controllers.elastic import FAMILIES, diagnose, elastic_qp, row_families
 from controllers.qp import HingeQP, solve_hinge_qp
-from controllers.solvers import DaqpSolver
+from controllers.solvers import DaqpSolver, PiqpSolver
 from worlds.params import paper_arm
 
 ARM = paper_arm()
@@ -135,3 +138,82 @@ def test_a_failed_step_is_named_by_its_conflict() -> None:
     ctl = DynamicMPC(ARM, float(cap["f_threshold"]), 0.01)
     cmd = ctl.step(observation(cap))
     assert cmd.status.endswith(":impulse+box")
+
+
+# ---------------------------------------------------------------- the elastic QP
+
+
+@pytest.mark.parametrize(("rho", "expected"), [(1.0, 0.5), (1.8, 0.2), (10.0, -0.5)])
+def test_elastic_qp_of_a_row_beyond_the_box_in_closed_form(rho: float, expected: float
+                                                           ) -> None:
+    """min ½u² − 2u + ρ max(u + 1, 0) over |u| ≤ 0.5 (the row u ≤ −1 cannot hold in the
+    box): the hinge is linear there, so u* = clip(2 − ρ, −0.5, 0.5)."""
+    qp = HingeQP(np.eye(1), np.array([-2.0]), np.array([[1.0]]), np.array([-np.inf]),
+                 np.array([-1.0]), np.zeros((0, 1)), np.zeros(0), np.zeros(0),
+                 np.array([0.5]))
+    el = elastic_qp(qp, np.array([rho]))
+    assert el.A.shape == (0, 1) and el.H.shape == (1, 1)
+    for solver in (DaqpSolver(), PiqpSolver()):
+        sol = solve_hinge_qp(el, True, solver)
+        assert sol.solved and sol.u[0] == pytest.approx(expected, abs=1e-6)
+
+
+def random_observation(rng: np.random.Generator, n: int) -> Observation:
+    q = rng.uniform(ARM.q_min + 0.2, ARM.q_max - 0.2)
+    return Observation(t=0.0, q=q, qdot=rng.normal(0, 0.02, 3), q_eq=q + rng.normal(0, 0.01, 3),
+                       x_ee=ARM.fk(q), goal=np.array([0.6, 0.0]) + rng.normal(0, 0.05, 2),
+                       contacts=random_contacts(rng, ARM, q, n, 12.0))
+
+
+def test_where_the_qp_is_feasible_the_elastic_one_has_its_minimiser() -> None:
+    """The exact-penalty theorem: with ρ above every KKT multiplier (here ρ = 10⁶ on every
+    row) the elastic QP's minimiser is the QP's, on random feasible ticks, by DAQP and by
+    piqp."""
+    rng = np.random.default_rng(39)
+    ctl = DynamicMPC(ARM, 5.0, 0.01)
+    checked = 0
+    for _ in range(30):
+        qp = ctl.build(random_observation(rng, int(rng.integers(0, 4)))).qp
+        hard = solve_hinge_qp(qp, True, DaqpSolver())
+        if not hard.solved:
+            continue
+        el = elastic_qp(qp, np.full(qp.lo.size, 1e6))
+        for solver in (DaqpSolver(), PiqpSolver()):
+            soft = solve_hinge_qp(el, True, solver)
+            assert soft.solved
+            np.testing.assert_allclose(soft.u, hard.u, atol=2e-6)
+        checked += 1
+    assert checked >= 20
+
+
+def elastic_cost(qp: HingeQP, rho: np.ndarray, u: np.ndarray) -> float:
+    """The elastic objective written out: the QP's (hinges included) plus ρ times each
+    row's violation."""
+    Au = qp.A @ u
+    over = np.maximum(Au - qp.hi, 0.0) + np.maximum(qp.lo - Au, 0.0)
+    return qp.cost(u) + float(rho @ np.nan_to_num(over))
+
+
+@pytest.mark.parametrize("cap", CAPTURED, ids=[f"tick{int(c['tick'])}" for c in CAPTURED])
+def test_captured_qp_elastic_is_solved_and_no_worse_than_any_point_of_the_box(cap) -> None:
+    """On every captured infeasible QP the elastic one is solved (both solvers, the same
+    minimiser), inside the box, and its objective is no higher than at u = 0, at the
+    phase-one LP's point of least violation, or at 200 random points of the box."""
+    ctl = DynamicMPC(ARM, float(cap["f_threshold"]), 0.01, DynamicMPCParams())
+    qp, rho = stored_qp(cap), ctl.elastic_weights
+    el = elastic_qp(qp, rho)
+    sols = [solve_hinge_qp(el, True, s) for s in (DaqpSolver(), PiqpSolver())]
+    assert all(s.solved for s in sols)
+    np.testing.assert_allclose(sols[0].u, sols[1].u, atol=1e-5)
+    u = sols[0].u
+    assert np.all(np.abs(u) <= qp.u_max + 1e-12)
+    best = elastic_cost(qp, rho, u)
+    c = diagnose(qp, ctl.families)
+    G, h = c.G, c.h
+    lp = linprog(np.concatenate((np.zeros(u.size), np.ones(h.size))),
+                 A_ub=np.hstack((G, -np.eye(h.size))), b_ub=h,
+                 bounds=[(None, None)] * u.size + [(0, None)] * h.size, method="highs")
+    rng = np.random.default_rng(int(cap["tick"]))
+    others = [np.zeros(u.size), np.clip(lp.x[:u.size], -qp.u_max, qp.u_max),
+              *rng.uniform(-qp.u_max, qp.u_max, (200, u.size))]
+    assert all(best <= elastic_cost(qp, rho, v) + 1e-7 * (1 + abs(best)) for v in others)

@@ -199,10 +199,10 @@ def run_loop(tw: TrialWorld, world: WorldParams, task: TaskParams, controller: C
         build_t[k], solve_t[k] = cmd.build_time, cmd.solve_time
         if probe is not None:
             probe(k, obs, cmd)
-        if not cmd.solved:
-            failures += 1
         if cmd.issued and cmd.status != "solved":
             statuses[cmd.status] = statuses.get(cmd.status, 0) + 1
+        if not cmd.solved:
+            failures += 1
         else:
             q_eq = q_eq + cmd.dq_eq
         if log:
