@@ -136,11 +136,13 @@ class Command:
     """A controller's answer to one observation.
 
     Attributes:
-        dq_eq: change of equilibrium angles Δq_eq[0] to apply now, shape (m,) [rad]. When
-            ``solved`` is False it is all zeros: the testbed holds q_eq.
+        dq_eq: change of equilibrium angles Δq_eq[0] to apply now, shape (m,) [rad],
+            applied whether or not ``solved``: when False it is the controller's fallback,
+            all zeros for the quasistatic MPCs (they hold q_eq), q_eq moved toward q for
+            dynamic MPC (:func:`controllers.elastic.toward_q`).
         build_time: time spent preparing the problem data [s].
         solve_time: time spent in the solver [s].
-        solved: False when the solver failed and the controller fell back to holding q_eq.
+        solved: False when no QP was solved and ``dq_eq`` is the controller's fallback.
         status: ``"solved"`` when the controller's problem was solved as designed, else
             what it did and why, for the trial record (the testbed counts every issued
             command's status other than ``"solved"``: ``TrialRecord.step_statuses``, the

@@ -71,7 +71,7 @@ from clutterbench.errors import ConfigError
 from clutterbench.params import check_fields, param
 from controllers.base import ArmModel, Command, Controller, Observation
 from controllers.condensed_qp import Horizon, Tick, assemble, step_form
-from controllers.elastic import diagnose, elastic_qp, row_families
+from controllers.elastic import diagnose, elastic_qp, row_families, toward_q
 from controllers.linear_model import FrozenState, LinearModel, jacobians_with_ee
 from controllers.params import PREFIX, gains
 from controllers.qp import HingeQP, solve_hinge_qp
@@ -438,5 +438,6 @@ class DynamicMPC(Controller):
             return Command(dq_eq=sol.u[:m].copy(), build_time=build_time,
                            solve_time=solve_time, status=f"elastic:{kind}")
         self._last = None
-        return Command(dq_eq=np.zeros(m), build_time=build_time, solve_time=solve_time,
-                       solved=False, status=f"held:{kind}")
+        dq = toward_q(t.q, t.q_eq, self.horizon.u_max[:m])
+        return Command(dq_eq=dq, build_time=build_time, solve_time=solve_time, solved=False,
+                       status=f"fallback:{kind}")

@@ -24,8 +24,8 @@ l ≤ A u ≤ h and the box |u| ≤ u_max) the solver did not solve (issue 39):
   multiplier, both have the same minimiser (the exact-penalty theorem; docs/design.md §9
   gives the argument).
 - :func:`toward_q`: the fallback when even the elastic QP is not solved (numerical
-  trouble): q_eq moved toward q by at most the box, which shrinks the impedance law's
-  push K_p(q_eq − q) on every joint instead of holding it.
+  trouble): q_eq moved straight toward q by at most the box, which shrinks the impedance
+  law's push K_p(q_eq − q) on every joint instead of holding it.
 """
 
 from __future__ import annotations
@@ -140,7 +140,12 @@ def elastic_qp(qp: HingeQP, rho: np.ndarray) -> HingeQP:
 
 
 def toward_q(q: np.ndarray, q_eq: np.ndarray, dq_max: np.ndarray) -> np.ndarray:
-    """The fallback command Δq_eq = clip(q − q_eq, −Δq_max, Δq_max), (m,) [rad]: q_eq moved
-    toward the measured q by at most the box on each joint (all the way when Δq_max = ∞),
-    so that every |K_p (q_eq − q)|_j shrinks or vanishes. ``dq_max``: (m,) [rad]."""
-    return np.clip(np.asarray(q, float) - np.asarray(q_eq, float), -dq_max, dq_max)
+    """The fallback command Δq_eq = λ (q − q_eq), (m,) [rad], with the largest λ ≤ 1 that
+    keeps every |Δq_eq|_j ≤ Δq_max,j: q_eq moved straight toward the measured q (all the way
+    when the box allows, or is ∞), so that the impedance torque K_p (q_eq − q) keeps its
+    direction and shrinks by the factor 1 − λ on every joint (K_p diagonal). ``dq_max``: (m,)
+    [rad]. Why this and not a clip per joint: docs/design.md §2.2."""
+    gap = np.asarray(q, float) - np.asarray(q_eq, float)
+    over = np.abs(gap) / np.asarray(dq_max, float)
+    worst = float(over.max(initial=0.0))
+    return gap if worst <= 1.0 else gap / worst

@@ -207,23 +207,31 @@ def test_reset_forgets_the_previous_trial(name: str) -> None:
 
 @pytest.mark.parametrize("solver", ["daqp", "piqp"])
 @pytest.mark.parametrize("name", NAMES)
-def test_solver_failure_holds_q_eq(name: str, solver: str,
-                                   monkeypatch: pytest.MonkeyPatch) -> None:
-    """A controller whose solver fails holds q_eq (Δq_eq = 0) and says so in its status
-    (the trial counts these steps as solver failures); one that solves nothing is not
+def test_solver_failure_holds_q_eq_or_lets_go(name: str, solver: str,
+                                              monkeypatch: pytest.MonkeyPatch) -> None:
+    """A controller whose solver fails says so in its status (the trial counts these steps
+    as solver failures): the quasistatic MPCs hold q_eq (Δq_eq = 0); dynamic MPC, whose
+    elastic QP fails too, moves q_eq straight toward q by at most Δq_max
+    (``fallback:DAQP_ITERLIMIT``: the rows were consistent). One that solves nothing is not
     affected."""
     calls, status = fail_every_solve(monkeypatch, solver)
     qp_controller = "solver" in {f.name for f in dataclasses.fields(CONTROLLERS[name][1])}
     ctl = make_controller(name, {"solver": solver} if qp_controller else None, ARM, 5.0, 0.01)
-    cmd = ctl.step(random_observation(np.random.default_rng(0), n=2))
+    obs = random_observation(np.random.default_rng(0), n=2)
+    cmd = ctl.step(obs)
     assert (calls[0] > 0) == qp_controller
     if not qp_controller:
         assert cmd.solved
         return
-    # Dynamic MPC names what it did and why ("held:DAQP_ITERLIMIT": its elastic QP
-    # failed too, and the rows were consistent).
-    assert not cmd.solved and cmd.status.split(":")[-1] == status
-    assert np.all(cmd.dq_eq == 0.0)
+    assert not cmd.solved
+    if name != "dynamic_mpc":
+        assert cmd.status == status and np.all(cmd.dq_eq == 0.0)
+        return
+    assert cmd.status == f"fallback:{status}" and calls[0] == 2  # the QP, then the elastic
+    gap = obs.q - obs.q_eq
+    lam = min(1.0, 0.1 / np.abs(gap).max())
+    np.testing.assert_allclose(cmd.dq_eq, lam * gap, rtol=1e-12)
+    assert np.abs(cmd.dq_eq).max() <= 0.1 + 1e-15 and np.any(cmd.dq_eq != 0.0)
 
 
 def test_controllers_never_import_the_simulator() -> None:

@@ -112,17 +112,26 @@ def test_reset_forgets_the_previous_trial(name: str, params: dict) -> None:
 
 @pytest.mark.parametrize("solver", ["daqp", "piqp"])
 @pytest.mark.parametrize(("name", "params"), RESET_SETUPS)
-def test_solver_failure_holds_q_eq(name: str, params: dict, solver: str,
-                                   monkeypatch: pytest.MonkeyPatch) -> None:
+def test_solver_failure_holds_q_eq_or_lets_go(name: str, params: dict, solver: str,
+                                              monkeypatch: pytest.MonkeyPatch) -> None:
+    """d = 3: the quasistatic MPCs hold q_eq; dynamic MPC moves it straight toward q,
+    within Δq_max, or all the way when Eq. 36 replaces the box."""
     calls, status = fail_every_solve(monkeypatch, solver)
     if name != "naive":
         params = {**params, "solver": solver}
-    cmd = make(name, params).step(random_observation(np.random.default_rng(0), ARM, 2))
+    obs = random_observation(np.random.default_rng(0), ARM, 2)
+    cmd = make(name, params).step(obs)
     if calls[0] == 0:
         assert name == "naive" and cmd.solved
         return
-    assert not cmd.solved and cmd.status == status
-    assert np.all(cmd.dq_eq == 0.0)
+    assert not cmd.solved
+    if name != "dynamic_mpc":
+        assert cmd.status == status and np.all(cmd.dq_eq == 0.0)
+        return
+    assert cmd.status == f"fallback:{status}"
+    gap = obs.q - obs.q_eq
+    lam = 1.0 if "tau_max" in params else min(1.0, 0.1 / np.abs(gap).max())
+    np.testing.assert_allclose(cmd.dq_eq, lam * gap, rtol=1e-12)
 
 
 # ------------------------------------------------------------------ the linear model, d = 3

@@ -15,7 +15,7 @@ from scipy.optimize import linprog
 
 from controllers.base import Contacts, Observation
 from controllers.dynamic_mpc import DynamicMPC, DynamicMPCParams
-from controllers.elastic import FAMILIES, diagnose, elastic_qp, row_families
+from controllers.elastic import FAMILIES, diagnose, elastic_qp, row_families, toward_q
 from controllers.qp import HingeQP, solve_hinge_qp
 from controllers.solvers import DaqpSolver, PiqpSolver
 from worlds.params import paper_arm
@@ -217,3 +217,64 @@ def test_captured_qp_elastic_is_solved_and_no_worse_than_any_point_of_the_box(ca
     others = [np.zeros(u.size), np.clip(lp.x[:u.size], -qp.u_max, qp.u_max),
               *rng.uniform(-qp.u_max, qp.u_max, (200, u.size))]
     assert all(best <= elastic_cost(qp, rho, v) + 1e-7 * (1 + abs(best)) for v in others)
+
+
+# ---------------------------------------------------------------- the fallback
+
+
+def test_fallback_moves_q_eq_straight_toward_q_within_the_box() -> None:
+    q, q_eq = np.array([0.0, 1.0, -1.0]), np.array([0.2, 0.95, -1.0])
+    # The largest gap, 0.2 rad on joint 0, is twice the box: half of every gap.
+    np.testing.assert_allclose(toward_q(q, q_eq, np.full(3, 0.1)), [-0.1, 0.025, 0.0])
+    # Inside the box (or without one, Eq. 36's case): all the way, q_eq = q.
+    np.testing.assert_array_equal(toward_q(q, q_eq, np.full(3, 0.5)), q - q_eq)
+    np.testing.assert_array_equal(toward_q(q, q_eq, np.full(3, np.inf)), q - q_eq)
+    np.testing.assert_array_equal(toward_q(q, q, np.full(3, 0.1)), np.zeros(3))
+
+
+def one_contact_statics(K_p: np.ndarray, k_c: float, a: np.ndarray, q_c: np.ndarray,
+                        q_eq: np.ndarray) -> tuple[np.ndarray, float]:
+    """The rest pose q and force f of K_p(q_eq − q) = k_c a aᵀ(q − q_c), f = k_c aᵀ(q − q_c)."""
+    q = np.linalg.solve(K_p + k_c * np.outer(a, a), K_p @ q_eq + k_c * a * (a @ q_c))
+    return q, float(k_c * a @ (q - q_c))
+
+
+def test_fallback_lowers_one_contacts_static_force() -> None:
+    """One contact, the linear model's statics (no gravity in the plane): K_p(q_eq − q) =
+    k_c a aᵀ(q − q_c) with a = J_cᵀn̂ and f = k_c aᵀ(q − q_c). q_eq' = q_eq + λ(q − q_eq) gives
+    f' = f(1 − λ + λ/(1 + k_c aᵀK_p⁻¹a)) < f for λ > 0 (docs/design.md §2.2), checked by
+    solving the statics directly."""
+    rng = np.random.default_rng(5)
+    K_p, k_c = np.diag([30.0, 20.0, 15.0]), 48000.0
+    checked = 0
+    for _ in range(40):
+        a, q_c = rng.normal(size=3), rng.normal(size=3)
+        q_eq = q_c + rng.normal(size=3)
+        q, f = one_contact_statics(K_p, k_c, a, q_c, q_eq)
+        if f <= 0:  # not in contact
+            continue
+        dq = toward_q(q, q_eq, np.full(3, 0.1))
+        lam = min(1.0, 0.1 / np.abs(q - q_eq).max())
+        _, f_new = one_contact_statics(K_p, k_c, a, q_c, q_eq + dq)
+        ratio = 1 - lam + lam / (1 + k_c * a @ np.linalg.solve(K_p, a))
+        assert f_new == pytest.approx(f * ratio, rel=1e-6) and f_new < f
+        checked += 1
+    assert checked >= 10
+
+
+@pytest.mark.parametrize("cap", CAPTURED, ids=[f"tick{int(c['tick'])}" for c in CAPTURED])
+def test_fallback_predicts_no_force_above_holdings(cap) -> None:
+    """On the captured ticks, the linear model's largest force over the horizon after the
+    fallback (then q_eq held) is no higher than after holding q_eq, contact by contact, and
+    the pressing contact's stays below its measured force. (Step by step it is not: at one
+    step of the horizon a contact's prediction is 0.3 N above holding's.)"""
+    ctl = DynamicMPC(ARM, float(cap["f_threshold"]), 0.01)
+    obs = observation(cap)
+    b = ctl.build(obs)
+    u = np.zeros(ctl.nu * 3)
+    hold = b.model.predicted_forces((b.x_free[1:] + b.Gam @ u)[:, 3:])
+    u[:3] = toward_q(obs.q, obs.q_eq, ctl.horizon.u_max[:3])
+    moved = b.model.predicted_forces((b.x_free[1:] + b.Gam @ u)[:, 3:])
+    assert np.all(moved.max(axis=0) <= hold.max(axis=0) + 1e-9)
+    top = int(np.argmax(obs.contacts.force))
+    assert moved[:, top].max() < obs.contacts.force[top]

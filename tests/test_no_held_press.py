@@ -1,9 +1,12 @@
 """Issue 39 in closed loop: the trial whose held q_eq pressed 84.9 N for 84 s (campaign seed
 4711, 80 objects, 5 N, trial 6, the default ``dynamic_mpc``) no longer holds a force above
-3 f_thr for 1 s, and the same trial with the failed ticks held (revision 2's behaviour) still
-does, so the test can fail."""
+3 f_thr for 1 s, with the elastic QP or with the fallback alone (a solver broken for good);
+the same trial with the failed ticks held (revision 2's behaviour) still does, so the test
+can fail."""
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 import pytest
@@ -38,6 +41,30 @@ def longest_run_above(rec, limit: float) -> int:
     return best
 
 
+class FailingFrom:
+    """A solver that fails every solve from the ``start``-th on (DAQP's iteration limit)."""
+
+    def __init__(self, inner, start: int) -> None:  # noqa: ANN001
+        self.inner, self.start, self.calls = inner, start, 0
+        self.name = inner.name
+
+    def solve(self, *args, **kwargs):  # noqa: ANN002, ANN003
+        self.calls += 1
+        sol = self.inner.solve(*args, **kwargs)
+        if self.calls < self.start:
+            return sol
+        return dataclasses.replace(sol, u=np.zeros_like(sol.u), solved=False,
+                                   status="DAQP_ITERLIMIT")
+
+
+class BrokenSolver(DynamicMPC):
+    """Dynamic MPC whose solver breaks down for good at tick 1 500, before the plateau."""
+
+    def __init__(self, *args, **kwargs) -> None:  # noqa: ANN002, ANN003
+        super().__init__(*args, **kwargs)
+        self.solver = FailingFrom(self.solver, 1500)
+
+
 @pytest.fixture(scope="module")
 def trial6():
     # The plateau starts at 15.6 s (tick 1 562); 25 s shows 9 s of it.
@@ -46,7 +73,7 @@ def trial6():
     layout = make_layout(world, arm, layout_seed(4711, 80, 6))
     return {cls.__name__: run_trial(world, task, layout, cls(arm, F_THR, world.control_dt),
                                     arm=arm)
-            for cls in (DynamicMPC, Holding)}
+            for cls in (DynamicMPC, Holding, BrokenSolver)}
 
 
 def test_held_q_eq_presses_for_seconds(trial6) -> None:
@@ -60,4 +87,13 @@ def test_the_elastic_qp_lets_go(trial6) -> None:
     assert set(rec.step_statuses) == {"elastic:impulse+box"}
     # 7 elastic ticks where holding failed on 938 (of 2 500)
     assert rec.solver_failures == 0 and sum(rec.step_statuses.values()) < 0.01 * rec.n_steps
+    assert longest_run_above(rec, 3 * F_THR) * 0.01 < 1.0
+
+
+def test_a_solver_that_never_solves_again_lets_go(trial6) -> None:
+    """From tick 1 500 on no QP is solved (the QP, then the elastic one): every tick is
+    the fallback, q_eq follows q, and the press of the held trial never builds up."""
+    rec = trial6["BrokenSolver"]
+    assert rec.solver_failures == rec.n_steps - 1499
+    assert set(rec.step_statuses) == {"fallback:DAQP_ITERLIMIT"}
     assert longest_run_above(rec, 3 * F_THR) * 0.01 < 1.0

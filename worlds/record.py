@@ -22,9 +22,10 @@ class StepLog:
         q, qdot: the arm's joint angles and rates the controller saw, (k, m) [rad], [rad/s].
         q_eq: the equilibrium angles before the tick's command, (k, m) [rad].
         x_ee: the hand's position, (k, d) [m].
-        dq_eq: the command, (k, m) [rad] (applied only where ``solved``).
+        dq_eq: the command, (k, m) [rad], applied (all zeros where a controller held q_eq).
         distance: the hand's distance to the goal, (k,) [m].
-        solved: whether the controller's solver succeeded (else q_eq was held), (k,) bool.
+        solved: whether the controller's solver succeeded (else q_eq was held, or moved by
+            a fallback), (k,) bool.
         contacts: the k ticks' :class:`controllers.base.Contacts`.
     """
 
@@ -143,7 +144,8 @@ class TrialRecord:
             (:class:`ForceSamples`); ``force_samples`` is its forces, (n_samples,) float32 [N].
         max_force: largest taxel force seen (0 if none) [N].
         n_steps: number of controller steps taken.
-        solver_failures: controller steps where the solver failed and q_eq was held.
+        solver_failures: controller steps where no QP was solved: q_eq held, or moved by
+            the controller's fallback (dynamic MPC's: toward q).
         step_statuses: how many issued commands had each status other than ``"solved"``
             (:attr:`controllers.base.Command.status`, e.g. dynamic MPC's
             ``"held:impulse+box"``), {status: ticks}.

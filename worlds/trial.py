@@ -203,8 +203,7 @@ def run_loop(tw: TrialWorld, world: WorldParams, task: TaskParams, controller: C
             statuses[cmd.status] = statuses.get(cmd.status, 0) + 1
         if not cmd.solved:
             failures += 1
-        else:
-            q_eq = q_eq + cmd.dq_eq
+        q_eq = q_eq + cmd.dq_eq  # a hold is all zeros; dynamic MPC's fallback is not
         if log:
             for key, v in zip(logs, (t, q, qdot, obs.q_eq, x_ee, cmd.dq_eq, contacts,
                                      tick.goal_distance, cmd.solved), strict=True):
