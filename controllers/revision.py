@@ -12,6 +12,10 @@ History:
     2: the QP solver is a parameter, ``controller.params.solver`` (controllers/solvers.py),
        DAQP 0.11 by default (hinge slacks' Hessian 1e-9); ``solver=piqp`` is revision 1's
        arithmetic bit for bit, under new keys.
+    3: a dynamic-MPC tick whose QP is not solved no longer holds q_eq (issue 39): the
+       elastic QP (every row an exact ℓ1 penalty, ``rho_*``; controllers/elastic.py) is
+       solved in its place, and if that fails too q_eq moves toward q. Ticks whose QP is
+       solved, and every other controller, compute exactly as in revision 2.
 """
 
 from __future__ import annotations
@@ -19,4 +23,4 @@ from __future__ import annotations
 __all__ = ["CONTROLLER_REVISION"]
 
 #: Revision of the controllers' arithmetic that this code runs (see the history above).
-CONTROLLER_REVISION = 2
+CONTROLLER_REVISION = 3

@@ -5,11 +5,13 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 import pytest
 from hydra import compose, initialize_config_module
 
+from campaign import identity
 from campaign.cell import plan_cell
 from campaign.config import register_configs
 from clutterbench.errors import ConfigError
@@ -123,11 +125,24 @@ def test_a_campaign_with_a_stale_model_is_refused_before_anything_is_written(
     assert not store.exists()
 
 
-#: Trial 0's key in shipped configurations, as computed when controller revision 2 made the
-#: QP solver part of every key (controllers/revision.py; commit 5ab0e09, before the
-#: controller YAMLs were composed over their schemas): stored campaigns resume only while
-#: these stay the same. (Revision 1's keys, e.g. dynamic_mpc's e5ac50a7…, name piqp trials.)
+#: Trial 0's key in shipped configurations under controller revision 3 (issue 39: a failed
+#: dynamic-MPC solve no longer holds q_eq; controllers/revision.py), which changed every key;
+#: dynamic MPC's also hold its new parameters rho_*. Stored campaigns resume only while these
+#: stay the same.
 KEYS = {
+    ("dynamic_mpc", False): "ac97371248da76358660748c2492a7f7",
+    ("quasistatic_mpc", False): "a458c6c2dd3297862d043d8fd22c4857",
+    ("quasistatic_mpc_paper", False): "5da2726fd11947c48925327288c86663",
+    ("naive", False): "30f782a05677b4140963ccafd1a8de73",
+    ("dynamic_mpc", True): "faf477b593f2a8da76dee7084bd534ff",
+    ("quasistatic_mpc", True): "04a52d31c48ff07bac66c2d3c3af51da",
+    ("quasistatic_mpc_paper", True): "e99a5915695ad92f24c9f56c308a673c",
+    ("naive", True): "70f5a49bb9c50e816d613e94e3cf1deb",
+}
+#: The same keys under revision 2 (when the QP solver became part of every key; commit
+#: 5ab0e09): revision 2's stores hold these. (Revision 1's, e.g. dynamic_mpc's e5ac50a7…,
+#: name piqp trials.)
+REVISION_2_KEYS = {
     ("dynamic_mpc", False): "9ad8047b2cc4d8b92d11051948bfab36",
     ("quasistatic_mpc", False): "4104aee9a7bf6ca203b3ba8897a200e6",
     ("quasistatic_mpc_paper", False): "c05d6dbbc80c51e74df865a6f3ea9acf",
@@ -139,12 +154,28 @@ KEYS = {
 }
 
 
-@pytest.mark.parametrize(("name", "paper"), sorted(KEYS))
-def test_trial_keys_of_the_shipped_configurations_are_unchanged(name: str, paper: bool,
-                                                                tmp_path) -> None:
+def _key(name: str, paper: bool, store: Path) -> str:
     """Default config at 20 objects and 5 N; ``+preset=paper`` at 80 objects and 25 N."""
     cell = ["world.n_objects=80", "task.f_threshold=25"] if paper else \
         ["world.n_objects=20", "task.f_threshold=5"]
     cfg = _compose(*(["+preset=paper"] if paper else []), f"controller={name}", *cell,
                    "campaign.n_trials=1")
-    assert plan_cell(cfg, tmp_path / "s").specs[0].key == KEYS[name, paper]
+    return plan_cell(cfg, store).specs[0].key
+
+
+@pytest.mark.parametrize(("name", "paper"), sorted(KEYS))
+def test_trial_keys_of_the_shipped_configurations_are_unchanged(name: str, paper: bool,
+                                                                tmp_path) -> None:
+    assert _key(name, paper, tmp_path / "s") == KEYS[name, paper] != REVISION_2_KEYS[
+        name, paper]
+
+
+@pytest.mark.parametrize(("name", "paper"), sorted(k for k in KEYS if k[0] != "dynamic_mpc"))
+def test_revision_3_changed_only_the_revision_in_the_other_controllers_keys(
+        name: str, paper: bool, tmp_path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Under revision 2's number, the controllers whose parameters revision 3 left alone get
+    revision 2's keys back: the new keys differ by the revision and nothing else."""
+    monkeypatch.setattr(identity, "CONTROLLER_REVISION", 2)
+    assert _key(name, paper, tmp_path / "s") == REVISION_2_KEYS[name, paper]
+
+
