@@ -240,9 +240,9 @@ def check_out(store: Path, out: Path | str | None) -> Path:
     Raises:
         ConfigError: naming ``report.out`` and why.
     """
-    given = "<store.path>/report" if out is None else str(out)
     store_abs = Path(os.path.realpath(store))
     default = store_abs / "report"
+    given = str(store / "report") if out is None else str(out)
     final = default if out is None else Path(os.path.realpath(Path(out)))
     if final == store_abs or store_abs.is_relative_to(final):
         raise ConfigError("report.out", given, f"holds the store {store}: a report there "

@@ -3,9 +3,9 @@ predicts the arm.
 
 Random start configurations × random goals, each reached once in free space and once among
 one set of fixed objects (the paper: 10 × 5, 20 objects). Each reach is an ordinary trial
-(:func:`worlds.trial.run_trial`: its ending rules, with the timeout set to ``max_ticks``)
+(:func:`worlds.planar.trial.run_trial`: its ending rules, with the timeout set to ``max_ticks``)
 from the start configuration; the objects come from the clutter sampler
-(:func:`worlds.clutter.sample_obstacles`, clear of every start pose and every goal). At
+(:func:`worlds.planar.clutter.sample_obstacles`, clear of every start pose and every goal). At
 every ``every``-th control tick the controller solves as usual; then the *whole* planned
 sequence of equilibrium angles is played open loop over the horizon, the actual joint
 angles are recorded beside the predicted ones, and the state is restored before only the
@@ -29,6 +29,7 @@ from hydra.utils import to_absolute_path
 from omegaconf import MISSING, DictConfig, OmegaConf
 from tqdm.auto import tqdm
 
+from campaign.store import ResultStore
 from clutterbench import dataset
 from clutterbench.dataset import PredictionRow
 from clutterbench.entry import exit_on_error, refuse_old_flags, run_hydra_app
@@ -38,11 +39,12 @@ from clutterbench.params import check_fields, param
 from controllers.base import Command, Observation
 from controllers.dynamic_mpc import DynamicMPC
 from controllers.registry import make_controller
-from worlds.arm import PlanarArm
-from worlds.clutter import Layout, sample_goal, sample_obstacles, segment_distances
 from worlds.params import TaskParams, WorldParams
-from worlds.scene import Scene
-from worlds.trial import run_trial
+from worlds.planar.arm import PlanarArm
+from worlds.planar.clutter import Layout, sample_goal, sample_obstacles, segment_distances
+from worlds.planar.scene import Scene
+from worlds.planar.trial import run_trial
+from worlds.registry import require
 
 __all__ = ["PredictionSetup", "sample_starts", "sample_setup", "predict_one",
            "run_experiment", "summarise", "main"]
@@ -142,24 +144,47 @@ def _existing(store: Path) -> list[Path]:
     return dataset.list_parts(store, dataset.PREDICTION)
 
 
+def check_store(store: Path) -> None:
+    """Refuse, before any reach, a ``store.path`` that cannot take the table: missing, a
+    file, not a campaign's store (no ``trials/``: the report reads the table beside a
+    campaign's trials) or not writable.
+
+    Raises:
+        ConfigError: naming ``store.path`` and what is wrong with it.
+    """
+    if not store.exists():
+        raise ConfigError("store.path", str(store), "no such folder; pass a campaign's store "
+                          "(it holds trials/)")
+    if not store.is_dir():
+        raise ConfigError("store.path", str(store), "is a file, not a folder; pass a "
+                          "campaign's store (it holds trials/)")
+    if not (store / dataset.TRIALS).is_dir():
+        raise ConfigError("store.path", str(store), f"holds no {dataset.TRIALS}/: not a "
+                          "campaign's store, whose report would read the table beside its "
+                          "trials")
+    ResultStore(store).check_writable()
+
+
 def run_experiment(store: str | Path, setup: PredictionSetup | None = None, *,
                    replace: bool = False, progress: bool = True) -> pd.DataFrame:
     """Run both settings and write the prediction table into the store; returns it.
 
     Raises:
-        ConfigError: ``store.path`` when it already holds a prediction table and ``replace``
-            is off (two experiments' rows would be pooled by the report), or a bad setup.
+        ConfigError: ``store.path`` when it is no campaign's writable store
+            (:func:`check_store`) or already holds a prediction table and ``replace`` is
+            off (two experiments' rows would be pooled by the report), or a bad setup.
     """
     setup = setup or PredictionSetup()
     setup.check()
     store = Path(store)
+    check_store(store)
     old = _existing(store)
     if old and not replace:
         raise ConfigError("store.path", str(store), f"already holds a prediction table "
                           f"({', '.join(p.name for p in old)}); pass replace=true to replace "
                           "it")
     world = WorldParams(n_objects=setup.n_objects)
-    arm = world.validate()
+    arm = require(world, PROG).validate(world)
     task = TaskParams(f_threshold=setup.f_threshold,
                       timeout=setup.max_ticks * world.control_dt)
     task.validate()

@@ -11,9 +11,9 @@ import pytest
 
 from campaign.identity import layout_seed
 from controllers.registry import make_controller
-from worlds.clutter import make_layout
 from worlds.params import TaskParams, WorldParams
-from worlds.trial import run_trial
+from worlds.planar.clutter import make_layout
+from worlds.planar.trial import run_trial
 
 pytestmark = pytest.mark.slow
 

@@ -21,8 +21,8 @@ from campaign.store import ResultStore
 from campaign.worker import trial_row
 from clutterbench import dataset
 from clutterbench.errors import ConfigError
-from worlds.clutter import grid_goals, make_layout
-from worlds.feasibility import check_feasibility_goals
+from worlds.planar.clutter import grid_goals, make_layout
+from worlds.planar.feasibility import check_feasibility_goals
 
 
 def _store_of_unrun_trials(tmp_path: Path) -> tuple[Path, list]:
@@ -95,6 +95,19 @@ def test_report_shows_feasible_share_and_avoidable_failures(tmp_path):
 def test_bad_resolution_is_refused_before_any_work(tmp_path):
     with pytest.raises(ConfigError, match="feasibility.resolution_deg"):
         answer_store(tmp_path, resolution_deg=0.0)
+
+
+def test_a_store_without_trials_is_refused_naming_store_path_not_the_old_flag(tmp_path):
+    import subprocess
+    import sys
+
+    res = subprocess.run([sys.executable, "-m", "campaign.feasibility",
+                          f"store.path={tmp_path}"], capture_output=True, text=True,
+                         timeout=120)
+    assert res.returncode == 2, res.stderr
+    assert "no trials to answer" in res.stderr and "store.path=" in res.stderr
+    assert "--store" not in res.stderr
+    assert not (tmp_path / dataset.FEASIBILITY).exists()
 
 
 def test_answers_are_written_per_batch_so_a_kill_keeps_the_finished_layouts(tmp_path,

@@ -1,9 +1,9 @@
 """The description of a spatial serial arm, as the ``arm`` config group's schema for 3-D arms
 (``conf/arm/darci.yaml``).
 
-One description feeds the simulator and the controllers' model: :func:`worlds.urdf.arm_urdf`
-writes it as URDF, which PyBullet loads for the simulation and Pinocchio for the model
-(:class:`worlds.spatial_arm.SpatialArm`), so the two cannot drift.
+One description feeds the simulator and the controllers' model:
+:func:`worlds.spatial.urdf.arm_urdf` writes it as URDF, which PyBullet loads for the simulation
+and Pinocchio for the model (:class:`worlds.spatial.arm.SpatialArm`), so the two cannot drift.
 
 Conventions: joint ``i`` rotates link ``i`` about ``joint_axes[i]`` of its own frame; the
 frame of link ``i`` sits at joint ``i``, placed at ``joint_offsets[i]`` in the frame of link
@@ -33,15 +33,17 @@ AXES: dict[str, tuple[float, float, float]] = {
 }
 
 
-def _numbers(key: str, value: object, shape: tuple[int, ...]) -> np.ndarray:
-    """``value`` as a finite float array of ``shape``, or ConfigError naming ``key``."""
+def _numbers(key: str, value: object, shape: tuple[int, ...],
+             what: str = "one entry per joint") -> np.ndarray:
+    """``value`` as a finite float array of ``shape``, or ConfigError naming ``key`` and
+    ``what`` its entries are."""
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         raise ConfigError(key, value, "needs numbers") from None
     if arr.shape != shape:
         raise ConfigError(key, np.asarray(value).tolist(),
-                          f"needs shape {list(shape)} (one entry per joint)"
+                          f"needs shape {list(shape)} ({what})"
                           if len(shape) else "needs one number")
     if not np.all(np.isfinite(arr)):
         raise ConfigError(key, arr.tolist(), "needs finite numbers (no nan or inf)")
@@ -57,6 +59,8 @@ class SpatialArmParams:
     """
 
     name: str = "spatial"  # label of the arm (stored with every trial's world)
+    # The world kind (worlds/registry.py), as conf/arm/*.yaml names it; not in trial keys.
+    kind: str = "spatial"
     joint_axes: list[str] = field(default_factory=list)  # per joint: x, y, z, -x, -y, -z
     joint_offsets: list[list[float]] = field(default_factory=list)  # (m, 3) [m]
     tip_offset: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # [m]
@@ -75,6 +79,10 @@ class SpatialArmParams:
     # times this: 1 is exact, another value is the gravity-model error that the dynamic
     # MPC's integral term (Eq. 37, Algorithm 1) is there to correct.
     gravity_model_scale: float = 1.0
+    # The joint-torque limit the controllers plan with (Eq. 36) [N·m], one per joint; the
+    # controllers' configs read it (``${world.arm.tau_max}``), so it enters their keys, not
+    # the world's (worlds/spatial/kind.py). None: the arm states none.
+    tau_max: list[float] | None = None
 
     @property
     def m(self) -> int:
@@ -90,14 +98,17 @@ class SpatialArmParams:
         if bad:
             raise ConfigError(f"{prefix}.joint_axes", list(self.joint_axes),
                               f"{bad[0]!r} is not one of {', '.join(AXES)}")
-        _numbers(f"{prefix}.joint_offsets", self.joint_offsets, (m, 3))
-        _numbers(f"{prefix}.tip_offset", self.tip_offset, (3,))
-        _numbers(f"{prefix}.base_xyz", self.base_xyz, (3,))
-        _numbers(f"{prefix}.com", self.com, (m, 3))
+        _numbers(f"{prefix}.joint_offsets", self.joint_offsets, (m, 3),
+                 "one [x, y, z] per joint [m]")
+        _numbers(f"{prefix}.tip_offset", self.tip_offset, (3,),
+                 "[x, y, z] in the last link's frame [m]")
+        _numbers(f"{prefix}.base_xyz", self.base_xyz, (3,), "[x, y, z] of joint 0 [m]")
+        _numbers(f"{prefix}.com", self.com, (m, 3), "one [x, y, z] per joint [m]")
         masses = _numbers(f"{prefix}.masses", self.masses, (m,))
         if np.any(masses <= 0):
             raise ConfigError(f"{prefix}.masses", masses.tolist(), "must all be positive")
-        inertia = _numbers(f"{prefix}.inertia", self.inertia, (m, 3))
+        inertia = _numbers(f"{prefix}.inertia", self.inertia, (m, 3),
+                           "three principal moments per joint [kg·m²]")
         if np.any(inertia <= 0):
             raise ConfigError(f"{prefix}.inertia", inertia.tolist(), "must all be positive")
         # Principal moments of a real body obey the triangle inequality.
@@ -131,9 +142,34 @@ class SpatialArmParams:
     def q0(self) -> np.ndarray:
         return np.deg2rad(np.asarray(self.q0_deg, dtype=float))
 
+    # The description as :class:`worlds.spatial.arm.SpatialArm` reads it (the same four
+    # methods as a URDF arm's, worlds/spatial/urdf_arm.py).
+    def urdf_text(self, collision: bool = True) -> str:
+        """The URDF that the simulator (``collision``) and the model load."""
+        from worlds.spatial.urdf import arm_urdf  # it imports this module
 
-#: The kinds of 3-D world (``world.space.kind``).
-SPACE_KINDS = ("foliage", "posts")
+        return arm_urdf(self, collision=collision)
+
+    def segments(self) -> np.ndarray:
+        """Each link's body axis in its frame, (m, 3) [m] (zero: no body)."""
+        from worlds.spatial.urdf import link_segments
+
+        return link_segments(self)
+
+    def limits_deg(self) -> tuple[np.ndarray, np.ndarray]:
+        """The joint limits [deg], (m,) each."""
+        return (np.asarray(self.q_min_deg, dtype=float),
+                np.asarray(self.q_max_deg, dtype=float))
+
+    def shoulder(self) -> np.ndarray:
+        """Joint 0's origin in the world, (3,) [m]: it does not move."""
+        return (np.asarray(self.base_xyz, dtype=float)
+                + np.asarray(self.joint_offsets[0], dtype=float))
+
+    def pinned(self) -> dict[str, str]:
+        """What the trials' identity holds beyond the fields: nothing (the YAML is the
+        whole description)."""
+        return {}
 
 
 @dataclass
@@ -149,7 +185,7 @@ class SpaceParams:
     # against the arm's start pose, the §8 tests). ``name`` labels the arrangement: the
     # report groups trials by it (conf/space/*.yaml).
     name: str = "foliage"
-    kind: str = param("foliage", kind=str, choices=SPACE_KINDS)
+    kind: str = "foliage"  # one of worlds.spatial.spaces.SPACES, which checks it
     ground_z: float = param(0.0)  # height of the ground plane [m]
     region_x: list[float] = field(default_factory=lambda: [0.15, 0.75])  # clutter [m]
     region_y: list[float] = field(default_factory=lambda: [-0.75, 0.3])  # [m]
@@ -197,25 +233,53 @@ class SpaceParams:
         check_fields(self, prefix, coerce=False)  # the declared ranges; values as given
         if not isinstance(self.name, str) or not self.name:
             raise ConfigError(f"{prefix}.name", self.name, "needs a non-empty label")
-        _numbers(f"{prefix}.goal_offset", self.goal_offset, (3,))
+        _numbers(f"{prefix}.goal_offset", self.goal_offset, (3,),
+                 "[dx, dy, dz] from the hand in the start pose [m]")
         posts = [list(x) for x in self.posts]
         if posts:
-            arr = _numbers(f"{prefix}.posts", posts, (len(posts), 5))
+            arr = _numbers(f"{prefix}.posts", posts, (len(posts), 5),
+                           "one [link, along, side, gap, ahead] per post")
             if np.any(np.abs(arr[:, 2]) != 1):
                 raise ConfigError(f"{prefix}.posts", posts,
                                   "each post's third entry (side) must be +1 or -1")
-        if self.kind == "posts" and not posts:
-            raise ConfigError(f"{prefix}.posts", posts, "a world of kind 'posts' needs posts")
         for key in ("region_x", "region_y", "stem_length", "goal_r", "goal_theta_deg",
                     "goal_z"):
-            v = _numbers(f"{prefix}.{key}", getattr(self, key), (2,))
+            v = _numbers(f"{prefix}.{key}", getattr(self, key), (2,), "a range [low, high]")
             if not v[0] < v[1]:
                 raise ConfigError(f"{prefix}.{key}", v.tolist(),
                                   "needs two increasing numbers [low, high]")
-        size = _numbers(f"{prefix}.leaf_size", self.leaf_size, (3,))
+        size = _numbers(f"{prefix}.leaf_size", self.leaf_size, (3,),
+                        "a leaf's full sizes [length, width, thickness] [m]")
         if np.any(size <= 0):
             raise ConfigError(f"{prefix}.leaf_size", size.tolist(), "must all be positive")
         if (not isinstance(self.max_placement_draws, int)
                 or self.max_placement_draws < max(1, self.n_trunks + self.n_leaves)):
             raise ConfigError(f"{prefix}.max_placement_draws", self.max_placement_draws,
                               "must be a whole number ≥ world.space.n_trunks + n_leaves")
+        if self.kind == "foliage":
+            self._check_packing(prefix)
+
+    def packing_capacity(self) -> int:
+        """An upper bound on how many trunks and leaf anchors fit in the region: their
+        centres lie in region_x × region_y, at least ``spacing`` s apart, so discs of
+        radius s/2 about them are disjoint and lie inside the region grown by s/2 on each
+        side. Their total area, n·π(s/2)², cannot exceed that rectangle's, (w + s)(h + s):
+        a necessary condition for placement (the other clearances only lower the true
+        count)."""
+        (x0, x1), (y0, y1), s = self.region_x, self.region_y, self.spacing
+        return math.floor((x1 - x0 + s) * (y1 - y0 + s) / (math.pi * (s / 2) ** 2))
+
+    def _check_packing(self, prefix: str) -> None:
+        """Refuse more trunks and leaves than :meth:`packing_capacity`, naming the larger
+        count's key: no budget of draws could place them."""
+        capacity = self.packing_capacity()
+        n = self.n_trunks + self.n_leaves
+        if n <= capacity:
+            return
+        key = "n_trunks" if self.n_trunks >= self.n_leaves else "n_leaves"
+        raise ConfigError(
+            f"{prefix}.{key}", getattr(self, key),
+            f"{self.n_trunks} trunks + {self.n_leaves} leaves cannot be placed: at most "
+            f"{capacity} centres {self.spacing} m apart (world.space.spacing) fit in "
+            f"x∈{list(self.region_x)}, y∈{list(self.region_y)}; lower {prefix}.{key} or "
+            "widen the region")
