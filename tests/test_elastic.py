@@ -18,7 +18,7 @@ from controllers.dynamic_mpc import DynamicMPC, DynamicMPCParams
 from controllers.elastic import FAMILIES, diagnose, elastic_qp, row_families, toward_q
 from controllers.qp import HingeQP, solve_hinge_qp
 from controllers.solvers import DaqpSolver, PiqpSolver
-from worlds.params import paper_arm
+from worlds.planar.params import paper_arm
 
 ARM = paper_arm()
 DATA = Path(__file__).resolve().parent / "data" / "failing_qps.npz"

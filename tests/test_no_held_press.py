@@ -14,9 +14,9 @@ import pytest
 from campaign.identity import layout_seed
 from controllers.base import Command
 from controllers.dynamic_mpc import DynamicMPC
-from worlds.clutter import make_layout
 from worlds.params import TaskParams, WorldParams
-from worlds.trial import run_trial
+from worlds.planar.clutter import make_layout
+from worlds.planar.trial import run_trial
 
 pytestmark = pytest.mark.slow
 

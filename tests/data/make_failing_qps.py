@@ -24,9 +24,8 @@ from hydra import compose, initialize_config_module
 
 from campaign.config import register_configs
 from campaign.trial_app import _spec_from_config
-from campaign.worker import build_trial
+from campaign.worker import build_trial, run_built_trial
 from controllers.qp import solve_hinge_qp
-from worlds.trial import run_trial
 
 #: (overrides, trial index) of each trial captured: trial 6 of issue 39 holds 84.9 N.
 TRIALS = ((("world.n_objects=80", "task.f_threshold=5", "controller=dynamic_mpc",
@@ -54,7 +53,7 @@ def capture(overrides: tuple[str, ...], index: int, stop_after: int) -> list[dic
                       "f_threshold": spec.task.f_threshold,
                       **{f: getattr(b.qp, f) for f in FIELDS}})
 
-    run_trial(spec.world, spec.task, layout, ctrl, arm=arm, probe=probe)
+    run_built_trial(spec, arm, layout, ctrl, probe=probe)
     return found
 
 
