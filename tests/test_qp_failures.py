@@ -15,6 +15,7 @@ from analysis.cells import build_cells
 from analysis.load import load_dataset
 from analysis.qp_failures import failure_table, force_runs, longest_run
 from analysis.synthetic import _META, complete_trials, write_dataset
+from campaign.summary import print_summary
 from clutterbench import dataset
 from worlds.record import ForceSamples
 
@@ -95,6 +96,14 @@ def test_the_report_names_only_the_cells_above_one_percent(tmp_path: Path) -> No
     named = (out / "solver_failures.md").read_text().split("\n\n")[0]
     assert "80 objects, 5 N — dyn**: 1.33 %" in named and "qs" not in named
     assert (out / "solver_failures.csv").exists() and (out / "sustained_forces.csv").exists()
+
+
+def test_the_campaign_summary_prints_the_cells_after_table_1(tmp_path: Path, capsys) -> None:
+    print_summary(store(tmp_path / "ds"))
+    out = capsys.readouterr().out
+    assert out.index("Table 1") < out.index("Solver failures and sustained forces")
+    assert "**80 objects, 5 N — dyn**: 1.33 % of ticks (4 of 300, in 1 of 2 trials): " \
+        "elastic:impulse+box 3; fallback:impulse+box 1" in out
 
 
 def test_a_part_written_before_the_column_still_reads(tmp_path: Path) -> None:
