@@ -136,12 +136,19 @@ class Command:
     """A controller's answer to one observation.
 
     Attributes:
-        dq_eq: change of equilibrium angles Δq_eq[0] to apply now, shape (m,) [rad]. When
-            ``solved`` is False it is all zeros: the testbed holds q_eq.
+        dq_eq: change of equilibrium angles Δq_eq[0] to apply now, shape (m,) [rad],
+            applied whether or not ``solved``: when False it is the controller's fallback,
+            all zeros for the quasistatic MPCs (they hold q_eq), q_eq moved toward q for
+            dynamic MPC (:func:`controllers.elastic.toward_q`).
         build_time: time spent preparing the problem data [s].
         solve_time: time spent in the solver [s].
-        solved: False when the solver failed and the controller fell back to holding q_eq.
-        status: solver status text, for the trial record.
+        solved: False when no QP was solved and ``dq_eq`` is the controller's fallback.
+        status: ``"solved"`` when the controller's problem was solved as designed, else
+            what it did and why, for the trial record (the testbed counts every issued
+            command's status other than ``"solved"``: ``TrialRecord.step_statuses``, the
+            ``step_statuses`` column). Dynamic MPC's are ``"<action>:<kind>"``, the kind
+            from :func:`controllers.elastic.diagnose` (``"held:impulse+box"``); the
+            quasistatic MPCs' are their solver's status (``"DAQP_INFEASIBLE"``).
         issued: False on a tick where the controller sends no new command and holds its last
             one (a controller slower than the tick); the stuck rule samples only issued
             commands, as the original campaign's monitor did.

@@ -22,9 +22,10 @@ class StepLog:
         q, qdot: the arm's joint angles and rates the controller saw, (k, m) [rad], [rad/s].
         q_eq: the equilibrium angles before the tick's command, (k, m) [rad].
         x_ee: the hand's position, (k, d) [m].
-        dq_eq: the command, (k, m) [rad] (applied only where ``solved``).
+        dq_eq: the command, (k, m) [rad], applied (all zeros where a controller held q_eq).
         distance: the hand's distance to the goal, (k,) [m].
-        solved: whether the controller's solver succeeded (else q_eq was held), (k,) bool.
+        solved: whether the controller's solver succeeded (else q_eq was held, or moved by
+            a fallback), (k,) bool.
         contacts: the k ticks' :class:`controllers.base.Contacts`.
     """
 
@@ -143,7 +144,11 @@ class TrialRecord:
             (:class:`ForceSamples`); ``force_samples`` is its forces, (n_samples,) float32 [N].
         max_force: largest taxel force seen (0 if none) [N].
         n_steps: number of controller steps taken.
-        solver_failures: controller steps where the solver failed and q_eq was held.
+        solver_failures: controller steps where no QP was solved: q_eq held, or moved by
+            the controller's fallback (dynamic MPC's: toward q).
+        step_statuses: how many issued commands had each status other than ``"solved"``
+            (:attr:`controllers.base.Command.status`, e.g. dynamic MPC's
+            ``"held:impulse+box"``), {status: ticks}.
         step_times: wall time of every controller step (build + solve), shape (n_steps,) [s].
         build_times, solve_times: its two parts, shape (n_steps,) [s].
         wall_time: wall-clock time of the whole trial, set-up included [s].
@@ -173,6 +178,7 @@ class TrialRecord:
     log: StepLog | None = None
     max_force_truth: float = float("nan")
     truth: TruthSamples = field(default_factory=TruthSamples.empty)
+    step_statuses: dict[str, int] = field(default_factory=dict)
 
     @property
     def force_samples(self) -> np.ndarray:

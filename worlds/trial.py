@@ -137,6 +137,7 @@ def run_loop(tw: TrialWorld, world: WorldParams, task: TaskParams, controller: C
     truth_rows: list[tuple[int, str, float, int, float]] = []
     step_t, build_t, solve_t = (np.zeros(n_max) for _ in range(3))
     failures = 0
+    statuses: dict[str, int] = {}
     path = 0.0
     x_prev = x_start
     logs: dict[str, list] = {k: [] for k in ("t", "q", "qdot", "q_eq", "x_ee", "dq_eq", "c",
@@ -187,10 +188,11 @@ def run_loop(tw: TrialWorld, world: WorldParams, task: TaskParams, controller: C
         build_t[k], solve_t[k] = cmd.build_time, cmd.solve_time
         if probe is not None:
             probe(k, obs, cmd)
+        if cmd.issued and cmd.status != "solved":
+            statuses[cmd.status] = statuses.get(cmd.status, 0) + 1
         if not cmd.solved:
             failures += 1
-        else:
-            q_eq = q_eq + cmd.dq_eq
+        q_eq = q_eq + cmd.dq_eq  # a hold is all zeros; dynamic MPC's fallback is not
         if log:
             for key, v in zip(logs, (t, q, qdot, obs.q_eq, x_ee, cmd.dq_eq, contacts,
                                      tick.goal_distance, cmd.solved), strict=True):
@@ -220,6 +222,7 @@ def run_loop(tw: TrialWorld, world: WorldParams, task: TaskParams, controller: C
         max_force=max_force,
         n_steps=k,
         solver_failures=failures,
+        step_statuses=statuses,
         step_times=step_t[:k].copy(),
         build_times=build_t[:k].copy(),
         solve_times=solve_t[:k].copy(),
