@@ -102,11 +102,15 @@ def row_key(row: dict[str, Any]) -> str:
     return trial_key(_row_identity(row))
 
 
-def older_row_key(row: dict[str, Any]) -> str:
-    """The key a row got from controller revision 1, before the controllers' revision
-    entered the keys (schema version and the row's testbed revision only)."""
-    ident = {"schema": SCHEMA_VERSION, "testbed_revision": row.get("testbed_revision"),
-             **_row_identity(row)}
+def older_row_key(row: dict[str, Any], controller_revision: int = 1) -> str:
+    """The key a row got from an earlier controller revision, with the row's testbed
+    revision: revision 1's had no controller revision in it (schema version and testbed
+    revision only); later ones name theirs."""
+    ident: dict[str, Any] = {"schema": SCHEMA_VERSION,
+                             "testbed_revision": row.get("testbed_revision"),
+                             **_row_identity(row)}
+    if controller_revision > 1:
+        ident["controller_revision"] = controller_revision
     return _hash(canonical_json(ident)).hex()
 
 

@@ -125,8 +125,10 @@ def check_key(stored: StoredTrial) -> str | None:
             "controller": CONTROLLER_REVISION}
     other = [f"{k} {theirs[k]} (this code: {ours[k]})" for k in ours
              if theirs[k] is not None and theirs[k] != ours[k]]
-    if older_row_key(row) == key:
-        other.append(f"controller revision 1 (this code: {CONTROLLER_REVISION})")
+    older = next((r for r in range(1, CONTROLLER_REVISION) if older_row_key(row, r) == key),
+                 None)
+    if older is not None and theirs["controller"] is None:
+        other.append(f"controller revision {older} (this code: {CONTROLLER_REVISION})")
     if other:
         return ("the row was stored by another revision (" + "; ".join(other) + "): its "
                 "key is that revision's, and this replay is a trial of this code's")

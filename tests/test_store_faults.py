@@ -271,7 +271,12 @@ def test_a_row_of_another_revision_is_never_called_bit_for_bit(replay_store, tmp
     def rekey(r):
         r["trial_key"] = old
 
-    _edit_row(replay_store, row["trial_key"], rekey)
+    part = _edit_row(replay_store, row["trial_key"], rekey)
+    # A part of that revision names none (parts record their revisions since this one).
+    t = pq.read_table(part)
+    doc = dataset.read_provenance(t.schema) or {}
+    doc.pop("revisions", None)
+    pq.write_table(t.replace_schema_metadata(dataset.provenance(doc)), part)
     for table in ("forces",):
         f = replay_store / table
         for p in f.glob("part-*.parquet"):
@@ -286,6 +291,26 @@ def test_a_row_of_another_revision_is_never_called_bit_for_bit(replay_store, tmp
     assert status == trial_app.DIFFERS
     assert "not a replay of the stored trial" in out and "controller revision 1" in out
     assert "its records are the same" in out
+
+
+def test_every_earlier_controller_revision_s_key_is_recognised():
+    """A row stored by any earlier controller revision (before parts named theirs) is
+    recognised as that revision's, not taken for a damaged row."""
+    from campaign.identity import CONTROLLER_REVISION
+    from campaign.replay import StoredTrial, check_key
+
+    row = {"trial_index": 3, "layout_seed": 77, "goal_index": 0, "controller": "naive",
+           "controller_kind": "naive", "world_params": "{}", "task_params": "{}",
+           "controller_params": '{"speed":0.05}', "testbed_revision": 2}
+    empty = pa.table({})
+    for rev in range(1, CONTROLLER_REVISION):
+        stored = StoredTrial(row | {"trial_key": older_row_key(row, rev)}, {}, empty, empty,
+                             empty)
+        assert f"controller revision {rev} " in str(check_key(stored))
+    assert check_key(StoredTrial(row | {"trial_key": row_key(row)}, {}, empty, empty,
+                                 empty)) is None
+    with pytest.raises(DatasetError, match="does not hash to its key"):
+        check_key(StoredTrial(row | {"trial_key": "0" * 32}, {}, empty, empty, empty))
 
 
 def test_error_rows_are_named_not_skipped_silently(replay_store, tmp_path, monkeypatch,
