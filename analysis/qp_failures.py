@@ -148,8 +148,8 @@ def failure_markdown(table: pd.DataFrame) -> list[str]:
     """The section's lines: which cells had more than :data:`FLAG_SHARE` of their ticks
     fail, with the kinds, then the table of every cell."""
     flagged = table[table["failed_share"] > FLAG_SHARE]
-    lines = [f"Cells where more than {100 * FLAG_SHARE:g} % of ticks had a solver failure: "
-             + ("none." if flagged.empty else "")]
+    lines = [f"Cells where more than {100 * FLAG_SHARE:g} % of ticks had a solver failure:"
+             + (" none." if flagged.empty else ""), *([] if flagged.empty else [""])]
     for r in flagged.itertuples(index=False):
         lines.append(f"- **{r.cell}**: {100 * float(r.failed_share):.2f} % of ticks "
                      f"({r.failed_ticks:,} of {r.ticks:,}, in {r.trials_with_failures} of "

@@ -93,7 +93,7 @@ def test_the_report_names_only_the_cells_above_one_percent(tmp_path: Path) -> No
     out = build_report(root, ReportOptions(n_resamples=20, figures=False)).out
     text = (out / "report.md").read_text()
     assert "## Solver failures and sustained forces" in text
-    named = (out / "solver_failures.md").read_text().split("\n\n")[0]
+    named = (out / "solver_failures.md").read_text().split("| cell")[0]
     assert "80 objects, 5 N — dyn**: 1.33 %" in named and "qs" not in named
     assert (out / "solver_failures.csv").exists() and (out / "sustained_forces.csv").exists()
 
