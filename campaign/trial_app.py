@@ -248,12 +248,13 @@ def _describe(spec: TrialSpec, rec: TrialRecord) -> str:
     place = spec.world.kind.place(spec.world)
     truth = (f" (ground truth {rec.max_force_truth:.1f} N)"
              if not np.isnan(rec.max_force_truth) else "")
+    statuses = "".join(f", {v} {k}" for k, v in sorted(rec.step_statuses.items()))
     return (f"{spec.controller} | {place} | {spec.task.f_threshold:g} N | trial "
             f"{spec.trial_index} (layout seed {spec.layout_seed}, goal {spec.goal_index}) | "
             f"{rec.outcome} in {rec.duration:.2f} s, {rec.final_distance * 100:.1f} cm from the "
             f"goal | max force {rec.max_force:.1f} N{truth} | "
-            f"{rec.force_samples.size} force samples | {rec.solver_failures} solver failures "
-            f"| real-time factor {rec.duration / max(rec.wall_time, 1e-9):.1f}×")
+            f"{rec.force_samples.size} force samples | {rec.solver_failures} solver failures"
+            f"{statuses} | real-time factor {rec.duration / max(rec.wall_time, 1e-9):.1f}×")
 
 
 def _verdict(stored: StoredTrial, spec: TrialSpec, result: TrialResult) -> tuple[bool, str]:
