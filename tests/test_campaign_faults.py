@@ -157,14 +157,19 @@ def test_signal_keeps_finished_trials_stops_workers_and_says_how_to_resume(tmp_p
 def test_workers_exit_when_the_campaign_is_killed(tmp_path):
     store = tmp_path / "ds"
     cmd = [sys.executable, "-m", "campaign", f"store.path={store}", *CELL,
-           "campaign.n_trials=12"]
+           "campaign.n_trials=40"]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    # Wait until workers run trials (their in-flight markers), however long the one-time
+    # kernel compile before them takes on a cold cache: a fixed sleep raced with it.
     deadline = time.time() + 300
-    while time.time() < deadline and not (store / ".inflight").is_dir():
+    workers: set[int] = set()
+    while time.time() < deadline and proc.poll() is None:
+        workers = _children(proc.pid)
+        inflight = store / ".inflight"
+        if workers and inflight.is_dir() and any(inflight.iterdir()):
+            break
         time.sleep(0.1)
-    time.sleep(3)
-    workers = _children(proc.pid)
-    assert workers
+    assert workers and proc.poll() is None
     proc.kill()  # SIGKILL of the parent only: no handler runs
     proc.wait()
     deadline = time.time() + 20
