@@ -13,6 +13,8 @@ arm is tested without editing any test.
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -143,3 +145,10 @@ def test_each_controller_reaches_in_free_space_and_a_foliage_trial_runs(arm_name
     rows = dataset.read_trials(clutter).to_pylist()
     assert len(rows) == 2 and all(r["outcome"] != "error" for r in rows)
     assert all(r["n_steps"] > 0 for r in rows)
+    # A stored trial of the arm replays from its row bit for bit (the world it stores,
+    # the file's hash included, rebuilds the arm).
+    res = subprocess.run([sys.executable, "-m", "campaign.trial_app", f"store.path={clutter}",
+                          "trial.key=all"], capture_output=True, text=True, timeout=600,
+                         cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert "2 of 2 stored trials" in res.stdout and "bit for bit" in res.stdout

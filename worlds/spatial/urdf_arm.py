@@ -64,7 +64,7 @@ class UrdfArmParams:
         Kp, Kd: the joint impedance gains of Eq. 1 [N·m/rad], [N·m·s/rad].
         tau_max: the joint-torque limit the controllers plan with (Eq. 36) [N·m]; the
             controllers' configs read it (``${world.arm.tau_max}``), so it is in their keys,
-            not the world's.
+            not the world's (empty: none stated, as in a stored trial's world).
         gravity: [m/s²] along −z; gravity_model_scale: Ĝ's share of the true gravity
             torques (Eq. 1's gravity compensation; 1 is exact).
     """
@@ -159,12 +159,14 @@ class UrdfArmParams:
         q0 = _numbers(f"{prefix}.q0_deg", self.q0_deg, (m,), per_joint)
         if np.any(q0 < lo) or np.any(q0 > hi):
             raise ConfigError(f"{prefix}.q0_deg", q0.tolist(), "outside the joint limits")
-        for key in ("Kp", "Kd", "tau_max"):
+        # tau_max may be absent: a stored trial's world leaves it out (the controllers'
+        # parameters hold their copy), and an arm need not state one.
+        for key in ("Kp", "Kd", "tau_max") if self.tau_max else ("Kp", "Kd"):
             g = _numbers(f"{prefix}.{key}", getattr(self, key), (m,), per_joint)
             if np.any(g <= 0):
                 raise ConfigError(f"{prefix}.{key}", g.tolist(), "must all be positive")
         tau = np.asarray(self.tau_max, dtype=float)
-        if np.any(tau > chain.effort):
+        if tau.size and np.any(tau > chain.effort):
             raise ConfigError(f"{prefix}.tau_max", tau.tolist(), "exceeds the file's effort "
                               f"limits {chain.effort.tolist()}")
         if not (isinstance(self.radius, int | float) and math.isfinite(self.radius)
