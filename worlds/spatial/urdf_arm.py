@@ -15,6 +15,7 @@ to the next), not on the file's meshes, whose surface no taxel covers.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
 from dataclasses import dataclass, field
@@ -201,9 +202,7 @@ class UrdfArmParams:
     def urdf_text(self, collision: bool = True) -> str:
         """The URDF that the simulator (``collision``) and the model load."""
         lo, hi = self.limits_deg()
-        chain = self.chain
-        limited = Chain(chain.names, chain.origins, chain.axes, np.deg2rad(lo),
-                        np.deg2rad(hi), chain.effort, chain.velocity, chain.bodies, chain.tip)
+        limited = dataclasses.replace(self.chain, lower=np.deg2rad(lo), upper=np.deg2rad(hi))
         return chain_urdf(limited, self.name, np.full(self.m, float(self.radius)),
                           self.base_pose(), collision=collision)
 
