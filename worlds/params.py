@@ -122,11 +122,10 @@ class WorldParams:
         once); the arm's ``kind`` is left out too (the arm's own fields say it, and trials
         stored before it was written keep their keys)."""
         kind = self.kind
-        omits = kind.omits
         doc = dataclasses.asdict(self)
         del doc["arm"]["kind"]
-        doc["arm"] = kind.arm_identity(self.arm, doc["arm"])
-        for key in omits:
+        doc = kind.identity(self, doc)
+        for key in kind.omits:
             del doc[key]
         return doc
 

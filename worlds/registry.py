@@ -40,8 +40,9 @@ class WorldKind(Protocol):
     runs: tuple[str, ...]  # the commands it runs besides a campaign's and a trial's
     noun: str  # what its obstacles are called ("objects", "bodies")
 
-    def arm_identity(self, arm: Any, doc: dict[str, Any]) -> dict[str, Any]:
-        """The arm's part of its trials' identity, from its fields ``doc`` (``kind`` gone)."""
+    def identity(self, world: WorldParams, doc: dict[str, Any]) -> dict[str, Any]:
+        """The world's fields ``doc`` (the arm's ``kind`` gone, :attr:`omits` still there)
+        as its trials' identity holds them: what the kind adds or resolves."""
         ...
 
     def validate(self, world: WorldParams) -> Any:

@@ -65,3 +65,9 @@ base_xyz: [0.0, 0.0, 0.45]
 gravity: 9.81
 gravity_model_scale: 1.0
 tau_max: [20.0, 20.0, 20.0, 20.0, 1.5, 1.5, 1.5]  # [N·m] Eq. 36
+# The parts the posts name (conf/space/post_*.yaml, multicontact_*.yaml): links 0 and 1 are
+# the shoulder's offsets, 3 and 5 the elbow's and the wrist's joints (no body).
+parts:
+  upper_arm: 2
+  forearm: 4
+  hand: 6

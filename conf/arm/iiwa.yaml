@@ -28,3 +28,12 @@ q0_deg: [-20.0, 50.0, 0.0, -90.0, 0.0, 40.0, 0.0]
 Kp: [108.0, 108.0, 108.0, 108.0, 6.5, 8.5, 8.5]
 Kd: [6.5, 10.8, 1.6, 1.6, 0.16, 0.23, 0.23]
 tau_max: [54.0, 54.0, 54.0, 54.0, 3.2, 4.2, 4.2]
+# The parts the posts name (conf/space/post_*.yaml, multicontact_*.yaml), by the file's
+# joints: link i turns about joint i+1 (lbr_iiwa_joint_1 ... 7). Link 0 is the column up to
+# the shoulder; the upper arm runs from the shoulder (joint 2) to the elbow (joint 4), the
+# forearm from the elbow to the wrist (joint 6), each with a twist joint between; the hand
+# from the wrist to the flange.
+parts:
+  upper_arm: [1, 2]
+  forearm: [3, 4]
+  hand: [5, 6]

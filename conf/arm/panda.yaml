@@ -25,3 +25,12 @@ q0_deg: [-25.0, 20.0, 0.0, -120.0, 0.0, 140.0, 45.0]
 Kp: [108.0, 108.0, 108.0, 108.0, 6.5, 8.5, 8.5]
 Kd: [6.5, 10.8, 1.6, 1.6, 0.16, 0.23, 0.23]
 tau_max: [54.0, 54.0, 54.0, 54.0, 3.2, 4.2, 4.2]
+# The parts the posts name (conf/space/post_*.yaml, multicontact_*.yaml), by the file's
+# joints: link i turns about panda_joint(i+1). The upper arm runs from the shoulder (joint 2)
+# to the elbow (joint 4), link 2 its 8 cm offset; the forearm from the elbow to the wrist
+# (joint 6; link 4 has no body, joints 5 and 6 share an origin); the hand from the wrist
+# through joint 7 to the grasp target.
+parts:
+  upper_arm: [1, 2]
+  forearm: [3, 4]
+  hand: [5, 6]

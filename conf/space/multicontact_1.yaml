@@ -4,8 +4,8 @@
 name: multicontact_1
 kind: posts
 posts:
-  - [6, 1.0, 1, 0.0, 0.0]     # the hand's tip, left side, touching
-  - [4, 0.5, -1, 0.0, 0.0]    # mid-forearm, right side, touching
+  - [hand, 1.0, 1, 0.0, 0.0]      # the hand's tip, left side, touching
+  - [forearm, 0.5, -1, 0.0, 0.0]  # mid-forearm, right side, touching
 goal_offset: [0.0, 0.30, 0.0]
 start_jitter_deg: 1.0
 post_jitter: 0.01

@@ -6,8 +6,8 @@
 name: multicontact_2
 kind: posts
 posts:
-  - [4, 0.25, -1, 0.0, 0.0]   # forearm, right side, touching
-  - [4, 0.25, -1, 0.0, 0.12]  # 12 cm further along the forearm's heading (centres)
+  - [forearm, 0.25, -1, 0.0, 0.0]   # right side, touching
+  - [forearm, 0.25, -1, 0.0, 0.12]  # 12 cm further along the forearm's heading (centres)
 goal_offset: [-0.30, -0.30, 0.0]   # beyond the gap's middle: 30 cm back, 30 cm right
 start_jitter_deg: 1.0
 post_jitter: 0.01

@@ -5,9 +5,9 @@
 name: multicontact_3
 kind: posts
 posts:
-  - [4, 1.0, 1, 0.0, 0.0]     # at the wrist, left side, touching
-  - [6, 1.0, 1, -0.01, 0.10]  # 10 cm ahead of the hand's tip, left
-  - [6, 1.0, -1, -0.01, 0.10] # and right
+  - [forearm, 1.0, 1, 0.0, 0.0]   # at the wrist, left side, touching
+  - [hand, 1.0, 1, -0.01, 0.10]   # 10 cm ahead of the hand's tip, left
+  - [hand, 1.0, -1, -0.01, 0.10]  # and right
 goal_offset: [0.25, 0.0, 0.0]
 start_jitter_deg: 1.0
 post_jitter: 0.01

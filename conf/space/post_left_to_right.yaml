@@ -6,7 +6,7 @@
 name: post_left_to_right
 kind: posts
 posts:
-  - [4, 0.6, -1, 0.02, 0.0]   # [link, along, side, gap [m], ahead [m]]: forearm, right side
+  - [forearm, 0.6, -1, 0.02, 0.0]   # [part or link, along, side, gap [m], ahead [m]]
 goal_offset: [0.0, -0.30, 0.0]
 start_jitter_deg: 2.0
 post_jitter: 0.03

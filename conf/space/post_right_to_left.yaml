@@ -4,7 +4,7 @@
 name: post_right_to_left
 kind: posts
 posts:
-  - [4, 0.6, 1, 0.02, 0.0]
+  - [forearm, 0.6, 1, 0.02, 0.0]
 goal_offset: [0.0, 0.30, 0.0]
 start_jitter_deg: 2.0
 post_jitter: 0.03

@@ -40,8 +40,8 @@ class PlanarKind:
                              "clutter-trial trial.out")
     noun: str = "objects"
 
-    def arm_identity(self, arm: ArmParams, doc: dict[str, Any]) -> dict[str, Any]:
-        """The arm's part of its trials' identity: its fields."""
+    def identity(self, world: WorldParams, doc: dict[str, Any]) -> dict[str, Any]:
+        """The world's fields as its trials' identity holds them: as they are."""
         return doc
 
     def validate(self, world: WorldParams) -> PlanarArm:

@@ -15,12 +15,15 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, NoReturn
 
+import numpy as np
+
 from clutterbench.errors import ConfigError
 from worlds.params import PLANAR_ONLY, TaskParams, WorldParams
 from worlds.record import TrialRecord
 from worlds.spatial.arm import SpatialArm
 from worlds.spatial.layout import SpaceLayout
 from worlds.spatial.params import SpatialArmParams
+from worlds.spatial.parts import names_a_part, resolve_posts
 from worlds.spatial.spaces import space_kind
 from worlds.spatial.trial import build_spatial_trial
 from worlds.spatial.urdf_arm import UrdfArmParams
@@ -46,13 +49,24 @@ class SpatialKind:
         self.name = name
         self.schema = schema
 
-    def arm_identity(self, arm: SpatialArmParams | UrdfArmParams, doc: dict[str, Any]
-                     ) -> dict[str, Any]:
-        """The arm's part of its trials' identity: its fields (``doc``), the file's hash for
-        a URDF arm (a changed file is a new trial). ``tau_max`` is the controllers' (their
-        configs read it, and their parameters carry it into the key)."""
-        doc.pop("tau_max", None)
-        return doc | arm.pinned()
+    def identity(self, world: WorldParams, doc: dict[str, Any]) -> dict[str, Any]:
+        """The world's fields (``doc``) as its trials' identity holds them.
+
+        The arm: its fields and the file's hash for a URDF arm (a changed file is a new
+        trial); ``tau_max`` is the controllers' (their configs read it, and their parameters
+        carry it into the key), and ``parts`` only name links for the posts, which hold the
+        link numbers instead: posts naming a part are resolved here
+        (:func:`worlds.spatial.parts.resolve_posts`), so that naming DARCI's forearm and
+        naming its link 4 are one trial, and a stored world names links only."""
+        arm = world.arm
+        doc["arm"].pop("tau_max", None)
+        doc["arm"].pop("parts", None)
+        doc["arm"] = doc["arm"] | arm.pinned()
+        posts = world.space.posts
+        if any(names_a_part(post) for post in posts):
+            lengths = np.linalg.norm(arm.segments(), axis=1)
+            doc["space"]["posts"] = resolve_posts(posts, arm.parts, lengths, arm.name)
+        return doc
 
     def validate(self, world: WorldParams) -> SpatialArm:
         """Check every value of a spatial arm's world; its arm model (Pinocchio's)."""

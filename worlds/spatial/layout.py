@@ -28,6 +28,7 @@ class SpaceLayout:
         goal: the goal, (3,) [m].
         posts: posts' x–y positions, (n_p, 2) [m].
         q_start: the arm's start pose, (m,) [rad]; None: the arm's ``q0``.
+        post_heights: each post's height above the ground, (n_p,) [m].
     """
 
     trunks: np.ndarray
@@ -37,6 +38,7 @@ class SpaceLayout:
     goal: np.ndarray
     posts: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     q_start: np.ndarray | None = None
+    post_heights: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
 @dataclass(frozen=True)

@@ -23,6 +23,7 @@ import numpy as np
 
 from clutterbench.errors import ConfigError
 from clutterbench.params import check_fields, param
+from worlds.spatial.parts import check_parts
 
 __all__ = ["SpatialArmParams", "SpaceParams", "AXES"]
 
@@ -83,6 +84,11 @@ class SpatialArmParams:
     # controllers' configs read it (``${world.arm.tau_max}``), so it enters their keys, not
     # the world's (worlds/spatial/kind.py). None: the arm states none.
     tau_max: list[float] | None = None
+    # The arm's named parts, each a link index or a list of consecutive ones (e.g.
+    # forearm: 4): what a post names to stand beside a part of any arm
+    # (worlds/spatial/parts.py). Resolved into link numbers before a trial's identity, so
+    # not in it (worlds/spatial/kind.py).
+    parts: dict[str, Any] = field(default_factory=dict)
 
     @property
     def m(self) -> int:
@@ -137,6 +143,7 @@ class SpatialArmParams:
             v = getattr(self, key)
             if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
                 raise ConfigError(f"{prefix}.{key}", v, "must be a number ≥ 0")
+        check_parts(self.parts, np.linalg.norm(self.segments(), axis=1), prefix)
 
     @property
     def q0(self) -> np.ndarray:
@@ -214,10 +221,16 @@ class SpaceParams:
     # body axis at fraction ``along`` of its length, in the (perturbed) start pose: on the
     # link's left (side +1: +ẑ × the link's horizontal direction) or right (−1), its surface
     # ``gap`` from the arm's (0: touching; < 0: pressed in), moved ``ahead`` along the
-    # link's horizontal direction [m]. Vertical foam-covered rods standing on the ground.
-    posts: list[Any] = field(default_factory=list)  # of [int, float, int, float, float]
+    # link's horizontal direction [m]. ``link`` may name one of the arm's parts instead
+    # (world.arm.parts: forearm, hand, ...), ``along`` then a fraction of the part's length
+    # (worlds/spatial/parts.py). A link within 30° of vertical takes its horizontal
+    # direction from the nearest link before it that has one (worlds/spatial/posts.py).
+    # Vertical foam-covered rods standing on the ground.
+    posts: list[Any] = field(default_factory=list)  # of [int | str, float, int, float, float]
     post_radius: float = param(0.03, lo=0.0, lo_open=True)  # rod and foam cover [m]
-    post_height: float = param(0.35, lo=0.0, lo_open=True)  # under the shoulder, over the hand [m]
+    # Under DARCI's shoulder, over its hand [m]; a post beside a point of the arm higher than
+    # this less two arm radii rises to two arm radii above it (worlds/spatial/posts.py).
+    post_height: float = param(0.35, lo=0.0, lo_open=True)
     # The foam cover's contact stiffness and damping [N/m], [N·s/m] (in series with the
     # arm's world.contact_stiffness, as PyBullet combines two soft bodies).
     post_stiffness: float = param(3000.0, lo=0.0, lo_open=True)
@@ -236,10 +249,19 @@ class SpaceParams:
         _numbers(f"{prefix}.goal_offset", self.goal_offset, (3,),
                  "[dx, dy, dz] from the hand in the start pose [m]")
         posts = [list(x) for x in self.posts]
+        what = "one [link or part, along, side, gap, ahead] per post"
+        if any(len(x) != 5 for x in posts):
+            raise ConfigError(f"{prefix}.posts", posts, f"needs shape [{len(posts)}, 5] ({what})")
         if posts:
-            arr = _numbers(f"{prefix}.posts", posts, (len(posts), 5),
-                           "one [link, along, side, gap, ahead] per post")
-            if np.any(np.abs(arr[:, 2]) != 1):
+            for i, x in enumerate(posts):
+                # A part's name (world.arm.parts), or a link's number (the posts' check
+                # against the arm refuses one that is not a whole number).
+                if isinstance(x[0], str) and x[0]:
+                    continue
+                _numbers(f"{prefix}.posts", x[0], (), f"post {i}'s link: a number or a part's "
+                         "name")
+            arr = _numbers(f"{prefix}.posts", [x[1:] for x in posts], (len(posts), 4), what)
+            if np.any(np.abs(arr[:, 1]) != 1):
                 raise ConfigError(f"{prefix}.posts", posts,
                                   "each post's third entry (side) must be +1 or -1")
         for key in ("region_x", "region_y", "stem_length", "goal_r", "goal_theta_deg",

@@ -204,7 +204,7 @@ class SpatialScene(SpatialArmScene):
             starts.append([float(x), float(y), top + 0.001])
             want.append(self._leaf_link(i))
         for i, (x, y) in enumerate(layout.posts):
-            starts.append([float(x), float(y), g + float(space.post_height) + 0.01])
+            starts.append([float(x), float(y), g + float(layout.post_heights[i]) + 0.01])
             want.append((self.post_ids[i], -1))
         ends = [[x, y, g - 1.0] for x, y, _ in starts]
         if not starts:

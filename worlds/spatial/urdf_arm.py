@@ -21,6 +21,7 @@ import math
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pybullet_data
@@ -28,6 +29,7 @@ from scipy.spatial.transform import Rotation
 
 from clutterbench.errors import ConfigError
 from worlds.spatial.params import _numbers
+from worlds.spatial.parts import check_parts
 from worlds.spatial.urdf_source import Chain, chain_segments, chain_urdf, read_chain
 
 __all__ = ["UrdfArmParams", "resolve_urdf"]
@@ -68,6 +70,9 @@ class UrdfArmParams:
             not the world's (empty: none stated, as in a stored trial's world).
         gravity: [m/s²] along −z; gravity_model_scale: Ĝ's share of the true gravity
             torques (Eq. 1's gravity compensation; 1 is exact).
+        parts: the arm's named parts (upper_arm, forearm, hand), each a link index or a
+            list of consecutive ones, for the posts to name (:mod:`worlds.spatial.parts`);
+            resolved into link numbers before a trial's identity, so not in it.
     """
 
     name: str = "urdf"
@@ -88,6 +93,7 @@ class UrdfArmParams:
     tau_max: list[float] = field(default_factory=list)
     gravity: float = 9.81
     gravity_model_scale: float = 1.0
+    parts: dict[str, Any] = field(default_factory=dict)
 
     # ------------------------------------------------------------------ the file
     @property
@@ -177,6 +183,7 @@ class UrdfArmParams:
             v = getattr(self, key)
             if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
                 raise ConfigError(f"{prefix}.{key}", v, "must be a number ≥ 0")
+        check_parts(self.parts, np.linalg.norm(chain_segments(chain), axis=1), prefix)
 
     def limits_deg(self) -> tuple[np.ndarray, np.ndarray]:
         """The joint limits [deg]: the YAML's where given, else the file's, (m,) each."""
