@@ -63,3 +63,38 @@ def random_observation(rng: np.random.Generator, arm: SpatialArm, n: int,
     return Observation(t=0.0, q=q, qdot=rng.normal(0.0, qdot_scale, arm.m),
                        q_eq=q + rng.normal(0.0, 0.01, arm.m), x_ee=x_ee, goal=goal,
                        contacts=surface_contacts(rng, arm, q, n, 0.5, f_hi))
+
+
+def part_point(arm: SpatialArm, q: np.ndarray, spec: list) -> tuple[np.ndarray, int]:
+    """Where a post's spec ``[link or part, along, ...]`` puts its point on the arm in pose
+    ``q``: the point at fraction ``along`` of the part's length along its links' axes (of
+    the link's, for a link number), and the link it lies on. A second reading of
+    world.arm.parts, walked on the model's frames, for the posts' tests."""
+    pos, rot = arm.link_frames(q)
+    named = spec[0]
+    if isinstance(named, str):
+        value = arm.params.parts[named]
+        links = [value] if isinstance(value, int) else list(value)
+    else:
+        links = [int(named)]
+    axes = [(j, rot[j] @ arm.segments[j]) for j in links]
+    axes = [(j, a) for j, a in axes if np.linalg.norm(a) > 1e-9]
+    left = float(spec[1]) * sum(float(np.linalg.norm(a)) for _, a in axes)
+    for j, a in axes:
+        length = float(np.linalg.norm(a))
+        if left <= length + 1e-12 or j == axes[-1][0]:
+            return pos[j] + min(left / length, 1.0) * a, j
+        left -= length
+    raise AssertionError("unreachable")
+
+
+def horizontal_heading(arm: SpatialArm, q: np.ndarray, link: int) -> np.ndarray:
+    """The unit x–y direction that gives a post beside ``link`` its left and ahead: the
+    link's own, or, when it stands within 30° of vertical, that of the nearest link before
+    it that does not (the posts' rule, read again from the model's frames), (2,)."""
+    _, rot = arm.link_frames(q)
+    for j in range(link, -1, -1):
+        a = rot[j] @ arm.segments[j]
+        if np.linalg.norm(a) > 1e-9 and np.hypot(*a[:2]) >= 0.5 * np.linalg.norm(a):
+            return a[:2] / np.hypot(*a[:2])
+    raise AssertionError(f"no link up to {link} has a heading")

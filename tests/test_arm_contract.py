@@ -8,11 +8,17 @@ arm is tested without editing any test.
 - its taxels lie on what the simulator collides: a ray cast at each taxel, from outside
   along its normal, meets the arm there;
 - each 3-D controller reaches a goal in free space with no solver failure;
-- a foliage trial runs (no error row).
+- a foliage trial runs (no error row);
+- every shipped post arrangement (conf/space/*.yaml of kind posts: §8.1's posts, §8.2's
+  multi-contact tests) stands against it where its lines say, asked of the simulator with
+  rays and contact points: beside the part each post names, at its side and gap, tall
+  enough to be there, the touching ones touching, none cutting in; and the multi-contact
+  preset runs (no error row, forces on the posts).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import subprocess
 import sys
 from pathlib import Path
@@ -24,6 +30,7 @@ import yaml
 from campaign_helpers import run_app
 from hydra import compose, initialize_config_module
 from omegaconf import OmegaConf
+from spatial_helpers import horizontal_heading, part_point
 
 from campaign.config import register_configs
 from clutterbench import dataset
@@ -31,20 +38,25 @@ from worlds.params import WorldParams
 from worlds.registry import WORLD_KINDS
 from worlds.spatial.arm import SpatialArm
 from worlds.spatial.kind import SpatialKind
-from worlds.spatial.scene import load_arm
+from worlds.spatial.scene import SpatialScene, load_arm
 from worlds.spatial.skin import Skin3D
+from worlds.spatial.spaces import make_space_layout
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Every arm option of a 3-D world kind.
 SPATIAL_ARMS = sorted(
     f.stem for f in (ROOT / "conf" / "arm").glob("*.yaml")
     if isinstance(WORLD_KINDS.get(yaml.safe_load(f.read_text()).get("kind")), SpatialKind))
+#: Every shipped arrangement of posts (§8.1, §8.2), by its space option.
+POST_SPACES = sorted(
+    f.stem for f in (ROOT / "conf" / "space").glob("*.yaml")
+    if yaml.safe_load(f.read_text()).get("kind") == "posts")
 
 
-def _world(arm: str) -> WorldParams:
+def _world(arm: str, *overrides: str) -> WorldParams:
     register_configs()
     with initialize_config_module(config_module="conf", version_base="1.3"):
-        cfg = compose("config", overrides=["+preset=foliage", f"arm={arm}"])
+        cfg = compose("config", overrides=list(overrides or ["+preset=foliage"]) + [f"arm={arm}"])
     world = OmegaConf.to_object(cfg.world)
     assert isinstance(world, WorldParams)
     return world
@@ -66,8 +78,10 @@ def bullet(arm):
     p.disconnect(cid)
 
 
-def test_the_shipped_arms_are_found():
+def test_the_shipped_arms_and_post_arrangements_are_found():
     assert {"darci", "iiwa", "panda"} <= set(SPATIAL_ARMS)
+    assert {"post_left_to_right", "post_right_to_left", "multicontact_1", "multicontact_2",
+            "multicontact_3"} <= set(POST_SPACES)
 
 
 def test_the_model_is_the_simulator_s(arm, bullet):
@@ -152,3 +166,113 @@ def test_each_controller_reaches_in_free_space_and_a_foliage_trial_runs(arm_name
                          cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     assert "2 of 2 stored trials" in res.stdout and "bit for bit" in res.stdout
+
+
+def _post_scene(arm_name: str, space: str, jitter: bool, seed: int = 0):
+    """The arrangement ``space`` against arm ``arm_name`` as a campaign builds it (its
+    perturbations off unless ``jitter``), in the simulator, the arm at its start pose."""
+    world = _world(arm_name, "+preset=multicontact", f"space={space}")
+    if not jitter:
+        world = dataclasses.replace(world, space=dataclasses.replace(
+            world.space, start_jitter_deg=0.0, post_jitter=0.0))
+    arm = world.validate()
+    layout = make_space_layout(world.space, arm, seed)
+    scene = SpatialScene.build_world(world, arm, layout)
+    scene.reset_arm(layout.q_start)
+    return world, arm, layout, scene
+
+
+def _collides(scene, body: int, on: bool) -> None:
+    """Leave ``body`` (every link) out of the simulator's rays and contacts, or put it back."""
+    for j in range(-1, p.getNumJoints(body, physicsClientId=scene.cid)):
+        p.setCollisionFilterGroupMask(body, j, 1 if on else 0, -1 if on else 0,
+                                      physicsClientId=scene.cid)
+
+
+@pytest.mark.parametrize("space", POST_SPACES)
+@pytest.mark.parametrize("arm_name", SPATIAL_ARMS)
+def test_each_post_stands_where_its_line_says_by_the_simulators_rays(arm_name, space):
+    """Unperturbed, for every post ``[part, along, side, gap, ahead]``: its point P on the
+    part (walked on the model's frames), the post's foot F = P moved ``ahead`` along the
+    heading. A horizontal ray from F to the post's side (the arm out of the world) meets
+    that post at the arm's radius plus the gap: the post is there, and rises at least to
+    P's height. For a post beside the arm (ahead 0), a ray from the post's axis back to P
+    (the posts out of the world) meets the arm at the post's radius plus the gap, on a link
+    whose body P lies in: the post stands beside the part it names. A touching post (gap 0)
+    is in contact: the simulator's closest points are within a millimetre (at a joint, where
+    the next link may turn toward the post, within the placement's 5 mm of slack)."""
+    world, arm, layout, scene = _post_scene(arm_name, space, jitter=False)
+    cid, q = scene.cid, layout.q_start
+    r, R = arm.radius, world.space.post_radius
+    pos, rot = arm.link_frames(q)
+    ends = pos + np.einsum("lij,lj->li", rot, arm.segments)
+    for i, spec in enumerate(world.space.posts):
+        point, link = part_point(arm, q, spec)
+        _, _, side, gap, ahead = spec
+        u = horizontal_heading(arm, q, link)
+        left = np.array([-u[1], u[0], 0.0])
+        foot = point + ahead * np.array([u[0], u[1], 0.0])
+        _collides(scene, scene.arm_id, False)
+        hit = p.rayTest(foot.tolist(), (foot + side * left).tolist(), physicsClientId=cid)[0]
+        _collides(scene, scene.arm_id, True)
+        assert hit[0] == scene.post_ids[i], (i, spec, hit)
+        assert hit[2] == pytest.approx(r + gap, abs=1e-3), (i, spec)
+        if ahead != 0.0:
+            continue
+        centre = np.array(p.getBasePositionAndOrientation(scene.post_ids[i],
+                                                          physicsClientId=cid)[0])
+        centre[2] = point[2]
+        for b in scene.post_ids:
+            _collides(scene, b, False)
+        hit = p.rayTest(centre.tolist(), point.tolist(), physicsClientId=cid)[0]
+        for b in scene.post_ids:
+            _collides(scene, b, True)
+        within = {j for j in range(arm.m) if np.linalg.norm(arm.segments[j]) > 1e-9
+                  and _to_segment(point, pos[j], ends[j]) <= r + 1e-9}
+        assert hit[0] == scene.arm_id and hit[1] in within, (i, spec, hit, within)
+        assert link in within
+        met = hit[2] * np.linalg.norm(point - centre)
+        # At a joint (P within two links' bodies) the next link may turn toward the post
+        # and come closer, by the placement's 5 mm of slack at most (DARCI's wrist).
+        slack = 0.005 if len(within) > 1 else 1e-3
+        assert R + gap - slack <= met <= R + gap + 1e-3, (i, spec, met, within)
+        if gap == 0.0:
+            close = p.getClosestPoints(scene.arm_id, scene.post_ids[i], 0.01,
+                                       physicsClientId=cid)
+            assert close and -slack <= min(c[8] for c in close) <= 1e-3, (i, spec)
+
+
+def _to_segment(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    t = np.clip(np.dot(x - a, b - a) / np.dot(b - a, b - a), 0.0, 1.0)
+    return float(np.linalg.norm(x - (a + t * (b - a))))
+
+
+@pytest.mark.parametrize("space", POST_SPACES)
+@pytest.mark.parametrize("arm_name", SPATIAL_ARMS)
+def test_perturbed_posts_touch_where_they_should_and_cut_in_nowhere(arm_name, space):
+    """As the trials run them (start pose and posts perturbed), over 5 seeds, by the
+    simulator's closest points: no post is closer to the arm than its gap allows (a post
+    pressed in by −gap, the others not at all, with the placement's 5 mm of slack), and
+    every touching post beside the arm (gap 0, ahead 0) is within 2 mm of it."""
+    for seed in range(5):
+        world, arm, layout, scene = _post_scene(arm_name, space, jitter=True, seed=seed)
+        for i, (_, _, _, gap, ahead) in enumerate(world.space.posts):
+            close = p.getClosestPoints(scene.arm_id, scene.post_ids[i], 0.05,
+                                       physicsClientId=scene.cid)
+            nearest = min((c[8] for c in close), default=np.inf)
+            assert nearest >= min(gap, 0.0) - 0.005 - 1e-6, (seed, i, nearest)
+            if gap == 0.0 and ahead == 0.0:
+                assert nearest <= 0.002, (seed, i, nearest)
+
+
+@pytest.mark.parametrize("arm_name", SPATIAL_ARMS)
+def test_the_multicontact_preset_runs_with_forces_on_the_posts(arm_name, tmp_path):
+    store = tmp_path / "multicontact"
+    run_app(store, "+preset=multicontact", f"arm={arm_name}", "campaign.n_trials=1",
+            "task.timeout=1.0", "campaign.progress=false")
+    rows = dataset.read_trials(store).to_pylist()
+    assert sorted(r["world"] for r in rows) == ["multicontact_1", "multicontact_2",
+                                                "multicontact_3"]
+    assert all(r["outcome"] != "error" and r["n_steps"] > 0 for r in rows), rows
+    truth = dataset.read_truth(store).to_pandas()
+    assert truth["body"].astype(str).str.startswith("post").any()

@@ -77,11 +77,10 @@ def _resolve(i: int, post: list[Any], parts: dict[str, Any], lengths: np.ndarray
     """Post ``i`` naming a part, as the link and the fraction of that link it stands at."""
     name, along = post[0], post[1]
     if name not in parts:
-        declared = (", ".join(sorted(parts)) if parts else
-                    "none: give the arm's YAML a 'parts' entry (README, Adding an arm)")
+        declared = (f"its world.arm.parts: {', '.join(sorted(parts))}" if parts else
+                    "it declares none: give its YAML a 'parts' entry, README 'Adding an arm'")
         raise ConfigError(f"{prefix}.posts", posts, f"post {i} names the part {name!r}, which "
-                          f"the arm {arm_name!r} does not declare (its world.arm.parts: "
-                          f"{declared})")
+                          f"the arm {arm_name!r} does not declare ({declared})")
     if not 0.0 <= along <= 1.0:
         raise ConfigError(f"{prefix}.posts", posts, f"post {i}'s 'along' {along} is not a "
                           f"fraction of the part {name!r} in [0, 1]")
