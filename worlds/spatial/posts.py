@@ -2,7 +2,11 @@
 
 Each post stands against a point of the arm in its start pose (``world.space.posts``), so
 that "in contact mid-forearm on the right" is a line of config (conf/space/post_*.yaml,
-multicontact_*.yaml); a seed perturbs the start pose and each post's place along the arm.
+multicontact_*.yaml) that names the arm's part (``forearm``: :mod:`worlds.spatial.parts`)
+and so fits every arm that declares it; a seed perturbs the start pose and each post's
+place along the arm. Arms other than DARCI hang their hands straight down and hold their
+elbows high: a post beside a steep link takes its left and right from the link before it
+(:func:`heading_links`), and one beside a high point rises above it (:func:`post_heights`).
 The posts are vertical foam-covered rods on the ground: static cylinders whose cover is a
 soft contact (``world.space.post_stiffness``, ``post_damping``). The goal is a fixed offset
 from the hand in the unperturbed start pose. :data:`POSTS` is the kind as
