@@ -276,3 +276,10 @@ def test_the_multicontact_preset_runs_with_forces_on_the_posts(arm_name, tmp_pat
     assert all(r["outcome"] != "error" and r["n_steps"] > 0 for r in rows), rows
     truth = dataset.read_truth(store).to_pandas()
     assert truth["body"].astype(str).str.startswith("post").any()
+    # The stored worlds hold link numbers, not the parts the arrangements name: rebuilt from
+    # their rows, the trials replay bit for bit.
+    res = subprocess.run([sys.executable, "-m", "campaign.trial_app", f"store.path={store}",
+                          "trial.key=all"], capture_output=True, text=True, timeout=600,
+                         cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert "3 of 3 stored trials" in res.stdout and "bit for bit" in res.stdout
