@@ -153,3 +153,17 @@ def test_a_urdf_arms_parts_are_checked_against_its_file_s_links():
     assert err.value.key == "world.arm.parts.forearm" and "consecutive" in str(err.value)
     with pytest.raises(ConfigError, match="its links are 0 to 6"):
         _composed("+preset=post", "arm=panda", "world.arm.parts.hand=[6,7]").validate()
+
+
+@pytest.mark.parametrize("post,says", [
+    ([4, 0.6, 1, 0.02], "five entries"),
+    ([None, 0.6, 1, 0.02, 0.0], "neither a link's number nor a part's name"),
+    (["", 0.6, 1, 0.02, 0.0], "neither a link's number nor a part's name"),
+    (["forearm", "x", 1, 0.02, 0.0], "need finite numbers"),
+    (["forearm", 0.6, 1, float("nan"), 0.0], "need finite numbers"),
+    (["forearm", 0.6, 0, 0.02, 0.0], "side"),
+])
+def test_a_malformed_post_is_refused_naming_what_is_wrong(post, says):
+    with pytest.raises(ConfigError) as err:
+        SpaceParams(kind="posts", posts=[post]).check()
+    assert err.value.key == "world.space.posts" and says in str(err.value)

@@ -248,22 +248,7 @@ class SpaceParams:
             raise ConfigError(f"{prefix}.name", self.name, "needs a non-empty label")
         _numbers(f"{prefix}.goal_offset", self.goal_offset, (3,),
                  "[dx, dy, dz] from the hand in the start pose [m]")
-        posts = [list(x) for x in self.posts]
-        what = "one [link or part, along, side, gap, ahead] per post"
-        if any(len(x) != 5 for x in posts):
-            raise ConfigError(f"{prefix}.posts", posts, f"needs shape [{len(posts)}, 5] ({what})")
-        if posts:
-            for i, x in enumerate(posts):
-                # A part's name (world.arm.parts), or a link's number (the posts' check
-                # against the arm refuses one that is not a whole number).
-                if isinstance(x[0], str) and x[0]:
-                    continue
-                _numbers(f"{prefix}.posts", x[0], (), f"post {i}'s link: a number or a part's "
-                         "name")
-            arr = _numbers(f"{prefix}.posts", [x[1:] for x in posts], (len(posts), 4), what)
-            if np.any(np.abs(arr[:, 1]) != 1):
-                raise ConfigError(f"{prefix}.posts", posts,
-                                  "each post's third entry (side) must be +1 or -1")
+        self._check_posts(prefix)
         for key in ("region_x", "region_y", "stem_length", "goal_r", "goal_theta_deg",
                     "goal_z"):
             v = _numbers(f"{prefix}.{key}", getattr(self, key), (2,), "a range [low, high]")
@@ -280,6 +265,30 @@ class SpaceParams:
                               "must be a whole number ≥ world.space.n_trunks + n_leaves")
         if self.kind == "foliage":
             self._check_packing(prefix)
+
+    def _check_posts(self, prefix: str) -> None:
+        """Each post is [link or part, along, side, gap, ahead]: a link's number or a part's
+        name (which the arm's check resolves), then finite numbers, side ±1."""
+        shown = [list(x) if isinstance(x, list | tuple) else x for x in self.posts]
+        for i, post in enumerate(self.posts):
+            if not isinstance(post, list | tuple) or len(post) != 5:
+                raise ConfigError(f"{prefix}.posts", shown, f"post {i} is not [link or part, "
+                                  "along, side, gap, ahead] (five entries)")
+            first = post[0]
+            named = isinstance(first, str) and bool(first)
+            numbered = (isinstance(first, int | float) and not isinstance(first, bool)
+                        and math.isfinite(first))
+            if not (named or numbered):
+                raise ConfigError(f"{prefix}.posts", shown, f"post {i}'s first entry {first!r} "
+                                  "is neither a link's number nor a part's name")
+            rest = post[1:]
+            if not all(isinstance(v, int | float) and not isinstance(v, bool)
+                       and math.isfinite(v) for v in rest):
+                raise ConfigError(f"{prefix}.posts", shown, f"post {i}'s along, side, gap and "
+                                  f"ahead {list(rest)} need finite numbers")
+            if abs(rest[1]) != 1:
+                raise ConfigError(f"{prefix}.posts", shown,
+                                  "each post's third entry (side) must be +1 or -1")
 
     def packing_capacity(self) -> int:
         """An upper bound on how many trunks and leaf anchors fit in the region: their
