@@ -59,7 +59,7 @@ def test_darci_overrides_are_checked_by_its_schema(override, says):
     assert says in str(err.value.__cause__)
 
 
-def test_the_tuner_refuses_a_spatial_arm_naming_the_key(tmp_path):
+def test_the_tuner_refuses_planar_groups_in_a_3d_world_naming_the_key(tmp_path):
     from campaign.tune.app import run
     from campaign.tune.config import register_tune_configs
     from clutterbench.errors import ConfigError
@@ -69,8 +69,10 @@ def test_the_tuner_refuses_a_spatial_arm_naming_the_key(tmp_path):
         cfg = compose("tune", overrides=["arm=darci", f"output.path={tmp_path / 'out'}"])
     with pytest.raises(ConfigError) as err:
         run(cfg, command="pytest")
-    assert err.value.key == "arm" and "planar arms only" in str(err.value)
-    assert "clutter-tune" in str(err.value) and "'spatial'" in str(err.value)
+    # conf/tune.yaml's planar training set (20 and 80 objects) names counts a 3-D world
+    # does not have: refused, pointing at the 3-D preset, before anything is written.
+    assert err.value.key == "training.groups.0.n_objects" and err.value.value == 20
+    assert "56 bodies" in str(err.value) and "+preset=tune_foliage" in str(err.value)
     assert not (tmp_path / "out").exists()
 
 

@@ -152,7 +152,8 @@ def test_training_set_is_the_papers_and_deterministic():
     assert {t.f_threshold for t in trials} == {5.0, 15.0}
     assert len({t.layout_seed for t in trials}) == 15  # one layout per environment
     assert trials == training_trials(TrainingConf())
-    other = training_trials(TrainingConf(seed=1, groups=[EnvGroup(20, 5), EnvGroup(80, 10)]))
+    other = training_trials(TrainingConf(seed=1, groups=[
+        EnvGroup(environments=5, n_objects=20), EnvGroup(environments=10, n_objects=80)]))
     assert not {t.layout_seed for t in trials} & {t.layout_seed for t in other}
 
 

@@ -114,8 +114,13 @@ def test_an_arm_naming_another_or_no_kind_is_refused():
         WorldParams(arm=dataclasses.replace(ArmParams(), kind="spatial")).validate()
 
 
+def test_every_kind_runs_the_tuner():
+    for world in (WorldParams(), WorldParams(arm=darci_params())):
+        assert require(world, "clutter-tune") is world.kind
+
+
 @pytest.mark.parametrize("command", ["clutter-feasibility", "clutter-prediction",
-                                     "clutter-tune", "clutter-trial trial.out"])
+                                     "clutter-trial trial.out"])
 def test_the_registry_refuses_a_command_the_kind_does_not_run(command):
     assert require(WorldParams(), command) is PLANAR
     with pytest.raises(ConfigError) as err:

@@ -32,7 +32,13 @@ from campaign.config import check_controller_selected, check_known_keys
 from campaign.execute import backend
 from campaign.kernels import compile_first
 from campaign.markers import INFLIGHT, clear_dead_inflight
-from campaign.tune.config import TrainingConf, TuneConfig, check_tune, register_tune_configs
+from campaign.tune.config import (
+    EnvGroup,
+    TrainingConf,
+    TuneConfig,
+    check_tune,
+    register_tune_configs,
+)
 from campaign.tune.log import EvaluationLog, TuneBusyError, run_lock
 from campaign.tune.objective import Objective, setting_key, training_trials
 from campaign.tune.report import markdown, tuned_config_text, write_pareto, write_text_atomic
@@ -40,10 +46,12 @@ from campaign.tune.schedule import original_annealing
 from campaign.tune.space import SearchSpace
 from clutterbench import dataset
 from clutterbench.entry import BUSY, exit_on_error, refuse, run_hydra_app
+from clutterbench.errors import ConfigError
 from controllers.dynamic_mpc import DynamicMPCParams
 from controllers.params import MODEL_GAINS
 from controllers.registry import make_controller
-from worlds.registry import require
+from worlds.params import WorldParams
+from worlds.registry import WorldKind, require, world_kind
 
 __all__ = ["TuneResult", "main", "run", "command_line"]
 
@@ -62,7 +70,7 @@ def _header(c: TuneConfig, command: str, best: dict[str, Any], start: dict[str, 
     """The tuned config's comment header; ``tuned``: the evaluation written (the
     validation's choice; None: ``best``, the lowest training cost)."""
     tuned = best if tuned is None else tuned
-    groups = _envs(c.training.groups)
+    groups = _envs(c.training.groups, c.world)
     thr = _thresholds(c.training.thresholds)
     w = c.cost
 
@@ -158,8 +166,8 @@ def validate(c: TuneConfig, space: SearchSpace, evals: pd.DataFrame, front: pd.D
         table.to_csv(tmp, index=False)
     write_text_atomic(out / "validation.md", (
         f"Validation of {len(table)} candidates on {len(trials)} held-out trials each "
-        f"({_envs(v.groups)}, seed {v.seed}, at {_thresholds(v.thresholds)} N). The chosen "
-        f"point has the lowest validation cost.\n\n" + markdown(table)))
+        f"({_envs(v.groups, c.world)}, seed {v.seed}, at {_thresholds(v.thresholds)} N). The "
+        f"chosen point has the lowest validation cost.\n\n" + markdown(table)))
     return table
 
 
@@ -168,13 +176,46 @@ def _validation_lines(c: TuneConfig, table: pd.DataFrame, chosen: dict[str, Any]
     v = c.validation
     return [f"chosen: evaluation {int(chosen['eval_index'])}, the lowest validation cost of "
             f"{len(table)} candidates ({row['val_cost']:.1f}; {row['val_success']} reached the "
-            f"goal, largest force {row['val_max_force']:.1f} N) on {_envs(v.groups)} "
+            f"goal, largest force {row['val_max_force']:.1f} N) on {_envs(v.groups, c.world)} "
             f"(seed {v.seed}) at {_thresholds(v.thresholds)} N; the table is validation.md "
             f"beside the evaluation log"]
 
 
-def _envs(groups: Any) -> str:
-    return " + ".join(f"{g.environments} × {g.n_objects} objects" for g in groups)
+def world_references(params: DictConfig, exclude: list[str]) -> dict[str, str]:
+    """The base controller's parameters that are references into the world
+    (``${world.arm.tau_max}``), as written, but those in ``exclude`` (the searched)."""
+    raw = OmegaConf.to_container(params, resolve=False)
+    assert isinstance(raw, dict)
+    return {str(k): v for k, v in raw.items()
+            if isinstance(v, str) and v.startswith("${world.") and k not in exclude}
+
+
+def resolve_groups(key: str, groups: list[EnvGroup], world: WorldParams, kind: WorldKind
+                   ) -> None:
+    """Give every group its obstacle count, in place: a planar group without one takes
+    ``world.n_objects``; in a world whose obstacles are not counted by ``world.n_objects``
+    (its kind leaves the key out of the trials' identity: a 3-D world, where
+    ``world.space`` holds them) every group has the world's own count, and a group that
+    names another is refused (it would relabel the same layouts, not change them).
+
+    Raises:
+        ConfigError: ``<key>.<i>.n_objects`` in such a world.
+    """
+    counted = "n_objects" not in kind.omits
+    own = world.n_objects if counted else kind.obstacle_count(world)
+    for i, g in enumerate(groups):
+        if g.n_objects is None:
+            g.n_objects = own
+        elif not counted:
+            raise ConfigError(f"{key}.{i}.n_objects", g.n_objects,
+                              f"this world's obstacles are world.space's ({own} "
+                              f"{kind.noun}); leave n_objects out of the group "
+                              "(clutter-tune +preset=tune_foliage sets a 3-D training set)")
+
+
+def _envs(groups: Any, world: WorldParams) -> str:
+    noun = world_kind(world).noun
+    return " + ".join(f"{g.environments} × {g.n_objects} {noun}" for g in groups)
 
 
 def _thresholds(values: Any) -> str:
@@ -224,9 +265,12 @@ def run(cfg: DictConfig, command: str | None = None) -> TuneResult:
     c: TuneConfig = OmegaConf.to_object(cfg)  # type: ignore[assignment]
     check_tune(c)
     c.task.validate()
-    require(c.world, "clutter-tune")  # a kind the tuner does not run on, before any work
+    kind = require(c.world, "clutter-tune")  # a kind the tuner does not run on, before any work
+    resolve_groups("training.groups", c.training.groups, c.world, kind)
+    if c.validation.candidates:
+        resolve_groups("validation.groups", c.validation.groups, c.world, kind)
     for g in [*c.training.groups, *(c.validation.groups if c.validation.candidates else [])]:
-        dataclasses.replace(c.world, n_objects=g.n_objects).validate()
+        dataclasses.replace(c.world, n_objects=g.count()).validate()
     space = SearchSpace(c.space, c.controller.param_values(),
                         [*c.training.thresholds, *c.training.also_used_at,
                          *(c.validation.thresholds if c.validation.candidates else [])])
@@ -278,8 +322,11 @@ def run(cfg: DictConfig, command: str | None = None) -> TuneResult:
         stored = json.loads(chosen["params_json"])
         params = {f.name: stored[f.name] for f in dataclasses.fields(DynamicMPCParams)}
         # The modelled gains are the arm's: refer to world.arm, as conf/controller/dynamic_mpc.yaml
-        # does (the values tuned with are in the evaluation log).
-        params |= {g: f"${{world.arm.{g}}}" for g in MODEL_GAINS}
+        # does (the values tuned with are in the evaluation log); so is every unsearched
+        # parameter the base config takes from the world (dynamic_mpc_darci's τ_max), so that
+        # the tuned config fits the arm it is run with, as its base did.
+        params |= {g: f"${{world.arm.{g}}}" for g in MODEL_GAINS} | world_references(
+            cfg.controller.params, exclude=space.names)
         header = _header(c, command or command_line(), best, start, space, len(evals), n_workers,
                          chosen)
         if validation is not None:

@@ -49,10 +49,20 @@ class ParamRange:
 
 @dataclass
 class EnvGroup:
-    """``environments`` training layouts with ``n_objects`` obstacles each."""
+    """``environments`` training layouts with ``n_objects`` obstacles each.
 
-    n_objects: int = MISSING
+    ``n_objects``: the planar world's obstacle count for these layouts; ``null`` (and
+    always in a 3-D world, whose obstacles ``world.space`` sets) keeps the world's own.
+    """
+
     environments: int = MISSING
+    n_objects: int | None = None
+
+    def count(self) -> int:
+        """``n_objects``, once the tuner has filled it (``campaign.tune.app.resolve_groups``)."""
+        if self.n_objects is None:
+            raise ValueError("an environment group's n_objects is unresolved")
+        return self.n_objects
 
 
 @dataclass
@@ -68,7 +78,8 @@ class TrainingConf:
     """
 
     seed: int = 0
-    groups: list[EnvGroup] = field(default_factory=lambda: [EnvGroup(20, 5), EnvGroup(80, 10)])
+    groups: list[EnvGroup] = field(default_factory=lambda: [
+        EnvGroup(environments=5, n_objects=20), EnvGroup(environments=10, n_objects=80)])
     thresholds: list[float] = field(default_factory=lambda: [5.0, 15.0])
     also_used_at: list[float] = field(default_factory=lambda: [25.0])
 
@@ -86,7 +97,8 @@ class ValidationConf:
     """
 
     seed: int = 1
-    groups: list[EnvGroup] = field(default_factory=lambda: [EnvGroup(20, 5), EnvGroup(80, 10)])
+    groups: list[EnvGroup] = field(default_factory=lambda: [
+        EnvGroup(environments=5, n_objects=20), EnvGroup(environments=10, n_objects=80)])
     thresholds: list[float] = field(default_factory=lambda: [5.0, 15.0, 25.0])
     candidates: int = 5
 
@@ -170,7 +182,7 @@ class TuneConfig(ExperimentConf):
     ``world``, ``task``, the base ``controller``) and the tuner's own."""
 
     tune: TuneRunConf = field(default_factory=TuneRunConf)
-    space: dict[str, ParamRange] = field(default_factory=dict)
+    space: dict[str, ParamRange | None] = field(default_factory=dict)  # null: not searched
     training: TrainingConf = field(default_factory=TrainingConf)
     validation: ValidationConf = field(default_factory=ValidationConf)
     cost: CostConf = field(default_factory=CostConf)
@@ -196,7 +208,7 @@ def _check_groups(key: str, groups: list[EnvGroup]) -> None:
     if not groups:
         raise ConfigError(key, [], "needs at least one group of environments")
     for i, g in enumerate(groups):
-        if g.n_objects < 0:
+        if g.n_objects is not None and g.n_objects < 0:
             raise ConfigError(f"{key}.{i}.n_objects", g.n_objects, "must be ≥ 0")
         if g.environments < 1:
             raise ConfigError(f"{key}.{i}.environments", g.environments, "must be at least 1")

@@ -59,7 +59,7 @@ def training_trials(training: TrainingConf, goals_per_layout: int = 1) -> list[T
     With grid goals (``goals_per_layout`` > 1) environment e reaches grid goal
     e mod goals_per_layout, so the training goals spread over the evaluation's goals.
     """
-    return [TrainingTrial(g.n_objects, e, training_seed(training.seed, g.n_objects, e), float(f),
+    return [TrainingTrial(g.count(), e, training_seed(training.seed, g.count(), e), float(f),
                           e % goals_per_layout)
             for g in training.groups for e in range(g.environments)
             for f in training.thresholds]

@@ -67,7 +67,9 @@ class SearchSpace:
     """The searched dimensions, checked against DynamicMPCParams and the thresholds.
 
     Args:
-        ranges: parameter name → its :class:`ParamRange` (``space`` in conf/tune.yaml).
+        ranges: parameter name → its :class:`ParamRange` (``space`` in conf/tune.yaml);
+            None leaves the parameter at the base value, unsearched (a preset's way to take
+            a parameter of conf/tune.yaml out of the search).
         base: the base controller's parameters; supplies x0 when a range has none, and
             the values of every parameter that is not searched.
         thresholds: every force threshold the parameters will be used at [N]; when an
@@ -80,8 +82,9 @@ class SearchSpace:
             a bound the controller rejects, or a box where Δt_impact can reach its floor.
     """
 
-    def __init__(self, ranges: Mapping[str, ParamRange | Mapping[str, Any]],
+    def __init__(self, ranges: Mapping[str, ParamRange | Mapping[str, Any] | None],
                  base: Mapping[str, Any], thresholds: Sequence[float]) -> None:
+        ranges = {k: r for k, r in ranges.items() if r is not None}
         if not ranges:
             raise ConfigError("space", {}, "needs at least one parameter to search")
         known = _float_fields()

@@ -5,7 +5,8 @@
 Its world is ``world.*`` without the planar clutter and goals (:data:`worlds.params.PLANAR_ONLY`):
 the 3-D world is ``world.space``, of one of the kinds :data:`worlds.spatial.spaces.SPACES`
 holds (foliage, posts), which counts, checks, lays out and builds its obstacles. It runs a
-campaign's and a trial's commands; the planar-only ones are refused by the registry
+campaign's, a trial's and the tuner's commands (``clutter-tune``, e.g. with
+``+preset=tune_foliage``); the planar-only ones are refused by the registry
 (:func:`worlds.registry.require`), and so is an animation (its trial has a picture, plots
 and the live view).
 """
@@ -38,8 +39,8 @@ class SpatialKind:
 
     #: The world fields its trials do not depend on (left out of their identity).
     omits: tuple[str, ...] = PLANAR_ONLY
-    #: The commands it runs besides a campaign's and a trial's (none).
-    runs: tuple[str, ...] = ()
+    #: The commands it runs besides a campaign's and a trial's.
+    runs: tuple[str, ...] = ("clutter-tune",)
     noun: str = "bodies"
 
     def __init__(self, name: str = "spatial", schema: type = SpatialArmParams) -> None:
