@@ -103,7 +103,37 @@ def test_the_model_is_the_simulator_s(arm, bullet):
 
 
 def test_the_taxels_lie_on_what_the_simulator_collides(arm, bullet):
-    cid, body = bullet
+    _taxels_on_the_collision_surface(arm, *bullet)
+
+
+#: Per-link capsule radii for the iiwa [m]: the median distance of each link's collision
+#: mesh (pybullet_data kuka_iiwa/meshes/link_<j+1>.stl) from its body axis, rounded.
+IIWA_LINK_RADII = [0.085, 0.072, 0.068, 0.068, 0.068, 0.069, 0.044]
+
+
+def test_per_link_radii_are_what_the_simulator_collides_and_the_skin_lies_on():
+    world = _world("iiwa")
+    world.arm.link_radii = list(IIWA_LINK_RADII)
+    arm = world.validate()
+    assert isinstance(arm, SpatialArm)
+    cid = p.connect(p.DIRECT)
+    try:
+        body = load_arm(cid, arm)
+        for j in range(arm.m):  # every iiwa link has length: one capsule each
+            (shape,) = p.getCollisionShapeData(body, j, physicsClientId=cid)
+            # A capsule's dimensions are (height, radius, 0) in PyBullet's report.
+            assert shape[2] == p.GEOM_CAPSULE
+            assert shape[3][1] == pytest.approx(IIWA_LINK_RADII[j], abs=1e-12), j
+        _taxels_on_the_collision_surface(arm, cid, body)
+    finally:
+        p.disconnect(cid)
+    # Unused per-link radii leave the arm's trials their keys; used ones change them.
+    plain = _world("iiwa")
+    assert "link_radii" not in plain.identity()["arm"]
+    assert world.identity()["arm"]["link_radii"] == IIWA_LINK_RADII
+
+
+def _taxels_on_the_collision_surface(arm: SpatialArm, cid: int, body: int) -> None:
     q = arm.params.q0
     for j, qj in enumerate(q):
         p.resetJointState(body, j, float(qj), 0.0, physicsClientId=cid)

@@ -58,7 +58,9 @@ class SpatialArm:
         self._q_max = np.deg2rad(hi)
         self._Kp = np.asarray(params.Kp, dtype=float)
         self._Kd = np.asarray(params.Kd, dtype=float)
-        self.radius = float(params.radius)
+        #: Each link's capsule radius, (m,) [m]; ``radius`` is the largest (clearances).
+        self.radii = params.radii()
+        self.radius = float(self.radii.max())
         self.segments = params.segments()  # (m, 3) body axis of each link, link frame
         #: The hand's tip on the last link, in its frame (m): the end of its body axis.
         self.tip = self.segments[-1].copy()

@@ -53,6 +53,8 @@ class SpatialKind:
         a URDF arm (a changed file is a new trial). ``tau_max`` is the controllers' (their
         configs read it, and their parameters carry it into the key)."""
         doc.pop("tau_max", None)
+        if not doc.get("link_radii"):  # unused: the trials stored before it keep their keys
+            doc.pop("link_radii", None)
         return doc | arm.pinned()
 
     def validate(self, world: WorldParams) -> SpatialArm:

@@ -156,6 +156,10 @@ class SpatialArmParams:
 
         return link_segments(self)
 
+    def radii(self) -> np.ndarray:
+        """Each link's capsule radius, (m,) [m]: ``radius`` for every link."""
+        return np.full(self.m, float(self.radius))
+
     def limits_deg(self) -> tuple[np.ndarray, np.ndarray]:
         """The joint limits [deg], (m,) each."""
         return (np.asarray(self.q_min_deg, dtype=float),

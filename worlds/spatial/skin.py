@@ -46,7 +46,7 @@ class Skin3D:
         ring: per link with body, (first taxel, rings, taxels around, length, axis frame):
             what the nearest-taxel search needs.
         tip: index of the tip taxel.
-        radius, spacing [m]; noise_threshold [N].
+        radius: the largest link radius; spacing [m]; noise_threshold [N].
     """
 
     link: np.ndarray
@@ -61,8 +61,6 @@ class Skin3D:
 
     @staticmethod
     def build(arm: SpatialArm, spacing: float = 0.01, noise_threshold: float = 0.5) -> Skin3D:
-        r = arm.radius
-        n_around = max(4, int(round(2 * np.pi * r / spacing)))
         links, local, normal, along = [], [], [], []
         rings: dict[int, tuple[int, int, int, float, np.ndarray]] = {}
         count = 0
@@ -70,6 +68,8 @@ class Skin3D:
             length = float(np.linalg.norm(seg))
             if length < 1e-9:
                 continue
+            r = float(arm.radii[j])
+            n_around = max(4, int(round(2 * np.pi * r / spacing)))
             a, e1, e2 = _basis(seg)
             s = np.arange(0.0, length + 1e-9, spacing)
             phi = 2 * np.pi * np.arange(n_around) / n_around
@@ -82,6 +82,7 @@ class Skin3D:
             rings[j] = (count, s.size, n_around, length, np.stack([a, e1, e2]))
             count += s.size * n_around
         last = arm.m - 1
+        r = float(arm.radii[last])
         a = arm.segments[last] / np.linalg.norm(arm.segments[last])
         links.append(np.array([last]))
         local.append((arm.segments[last] + r * a)[None])
@@ -89,7 +90,7 @@ class Skin3D:
         along.append(np.array([float(np.linalg.norm(arm.segments[last])) + r]))
         return Skin3D(link=np.concatenate(links).astype(int), local=np.vstack(local),
                       s=np.concatenate(along),
-                      normal=np.vstack(normal), rings=rings, tip=count, radius=float(r),
+                      normal=np.vstack(normal), rings=rings, tip=count, radius=arm.radius,
                       spacing=float(spacing), noise_threshold=float(noise_threshold))
 
     def __len__(self) -> int:

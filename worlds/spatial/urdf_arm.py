@@ -60,6 +60,8 @@ class UrdfArmParams:
         base_xyz: where the file's root link stands in the world [m].
         base_rpy_deg: its orientation (roll, pitch, yaw about fixed x, y, z) [deg].
         radius: the capsule radius of every link with length: skin and collision [m].
+        link_radii: one capsule radius per arm link [m] in place of ``radius`` (a link
+            without length has no capsule: its entry is unused); empty: ``radius`` for all.
         q0_deg: the start pose [deg], one per arm joint.
         q_min_deg, q_max_deg: joint limits [deg]; empty: the file's.
         Kp, Kd: the joint impedance gains of Eq. 1 [N·m/rad], [N·m·s/rad].
@@ -80,6 +82,7 @@ class UrdfArmParams:
     base_xyz: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     base_rpy_deg: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     radius: float = 0.05
+    link_radii: list[float] = field(default_factory=list)
     q0_deg: list[float] = field(default_factory=list)
     q_min_deg: list[float] = field(default_factory=list)
     q_max_deg: list[float] = field(default_factory=list)
@@ -173,6 +176,11 @@ class UrdfArmParams:
         if not (isinstance(self.radius, int | float) and math.isfinite(self.radius)
                 and self.radius > 0):
             raise ConfigError(f"{prefix}.radius", self.radius, "must be a positive number")
+        if self.link_radii:
+            r = _numbers(f"{prefix}.link_radii", self.link_radii, (self.m,))
+            if np.any(r <= 0):
+                raise ConfigError(f"{prefix}.link_radii", list(self.link_radii),
+                                  "must all be positive")
         for key in ("gravity", "gravity_model_scale"):
             v = getattr(self, key)
             if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
@@ -203,8 +211,14 @@ class UrdfArmParams:
         """The URDF that the simulator (``collision``) and the model load."""
         lo, hi = self.limits_deg()
         limited = dataclasses.replace(self.chain, lower=np.deg2rad(lo), upper=np.deg2rad(hi))
-        return chain_urdf(limited, self.name, np.full(self.m, float(self.radius)),
-                          self.base_pose(), collision=collision)
+        return chain_urdf(limited, self.name, self.radii(), self.base_pose(),
+                          collision=collision)
+
+    def radii(self) -> np.ndarray:
+        """Each link's capsule radius, (m,) [m]: ``link_radii``, else ``radius``."""
+        if self.link_radii:
+            return np.asarray(self.link_radii, dtype=float)
+        return np.full(self.m, float(self.radius))
 
     def segments(self) -> np.ndarray:
         """Each link's body axis in its frame, (m, 3) [m] (zero: no body)."""
