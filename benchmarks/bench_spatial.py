@@ -4,6 +4,8 @@
     python benchmarks/bench_spatial.py --preset foliage --repeats 20   # the §7 campaign's
     python benchmarks/bench_spatial.py --preset foliage --repeats 40 --solvers daqp piqp
     python benchmarks/bench_spatial.py --preset foliage --arm iiwa   # any 3-D arm
+    python benchmarks/bench_spatial.py --preset foliage --arm iiwa \
+        --tuned results/tune/iiwa/dynamic_mpc_tuned.yaml             # and its tuned config
 
 With ``--preset foliage`` it runs ``--repeats`` trials of ``+preset=foliage`` (its world,
 task and ``dynamic_mpc_darci``; ``--controller`` another of the preset's) and prints the
@@ -52,14 +54,18 @@ def _world(arm: str) -> WorldParams:
     return world
 
 
-def _preset(name: str, controller: str, overrides: tuple[str, ...] = ()
-            ) -> tuple[WorldParams, TaskParams, dict]:
+def _preset(name: str, controller: str, overrides: tuple[str, ...] = (),
+            tuned: str | None = None) -> tuple[WorldParams, TaskParams, dict]:
     """A preset's world, task and controller parameters, as the campaign composes them
-    (with ``overrides``, e.g. ``controller.params.solver=piqp``)."""
+    (with ``overrides``, e.g. ``controller.params.solver=piqp``); ``tuned``: a controller
+    config written by clutter-tune whose parameters replace the controller's (its
+    ``${world.arm.*}`` references resolved against the preset's world)."""
     register_configs()
     with initialize_config_module(config_module="conf", version_base="1.3"):
         cfg = compose("config", overrides=[f"+preset={name}", f"controller={controller}",
                                            *overrides])
+    if tuned is not None:
+        cfg.controller.params = OmegaConf.load(tuned).params
     world, task = OmegaConf.to_object(cfg.world), OmegaConf.to_object(cfg.task)
     assert isinstance(world, WorldParams) and isinstance(task, TaskParams)
     params = OmegaConf.to_container(cfg.controller.params, resolve=True)
@@ -69,10 +75,13 @@ def _preset(name: str, controller: str, overrides: tuple[str, ...] = ()
 
 
 def steps_by_contacts(preset: str, controller: str, trials: int,
-                      overrides: tuple[str, ...] = ()) -> None:
+                      overrides: tuple[str, ...] = (), tuned: str | None = None) -> None:
     """Step times of ``trials`` trials of ``preset`` (trials 0, 1, ... of its cell, campaign
-    seed 0, as the campaign builds them), binned by contacts at the tick."""
-    world, task, ctrl_conf = _preset(preset, controller, overrides)
+    seed 0, as the campaign builds them), binned by contacts at the tick; ``tuned``: a
+    tuned config's parameters in place of ``controller``'s."""
+    world, task, ctrl_conf = _preset(preset, controller, overrides, tuned)
+    if tuned is not None:
+        controller = f"{controller} with {tuned}'s parameters"
     compile_kernels(world.validate())
     bins = ((0, 0), (1, 2), (3, 5), (6, 10), (11, 10**6))
     times: dict[tuple[int, int], list[float]] = {b: [] for b in bins}
@@ -114,13 +123,18 @@ def main() -> None:
     ap.add_argument("--preset", default=None, help="time a 3-D preset's trials (foliage)")
     ap.add_argument("--arm", default="darci",
                     help="the arm (conf/arm/NAME.yaml of a 3-D kind: darci, iiwa, panda)")
+    ap.add_argument("--tuned", metavar="YAML", nargs="*", default=[],
+                    help="with --preset: also time each config clutter-tune wrote "
+                         "(results/tune/NAME/dynamic_mpc_tuned.yaml), in the same run")
     add_solvers(ap, "with --preset: time the controller on each QP solver, one run")
     args = ap.parse_args()
     if args.preset:
-        for solver in args.solvers or [None]:
-            steps_by_contacts(args.preset, args.controller or "dynamic_mpc_darci", args.repeats,
-                              (f"arm={args.arm}",) + (() if solver is None else
-                                                      (f"controller.params.solver={solver}",)))
+        for tuned in [None, *args.tuned]:
+            for solver in args.solvers or [None]:
+                steps_by_contacts(args.preset, args.controller or "dynamic_mpc_darci",
+                                  args.repeats, (f"arm={args.arm}",) + (
+                                      () if solver is None else
+                                      (f"controller.params.solver={solver}",)), tuned)
         return
     args.controller = args.controller or "naive"
 
