@@ -24,7 +24,7 @@ from campaign.config import (
     check_controller_selected,
     check_known_keys,
 )
-from campaign.execute import backend, execute, stop_workers
+from campaign.execute import backend, check_backend, execute, stop_workers
 from campaign.identity import (
     CONTROLLER_REVISION,
     SCHEMA_VERSION,
@@ -198,6 +198,7 @@ def run_cell(plan: CellPlan) -> CellReport:
         last_flush = time.monotonic()
 
     if pending:  # before the bar, which would sit at 0 while the workers compile
+        check_backend(plan.executor)
         compile_first(plan.specs[0].world.validate(), "clutter-campaign")
     bar = tqdm(total=len(plan.specs), initial=len(plan.specs) - len(pending), desc=plan.label,
                unit="trial", disable=not plan.campaign.progress or not pending, leave=True)

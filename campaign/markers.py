@@ -19,9 +19,12 @@ from __future__ import annotations
 import contextlib
 import os
 import socket
+import sys
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 __all__ = ["CLAIMS", "INFLIGHT", "owner_tag", "parse_tag", "owner_alive", "inflight_name",
            "write_inflight", "dead_inflight", "clear_dead_inflight"]
@@ -138,21 +141,61 @@ def clear_dead_inflight(folder: Path) -> None:
             f.unlink()
 
 
-_watching: set[str] = set()  # parents this process already watches (one thread each)
+#: Parents this worker process watches (one thread each): the event is set once the parent
+#: is gone.
+_watching: dict[str, threading.Event] = {}
 _WATCH_PERIOD = 1.0  # [s]
 
 
-def watch_parent(parent: str) -> None:
-    """Exit this worker process soon after the process named by the owner tag ``parent``
-    (the campaign, tuner or feasibility run that started it) is gone, e.g. killed with
-    SIGKILL: nobody would store its results, and it would hold a core. "" watches nothing."""
-    if not parent or parent in _watching:
-        return
-    _watching.add(parent)
+class ParentGoneError(RuntimeError):
+    """The campaign that sent this trial is gone: nobody will store its result."""
+
+
+def in_dask_worker() -> bool:
+    """Whether this code runs in a task of a Dask worker (a process the campaign may not
+    own: an existing cluster's)."""
+    distributed = sys.modules.get("distributed")  # a loky worker never imports it
+    if distributed is None:
+        return False
+    try:
+        distributed.get_worker()
+    except ValueError:
+        return False
+    return True
+
+
+def watch_parent(parent: str, *, exit_process: bool = True) -> threading.Event:
+    """Watch the process named by the owner tag ``parent`` (the campaign, tuner or
+    feasibility run that sent this trial); the event returned is set soon after it is gone,
+    e.g. killed with SIGKILL: nobody would store the trial's result, and it would hold a
+    core. With ``exit_process`` this worker process then exits (status 70): a pool the
+    campaign started (loky's). Without it (a Dask worker, perhaps of a cluster the user
+    runs) the process lives on and the trial that checks the event abandons itself
+    (:func:`abandon_when_gone`). "" watches nothing (an event never set)."""
+    if not parent:
+        return threading.Event()
+    event = _watching.get(parent)
+    if event is not None:
+        return event
+    event = _watching[parent] = threading.Event()
 
     def loop() -> None:
         while owner_alive(parent):
             time.sleep(_WATCH_PERIOD)
-        os._exit(70)
+        event.set()
+        if exit_process:
+            os._exit(70)
 
     threading.Thread(target=loop, name="clutterbench-parent-watch", daemon=True).start()
+    return event
+
+
+def abandon_when_gone(gone: threading.Event) -> Callable[..., None]:
+    """A tick probe (:data:`worlds.trial.TickProbe`) that ends the trial, raising
+    :class:`ParentGoneError`, at the first tick after ``gone`` is set."""
+
+    def probe(*_: Any) -> None:
+        if gone.is_set():
+            raise ParentGoneError("the campaign that sent this trial is gone; abandoned")
+
+    return probe

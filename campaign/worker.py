@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from campaign.markers import watch_parent, write_inflight
+from campaign.markers import abandon_when_gone, in_dask_worker, watch_parent, write_inflight
 from clutterbench import __version__
 from clutterbench.dataset import Outcome, TrialRow
 from clutterbench.environment import environment_json
@@ -165,14 +165,20 @@ def run_built_trial(spec: TrialSpec, arm: Any, layout: Any, controller: Controll
                      probe=probe, wall0=wall0)
 
 
-def _run(spec: TrialSpec) -> TrialRecord:
+def _run(spec: TrialSpec, probe: TickProbe | None = None) -> TrialRecord:
     """Build the trial's world, layout and controller and run it."""
-    return run_built_trial(spec, *build_trial(spec))
+    return run_built_trial(spec, *build_trial(spec), probe=probe)
 
 
 def run_spec(spec: TrialSpec) -> TrialResult:
-    """Run one trial; never raises for a trial's own failure."""
-    watch_parent(spec.parent)
+    """Run one trial; never raises for a trial's own failure.
+
+    Once the campaign that sent it is gone, a worker of the campaign's own pool exits; a
+    Dask worker (perhaps of the user's cluster, which must outlive any campaign) abandons
+    the trial at its next tick instead and lives on (:func:`campaign.markers.watch_parent`).
+    """
+    dask = in_dask_worker()
+    gone = watch_parent(spec.parent, exit_process=not dask)
     marker = write_inflight(Path(spec.inflight_dir), spec.key) if spec.inflight_dir else None
     t0 = time.perf_counter()
     try:
@@ -180,7 +186,7 @@ def run_spec(spec: TrialSpec) -> TrialResult:
             os.kill(os.getpid(), signal.SIGKILL)
         if spec.fault == "raise":
             raise RuntimeError(f"injected fault in trial {spec.trial_index}")
-        rec = _run(spec)
+        rec = _run(spec, abandon_when_gone(gone) if dask else None)
         # The trial's wall time includes its own set-up (layout, controller), not just the loop.
         result = TrialResult(trial_row(spec, rec, None, time.perf_counter() - t0),
                              rec.forces, rec.truth if len(rec.truth) else None,

@@ -15,7 +15,7 @@ from campaign_helpers import run_app, stored
 from conftest import controller_conf
 from hydra import compose, initialize_config_module
 
-import campaign.execute
+import campaign.tune.objective
 from campaign.tune.app import TuneResult, run
 from campaign.tune.cost import TERMS
 from clutterbench.errors import ConfigError
@@ -46,22 +46,23 @@ class Tuner:
         self.parents: set[str] = set()  # the owner tags the trials' workers watch
 
     def __call__(self, *overrides: str) -> dict:
-        real = campaign.execute.run_spec
+        real = campaign.tune.objective.execute
 
-        def counting(spec):
-            self.parents.add(spec.parent)
-            if spec.campaign.endswith("/validation"):
-                self.vsims += 1
-            else:
-                self.sims += 1
-            return real(spec)
+        def counting(specs, on_result, inflight):
+            for spec in specs:
+                self.parents.add(spec.parent)
+                if spec.campaign.endswith("/validation"):
+                    self.vsims += 1
+                else:
+                    self.sims += 1
+            return real(specs, on_result, inflight)
 
         with initialize_config_module("conf", version_base="1.3"):
             cfg = compose("tune", overrides=[*TINY, f"output.path={self.out}",
                                              f"output.tuned_config={self.tuned}", *overrides])
         before, vbefore = self.sims, self.vsims
-        with pytest.MonkeyPatch.context() as mp:  # n_jobs=1: joblib runs in this process
-            mp.setattr(campaign.execute, "run_spec", counting)
+        with pytest.MonkeyPatch.context() as mp:  # the trials an evaluation sends out
+            mp.setattr(campaign.tune.objective, "execute", counting)
             result = run(cfg, command="pytest tiny tuning run")
         assert isinstance(result, TuneResult)
         return vars(result) | {"sims": self.sims - before, "vsims": self.vsims - vbefore}
