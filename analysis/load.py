@@ -306,7 +306,11 @@ def _read_trials(root: Path, setting_columns: Sequence[str], revision: int | Non
     before = trials["trial_key"].to_numpy()
     trials, dropped, used = _select_revision(trials.reset_index(drop=True), revisions, root,
                                              revision)
-    part_of = part_of[np.isin(before, trials["trial_key"].to_numpy())].reset_index(drop=True)
+    # Arrow's is_in hashes; numpy's isin on object arrays compared every pair (157 s at
+    # 10⁵ rows), and pandas' on Arrow strings builds Python lists (2 s).
+    kept = pc.is_in(pa.array(before, pa.string()), value_set=pa.array(
+        trials["trial_key"].to_numpy(), pa.string())).to_numpy(zero_copy_only=False)
+    part_of = part_of[kept].reset_index(drop=True)
     return _TrialsRead(trials, settings, _metadata(schemas), dropped, used, part_of, repeats)
 
 
