@@ -47,15 +47,17 @@ def failure_kinds(trials: pd.DataFrame) -> list[Counter[str]]:
     """Per trial row, its ticks by failure status: the ``step_statuses`` JSON, or, where it
     is null (or the column absent), ``{"unrecorded": solver_failures}`` (nothing when that
     is 0 or unknown)."""
-    statuses = trials[STATUSES_COLUMN] if STATUSES_COLUMN in trials else None
-    fails = trials["solver_failures"] if "solver_failures" in trials else None
+    n_rows = len(trials)
+    # Plain lists: indexing a pandas Series row by row cost ~45 µs a row (9 s at 10⁵ rows).
+    statuses = (trials[STATUSES_COLUMN].astype(object).tolist() if STATUSES_COLUMN in trials
+                else [None] * n_rows)
+    fails = (trials["solver_failures"].astype(object).tolist() if "solver_failures" in trials
+             else [None] * n_rows)
     out: list[Counter[str]] = []
-    for i in range(len(trials)):
-        s = None if statuses is None else statuses.iloc[i]
+    for s, n in zip(statuses, fails, strict=True):
         if isinstance(s, str):
             out.append(Counter({str(k): int(v) for k, v in json.loads(s).items()}))
             continue
-        n = None if fails is None else fails.iloc[i]
         out.append(Counter({"unrecorded": int(n)}) if n is not None and not pd.isna(n)
                    and n > 0 else Counter())
     return out
