@@ -82,14 +82,18 @@ def _as(cls: type, node: Any) -> Any:
 
 
 def trial_spec(campaign: CampaignConf, world: WorldParams, task: TaskParams, name: str,
-               kind: str, params: dict[str, Any], index: int, **extra: Any) -> TrialSpec:
+               kind: str, params: dict[str, Any], index: int, *,
+               ident: dict[str, str] | None = None, **extra: Any) -> TrialSpec:
     """The spec of trial ``index`` of the cell (``campaign``, ``world``, ``task``, controller
     ``name`` of ``kind`` with all its ``params``): its layout seed, goal and key;
-    ``extra``: the spec's run-time fields (fault, in-flight folder, owner, trajectories)."""
+    ``ident``: :func:`campaign.identity.identity_json` of the three, when the caller has it
+    (a cell's trials share it); ``extra``: the spec's run-time fields (fault, in-flight
+    folder, owner, trajectories)."""
     # Grid goals: consecutive trials share a layout (trial i: layout i // g, goal i % g).
     layout_index, goal_index = divmod(index, world.goals_per_layout)
     seed = layout_seed(campaign.seed, world.obstacle_count, layout_index)
-    ident = identity_json(world, task, params)
+    if ident is None:
+        ident = identity_json(world, task, params)
     key = trial_key({"trial_index": index, "layout_seed": seed, "goal_index": goal_index,
                      "controller": name, "controller_kind": kind, **ident})
     return TrialSpec(key=key, campaign=campaign.name, trial_index=index, layout_seed=seed,
@@ -130,10 +134,13 @@ def plan_cell(cfg: DictConfig | Any, store_path: str | Path) -> CellPlan:
                       "controller": CONTROLLER_REVISION}})
     store.check_writable()
     store.check_trajectories(store_conf.trajectories)
+    # Once per cell, not per trial: at 10⁵ trials these two were 80 % of the planning time
+    # (the owner tag reads /proc; the identity converts every dataclass).
+    ident, parent = identity_json(world, task, params), owner_tag()
     specs = [
-        trial_spec(campaign, world, task, ctrl.name, kind, params, i, fault=faults.get(i, ""),
-                   inflight_dir=str(store.inflight_dir), parent=owner_tag(),
-                   trajectories=store_conf.trajectories)
+        trial_spec(campaign, world, task, ctrl.name, kind, params, i, ident=ident,
+                   fault=faults.get(i, ""), inflight_dir=str(store.inflight_dir),
+                   parent=parent, trajectories=store_conf.trajectories)
         for i in range(campaign.first_trial, campaign.first_trial + campaign.n_trials)]
     label = f"{ctrl.name} | {world.kind.cell_label(world)} | {task.f_threshold:g} N"
     return CellPlan(label, store, store_conf, executor, campaign, specs)
