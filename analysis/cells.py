@@ -4,12 +4,13 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 
+from .labels import plural
 from .schema import ERROR_OUTCOME
 
 __all__ = ["Cells", "build_cells", "format_setting_value"]
@@ -19,9 +20,10 @@ _ALWAYS_LABELLED = ("n_objects", "f_threshold")
 
 
 def format_setting_value(column: str, value: object) -> str:
-    """A setting value as the paper writes it: ``20 objects``, ``5 N``, ``fixed``."""
+    """A setting value as the paper writes it: ``20 objects``, ``1 object``, ``5 N``,
+    ``fixed``."""
     if column == "n_objects":
-        return f"{int(value)} objects"  # type: ignore[call-overload]
+        return plural(int(value), "object")  # type: ignore[call-overload]
     if column == "f_threshold":
         return f"{float(value):g} N"  # type: ignore[arg-type]
     if column == "movable":
@@ -72,6 +74,20 @@ class Cells:
         return int(ids[0]) if ids.size else None
 
 
+def _label(row: pd.Series, labelled: Sequence[str], worlds: Mapping[str, str]) -> str:
+    """A setting's label from its ``labelled`` columns; a 3-D world's label stands for its
+    name and its object count."""
+    world = worlds.get(str(row["world"])) if "world" in row.index else None
+    parts = []
+    for c in labelled:
+        if world is not None and c in ("world", "n_objects"):
+            if world not in parts:
+                parts.append(world)
+        else:
+            parts.append(format_setting_value(c, row[c]))
+    return ", ".join(parts)
+
+
 def _controller_order(names: Sequence[str], preferred: Sequence[str] | None) -> tuple[str, ...]:
     present = sorted(set(names))
     first = [c for c in (preferred or ()) if c in present]
@@ -82,6 +98,7 @@ def build_cells(
     trials: pd.DataFrame,
     setting_columns: Sequence[str],
     controller_order: Sequence[str] | None = None,
+    world_labels: Mapping[str, str] | None = None,
 ) -> Cells:
     """Group trials into settings and cells (vectorised: pandas group codes, no row loop).
 
@@ -89,6 +106,10 @@ def build_cells(
         trials: the trials table (:attr:`analysis.load.Dataset.trials`).
         setting_columns: columns that define a setting.
         controller_order: controllers to list first, in this order; the rest follow sorted.
+        world_labels: a label per 3-D world (:func:`analysis.labels.world_labels`): a
+            setting in such a world is labelled by what the world holds ("foliage (8
+            trunks, 70 leaves), 5 N"), not by its ``n_objects`` (the world's count of bodies,
+            or the planar default it does not use).
     """
     cols = list(setting_columns)
     grouped = trials.groupby(cols, sort=True, dropna=False)
@@ -97,7 +118,7 @@ def build_cells(
     constant = {c: settings[c].iloc[0] for c in cols if settings[c].nunique() == 1}
     labelled = [c for c in cols if c not in constant or c in _ALWAYS_LABELLED]
     settings["label"] = [
-        ", ".join(format_setting_value(c, row[c]) for c in labelled)
+        _label(row, labelled, world_labels or {})
         for _, row in settings.iterrows()  # one row per setting: a handful
     ]
     controllers = _controller_order(trials["controller"].astype(str), controller_order)

@@ -419,7 +419,8 @@ def _write_table2(data: SpatialData, out: Path, opts: ReportOptions
         from . import figures as fig
 
         files.append(fig.plot_force_histograms(data, out / "fig15_force_histogram.png",
-                                               opts.safety_threshold))
+                                               opts.safety_threshold,
+                                               list(opts.controllers or ())))
         md += ["", "![Fig. 15](fig15_force_histogram.png)"]
     return "\n".join(md), files
 

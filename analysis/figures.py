@@ -14,6 +14,8 @@
 from __future__ import annotations
 
 import math
+import textwrap
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -28,8 +30,9 @@ import pandas as pd  # noqa: E402
 from clutterbench.figures import save_figure  # noqa: E402
 
 from .cells import format_setting_value  # noqa: E402
+from .labels import direction_label, plural  # noqa: E402
 from .stats import wilson_interval  # noqa: E402
-from .style import color, display_name  # noqa: E402
+from .style import SERIES, SOURCES, STATISTICS, color, display_name  # noqa: E402
 
 __all__ = ["plot_exceedance", "plot_cell_metric", "plot_prediction", "plot_density",
            "plot_force_histograms", "plot_fig18", "plot_sweep", "SWEEP_COLUMNS"]
@@ -47,8 +50,58 @@ def _grid(n: int) -> tuple[int, int]:
     return math.ceil(n / cols), cols
 
 
-def _color(i: int) -> str:
-    return f"C{i % 10}"
+#: Width of one average character of the figures' font, in units of its size: what
+#: :func:`_wrap` divides a width by (DejaVu Sans averages about 0.55 em; the rest is slack).
+_CHAR_EM = 0.62
+
+
+def _wrap(text: str, width_in: float, fontsize: float) -> str:
+    """``text`` broken into lines that fit ``width_in`` inches at ``fontsize`` points: a
+    title wider than its figure is cut at both edges (matplotlib does not wrap it)."""
+    chars = max(16, int(width_in * 72 / (_CHAR_EM * fontsize)))
+    return "\n".join(textwrap.wrap(text, chars)) or text
+
+
+def _lines(label: str) -> str:
+    """A setting's label one part a line ("foliage (8 trunks, 70 leaves), 5 N" on two):
+    split at its commas outside parentheses."""
+    parts, depth, start = [], 0, 0
+    for i, ch in enumerate(label):
+        depth += (ch == "(") - (ch == ")")
+        if label.startswith(", ", i) and depth == 0:
+            parts.append(label[start:i])
+            start = i + 2
+    return "\n".join([*parts, label[start:]])
+
+
+def _suptitle(fig: Any, text: str, fontsize: float = 11.0) -> None:
+    fig.suptitle(_wrap(text, fig.get_figwidth() - 0.2, fontsize), fontsize=fontsize)
+
+
+def _title(ax: Any, text: str, width_in: float | None = None, fontsize: float = 10.0,
+           **kwargs: Any) -> None:
+    """A panel title wrapped to ``width_in`` inches (default: its panel's width before the
+    layout, which legends beside the panel then narrow: give it for those)."""
+    width = width_in or ax.get_position().width * ax.get_figure().get_figwidth()
+    ax.set_title(_wrap(text, width, fontsize), fontsize=fontsize, **kwargs)
+
+
+def _legend_right(ax: Any, fontsize: float = 7.0) -> None:
+    """The legend beside its panel, right of it: never over the data (constrained layout
+    makes room for it)."""
+    ax.legend(fontsize=fontsize, loc="upper left", bbox_to_anchor=(1.02, 1.0),
+              borderaxespad=0.0, handlelength=3.0)
+
+
+def _legend_below(fig: Any, axes: Any, fontsize: float = 7.5) -> None:
+    """One legend for every panel, below them all (the panels' handles, each label once)."""
+    seen: dict[str, Any] = {}
+    for ax in np.ravel(axes):
+        for h, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            seen.setdefault(label, h)
+    if seen:
+        fig.legend(list(seen.values()), list(seen), loc="outside lower center",
+                   ncols=min(len(seen), 3), fontsize=fontsize, handlelength=3.5)
 
 
 def plot_exceedance(curves: pd.DataFrame, settings: pd.DataFrame, controllers: list[str],
@@ -58,35 +111,61 @@ def plot_exceedance(curves: pd.DataFrame, settings: pd.DataFrame, controllers: l
     ``settings`` gives panel order and labels (``label``) and, when present, the
     ``f_threshold`` marked as a dashed line [N]. ``table1`` (its ``setting``,
     ``controller``, ``n_valid`` and ``n_force_samples``) puts each curve's n of trials and
-    samples in its legend entry.
+    samples in its legend entry, and names the controllers whose trials touched nothing; a
+    panel without a single sample says so.
     """
-    counts: dict[tuple[str, str], str] = {}
+    counts: dict[tuple[str, str], tuple[int, int]] = {}
     if table1 is not None:
         for r in table1.itertuples(index=False):
-            counts[(str(r.setting), str(r.controller))] = (
-                f" ({int(r.n_valid)} trials, {int(r.n_force_samples):,} samples)")
+            counts[(str(r.setting), str(r.controller))] = (int(r.n_valid),
+                                                           int(r.n_force_samples))
     rows, cols = _grid(len(settings))
-    fig, axes = plt.subplots(rows, cols, figsize=(5.0 * cols, 3.6 * rows), squeeze=False)
+    # 5 in of axes and 1.9 in of legend beside each panel.
+    fig, axes = plt.subplots(rows, cols, figsize=(6.9 * cols, 3.6 * rows), squeeze=False,
+                             layout="constrained")
     for ax, (_, s) in zip(axes.flat, settings.iterrows(), strict=False):
-        sub = curves[curves["setting"] == s["label"]]
-        for c in controllers:
+        label = str(s["label"])
+        sub = curves[curves["setting"] == label]
+        drawn = 0
+        for i, c in enumerate(controllers):
+            n = counts.get((label, c))
             cc = sub[(sub["controller"] == c) & (sub["percent_above"] > 0)]
+            style, marker = SERIES[i % len(SERIES)]
             if len(cc):
+                text = display_name(c) + (f"\n{plural(n[0], 'trial')}, "
+                                          f"{plural(n[1], 'sample')}" if n else "")
                 ax.step(cc["force"], cc["percent_above"], where="post", color=color(c),
-                        label=display_name(c) + counts.get((str(s["label"]), c), ""))
-        if "f_threshold" in s:
+                        ls=style, label=text)
+                drawn += 1
+            elif n is not None and n[0] > 0:
+                # In the legend all the same: a controller missing from a panel must not
+                # look like a controller left out of the campaign.
+                ax.plot([], [], color=color(c), ls=style,
+                        label=f"{display_name(c)}\n{plural(n[0], 'trial')}, no contact")
+        if drawn and "f_threshold" in s:
             ax.axvline(float(s["f_threshold"]), color="0.4", ls="--", lw=1,
                        label=f"threshold {float(s['f_threshold']):g} N")
-        ax.set_yscale("log")
-        ax.set_title(str(s["label"]))
+        if drawn:
+            ax.set_yscale("log")
+            ax.grid(True, which="both", alpha=0.3)
+        else:
+            n_trials = sum(v[0] for (lbl, _), v in counts.items() if lbl == label)
+            ax.text(0.5, 0.5, "no contact: not one force sample"
+                    + (f"\nin {plural(n_trials, 'trial')}" if n_trials else ""),
+                    ha="center", va="center", transform=ax.transAxes, fontsize=9,
+                    color="0.35")
+            ax.set_xticks([])
+            ax.set_yticks([])
         ax.set_xlabel("contact force x [N]")
         ax.set_ylabel("samples ≥ x [%]")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8)
+        _title(ax, label, 4.6)
+        if ax.get_legend_handles_labels()[0]:
+            _legend_right(ax)
     for ax in list(axes.flat)[len(settings):]:
         ax.set_visible(False)
-    fig.suptitle("Percent of contact-force samples at or above x (cf. paper Fig. 12)")
-    return save_figure(fig, path, _DPI, atomic=False)  # the report folder is atomic
+    _suptitle(fig, "Percent of contact-force samples at or above x (cf. paper Fig. 12)")
+    # Laid out by constrained layout: tight_layout would ignore the legends beside the axes.
+    return save_figure(fig, path, _DPI, layout=False, atomic=False)  # the folder is atomic
 
 
 def plot_cell_metric(table1: pd.DataFrame, settings: pd.DataFrame, controllers: list[str],
@@ -96,7 +175,9 @@ def plot_cell_metric(table1: pd.DataFrame, settings: pd.DataFrame, controllers: 
     """One point per cell with its interval: settings along x, controllers side by side,
     each point's n (``n_column``: trials, or matched successes) beneath it. A cell whose
     value is undefined is marked where its point would be, saying why (``empty``)."""
-    fig, ax = plt.subplots(figsize=(max(5.0, 1.7 * len(settings) + 2), 4.0))
+    # The axes' width, and 2.4 in for the legend beside them.
+    fig, ax = plt.subplots(figsize=(max(5.0, 1.7 * len(settings) + 2) + 2.4, 4.0),
+                           layout="constrained")
     width = 0.8 / max(len(controllers), 1)
     missing: list[float] = []
     for i, c in enumerate(controllers):
@@ -117,8 +198,8 @@ def plot_cell_metric(table1: pd.DataFrame, settings: pd.DataFrame, controllers: 
             elif label in sub.index:
                 missing.append(xj)
         if x:
-            ax.errorbar(x, y, yerr=[lo, hi], fmt="o", capsize=4, color=color(c),
-                        label=display_name(c))
+            ax.errorbar(x, y, yerr=[lo, hi], fmt=SERIES[i % len(SERIES)][1], capsize=4,
+                        color=color(c), label=display_name(c))
             for xi, yi, li, ni in zip(x, y, lo, n, strict=True):
                 if ni is not None:
                     ax.annotate(f"n={ni}", (xi, yi - li), textcoords="offset points",
@@ -130,39 +211,42 @@ def plot_cell_metric(table1: pd.DataFrame, settings: pd.DataFrame, controllers: 
         ax.text(xm, bottom, empty, rotation=90, ha="center", va="bottom", fontsize=6,
                 color="0.45")
     # Two-line labels, centred under their setting: nothing clipped at the right edge.
-    ax.set_xticks(range(len(settings)),
-                  [str(lbl).replace(", ", "\n") for lbl in settings["label"]])
+    ax.set_xticks(range(len(settings)), [_lines(str(lbl)) for lbl in settings["label"]])
     ax.set_xlim(-0.5, len(settings) - 0.5)
     ax.set_ylabel(ylabel)
-    ax.set_title(title)
+    _title(ax, title, fig.get_figwidth() - 0.6, fontsize=11.0)
     ax.grid(True, axis="y", alpha=0.3)
     if ax.get_legend_handles_labels()[0]:  # not when every cell is empty
-        ax.legend(fontsize=8)
-    return save_figure(fig, path, _DPI, atomic=False)  # the report folder is atomic
+        _legend_right(ax, 8.0)
+    return save_figure(fig, path, _DPI, layout=False, atomic=False)  # the folder is atomic
 
 
 def plot_sweep(table1: pd.DataFrame, column: str, controllers: list[str], path: Path,
-               others: list[str]) -> Path:
+               others: list[str], names: Mapping[str, str] | None = None) -> Path:
     """Success rate (with its Wilson interval), 99th percentile force and mean time to
-    complete against a swept setting ``column``: one line per controller and per value of
-    the ``others`` setting columns that vary (line style)."""
-    fig, axes = plt.subplots(1, 3, figsize=(13.5, 3.8))
+    complete against a swept setting ``column``: one line per controller (colour) and per
+    value of the ``others`` setting columns that vary (line style and marker), named in
+    one legend below the panels. ``names``: a 3-D world's label by its name
+    (:func:`analysis.labels.world_labels`)."""
+    fig, axes = plt.subplots(1, 3, figsize=(13.5, 4.6), layout="constrained")
     panels = (("success_rate", "success rate [%]", 100.0),
               ("force_p99", "99th percentile force [N]", 1.0),
               ("time_mean", "mean time to complete [s]\n(matched trials)", 1.0))
     groups = (table1.groupby(others, sort=True) if others
               else [((), table1)])
-    styles = ["-", "--", ":", "-."]
+    names = names or {}
     for g, (key, sub) in enumerate(groups):
         key = key if isinstance(key, tuple) else (key,)
-        tag = ", ".join(format_setting_value(c, v) for c, v in zip(others, key, strict=True))
+        tag = ", ".join(names.get(str(v), "") or format_setting_value(c, v)
+                        for c, v in zip(others, key, strict=True))
+        style, marker = SERIES[g % len(SERIES)]
         for c in controllers:
             cc = sub[sub["controller"] == c].sort_values(column)
             if cc.empty:
                 continue
             for ax, (col, _, scale) in zip(axes, panels, strict=True):
-                ax.plot(cc[column], cc[col] * scale, styles[g % len(styles)], marker="o",
-                        ms=3, color=color(c),
+                ax.plot(cc[column], cc[col] * scale, ls=style, marker=marker,
+                        ms=4, color=color(c),
                         label=display_name(c) + (f" ({tag})" if tag else ""))
             axes[0].fill_between(cc[column], cc["success_ci_low"] * 100,
                                  cc["success_ci_high"] * 100, color=color(c), alpha=0.12,
@@ -171,11 +255,11 @@ def plot_sweep(table1: pd.DataFrame, column: str, controllers: list[str], path: 
         ax.set_xlabel(_SWEEP_LABELS.get(column, column))
         ax.set_ylabel(ylabel)
         ax.grid(True, alpha=0.3)
-    axes[0].legend(fontsize=7)
+    _legend_below(fig, axes)
     n = int(table1["n_valid"].sum())
-    fig.suptitle(f"Against {_SWEEP_LABELS.get(column, column)} ({n} trials; shaded: the "
-                 "success rate's Wilson interval)", fontsize=10)
-    return save_figure(fig, path, _DPI, atomic=False)  # the report folder is atomic
+    _suptitle(fig, f"Against {_SWEEP_LABELS.get(column, column)} ({plural(n, 'trial')}; "
+              "shaded: the success rate's Wilson interval)", fontsize=10)
+    return save_figure(fig, path, _DPI, layout=False, atomic=False)  # the folder is atomic
 
 
 def plot_prediction(summary: pd.DataFrame, path: Path) -> Path:
@@ -184,7 +268,8 @@ def plot_prediction(summary: pd.DataFrame, path: Path) -> Path:
     pooled = summary[summary["joint"] == "all"]
     order = [s for s in ("free", "contact") if s in set(pooled["setting"])]
     order += sorted(set(pooled["setting"]) - set(order))
-    fig, axes = plt.subplots(2, len(order), figsize=(4.5 * len(order), 6.5), squeeze=False)
+    fig, axes = plt.subplots(2, len(order), figsize=(4.5 * len(order), 7.0), squeeze=False,
+                             layout="constrained")
     for k, s in enumerate(order):
         d = pooled[pooled["setting"] == s].sort_values("horizon_step")
         h = d["horizon_step"].to_numpy()
@@ -193,7 +278,7 @@ def plot_prediction(summary: pd.DataFrame, path: Path) -> Path:
         top.errorbar(h, med, yerr=[med - d["error_p25"], d["error_p75"] - med], fmt="o-",
                      capsize=4, color="C0")
         n = f", n = {int(d['n'].max())} per step" if "n" in d and len(d) else ""
-        top.set_title(f"{s}: |prediction error|{n}")
+        _title(top, f"{s}: |prediction error|{n}")
         top.set_xlabel("horizon step")
         top.set_ylabel("median |error| [rad]\n(bars: 25th-75th pct)")
         w = 0.38
@@ -202,12 +287,12 @@ def plot_prediction(summary: pd.DataFrame, path: Path) -> Path:
         bottom.set_title(f"{s}: error vs actual change")
         bottom.set_xlabel("horizon step")
         bottom.set_ylabel("[rad]")
-        bottom.legend(fontsize=8)
         for ax in (top, bottom):
             ax.set_xticks(h)
             ax.grid(True, axis="y", alpha=0.3)
-    fig.suptitle("Linear prediction model accuracy (cf. paper Figs. 8 and 10)")
-    return save_figure(fig, path, _DPI, atomic=False)  # the report folder is atomic
+    _legend_below(fig, axes[1], 8.0)  # the bars' two colours, the same in every column
+    _suptitle(fig, "Linear prediction model accuracy (cf. paper Figs. 8 and 10)")
+    return save_figure(fig, path, _DPI, layout=False, atomic=False)  # the folder is atomic
 
 
 def plot_density(frame: pd.DataFrame, settings: pd.DataFrame, controllers: list[str],
@@ -222,8 +307,8 @@ def plot_density(frame: pd.DataFrame, settings: pd.DataFrame, controllers: list[
     merged = frame.merge(settings[["label", "n_objects", "f_threshold"]],
                          left_on="setting", right_on="label")
     thresholds = sorted(merged["f_threshold"].unique())
-    fig, axes = plt.subplots(1, len(thresholds), figsize=(5.2 * len(thresholds), 3.8),
-                             squeeze=False, sharey=True)
+    fig, axes = plt.subplots(1, len(thresholds), figsize=(5.2 * len(thresholds), 4.4),
+                             squeeze=False, sharey=True, layout="constrained")
     for ax, thr in zip(axes[0], thresholds, strict=True):
         sub = merged[merged["f_threshold"] == thr].sort_values("n_objects")
         share = sub.groupby("n_objects")[["feasible_share", "feasible_ci_low",
@@ -232,7 +317,7 @@ def plot_density(frame: pd.DataFrame, settings: pd.DataFrame, controllers: list[
                         100 * share["feasible_ci_high"], color="0.85")
         ax.plot(share.index, 100 * share["feasible_share"], "k--",
                 label="feasible (collision-free path exists)")
-        for c in controllers:
+        for i, c in enumerate(controllers):
             g = sub[sub["controller"] == c]
             if g.empty:
                 continue
@@ -241,71 +326,84 @@ def plot_density(frame: pd.DataFrame, settings: pd.DataFrame, controllers: list[
             lo, hi = wilson_interval(k, n)
             y = 100 * g["success_rate"].to_numpy()
             yerr = np.maximum([y - 100 * lo, 100 * hi - y], 0.0)  # rounding, as above
-            ax.errorbar(g["n_objects"], y, yerr=yerr, fmt="o-",
+            style, marker = SERIES[i % len(SERIES)]
+            ax.errorbar(g["n_objects"], y, yerr=yerr, ls=style, marker=marker,
                         capsize=3, color=color(c), label=display_name(c))
         ax.set_xlabel("fixed obstacles")
-        ax.set_title(f"threshold {thr:g} N ({int(sub['n_valid'].sum())} trials)")
+        _title(ax, f"threshold {thr:g} N ({plural(int(sub['n_valid'].sum()), 'trial')})")
         ax.set_ylim(0, 102)
         ax.grid(True, alpha=0.3)
     axes[0][0].set_ylabel("success rate [%]")
-    axes[0][-1].legend(fontsize=8, loc="lower left")
-    return save_figure(fig, path, _DPI, atomic=False)  # the report folder is atomic
+    _legend_below(fig, axes, 8.0)
+    return save_figure(fig, path, _DPI, layout=False, atomic=False)  # the folder is atomic
 
 
-def plot_force_histograms(data: Any, path: Path, safety: float) -> Path:
+def plot_force_histograms(data: Any, path: Path, safety: float,
+                          controllers: list[str] | None = None) -> Path:
     """Fig. 15: histograms of the contact forces of every foliage trial, one panel per
-    controller, skin and ground truth overlaid, log counts; f_thr and the safety threshold
-    marked. ``data``: :class:`analysis.experiments.SpatialData`."""
+    controller (in ``controllers``' order, the report's), skin and ground truth overlaid in
+    their own colours, log counts; f_thr and the safety threshold marked.
+    ``data``: :class:`analysis.experiments.SpatialData`."""
     t = data.trials[data.trials["kind"] == "foliage"]
-    ctrls = list(dict.fromkeys(t["controller"]))
-    fig, axes = plt.subplots(1, max(1, len(ctrls)), figsize=(5.0 * max(1, len(ctrls)), 3.6),
-                             squeeze=False, sharey=True)
+    present = list(dict.fromkeys(t["controller"]))
+    ctrls = [c for c in (controllers or []) if c in present]
+    ctrls += [c for c in present if c not in ctrls]
+    n_panels = max(1, len(ctrls))
+    fig, axes = plt.subplots(1, n_panels, figsize=(5.0 * n_panels, 4.3), squeeze=False,
+                             sharey=True, layout="constrained")
     top = max(1.0, float(data.skin["force"].max()) if len(data.skin) else 1.0,
               float(data.truth["force"].max()) if len(data.truth) else 1.0)
     bins = np.linspace(0.0, top, 60)
+    (skin_colour, skin_name), (truth_colour, truth_name) = SOURCES["skin"], SOURCES["truth"]
     for ax, ctrl in zip(axes[0], ctrls, strict=False):
         keys = set(t.loc[t["controller"] == ctrl, "trial_key"])
         skin = data.skin.loc[data.skin["trial_key"].isin(keys), "force"].to_numpy()
         truth = data.truth.loc[data.truth["trial_key"].isin(keys), "force"].to_numpy()
-        ax.hist(skin, bins=bins, color="C0", alpha=0.7, label=f"skin (n={skin.size:,})")
-        ax.hist(truth, bins=bins, histtype="step", color="C3", lw=1.2,
-                label=f"ground truth (n={truth.size:,})")
+        ax.hist(skin, bins=bins, color=skin_colour, alpha=0.6, label=skin_name)
+        ax.hist(truth, bins=bins, histtype="step", color=truth_colour, lw=1.2,
+                label=truth_name)
         for f_thr in sorted(t.loc[t["controller"] == ctrl, "f_threshold"].unique()):
-            ax.axvline(f_thr, color="k", ls="--", lw=0.8, label=f"f_thr {f_thr:g} N")
-        ax.axvline(safety, color="C1", ls=":", lw=1.0, label=f"safety {safety:g} N")
+            ax.axvline(f_thr, color="0.3", ls="--", lw=0.8, label=f"f_thr {f_thr:g} N")
+        ax.axvline(safety, color="firebrick", ls=":", lw=1.2, label=f"safety {safety:g} N")
         ax.set_yscale("log")
         ax.set_xlabel("contact force [N]")
-        ax.set_title(f"{display_name(ctrl)} ({len(keys)} trials)")
-        ax.legend(fontsize=7)
+        # The panel's controller in its colour, as in every other figure.
+        _title(ax, f"{display_name(ctrl)}: {plural(len(keys), 'trial')}; samples: "
+               f"{skin.size:,} skin, {truth.size:,} truth", color=color(ctrl))
+        if not skin.size and not truth.size:
+            ax.text(0.5, 0.5, "no contact: not one force sample", ha="center",
+                    va="center", transform=ax.transAxes, fontsize=9, color="0.35")
     axes[0][0].set_ylabel("samples")
-    fig.suptitle("Contact forces reaching in foliage (paper Fig. 15)")
-    return save_figure(fig, path, _DPI, atomic=False)  # the report folder is atomic
+    _legend_below(fig, axes, 8.0)
+    _suptitle(fig, "Contact forces reaching in foliage (paper Fig. 15)")
+    return save_figure(fig, path, _DPI, layout=False, atomic=False)  # the folder is atomic
 
 
 def plot_fig18(stats: pd.DataFrame, path: Path) -> Path:
     """Fig. 18: maximum, 99th and 50th percentile of the force on the post against f_thr,
-    one panel per direction and pooled, ground truth (solid) and skin (dashed), with their
-    intervals."""
+    one panel per direction and pooled, ground truth and skin (each its own colour; the
+    statistic by line style and marker), with their intervals."""
     directions = list(dict.fromkeys(stats["direction"]))
-    fig, axes = plt.subplots(1, len(directions), figsize=(4.2 * len(directions), 3.6),
-                             squeeze=False, sharey=True)
+    fig, axes = plt.subplots(1, len(directions), figsize=(4.4 * len(directions), 4.4),
+                             squeeze=False, sharey=True, layout="constrained")
     for ax, direction in zip(axes[0], directions, strict=True):
-        for source, ls in (("truth", "-"), ("skin", "--")):
+        for source in ("truth", "skin"):
+            colour, source_name = SOURCES[source]
             g = stats[(stats["direction"] == direction) & (stats["source"] == source)]
             g = g.sort_values("f_threshold")
-            for i, (name, label) in enumerate((("max", "maximum"), ("p99", "99th pct"),
-                                               ("p50", "50th pct"))):
+            for name, (ls, marker, label) in STATISTICS.items():
                 err = np.vstack([g[name] - g[f"{name}_lo"], g[f"{name}_hi"] - g[name]])
                 ax.errorbar(g["f_threshold"], g[name], yerr=np.nan_to_num(err), ls=ls,
-                            marker="o", ms=3, color=_color(i), capsize=2,
-                            label=f"{label} ({source})")
+                            marker=marker, ms=4, color=colour, capsize=2,
+                            label=f"{label}, {source_name}")
         xs = np.sort(stats["f_threshold"].unique())
-        ax.plot(xs, xs, color="0.5", ls=":", lw=1.0, label="force = f_thr")
+        ax.plot(xs, xs, color="0.6", ls=(0, (1, 2)), lw=1.0, label="force = f_thr")
         n = int(stats.loc[(stats["direction"] == direction)
                           & (stats["source"] == "truth"), "n_trials"].sum())
-        ax.set_title(f"{direction} ({n} trials)")
-        ax.set_xlabel("f_threshold [N]")
+        _title(ax, f"{direction_label(direction)} ({plural(n, 'trial')})")
+        ax.set_xlabel("f_thr [N]")
+        ax.grid(True, alpha=0.3)
     axes[0][0].set_ylabel("force [N]")
-    axes[0][-1].legend(fontsize=7)
-    fig.suptitle("Force on the post against the force threshold (paper Fig. 18)")
-    return save_figure(fig, path, _DPI, atomic=False)  # the report folder is atomic
+    _legend_below(fig, axes, 8.0)
+    _suptitle(fig, "Force on the post against the force threshold (paper Fig. 18)")
+    return save_figure(fig, path, _DPI, layout=False, atomic=False)  # the folder is atomic

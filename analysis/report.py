@@ -28,6 +28,7 @@ from .comparisons import compute_comparisons
 from .environments import Environments, environments_of
 from .forces import exceedance_percent
 from .html import report_html
+from .labels import world_labels
 from .load import Dataset, GroupedForces, load_dataset, read_grouped_forces
 from .matched import MatchedTimes, intersection_times, matched_success_times
 from .options import ReportOptions
@@ -169,7 +170,8 @@ def build_report(store_path: str | Path, options: ReportOptions | None = None) -
     t0 = time.perf_counter()
     ds = load_dataset(store_path, options.setting_columns, options.testbed_revision,
                       options.only)
-    cells = build_cells(ds.trials, ds.setting_columns, options.controllers)
+    worlds = world_labels(ds.path)
+    cells = build_cells(ds.trials, ds.setting_columns, options.controllers, worlds)
     seconds["read trials"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
@@ -206,7 +208,7 @@ def build_report(store_path: str | Path, options: ReportOptions | None = None) -
     out.chmod(0o777 & ~umask)  # mkdtemp makes it private; a report folder is not
     try:
         files, figures, md = _write_all(out, ds, cells, forces, table1, comparisons, curves,
-                                        pred, options)
+                                        pred, options, worlds)
         _replace_folder(out, final)
     except BaseException:
         shutil.rmtree(out, ignore_errors=True)
@@ -287,11 +289,13 @@ def _replace_folder(new: Path, final: Path) -> None:
 
 def _write_all(out: Path, ds: Dataset, cells: Cells, forces: GroupedForces,
                table1: pd.DataFrame, comparisons: pd.DataFrame, curves: pd.DataFrame,
-               pred: pd.DataFrame | None, options: ReportOptions
+               pred: pd.DataFrame | None, options: ReportOptions,
+               worlds: dict[str, str] | None = None
                ) -> tuple[dict[str, Path], dict[str, str], str]:
     """Run every section and figure of :mod:`analysis.sections` into ``out``, then write
     ``report.md`` and ``report.html``."""
-    ctx = Context(out, ds, cells, forces, table1, comparisons, curves, pred, options)
+    ctx = Context(out, ds, cells, forces, table1, comparisons, curves, pred, options,
+                  worlds=worlds or {})
     files: dict[str, Path] = {}
     before: list[str] = []
     after: list[str] = []

@@ -53,6 +53,7 @@ class Context:
         options: the report's options.
         feasibility: the feasibility table, once its section has made it (the density
             figure reads it); None without a feasibility reference.
+        worlds: the label of each 3-D world by its name (:func:`analysis.labels.world_labels`).
     """
 
     out: Path
@@ -65,6 +66,7 @@ class Context:
     pred: pd.DataFrame | None
     options: ReportOptions
     feasibility: pd.DataFrame | None = None
+    worlds: dict[str, str] = field(default_factory=dict)
 
 
 @dataclass
@@ -311,7 +313,7 @@ def _sweeps(c: Context) -> list[tuple[Path, str]]:
             others = [k for k in fig.SWEEP_COLUMNS + ("movable", "world")
                       if k != col and k in c.table1 and c.table1[k].nunique() > 1]
             path = fig.plot_sweep(c.table1, col, list(c.cells.controllers),
-                                  c.out / f"sweep_{col}.png", others)
+                                  c.out / f"sweep_{col}.png", others, c.worlds)
             made.append((path, SWEEP_CAPTIONS.get(col, path.name)))
     return made
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import zlib
 
-__all__ = ["STYLES", "ORDER", "color", "display_name"]
+__all__ = ["STYLES", "ORDER", "SOURCES", "STATISTICS", "SERIES", "color", "display_name"]
 
 #: controller name → (matplotlib colour, display name).
 STYLES: dict[str, tuple[str, str]] = {
@@ -46,3 +46,24 @@ def color(controller: str) -> str:
 def display_name(controller: str) -> str:
     """The controller's name in legends: a reader's, not the code's."""
     return STYLES.get(controller, (None, controller))[1]
+
+
+#: The two readings of one contact force (Figs. 15 and 18): source → (colour, display
+#: name). Colours no controller has, so that a reading is never taken for a controller.
+SOURCES: dict[str, tuple[str, str]] = {
+    "truth": ("black", "ground truth"),
+    "skin": ("darkgoldenrod", "skin"),
+}
+
+#: Fig. 18's statistics: name → (line style, marker, display name). Told apart by line
+#: and marker, so that colour stays the source's.
+STATISTICS: dict[str, tuple[str, str, str]] = {
+    "max": ("-", "o", "maximum"),
+    "p99": ("--", "s", "99th pct"),
+    "p50": (":", "^", "50th pct"),
+}
+
+#: Line style and marker of the i-th series of one controller (the sweep figures' other
+#: settings, e.g. the two directions past a post): a legend tells them apart by both.
+SERIES: tuple[tuple[str | tuple[int, tuple[int, ...]], str], ...] = (("-", "o"), ("--", "s"), (":", "^"), ("-.", "D"),
+                                        ((0, (5, 1, 1, 1)), "v"), ((0, (1, 3)), "P"))

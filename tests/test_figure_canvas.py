@@ -13,20 +13,16 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+import pytest
+from matplotlib.figure import Figure
+from matplotlib.legend import Legend
+from matplotlib.lines import Line2D
+from matplotlib.text import Text
+from report_stores import planar_store, spatial_store, trial_tables
 
-matplotlib.use("Agg")
-
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-from matplotlib.legend import Legend  # noqa: E402
-from matplotlib.lines import Line2D  # noqa: E402
-from matplotlib.text import Text  # noqa: E402
-
-from analysis.report import ReportOptions, build_report  # noqa: E402
-from analysis.trial_plots import PLOT_FILES, save_trial_plots  # noqa: E402
-from report_stores import planar_store, spatial_store, trial_tables  # noqa: E402
+from analysis.report import ReportOptions, build_report
+from analysis.trial_plots import PLOT_FILES, save_trial_plots
 
 #: Slack for anti-aliasing [px].
 _SLACK = 1.0
