@@ -26,6 +26,7 @@ import pandas as pd
 
 from clutterbench import dataset as ds
 
+from .labels import plural
 from .options import ReportOptions
 from .stats import rng_for, wilson_interval
 
@@ -124,9 +125,11 @@ def cluster_bootstrap(values: Sequence[np.ndarray], stat: Callable[[np.ndarray],
 
 
 def _fmt(est: float, lo: float = float("nan"), hi: float = float("nan"), digits: int = 1,
-         scale: float = 1.0) -> str:
+         scale: float = 1.0, why: str = "no samples") -> str:
+    """``est [lo, hi]``, or ``n/a: <why>`` where it is undefined: a reader must not have to
+    guess whether n/a means no data or a failure."""
     if not np.isfinite(est):
-        return "n/a"
+        return f"n/a: {why}"
     text = f"{est * scale:.{digits}f}"
     if np.isfinite(lo) and np.isfinite(hi):
         text += f" [{lo * scale:.{digits}f}, {hi * scale:.{digits}f}]"
@@ -150,14 +153,17 @@ def _force_rows(per: list[np.ndarray], f_thr: float, safety: float,
     samples_safe = int(sum(int((v > safety).sum()) for v in per))
     top = max((float(v.max()) for v in per if v.size), default=float("nan"))
     return {
-        "safety": f"{n_safe} trials ({samples_safe} samples)",
-        "avg_max_all": _fmt(*cluster_bootstrap(maxima, np.mean, rng, n, conf)),
-        "avg_max_over": (_fmt(*cluster_bootstrap(over, np.mean, rng, n, conf))
-                         + f" (n={len(over)})"),
-        "avg_all": _fmt(*cluster_bootstrap(per, np.mean, rng, n, conf)),
+        "safety": f"{plural(n_safe, 'trial')} ({plural(samples_safe, 'sample')})",
+        "avg_max_all": _fmt(*cluster_bootstrap(maxima, np.mean, rng, n, conf),
+                            why="no trials"),
+        "avg_max_over": (_fmt(*cluster_bootstrap(over, np.mean, rng, n, conf),
+                              why="no trial's maximum above f_thresh")
+                         + ("" if not over else f" (n={len(over)})")),
+        "avg_all": _fmt(*cluster_bootstrap(per, np.mean, rng, n, conf),
+                        why="no contact in any trial"),
         "avg_over": _fmt(*cluster_bootstrap([a for a in above if a.size], np.mean, rng, n,
-                                            conf)),
-        "max": _fmt(top),
+                                            conf), why="no sample above f_thresh"),
+        "max": _fmt(top, why="no contact in any trial"),
     }
 
 
@@ -206,13 +212,14 @@ def table2(data: SpatialData, opts: ReportOptions, safety: float) -> pd.DataFram
         col |= {
             "time_all": _fmt(*_mean_ci(g["duration"].to_numpy(), rng, opts), digits=2),
             "time_success": _fmt(*_mean_ci(succ["time_to_complete"].to_numpy(), rng, opts),
-                                 digits=2),
+                                 digits=2, why="no successes"),
             "path_success": _fmt(*_mean_ci(succ["path_length"].to_numpy(), rng, opts),
-                                 digits=3),
-            "speed_success": _fmt(*_mean_ci(speed.to_numpy(), rng, opts), scale=100.0),
+                                 digits=3, why="no successes"),
+            "speed_success": _fmt(*_mean_ci(speed.to_numpy(), rng, opts), scale=100.0,
+                                  why="no success that moved"),
             "speed_all": _fmt(*_mean_ci((moved_all["path_length"]
                                          / moved_all["duration"]).to_numpy(), rng, opts),
-                              scale=100.0),
+                              scale=100.0, why="no trial that moved"),
         }
         columns[f"{ctrl} ({world}, {f_thr:g} N)"] = col
     rows = []
@@ -262,16 +269,28 @@ def fig18(data: SpatialData, opts: ReportOptions) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
+#: Thresholds with samples that a correlation needs: through two points any line fits.
+MIN_THRESHOLDS = 3
+
+
 def fig18_correlation(stats: pd.DataFrame) -> pd.DataFrame:
     """Pearson's r of the 99th percentile against f_thr, per source and direction (the
-    paper: 0.99975 for the pooled ground truth)."""
+    paper: 0.99975 for the pooled ground truth), and ``why`` r is undefined where it is
+    (empty where it is not)."""
     rows = []
     for (source, direction), g in stats.groupby(["source", "direction"], sort=False):
         ok = g.dropna(subset=["p99"])
-        r = (float(np.corrcoef(ok["f_threshold"], ok["p99"])[0, 1])
-             if len(ok) >= 3 and ok["p99"].std() > 0 else float("nan"))
+        r, why = float("nan"), ""
+        if ok["f_threshold"].nunique() < MIN_THRESHOLDS:
+            why = (f"{plural(ok['f_threshold'].nunique(), 'threshold')} with samples; "
+                   f"r needs {MIN_THRESHOLDS}")
+        elif ok["p99"].std() == 0:
+            why = (f"the 99th percentile is {float(ok['p99'].iloc[0]):.2f} N at every "
+                   "threshold: it does not vary, so r is undefined")
+        else:
+            r = float(np.corrcoef(ok["f_threshold"], ok["p99"])[0, 1])
         rows.append({"source": source, "direction": direction, "r_p99": r,
-                     "thresholds": len(ok)})
+                     "thresholds": len(ok), "why": why})
     return pd.DataFrame(rows)
 
 
@@ -331,7 +350,7 @@ def _table3_display(t3: pd.DataFrame) -> pd.DataFrame:
     rows = {}
     for _, r in t3.iterrows():
         p = r["paper"]
-        rows[f"{r['test']} ({r['source']}, {r['n_trials']} trials)"] = {
+        rows[f"{r['test']} ({r['source']}, {plural(r['n_trials'], 'trial')})"] = {
             "99th pct [N]": _fmt(*r["p99"]) + (f" (paper {p[0]:g})" if r["source"] ==
                                                 "truth" else ""),
             "mean of all [N]": _fmt(*r["mean"]) + (f" (paper {p[1]:g})" if r["source"] ==
@@ -349,21 +368,30 @@ def _table3_display(t3: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows).T
 
 
-def _pct(x: float) -> str:
-    return "n/a" if not np.isfinite(x) else f"{100 * x:.0f} %"
+def _pct(x: float, why: str = "no sample above f_thr") -> str:
+    return f"n/a: {why}" if not np.isfinite(x) else f"{100 * x:.0f} %"
 
 
 def _fig18_display(stats: pd.DataFrame) -> pd.DataFrame:
     rows = {}
     for _, r in stats.iterrows():
+        why = "no contact" if r["source"] == "skin" else "the post was not touched"
         rows[f"{r['source']} | {r['direction']} | {r['f_threshold']:g} N"] = {
             "trials (samples)": f"{r['n_trials']} ({r['n_samples']})",
-            "max [N]": _fmt(r["max"], r["max_lo"], r["max_hi"]),
-            "99th pct [N]": _fmt(r["p99"], r["p99_lo"], r["p99_hi"]),
-            "50th pct [N]": _fmt(r["p50"], r["p50_lo"], r["p50_hi"]),
+            "max [N]": _fmt(r["max"], r["max_lo"], r["max_hi"], why=why),
+            "99th pct [N]": _fmt(r["p99"], r["p99_lo"], r["p99_hi"], why=why),
+            "50th pct [N]": _fmt(r["p50"], r["p50_lo"], r["p50_hi"], why=why),
             "success": f"{100 * r['success_rate']:.0f} %",
         }
     return pd.DataFrame(rows).T
+
+
+def _correlation_display(corr: pd.DataFrame) -> pd.DataFrame:
+    """The correlation table with each undefined r's reason in its cell."""
+    shown = corr.drop(columns=["why"]).astype({"r_p99": object})
+    shown["r_p99"] = [f"{r:.5f}" if np.isfinite(r) else f"n/a: {why}"
+                      for r, why in zip(corr["r_p99"], corr["why"], strict=True)]
+    return shown
 
 
 def markdown(frame: pd.DataFrame, index: bool = True, floatfmt: str = ".5f") -> str:
@@ -433,7 +461,7 @@ def _write_fig18(data: SpatialData, out: Path, opts: ReportOptions) -> tuple[str
     corr.to_csv(files[1], index=False)
     md = [markdown(_fig18_display(stats)), "",
           "Correlation of the 99th percentile with f_thresh (paper, pooled ground truth: "
-          "0.99975):", "", markdown(corr, index=False), "",
+          "0.99975):", "", markdown(_correlation_display(corr), index=False), "",
           "Ground truth: the resultant force of the post on the arm at every control tick "
           "(what §8's force–torque sensor under the post measured); skin: taxel readings."]
     if opts.figures:

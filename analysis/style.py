@@ -65,5 +65,6 @@ STATISTICS: dict[str, tuple[str, str, str]] = {
 
 #: Line style and marker of the i-th series of one controller (the sweep figures' other
 #: settings, e.g. the two directions past a post): a legend tells them apart by both.
-SERIES: tuple[tuple[str | tuple[int, tuple[int, ...]], str], ...] = (("-", "o"), ("--", "s"), (":", "^"), ("-.", "D"),
-                                        ((0, (5, 1, 1, 1)), "v"), ((0, (1, 3)), "P"))
+SERIES: tuple[tuple[str | tuple[int, tuple[int, ...]], str], ...] = (
+    ("-", "o"), ("--", "s"), (":", "^"), ("-.", "D"), ((0, (5, 1, 1, 1)), "v"),
+    ((0, (1, 3)), "P"))

@@ -109,7 +109,8 @@ def test_table2_rows_from_the_trials_and_samples(tmp_path):
     assert frame.loc["Avg. of contact forces over f_thresh [N]", col].startswith(
         f"{over[over > 5.0].mean():.1f}")
     n_safe = sum(bool(s.size and s.max() > 15.0) for s in skins)
-    assert frame.loc["Exceeded safety threshold (15 N)", col].startswith(f"{n_safe} trials")
+    assert frame.loc["Exceeded safety threshold (15 N)", col].startswith(
+        f"{n_safe} trial{'' if n_safe == 1 else 's'} (")
     assert frame.loc["Avg. time to complete successful trials [s]", col].startswith(
         f"{np.mean([2.0 + i for i in range(9) if i % 3]):.2f}")
     assert frame.loc["Success rate", "paper (DARCI, dynamic MPC)"] == "85.7 % (90/105)"
