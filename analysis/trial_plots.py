@@ -18,6 +18,7 @@ matplotlib.use("Agg")  # files only
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pyarrow as pa  # noqa: E402
+from matplotlib.ticker import FuncFormatter, LogLocator  # noqa: E402
 
 from clutterbench.figures import save_figure  # noqa: E402
 
@@ -72,6 +73,17 @@ def save_trial_plots(folder: str | Path, trajectory: pa.Table, forces: pa.Table,
     ax.axhline(success_radius * 100, color="k", ls="--", lw=0.8,
                label=f"success radius {success_radius * 100:g} cm")
     ax.set_yscale("log")
+    # Plain numbers (4, 0.5, 20), not matplotlib's log labels (4×10^0): centimetres are
+    # read, not counted in decades. Minor ticks at 2 and 5 of each decade, labelled only
+    # where the axis spans under two decades (more would crowd it).
+    ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    ax.yaxis.set_minor_locator(LogLocator(base=10.0, subs=(2.0, 5.0)))
+
+    def minor(v: float, _: object) -> str:
+        low, high = ax.get_ylim()
+        return f"{v:g}" if high / max(low, 1e-12) < 100.0 else ""
+
+    ax.yaxis.set_minor_formatter(FuncFormatter(minor))
     ax.set_xlabel("time [s]")
     ax.set_ylabel("hand to goal [cm]")
     ax.legend(loc="best", fontsize=7)

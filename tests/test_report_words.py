@@ -85,3 +85,29 @@ def test_an_empty_fig12_panel_says_there_was_no_contact(tmp_path: Path,
     figures.plot_exceedance(curves, settings, ["dynamic_mpc"], tmp_path / "f.png", table1)
     (texts,) = drawn
     assert texts == ["no contact: not one force sample\nin 3 trials"]
+
+
+def test_the_distance_plot_labels_centimetres_as_plain_numbers(tmp_path: Path,
+                                                               monkeypatch: pytest.MonkeyPatch):
+    """From 40 cm to 3 cm (about one decade): labels such as 5, 10, 20, never 4×10^0."""
+    from report_stores import trial_tables
+
+    import analysis.trial_plots as trial_plots
+
+    labels: dict[str, list[str]] = {}
+
+    def keep_ticks(fig: Any, path: Path, *args: Any, **kwargs: Any) -> Path:
+        fig.canvas.draw()
+        ax = fig.axes[0]
+        labels[Path(path).name] = [t.get_text() for t in (*ax.get_yticklabels(),
+                                                           *ax.get_yticklabels(minor=True))
+                                   if t.get_text()]
+        return Path(path)
+
+    monkeypatch.setattr(trial_plots, "save_figure", keep_ticks)
+    traj, forces = trial_tables()
+    trial_plots.save_trial_plots(tmp_path, traj, forces, control_dt=0.04, f_threshold=5.0,
+                                 success_radius=0.04, title="t")
+    shown = labels["distance.png"]
+    assert {"5", "10", "20"} <= set(shown), shown
+    assert all(re.fullmatch(r"[\d.]+", s) for s in shown), shown
