@@ -27,10 +27,13 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any, NoReturn
 
+import yaml
+
 from clutterbench.errors import ClutterbenchError, DatasetError
 
 __all__ = ["REFUSED", "BUSY", "DISK_FULL", "DISK_FULL_ERRORS", "refuse", "disk_full",
-           "exit_on_error", "hydra_message", "short_path", "run_hydra_app", "refuse_old_flags"]
+           "exit_on_error", "hydra_message", "unknown_key_message", "short_path", "run_hydra_app",
+           "refuse_old_flags"]
 
 #: Exit status of a command that refused its configuration, command line or dataset
 #: before running anything (README, "Faults").
@@ -132,6 +135,40 @@ def hydra_message(err: BaseException) -> str:
     return out or type(err).__name__
 
 
+def unknown_key_message(err: BaseException, args: list[str]) -> str | None:
+    """For Hydra's refusal of ``key=value`` whose key no schema declares (``Could not
+    override 'campaign.n_trail'. To append to your config use +campaign.n_trail=2``), the
+    project's own message: the key, its value and the nearest declared key
+    (:func:`clutterbench.keys.nearest_hint`), as :func:`clutterbench.keys.check_known_keys`
+    says it of ``+campaign.n_trail=2``. None for any other error, or a key under a node
+    without a schema (Hydra's message stands then)."""
+    import dataclasses
+
+    from omegaconf.errors import ConfigAttributeError, ConfigKeyError
+
+    from clutterbench.errors import ConfigError
+    from clutterbench.keys import nearest_hint
+
+    seen: BaseException | None = err
+    while seen is not None and not isinstance(seen, ConfigKeyError | ConfigAttributeError):
+        seen = seen.__cause__ or seen.__context__
+    if (not isinstance(seen, ConfigKeyError | ConfigAttributeError) or not seen.full_key
+            or seen.key is None or "Could not override" not in str(err)):
+        return None
+    schema = seen.object_type
+    if schema is None or not dataclasses.is_dataclass(schema):
+        return None
+    full_key = str(seen.full_key)
+    prefix = full_key[:-len(str(seen.key))]
+    given = [a.split("=", 1)[1] for a in args
+             if "=" in a and a.split("=", 1)[0].lstrip("~+") == full_key]
+    hint = nearest_hint(str(seen.key), [f.name for f in dataclasses.fields(schema)], prefix)
+    value: Any = given[-1] if given else "…"
+    with contextlib.suppress(yaml.YAMLError):
+        value = yaml.safe_load(value)  # 2 as 2, as the "+key" refusal shows it
+    return str(ConfigError(full_key, value, "is not a key of the configuration" + hint))
+
+
 def short_path(path: object, keep: int = 80) -> str:
     """``path`` as text, its middle elided when longer than ``2 * keep`` characters."""
     text = str(path)
@@ -213,20 +250,24 @@ def run_hydra_app(prog: str, app: Callable[[], Any], code: int = REFUSED) -> Any
     exits.
     """
     _refuse_bare_words(prog, sys.argv[1:], code)
-    user_full = os.environ.get("HYDRA_FULL_ERROR")
-    if user_full is None:
-        # Hydra then raises its errors instead of printing them and exiting with 1.
-        os.environ["HYDRA_FULL_ERROR"] = "1"
+    before = os.environ.get("HYDRA_FULL_ERROR")
+    # Only "1" asks Hydra for its traceback (HYDRA_FULL_ERROR=0 is Hydra's default, spelled
+    # out): otherwise Hydra raises its errors here instead of printing them and exiting 1.
+    user_full = before == "1"
+    os.environ["HYDRA_FULL_ERROR"] = "1"
     try:
         return app()
     except Exception as err:
         if isinstance(err, OSError) and not _is_hydra_refusal(err):
             # Hydra's own folders (run folder, its config copies): a full disk, a bad path.
             _end_on_os_error(prog, err, code, "Hydra's run folder could not be written")
-        if user_full is not None or not _is_hydra_refusal(err):
+        if user_full or not _is_hydra_refusal(err):
             raise
-        print(f"{prog}: error: {hydra_message(err)}", file=sys.stderr, flush=True)
+        print(f"{prog}: error: {unknown_key_message(err, sys.argv[1:]) or hydra_message(err)}",
+              file=sys.stderr, flush=True)
         sys.exit(code)
     finally:
-        if user_full is None:
+        if before is None:
             os.environ.pop("HYDRA_FULL_ERROR", None)
+        else:
+            os.environ["HYDRA_FULL_ERROR"] = before

@@ -168,11 +168,16 @@ def test_a_failing_summary_after_error_rows_still_exits_non_zero(tmp_path):
                                   "configuration; did you mean controller.params.speed?"),
     ("+world.space.n_leafs=3", "did you mean world.space.n_leaves?"),
 ])
-def test_a_key_added_with_plus_that_no_schema_declares_is_refused(tmp_path, override, says):
+@pytest.mark.parametrize("plus", [True, False])
+def test_a_key_that_no_schema_declares_is_refused_naming_the_nearest(tmp_path, override, says,
+                                                                     plus):
     """Hydra's '+key' adds a key even to a structured config (and Hydra's own refusal of a
-    typo suggests it): the campaign must refuse it, not run with the default."""
+    typo suggests it): the campaign must refuse it, not run with the default. Without the
+    '+', Hydra refuses the key itself; its message is replaced by the same one, with the
+    nearest key (clutterbench.entry.unknown_key_message)."""
     store = tmp_path / "s"
-    res = run_app(store, *FAST, "campaign.n_trials=1", override, check=False)
+    res = run_app(store, *FAST, "campaign.n_trials=1", override if plus else override[1:],
+                  check=False)
     assert res.returncode == 2, res.stderr
     assert says in res.stderr, res.stderr
     assert not store.exists()

@@ -61,22 +61,28 @@ def _lines(stderr: str) -> list[str]:
 BAD_COMMAND_LINES = [
     # (module, prog, arguments, what the line must say)
     ("campaign", "clutter-campaign", ["campaign.n_trials=abc"], "campaign.n_trials=abc"),
-    ("campaign", "clutter-campaign", ["campaign.nosuch=1"], "Key 'nosuch' not in"),
+    # A key no schema declares, with or without "+": the project's message, with the
+    # nearest key or the node's keys (clutterbench.entry.unknown_key_message).
+    ("campaign", "clutter-campaign", ["campaign.nosuch=1"],
+     "campaign.nosuch=1: is not a key of the configuration; campaign has name, seed"),
     ("campaign", "clutter-campaign", ["controller=nosuch"], "Could not find 'controller/nosuch'"),
     ("campaign.tune", "clutter-tune", ["anneal.maxfun=abc"], "anneal.maxfun=abc"),
-    ("campaign.tune", "clutter-tune", ["tune.nme=tx"], "Key 'nme' not in 'TuneRunConf'"),
+    ("campaign.tune", "clutter-tune", ["tune.nme=tx"],
+     "tune.nme='tx': is not a key of the configuration; did you mean tune.name?"),
     ("analysis", "clutter-report", ["report.nosuch=1", "store.path=x"],
-     "Key 'nosuch' not in 'ReportOptions'"),
+     "report.nosuch=1: is not a key of the configuration"),
     ("analysis", "clutter-report", ["store.path=résultats"], "cannot parse the override"),
     ("campaign.feasibility", "clutter-feasibility", ["--store", "x"], "store.path=DIR"),
     ("campaign.feasibility", "clutter-feasibility", ["feasibility.resolution=1"],
-     "Key 'resolution' not in"),
+     "feasibility.resolution=1: is not a key of the configuration; did you mean "
+     "feasibility.resolution_deg?"),
     ("campaign.prediction", "clutter-prediction", ["store.path=x", "prediction.n_starts=abc"],
      "prediction.n_starts=abc"),
     ("campaign.prediction", "clutter-prediction", ["--every", "3"], "prediction.every=N"),
     ("campaign.trial_app", "clutter-trial", ["--objects", "many"], "world.n_objects=N"),
     ("campaign.trial_app", "clutter-trial", ["arm=nosuch"], "Could not find 'arm/nosuch'"),
-    ("campaign.trial_app", "clutter-trial", ["trial.nosuch=1"], "Key 'nosuch' not in"),
+    ("campaign.trial_app", "clutter-trial", ["trial.nosuch=1"],
+     "trial.nosuch=1: is not a key of the configuration"),
 ]
 
 
