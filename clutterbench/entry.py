@@ -242,6 +242,33 @@ def refuse_old_flags(prog: str, args: list[str], replaced: dict[str, str],
             sys.exit(REFUSED)
 
 
+#: The resolver a help template names a config file's text by: ``${config_text:trial.yaml}``.
+HELP_RESOLVER = "config_text"
+
+
+def config_text(name: str) -> str:
+    """The text of ``conf/<name>`` with its comments, up to its ``hydra:`` node (Hydra's
+    settings: the help template itself), for ``--help``: Hydra's ``$CONFIG`` is the
+    composed config, which has lost every comment. ``$`` is doubled: the help template is a
+    :class:`string.Template`, which would read ``${...}`` as its own."""
+    from importlib.resources import files
+
+    text = (files("conf") / name).read_text(encoding="utf-8")
+    kept: list[str] = []
+    for line in text.splitlines():
+        if line.startswith("hydra:"):
+            break
+        kept.append(line)
+    return "\n".join(kept).rstrip().replace("$", "$$")
+
+
+def _register_help_resolver() -> None:
+    from omegaconf import OmegaConf
+
+    if not OmegaConf.has_resolver(HELP_RESOLVER):
+        OmegaConf.register_new_resolver(HELP_RESOLVER, config_text)
+
+
 def run_hydra_app(prog: str, app: Callable[[], Any], code: int = REFUSED) -> Any:
     """Call a ``@hydra.main`` function; a refusal of Hydra's (the command line or the config
     composed from it, found before or while the app runs) ends the process with one line,
@@ -250,6 +277,7 @@ def run_hydra_app(prog: str, app: Callable[[], Any], code: int = REFUSED) -> Any
     exits.
     """
     _refuse_bare_words(prog, sys.argv[1:], code)
+    _register_help_resolver()  # --help prints the primary config file with its comments
     before = os.environ.get("HYDRA_FULL_ERROR")
     # Only "1" asks Hydra for its traceback (HYDRA_FULL_ERROR=0 is Hydra's default, spelled
     # out): otherwise Hydra raises its errors here instead of printing them and exiting 1.

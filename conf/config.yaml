@@ -57,5 +57,8 @@ hydra:
 
       Config groups: $APP_CONFIG_GROUPS
 
-      == Config ==
+      == conf/config.yaml, with its comments ==
+      ${config_text:config.yaml}
+
+      == Config, composed (every default; overrides apply) ==
       $CONFIG

@@ -32,5 +32,8 @@ hydra:
       Exit status: 0 every trial answered, 2 refused (a bad value, no trials, a damaged
       store), 4 layouts left to another live run, 5 disk full.
 
-      == Config ==
+      == conf/feasibility.yaml, with its comments ==
+      ${config_text:feasibility.yaml}
+
+      == Config, composed (every default; overrides apply) ==
       $CONFIG

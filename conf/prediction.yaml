@@ -36,5 +36,8 @@ hydra:
       Exit status: 0 written, 2 refused (a bad value, a store that already holds a
       prediction table without replace=true), 5 disk full.
 
-      == Config ==
+      == conf/prediction.yaml, with its comments ==
+      ${config_text:prediction.yaml}
+
+      == Config, composed (every default; overrides apply) ==
       $CONFIG

@@ -48,5 +48,8 @@ hydra:
       Exit status: 0 written, 2 refused (a bad value, a missing or damaged store), 5 disk
       full (the previous report is intact).
 
-      == Config ==
+      == conf/report.yaml, with its comments ==
+      ${config_text:report.yaml}
+
+      == Config, composed (every default; overrides apply) ==
       $CONFIG

@@ -54,5 +54,8 @@ hydra:
 
       Exit status: 0 done, 1 a replay differs from its stored trial, 2 refused.
 
-      == Config ==
+      == conf/trial.yaml, with its comments ==
+      ${config_text:trial.yaml}
+
+      == Config, composed (every default; overrides apply) ==
       $CONFIG

@@ -141,5 +141,8 @@ hydra:
       Exit status: 0 tuned, 2 refused (a bad value or key, named), 4 another tuner runs
       under the same tune.name, 5 disk full.
 
-      == Config ==
+      == conf/tune.yaml, with its comments ==
+      ${config_text:tune.yaml}
+
+      == Config, composed (every default; overrides apply) ==
       $CONFIG
