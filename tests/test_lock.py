@@ -104,3 +104,14 @@ def test_installed_versions_are_the_locked_ones():
     assert not drift, ("the environment differs from requirements/lock.txt: "
                        + "; ".join(drift) + ". Reinstall from the lock (README), or "
                        "regenerate the lock if the change is intended")
+
+
+def test_the_license_is_an_spdx_expression_the_locked_setuptools_reads():
+    """``project.license`` as a string (PEP 639): setuptools deprecated the table form and
+    printed its warning on every install. Strings need setuptools >= 77, which the
+    build-system's range asks for and the lock satisfies."""
+    assert PROJECT["project"]["license"] == "MIT"
+    (backend,) = [Requirement(r) for r in PROJECT["build-system"]["requires"]
+                  if Requirement(r).name == "setuptools"]
+    assert backend.specifier.contains("77.0") and not backend.specifier.contains("76.9")
+    assert backend.specifier.contains(locked_here()["setuptools"])
