@@ -8,6 +8,7 @@ For each setting, every pair (a, b) with a before b in report order is compared 
 from __future__ import annotations
 
 from itertools import combinations
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -72,6 +73,18 @@ def _yes_no(x: object) -> str:
     return "yes" if bool(x) else "no"
 
 
+def _why_no_z(r: Any) -> str:
+    """Why a pair's z-test is undefined ("" when it is not): an empty sample, or a pooled
+    rate of 0 or 1 (every trial of both failed, or succeeded: no variance)."""
+    if not r.n_a or not r.n_b:
+        return "a controller has no trials"
+    if np.isfinite(r.z):
+        return ""
+    pooled = (r.success_a + r.success_b) / (r.n_a + r.n_b)
+    return "every trial succeeded" if pooled >= 1 else ("no trial succeeded" if pooled <= 0
+                                                        else "undefined")
+
+
 def _blocks(comp: pd.DataFrame, render) -> list[Block]:
     blocks = []
     for label, sub in comp.groupby("setting", sort=False):
@@ -83,12 +96,15 @@ def significance_display(comp: pd.DataFrame, options: ReportOptions) -> DisplayT
     """Two-proportion z-tests on success rates, one row per pair and setting."""
     header = ["Controllers (a vs b)", "Success a", "Success b", "z", "p-value",
               f"p < {options.alpha:g}"]
-    blocks = _blocks(comp, lambda r: [
-        f"{r.controller_a} vs {r.controller_b}",
-        f"{fmt_pct(r.rate_a)} ({r.success_a}/{r.n_a})",
-        f"{fmt_pct(r.rate_b)} ({r.success_b}/{r.n_b})",
-        fmt(r.z, 2), fmt_p(r.p_value), _yes_no(r.significant),
-    ])
+    def cells(r: Any) -> list[str]:
+        why = _why_no_z(r)
+        return [f"{r.controller_a} vs {r.controller_b}",
+                f"{fmt_pct(r.rate_a)} ({r.success_a}/{r.n_a})",
+                f"{fmt_pct(r.rate_b)} ({r.success_b}/{r.n_b})",
+                *((fmt(r.z, 2), fmt_p(r.p_value), _yes_no(r.significant)) if not why
+                  else (f"n/a: {why}",) * 3)]
+
+    blocks = _blocks(comp, cells)
     return DisplayTable(
         header, blocks, "Success rates: pooled two-proportion z-test (two-sided)",
         ["z = (p_a − p_b) / sqrt(p(1 − p)(1/n_a + 1/n_b)), p pooled (McClave et al. 2008); "
@@ -102,11 +118,17 @@ def speedup_display(comp: pd.DataFrame, options: ReportOptions) -> DisplayTable:
     header = ["Controllers (a vs b)", "Successes of this pair (not Table 1's)",
               "Time a [s]", "Time b [s]",
               f"Speed-up b/a [{conf} CI]", "Wilcoxon p", f"p < {options.alpha:g}"]
-    blocks = _blocks(comp, lambda r: [
-        f"{r.controller_a} vs {r.controller_b}", str(r.n_matched), fmt(r.time_a, 2),
-        fmt(r.time_b, 2), fmt_ci(r.speedup, r.speedup_ci_low, r.speedup_ci_high, 2),
-        fmt_p(r.wilcoxon_p), _yes_no(r.time_significant),
-    ])
+    def cells(r: Any) -> list[str]:
+        if not r.n_matched:
+            return [f"{r.controller_a} vs {r.controller_b}", "0",
+                    *(("n/a: no shared successes",) * 5)]
+        same = "n/a: every pair's times are equal"
+        return [f"{r.controller_a} vs {r.controller_b}", str(r.n_matched), fmt(r.time_a, 2),
+                fmt(r.time_b, 2), fmt_ci(r.speedup, r.speedup_ci_low, r.speedup_ci_high, 2),
+                fmt_p(r.wilcoxon_p) if np.isfinite(r.wilcoxon_p) else same,
+                _yes_no(r.time_significant) if np.isfinite(r.wilcoxon_p) else same]
+
+    blocks = _blocks(comp, cells)
     return DisplayTable(
         header, blocks, "Time to complete on the trials both controllers of each pair "
         "completed (matched per pair: its n and times differ from Table 1's, which match "

@@ -43,6 +43,9 @@ SWEEP_COLUMNS = ("n_objects", "f_threshold")
 _SWEEP_LABELS = {"n_objects": "obstacles", "f_threshold": "force threshold f_thr [N]"}
 
 _DPI = 150
+#: The prediction figure's two quantities: greys, not a controller's colour (it is no
+#: controller's figure, and C0 is dynamic MPC's everywhere else).
+_ERROR, _ACTUAL = "0.25", "0.65"
 
 
 def _grid(n: int) -> tuple[int, int]:
@@ -276,14 +279,15 @@ def plot_prediction(summary: pd.DataFrame, path: Path) -> Path:
         med = d["error_median"].to_numpy()
         top, bottom = axes[0, k], axes[1, k]
         top.errorbar(h, med, yerr=[med - d["error_p25"], d["error_p75"] - med], fmt="o-",
-                     capsize=4, color="C0")
+                     capsize=4, color=_ERROR)
         n = f", n = {int(d['n'].max())} per step" if "n" in d and len(d) else ""
         _title(top, f"{s}: |prediction error|{n}")
         top.set_xlabel("horizon step")
         top.set_ylabel("median |error| [rad]\n(bars: 25th-75th pct)")
         w = 0.38
-        bottom.bar(h - w / 2, med, w, color="C0", label="median |error|")
-        bottom.bar(h + w / 2, d["actual_median"], w, color="C3", label="median |actual change|")
+        bottom.bar(h - w / 2, med, w, color=_ERROR, label="median |error|")
+        bottom.bar(h + w / 2, d["actual_median"], w, color=_ACTUAL,
+                   label="median |actual change|")
         bottom.set_title(f"{s}: error vs actual change")
         bottom.set_xlabel("horizon step")
         bottom.set_ylabel("[rad]")

@@ -146,8 +146,8 @@ def _report_md(ds: Dataset, cells: Cells, forces: GroupedForces, before: list[st
         "setting completed, matched by setting, trial_index and layout_seed. Speed-ups and "
         "Wilcoxon tests use each pair's own matched successes.",
         f"- Success rates compared with the pooled two-proportion z-test, significance at "
-        f"p < {options.alpha:g}; `n/a` where a statistic is undefined (no trials, no successes, "
-        "no shared successes).",
+        f"p < {options.alpha:g}; `n/a` where a statistic is undefined, each with its reason "
+        "(no trials, no contact, no successes, no shared successes).",
         "",
     ]
     return "\n".join(parts)

@@ -160,6 +160,12 @@ def compute_table1(
     return frame
 
 
+#: Why a cell of Table 1 is n/a: the controller has no trial in that setting, or its
+#: trials touched nothing (no force samples: no percentile).
+NOT_RUN = f"{NA}: not run in this setting"
+NO_CONTACT = "no contact"
+
+
 def table1_display(frame: pd.DataFrame, cells: Cells, options: ReportOptions) -> DisplayTable:
     """Table 1 laid out as in the paper: one block per setting, one column per controller."""
     ctrls = list(cells.controllers)
@@ -169,7 +175,8 @@ def table1_display(frame: pd.DataFrame, cells: Cells, options: ReportOptions) ->
         sub = frame[frame["setting"] == setting["label"]].set_index("controller")
 
         def row(label: str, render, sub=sub) -> list[str]:
-            return [label] + [render(sub.loc[c]) if c in sub.index else NA for c in ctrls]
+            return [label] + [render(sub.loc[c]) if c in sub.index else NOT_RUN
+                              for c in ctrls]
 
         rows = [
             row("Trials (errors, excluded)", lambda r: f"{r.n_trials} ({r.n_errors})"),
@@ -182,16 +189,18 @@ def table1_display(frame: pd.DataFrame, cells: Cells, options: ReportOptions) ->
             rows.append(row(
                 f"{_ordinal(q)} percentile contact force [N] (trials above it)",
                 lambda r, col=col: fmt_ci(r[col], r[col + "_ci_low"], r[col + "_ci_high"])
-                + (f" ({r[col + '_trials']})" if np.isfinite(r[col]) else ""),
+                + (f" ({r[col + '_trials']})" if np.isfinite(r[col]) else f": {NO_CONTACT}"),
             ))
         rows += [
             row("Maximum force in all trials [N]",
-                lambda r: fmt_ci(r.force_max, r.force_max_ci_low, r.force_max_ci_high)),
+                lambda r: fmt_ci(r.force_max, r.force_max_ci_low, r.force_max_ci_high)
+                + ("" if np.isfinite(r.force_max) else f": {NO_CONTACT}")),
             row("Force samples (trials with contact)",
                 lambda r: f"{r.n_force_samples:,} ({r.n_contact_trials})"),
             row("Avg. time to complete [s] (matched trials)",
                 lambda r: f"{fmt_ci(r.time_mean, r.time_ci_low, r.time_ci_high, 2)}"
-                f" (n={r.n_matched})"),
+                + (f" (n={r.n_matched})" if np.isfinite(r.time_mean)
+                   else ": no trial every controller completed (n=0)")),
         ]
         blocks.append(Block(str(setting["label"]), rows))
     notes = [

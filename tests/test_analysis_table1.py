@@ -88,9 +88,14 @@ def test_undefined_cells_print_na_never_nan(tiny_report) -> None:
         assert "nan" not in text.lower().replace("n/a", "")
     block = md.split("**80 objects, 5 N**")[1].split("**80 objects, 25 N**")[0]
     p99 = next(line for line in block.splitlines() if line.startswith("| 99th"))
-    assert p99.split("|")[2].strip() == "n/a"  # dyn: no contact at all
+    assert p99.split("|")[2].strip() == "n/a: no contact"  # dyn: no contact at all
     time_row = next(line for line in block.splitlines() if line.startswith("| Avg. time"))
-    assert time_row.count("n/a") == 2 and "(n=0)" in time_row  # no shared successes
+    # No shared successes, and the table says so in each cell.
+    assert time_row.count("n/a: no trial every controller completed (n=0)") == 2
+    # Both controllers 0/2 at 80 objects, 25 N: the z-test is undefined, and says why.
+    sig = (tiny_report.out / "significance.md").read_text()
+    assert sig.split("**80 objects, 25 N**")[1].count("n/a: no trial succeeded") == 3
+    assert "n/a: no shared successes" in (tiny_report.out / "speedup.md").read_text()
     csv = (tiny_report.out / "table1.csv").read_text()
     assert "nan" not in csv.lower().replace("n/a", "")
     back = pd.read_csv(tiny_report.out / "table1.csv")  # "n/a" reads back as missing
