@@ -7,7 +7,7 @@ the largest taxel force, for the force strip beneath the scene. It only reads th
 simulator, so a trial recorded this way is the trial run without it, bit for bit (checked
 by the replay tests). :func:`save_animation` draws the frames with matplotlib and writes
 them (the scene's background once, the moving parts per frame) through Pillow (``.gif``)
-or the ffmpeg binary of imageio-ffmpeg (``.mp4``).
+or the ffmpeg binary of imageio-ffmpeg (``.mp4``) (:func:`worlds.video.write_video`).
 """
 
 from __future__ import annotations
@@ -29,12 +29,10 @@ from matplotlib.patches import Circle  # noqa: E402
 from controllers.base import Command, Observation  # noqa: E402
 from worlds.bullet import p  # noqa: E402
 from worlds.planar.scene import Scene  # noqa: E402
+from worlds.video import VIDEO_SUFFIXES, write_video  # noqa: E402
 
 __all__ = ["Frame", "FrameRecorder", "save_animation", "simulator_obstacles",
            "simulator_arm", "VIDEO_SUFFIXES"]
-
-#: The file types :func:`save_animation` writes.
-VIDEO_SUFFIXES = (".gif", ".mp4")
 
 _FORCE_SCALE = 0.01  # arrow length per newton [m/N], as in the trial picture
 
@@ -185,7 +183,6 @@ def save_animation(path: str | Path, rec: FrameRecorder, *, goal: np.ndarray,
     artists = [obstacles, links, joints, forces, clock, cursor]
     for a in artists:  # drawn per frame over a background drawn once (blitting)
         a.set_animated(True)
-    out.parent.mkdir(parents=True, exist_ok=True)
     canvas = cast(FigureCanvasAgg, fig.canvas)  # the Agg backend, chosen above
     canvas.draw()
     background = canvas.copy_from_bbox(fig.bbox)
@@ -199,22 +196,7 @@ def save_animation(path: str | Path, rec: FrameRecorder, *, goal: np.ndarray,
             yield np.asarray(canvas.buffer_rgba())[:, :, :3].copy()
 
     try:
-        if out.suffix == ".gif":
-            from PIL import Image
-
-            pics = [Image.fromarray(im).quantize(colors=64) for im in images()]
-            pics[0].save(out, save_all=True, append_images=pics[1:], loop=0,
-                         duration=round(1000 / fps))
-        else:
-            import imageio_ffmpeg
-
-            writer = imageio_ffmpeg.write_frames(str(out), (width, height), fps=fps,
-                                                 codec="libx264", pix_fmt_out="yuv420p",
-                                                 macro_block_size=1, ffmpeg_log_level="error")
-            writer.send(None)  # start ffmpeg
-            for im in images():
-                writer.send(np.ascontiguousarray(im))
-            writer.close()
+        write_video(out, images(), (width, height), fps)
     finally:
         plt.close(fig)
     return out

@@ -7,14 +7,16 @@ the 3-D world is ``world.space``, of one of the kinds :data:`worlds.spatial.spac
 holds (foliage, posts), which counts, checks, lays out and builds its obstacles. It runs a
 campaign's, a trial's and the tuner's commands (``clutter-tune``, e.g. with
 ``+preset=tune_foliage``); the planar-only ones are refused by the registry
-(:func:`worlds.registry.require`), and so is an animation (its trial has a picture, plots
-and the live view).
+(:func:`worlds.registry.require`). Its trials are pictured, plotted, animated headless
+(:mod:`worlds.spatial.animation`) and watched live.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any
+
+import numpy as np
 
 from clutterbench.errors import ConfigError
 from worlds.params import PLANAR_ONLY, TaskParams, WorldParams
@@ -40,7 +42,7 @@ class SpatialKind:
     #: The world fields its trials do not depend on (left out of their identity).
     omits: tuple[str, ...] = PLANAR_ONLY
     #: The commands it runs besides a campaign's and a trial's.
-    runs: tuple[str, ...] = ("clutter-tune",)
+    runs: tuple[str, ...] = ("clutter-tune", "clutter-trial trial.out")
     noun: str = "bodies"
 
     def __init__(self, name: str = "spatial", schema: type = SpatialArmParams) -> None:
@@ -100,17 +102,24 @@ class SpatialKind:
         save_spatial_picture(path, built.scene.cid, built.scene.arm_id, arm, layout.goal,
                              rec, task.success_radius, title=title)
 
-    def animation(self, world: WorldParams, arm: SpatialArm, every: int) -> NoReturn:
-        """None: the registry refuses ``clutter-trial trial.out`` for this kind."""
-        from worlds.registry import require
+    def animation(self, world: WorldParams, arm: SpatialArm, every: int) -> Any:
+        """The probe that keeps the simulator's state every ``every`` ticks
+        (:class:`worlds.spatial.animation.SpatialRecorder`: ``.frames``, ``.every``)."""
+        from worlds.spatial.animation import SpatialRecorder  # matplotlib, when animated
 
-        require(world, "clutter-trial trial.out")
-        raise AssertionError("unreachable: the spatial kind runs no animation")
+        return SpatialRecorder(every)
 
     def save_animation(self, path: Path, recorder: Any, *, layout: SpaceLayout,
                        rec: TrialRecord, task: TaskParams, title: str, rate: float,
-                       fps: float) -> NoReturn:
-        raise AssertionError("unreachable: the spatial kind runs no animation")
+                       fps: float) -> None:
+        """Two cameras of PyBullet's CPU renderer, the goal, the skin's forces and the
+        force strip (:func:`worlds.spatial.animation.save_spatial_animation`)."""
+        from worlds.spatial.animation import save_spatial_animation
+
+        save_spatial_animation(path, recorder, goal=np.asarray(layout.goal, float),
+                               success_radius=task.success_radius,
+                               f_threshold=task.f_threshold, outcome=rec.outcome,
+                               duration=rec.duration, title=title, rate=rate, fps=fps)
 
 
 #: The spatial world kinds: the arm written in its YAML, and the arm of a URDF file.
