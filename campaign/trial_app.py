@@ -12,8 +12,9 @@ runs it (same layout, goal and key); ``trial.key=KEY`` rebuilds a stored trial f
 row, whatever the command line says. Either way, when the trial is stored in
 ``store.path`` the replay is compared with it, sample for sample (:mod:`campaign.replay`):
 the command says whether it is the stored trial bit for bit and, if not, what differs.
-Outputs: a picture (``trial.picture``), an animation (``trial.out``, GIF or MP4, planar
-arms), plots against time (``trial.plots``), PyBullet's viewer (``trial.gui``).
+Outputs: a picture (``trial.picture``, by default ``trial-<key8>.png``), an animation
+(``trial.out``, GIF or MP4, planar and 3-D, headless), plots against time
+(``trial.plots``), PyBullet's viewer (``trial.gui``).
 
 Exit status: 0 done (a replay equal to its stored trial), 1 a replay that differs from
 its stored trial, 2 refused before any work (a bad value, named).
@@ -88,7 +89,7 @@ class TrialConf:
 
     index: int = 0
     key: str | None = None
-    picture: str | None = "trial.png"
+    picture: str | None = "auto"
     out: str | None = None
     plots: str | None = None
     rate: float = 1.0
@@ -148,9 +149,19 @@ class _Outputs:
     plots: Path | None
 
 
-def check_options(opts: TrialConf, world: WorldParams) -> _Outputs:
-    """Every ``trial.*`` value, before any work; ConfigError naming the first bad one (an
-    animation of a kind that has none refused by the registry)."""
+#: ``trial.picture``'s default: a file per trial, named by its key (:func:`picture_name`).
+AUTO = "auto"
+
+
+def picture_name(key: str) -> str:
+    """The default picture's file name of the trial ``key``: ``trial-<first 8 of key>.png``
+    (replays of several trials into one folder keep each one's picture)."""
+    return f"trial-{key[:8]}.png"
+
+
+def check_options(opts: TrialConf, world: WorldParams, key: str) -> _Outputs:
+    """Every ``trial.*`` value of the trial ``key``, before any work; ConfigError naming
+    the first bad one (an animation of a kind that has none refused by the registry)."""
     if opts.index < 0:
         raise ConfigError("trial.index", opts.index, "must be ≥ 0")
     if not (opts.rate > 0 and np.isfinite(opts.rate)):
@@ -158,13 +169,15 @@ def check_options(opts: TrialConf, world: WorldParams) -> _Outputs:
                           "seconds per second")
     if not 1 <= opts.fps <= 120:
         raise ConfigError("trial.fps", opts.fps, "must be between 1 and 120")
-    picture = (None if opts.picture is None
-               else _writable_file("trial.picture", opts.picture, (".png",)))
+    picture = None
+    if opts.picture is not None:
+        name = picture_name(key) if opts.picture == AUTO else opts.picture
+        picture = _writable_file("trial.picture", name, (".png",))
     out = None
     if opts.out is not None:
         require(world, "clutter-trial trial.out", key="trial.out", value=opts.out,
-                hint="every trial has its picture (trial.picture), its plots (trial.plots) "
-                "and the live view (trial.gui=true)")
+                hint="every trial has its picture (trial.picture) and its plots "
+                "(trial.plots)")
         out = _writable_file("trial.out", opts.out, (".mp4", ".gif"))
     plots = None
     if opts.plots is not None:
@@ -175,7 +188,8 @@ def check_options(opts: TrialConf, world: WorldParams) -> _Outputs:
     if opts.gui and sys.platform.startswith("linux") and not (
             os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         raise ConfigError("trial.gui", True, "needs a display, and DISPLAY is not set (on a "
-                          "headless machine, animate it instead: trial.out=trial.mp4)")
+                          "headless machine, animate it instead, planar or 3-D: "
+                          "trial.out=trial.mp4)")
     return _Outputs(picture, out, plots)
 
 
@@ -374,7 +388,7 @@ def run(cfg: DictConfig) -> int:
                 print(f"{PROG}: note: trial {spec.trial_index} of this cell ({spec.key}) is "
                       f"not stored in {root}; running it without a comparison",
                       file=sys.stderr)
-    outputs = check_options(opts, spec.world)
+    outputs = check_options(opts, spec.world, spec.key)
     compile_first(spec.world.validate(), PROG)
     ran = _run_one(spec, opts, outputs)
     rec, arm, layout = ran.rec, ran.arm, ran.layout

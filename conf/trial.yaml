@@ -24,8 +24,8 @@ store:
 trial:
   index: 0           # the cell's trial (campaign.seed, world.n_objects -> layout and goal)
   key: null          # a stored trial's key (needs store.path); "all": replay every one
-  picture: trial.png # PNG of the trial (start, largest force, end); null: none
-  out: null          # animation, .gif or .mp4 (planar arms); null: none
+  picture: auto      # PNG of the trial (start, largest force, end); auto: trial-<key8>.png; null: none
+  out: null          # animation, .gif or .mp4 (planar and 3-D arms, headless); null: none
   plots: null        # folder for q(t), q_eq(t), distance and per-taxel force plots
   rate: 1.0          # simulated seconds per second of the animation and of the live view
   fps: 25            # frames per second of the animation

@@ -38,10 +38,11 @@ def _trial(*args: str, cwd: Path, timeout: float = 300) -> subprocess.CompletedP
     (["trial.rate=0"], "trial.rate", "positive"),
     (["trial.fps=0"], "trial.fps", "between 1 and 120"),
     (["trial.index=-1"], "trial.index", "≥ 0"),
-    (["trial.gui=true"], "trial.gui", "DISPLAY is not set"),
+    (["trial.gui=true"], "trial.gui", "animate it instead, planar or 3-D: trial.out=trial.mp4"),
     (["trial.key=abc"], "trial.key", "store.path=DIR"),
     (["trial.key=all"], "trial.key", "store.path=DIR"),
-    (["arm=darci", "trial.out=t.mp4"], "trial.out", "planar arms only"),
+    (["arm=darci", "trial.out=t.webm"], "trial.out", "must end in .mp4 or .gif"),
+    (["trial.picture=auto.jpg"], "trial.picture", "must end in .png"),
     (["store.path=nowhere"], "store.path", "does not exist"),
 ])
 def test_bad_values_are_refused_naming_the_key_before_any_trial(tmp_path, monkeypatch,
@@ -75,7 +76,9 @@ def test_one_trial_writes_its_picture_animation_and_plots(tmp_path):
                  "trial.out=t.gif", "trial.rate=4", "trial.plots=plots", cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     assert "naive | 20 objects | 5 N | trial 1 " in res.stdout
-    with Image.open(tmp_path / "trial.png") as im:
+    picture = res.stdout.split("picture: ")[1].split()[0]
+    assert Path(picture).name.startswith("trial-") and len(Path(picture).name) == 18
+    with Image.open(tmp_path / Path(picture).name) as im:
         assert im.size[0] > 400 and im.size[1] > 400
     # 6 s at ×4 and 25 fps: a frame every 4 ticks of 10 ms, at most 150 of them.
     frames = int(res.stdout.split("(")[-1].split(" frames")[0])

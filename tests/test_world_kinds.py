@@ -119,8 +119,12 @@ def test_every_kind_runs_the_tuner():
         assert require(world, "clutter-tune") is world.kind
 
 
-@pytest.mark.parametrize("command", ["clutter-feasibility", "clutter-prediction",
-                                     "clutter-trial trial.out"])
+def test_every_kind_animates_its_trials():
+    for world in (WorldParams(), WorldParams(arm=darci_params())):
+        assert require(world, "clutter-trial trial.out") is world.kind
+
+
+@pytest.mark.parametrize("command", ["clutter-feasibility", "clutter-prediction"])
 def test_the_registry_refuses_a_command_the_kind_does_not_run(command):
     assert require(WorldParams(), command) is PLANAR
     with pytest.raises(ConfigError) as err:
