@@ -186,15 +186,16 @@ class Camera:
         return self.size[1] / (2 * math.tan(math.radians(_FOV) / 2) * depth)
 
 
-def scene_cameras(points: np.ndarray) -> list[Camera]:
-    """Two cameras that hold ``points`` (n, 3) [m] (the arm's links and the goal): one from
-    behind the arm's left shoulder, one looking down."""
+def scene_cameras(points: np.ndarray, size: tuple[int, int] = FRAME_SIZE) -> list[Camera]:
+    """Two cameras of images ``size`` (width, height) [px] that hold ``points`` (n, 3) [m]
+    (the arm's links and the goal): one from behind the arm's left shoulder, one looking
+    down."""
     lo, hi = points.min(axis=0), points.max(axis=0)
     target = (lo + hi) / 2
     extent = float(np.linalg.norm(hi - lo)) + 0.2
     distance = 0.6 * extent / math.tan(math.radians(_FOV) / 2)
-    return [Camera.looking_at("oblique", target, distance, yaw=-60.0, pitch=-30.0),
-            Camera.looking_at("top", target, distance, yaw=0.0, pitch=-89.0)]
+    return [Camera.looking_at("oblique", target, distance, yaw=-60.0, pitch=-30.0, size=size),
+            Camera.looking_at("top", target, distance, yaw=0.0, pitch=-89.0, size=size)]
 
 
 def paint_scene(scene: SpatialScene, ground: bool = True, others: bool = True) -> None:

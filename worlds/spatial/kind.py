@@ -99,8 +99,8 @@ class SpatialKind:
         """Top and side projections of what the simulator holds at the trial's end."""
         from worlds.spatial.picture import save_spatial_picture  # matplotlib, when drawn
 
-        save_spatial_picture(path, built.scene.cid, built.scene.arm_id, arm, layout.goal,
-                             rec, task.success_radius, title=title)
+        save_spatial_picture(path, built.scene, arm, layout, rec, task.success_radius,
+                             task.f_threshold, title=title)
 
     def animation(self, world: WorldParams, arm: SpatialArm, every: int) -> Any:
         """The probe that keeps the simulator's state every ``every`` ticks
