@@ -167,3 +167,59 @@ def test_clutter_trial_animates_a_3d_trial_to_gif_with_its_per_key_picture(tmp_p
         assert gif.n_frames == frames
     key = trial_app._spec_from_config(cfg, 5).key
     assert (tmp_path / f"trial-{key[:8]}.png").is_file()
+
+
+def _picture(monkeypatch, tmp_path, spec, layout, built, rec):
+    """Draw the trial's picture; its figure, kept before it is closed."""
+    import worlds.spatial.picture as picture
+
+    kept = {}
+    original = picture.save_figure
+
+    def keep(fig, path, dpi, **kw):
+        kept["fig"] = fig
+        return original(fig, path, dpi, **kw)
+
+    monkeypatch.setattr(picture, "save_figure", keep)
+    picture.save_spatial_picture(tmp_path / "p.png", built.scene, built.scene.arm, layout,
+                                 rec, spec.task.success_radius, spec.task.f_threshold,
+                                 title="test")
+    assert (tmp_path / "p.png").is_file()
+    return kept["fig"]
+
+
+def test_the_picture_numbers_the_links_as_the_forces_and_holds_every_shape(
+        recorded, monkeypatch, tmp_path):
+    """Every link that read a force is numbered in both projections (the forces plot's
+    "link 4"); each projection's limits hold every shape the simulator has (no trunk cut
+    at the right edge); the caption names trunks and leaves, not posts."""
+    from worlds.spatial.picture import simulator_shapes
+
+    spec, layout, built, rec, _ = recorded
+    fig = _picture(monkeypatch, tmp_path, spec, layout, built, rec)
+    top, side = fig.axes[0], fig.axes[1]
+    touched = {str(int(k)) for k in np.unique(rec.forces.link)}
+    assert touched
+    for ax in (top, side):
+        assert touched <= {t.get_text() for t in ax.texts}
+    for body, _, kind, c, _, dims in simulator_shapes(built.scene.cid):
+        if body in built.scene.trunk_ids:
+            r = dims[1]
+            assert top.get_xlim()[0] <= c[0] - r and c[0] + r <= top.get_xlim()[1]
+            assert side.get_xlim()[0] <= c[0] - r and c[0] + r <= side.get_xlim()[1]
+            assert side.get_ylim()[1] >= c[2] + dims[0] / 2
+    caption = fig._suptitle.get_text()
+    assert "8 trunks brown" in caption and "70 leaves green" in caption
+    assert "post" not in caption
+
+
+def test_the_post_picture_says_post_not_trunks_and_leaves(monkeypatch, tmp_path):
+    spec = trial_app._spec_from_config(_cfg("arm=darci", "+preset=post",
+                                            "controller=dynamic_mpc_darci",
+                                            "task.f_threshold=5"), 0)
+    arm, layout, controller = build_trial(spec)
+    built = spec.world.kind.build(spec.world, arm, layout)
+    rec = run_built(built, spec.world, spec.task, controller, log=True)
+    caption = _picture(monkeypatch, tmp_path, spec, layout, built, rec)._suptitle.get_text()
+    assert "1 post grey" in caption
+    assert "trunk" not in caption and "leaves" not in caption

@@ -260,4 +260,6 @@ def save_spatial_picture(path: str | Path, scene: SpatialScene, arm: SpatialArm,
                                  f"{success_radius * 100:g} cm radius red; "
                                  f"{_obstacle_words(layout)}, as the simulator holds them)",
                                  170), fontsize=9)
-    return save_figure(fig, path, 110)
+    # Laid out by its gridspec (tight_layout does not take the colorbar's axes).
+    fig.subplots_adjust(left=0.05, right=0.99, bottom=0.1, top=0.8)
+    return save_figure(fig, path, 110, layout=False)
