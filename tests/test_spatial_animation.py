@@ -53,6 +53,16 @@ def recorded():
     return _run(3)
 
 
+def _goal_pixels(im: np.ndarray) -> int:
+    """How many pixels of an RGB image (h, w, 3) are the goal's magenta: red and blue, no
+    green (nothing else drawn is: the arm is blue, taxels yellow to red, leaves green).
+    Loose enough for MP4's chroma and a GIF's 64-colour palette, which moves it to
+    (228, 14, 139)."""
+    im = im.astype(int)
+    assert GOAL_RGB[1] == 0 and min(GOAL_RGB[0], GOAL_RGB[2]) > 0.5
+    return int(((im[..., 0] > 150) & (im[..., 1] < 70) & (im[..., 2] > 100)).sum())
+
+
 def _decode(path: Path) -> list[np.ndarray]:
     reader = imageio_ffmpeg.read_frames(str(path))
     meta = next(reader)
@@ -139,10 +149,8 @@ def test_the_ground_is_drawn_once_and_the_client_is_left_as_the_trial_left_it(
     images = _decode(out)
     assert len(images) == len(frames.frames)
     assert images[0].shape[1] == 2 * FRAME_SIZE[0]
-    goal = np.array(GOAL_RGB) * 255
     for im in images[:: max(1, len(images) // 5)]:
-        close = np.abs(im.astype(int) - goal).max(axis=2) < 60
-        assert close.sum() > 20
+        assert _goal_pixels(im) > 20
     # The ground's own image is the plain ground with its grid: no arm in it.
     grounds = ground_images(built.scene, scene_cameras(np.vstack([np.zeros(3), layout.goal])))
     arm_blue = (np.abs(grounds[0].astype(int) - [64, 115, 230]).max(axis=2) < 40).sum()
@@ -202,7 +210,7 @@ def test_the_picture_numbers_the_links_as_the_forces_and_holds_every_shape(
     assert touched
     for ax in (top, side):
         assert touched <= {t.get_text() for t in ax.texts}
-    for body, _, kind, c, _, dims in simulator_shapes(built.scene.cid):
+    for body, _, _kind, c, _, dims in simulator_shapes(built.scene.cid):
         if body in built.scene.trunk_ids:
             r = dims[1]
             assert top.get_xlim()[0] <= c[0] - r and c[0] + r <= top.get_xlim()[1]
@@ -223,3 +231,26 @@ def test_the_post_picture_says_post_not_trunks_and_leaves(monkeypatch, tmp_path)
     caption = _picture(monkeypatch, tmp_path, spec, layout, built, rec)._suptitle.get_text()
     assert "1 post grey" in caption
     assert "trunk" not in caption and "leaves" not in caption
+
+
+@pytest.mark.parametrize(("arm", "preset"), [("iiwa", "post"), ("panda", "foliage")])
+def test_a_urdf_arm_animates(arm, preset, tmp_path):
+    """A URDF arm's trial (its capsules of per-link radii), among the §8 post or in the
+    foliage: a GIF of as many frames as were kept, the goal drawn in it."""
+    spec = trial_app._spec_from_config(_cfg(f"arm={arm}", f"+preset={preset}",
+                                            "controller=dynamic_mpc_darci",
+                                            "task.f_threshold=5", "task.timeout=1"), 0)
+    arm_model, layout, controller = build_trial(spec)
+    built = spec.world.kind.build(spec.world, arm_model, layout)
+    frames = SpatialRecorder(5)
+    rec = run_built(built, spec.world, spec.task, controller, log=True, probe=frames)
+    assert len(frames.frames) == math.ceil(len(frames.t) / 5)
+    out = save_spatial_animation(tmp_path / "t.gif", frames, goal=layout.goal,
+                                 success_radius=spec.task.success_radius,
+                                 f_threshold=spec.task.f_threshold, outcome=rec.outcome,
+                                 duration=rec.duration)
+    with Image.open(out) as gif:
+        assert gif.n_frames == len(frames.frames)
+        gif.seek(0)
+        first = np.asarray(gif.convert("RGB"))
+    assert _goal_pixels(first) > 20

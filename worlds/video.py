@@ -27,7 +27,9 @@ def write_video(path: Path, images: Iterable[np.ndarray], size: tuple[int, int],
     if path.suffix == ".gif":
         from PIL import Image
 
-        pics = [Image.fromarray(im).quantize(colors=64) for im in images]
+        # Octree keeps small areas of a distinct colour (the goal), which median cut merges.
+        pics = [Image.fromarray(im).quantize(colors=64, method=Image.Quantize.FASTOCTREE)
+                for im in images]
         pics[0].save(path, save_all=True, append_images=pics[1:], loop=0,
                      duration=round(1000 / fps))
         return path
