@@ -225,7 +225,7 @@ def test_each_post_stands_where_its_line_says_by_the_simulators_rays(arm_name, s
     """Unperturbed, for every post ``[part, along, side, gap, ahead]``: its point P on the
     part (walked on the model's frames), the post's foot F = P moved ``ahead`` along the
     heading. A horizontal ray from F to the post's side (the arm out of the world) meets
-    that post at the arm's radius plus the gap: the post is there, and rises at least to
+    that post at the link's radius plus the gap: the post is there, and rises at least to
     P's height. For a post beside the arm (ahead 0), a ray from the post's axis back to P
     (the posts out of the world) meets the arm at the post's radius plus the gap, on a link
     whose body P lies in: the post stands beside the part it names. A touching post (gap 0)
@@ -233,11 +233,12 @@ def test_each_post_stands_where_its_line_says_by_the_simulators_rays(arm_name, s
     the next link may turn toward the post, within the placement's 5 mm of slack)."""
     world, arm, layout, scene = _post_scene(arm_name, space, jitter=False)
     cid, q = scene.cid, layout.q_start
-    r, R = arm.radius, world.space.post_radius
+    R = world.space.post_radius
     pos, rot = arm.link_frames(q)
     ends = pos + np.einsum("lij,lj->li", rot, arm.segments)
     for i, spec in enumerate(world.space.posts):
         point, link = part_point(arm, q, spec)
+        r = float(arm.radii[link])  # the link's own capsule
         _, _, side, gap, ahead = spec
         u = horizontal_heading(arm, q, link)
         left = np.array([-u[1], u[0], 0.0])
@@ -258,7 +259,7 @@ def test_each_post_stands_where_its_line_says_by_the_simulators_rays(arm_name, s
         for b in scene.post_ids:
             _collides(scene, b, True)
         within = {j for j in range(arm.m) if np.linalg.norm(arm.segments[j]) > 1e-9
-                  and _to_segment(point, pos[j], ends[j]) <= r + 1e-9}
+                  and _to_segment(point, pos[j], ends[j]) <= arm.radii[j] + 1e-9}
         assert hit[0] == scene.arm_id and hit[1] in within, (i, spec, hit, within)
         assert link in within
         met = hit[2] * np.linalg.norm(point - centre)

@@ -167,3 +167,32 @@ def test_a_malformed_post_is_refused_naming_what_is_wrong(post, says):
     with pytest.raises(ConfigError) as err:
         SpaceParams(kind="posts", posts=[post]).check()
     assert err.value.key == "world.space.posts" and says in str(err.value)
+
+
+def test_a_post_keeps_its_gap_from_its_own_link_when_the_links_radii_differ():
+    """The iiwa with a thinner forearm and hand than its upper arm (world.arm.link_radii):
+    multi-contact test 1's posts (the hand's tip, mid-forearm, both touching) still pass the
+    cut check, and a ray from each post's point on the arm, the arm out of the world, meets
+    the post at that link's own radius."""
+    import pybullet as p
+    from spatial_helpers import horizontal_heading, part_point
+
+    from worlds.spatial.scene import SpatialScene
+
+    world = _composed("+preset=multicontact", "arm=iiwa", "space=multicontact_1",
+                      "world.arm.link_radii=[0.075,0.075,0.075,0.055,0.055,0.055,0.055]",
+                      "world.space.start_jitter_deg=0", "world.space.post_jitter=0")
+    arm = world.validate()
+    layout = make_space_layout(world.space, arm, 0)
+    scene = SpatialScene.build_world(world, arm, layout)
+    scene.reset_arm(layout.q_start)
+    for j in range(-1, arm.m):
+        p.setCollisionFilterGroupMask(scene.arm_id, j, 0, 0, physicsClientId=scene.cid)
+    for i, spec in enumerate(world.space.posts):
+        point, link = part_point(arm, layout.q_start, spec)
+        u = horizontal_heading(arm, layout.q_start, link)
+        toward = point + spec[2] * np.array([-u[1], u[0], 0.0])
+        hit = p.rayTest(point.tolist(), toward.tolist(), physicsClientId=scene.cid)[0]
+        assert hit[0] == scene.post_ids[i]
+        assert hit[2] == pytest.approx(arm.radii[link], abs=1e-3), (i, link)
+    assert arm.radii[6] < arm.radius  # the hand's post stands closer than the widest link

@@ -101,8 +101,8 @@ def post_heights(posts: list[list[Any]], space: SpaceParams, arm: SpatialArm, q:
                  ) -> np.ndarray:
     """Each post's height above the ground, (n_p,) [m]: ``post_height``, or, where the point
     of the arm it stands beside lies higher in pose ``q`` (the unperturbed start pose: one
-    height for every trial of an arrangement) than that less two arm radii, two arm radii
-    above that point, so that the post stands beside it and not under it (the iiwa's and
+    height for every trial of an arrangement) than that less two of its link's radii, two
+    radii above that point, so that the post stands beside it and not under it (the iiwa's and
     the Panda's elbows stand high; DARCI's points all lie under its posts' tops)."""
     pos, rot = arm.link_frames(q)
     heights = []
@@ -110,7 +110,7 @@ def post_heights(posts: list[list[Any]], space: SpaceParams, arm: SpatialArm, q:
         li = int(link)
         z = float(pos[li][2] + along * (rot[li] @ arm.segments[li])[2])
         heights.append(max(float(space.post_height),
-                           z - float(space.ground_z) + 2.0 * float(arm.radius)))
+                           z - float(space.ground_z) + 2.0 * float(arm.radii[li])))
     return np.array(heights, dtype=float)
 
 
@@ -127,8 +127,9 @@ def _place_posts(posts: list[list[Any]], space: SpaceParams, arm: SpatialArm, q:
         lead = axis if heading[i] == li else rot[heading[i]] @ arm.segments[heading[i]]
         u = lead[:2] / max(float(np.hypot(*lead[:2])), 1e-9)  # the link's heading in x–y
         left = np.array([-u[1], u[0]])  # ẑ × u
+        # The link's own capsule radius (a URDF arm's link_radii; DARCI's are all one).
         centres[i] = (point[:2] + (ahead + shifts[i]) * u
-                      + side * (arm.radius + space.post_radius + gap) * left)
+                      + side * (float(arm.radii[li]) + space.post_radius + gap) * left)
     return centres
 
 
@@ -137,12 +138,18 @@ def _post_cut(posts: list[list[Any]], space: SpaceParams, arm: SpatialArm, q: np
     """The first post that cuts into the arm in pose ``q`` and by how much [m], or None. A
     post may touch the link it stands beside (gap ≥ 0), or press in by −gap, but no more,
     and nowhere else: a misplaced post would start the trial pressed into the arm."""
-    pts = segment_points(*arm_segments(arm, q))
+    bodies = np.flatnonzero(np.linalg.norm(arm.segments, axis=1) > NO_BODY)
+    pts = segment_points(*arm_segments(arm, q)).reshape(len(bodies), -1, 3)  # per link
     for i, post in enumerate(posts):
-        allowed = arm.radius + space.post_radius + min(float(post[3]), 0.0) - 0.005
-        gap = column_gap(centres[i], space.ground_z + float(heights[i]), space.ground_z, pts)
-        if gap < allowed:
-            return i, allowed + 0.005 - gap
+        top = space.ground_z + float(heights[i])
+        # Link by link, each at its own capsule radius: with one radius for every link
+        # (DARCI's) this refuses exactly the draws that one test over all points did.
+        for k, link in enumerate(bodies):
+            allowed = (float(arm.radii[link]) + space.post_radius + min(float(post[3]), 0.0)
+                       - 0.005)
+            gap = column_gap(centres[i], top, space.ground_z, pts[k])
+            if gap < allowed:
+                return i, allowed + 0.005 - gap
     return None
 
 
