@@ -119,7 +119,7 @@ def test_a_post_beside_a_link_as_steep_as_every_link_before_it_is_refused():
 
 def test_posts_rise_above_a_high_point_of_the_arm_and_darcis_keep_their_height():
     """DARCI's points lie under its 0.35 m posts; the iiwa's forearm (its elbow high) does
-    not, so its post rises two arm radii above the point it stands beside."""
+    not, so its post rises two of the link's radii above the point it stands beside."""
     darci = _composed("+preset=multicontact")
     arm = darci.validate()
     for space in ("multicontact_1", "multicontact_2", "multicontact_3"):

@@ -233,7 +233,7 @@ class SpaceParams:
     posts: list[Any] = field(default_factory=list)  # of [int | str, float, int, float, float]
     post_radius: float = param(0.03, lo=0.0, lo_open=True)  # rod and foam cover [m]
     # Under DARCI's shoulder, over its hand [m]; a post beside a point of the arm higher than
-    # this less two arm radii rises to two arm radii above it (worlds/spatial/posts.py).
+    # this less two of its link's radii rises to two radii above it (worlds/spatial/posts.py).
     post_height: float = param(0.35, lo=0.0, lo_open=True)
     # The foam cover's contact stiffness and damping [N/m], [N·s/m] (in series with the
     # arm's world.contact_stiffness, as PyBullet combines two soft bodies).
