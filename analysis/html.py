@@ -100,11 +100,10 @@ def worst_trials_markdown(trials: pd.DataFrame, cells: Cells, store: Path,
                                                         ascending=[True, False])
         for r in mine.head(per_cell).itertuples(index=False):
             short = str(r.trial_key)[:8]
-            # Animations are drawn for planar arms only (clutter-trial refuses the rest).
-            video = ({} if getattr(r, "world", "planar") not in ("planar", None)
-                     else {"trial.out": f"{short}.mp4"})
+            # Every world kind animates (planar and 3-D: clutter-trial trial.out).
             cmd = command_line("clutter-trial", {"store.path": store, "trial.key": r.trial_key,
-                                                 **video, "trial.plots": short})
+                                                 "trial.out": f"{short}.mp4",
+                                                 "trial.plots": short})
             force = "n/a" if r.force_ < 0 else f"{r.force_:.1f}"
             lines.append(f"| {cell['label']} | {r.trial_index} | {r.outcome} | {force} | "
                          f"`{cmd}` |")

@@ -111,3 +111,13 @@ def test_the_distance_plot_labels_centimetres_as_plain_numbers(tmp_path: Path,
     shown = labels["distance.png"]
     assert {"5", "10", "20"} <= set(shown), shown
     assert all(re.fullmatch(r"[\d.]+", s) for s in shown), shown
+
+
+def test_every_trial_worth_a_look_has_its_animation_command_3d_too(tmp_path):
+    """3-D trials animate now (clutter-trial trial.out): the report's commands say so."""
+    store = spatial_store(tmp_path / "foliage", "foliage")
+    build_report(store, ReportOptions(out=str(tmp_path / "report")))
+    text = (tmp_path / "report" / "report.md").read_text()
+    section = text[text.index("## Trials worth a look"):]
+    commands = re.findall(r"`(clutter-trial [^`]*)`", section)
+    assert commands and all("trial.out=" in c and ".mp4" in c for c in commands)
