@@ -6,6 +6,7 @@ from __future__ import annotations
 import base64
 import html
 import io
+import os
 import re
 import shutil
 import subprocess
@@ -86,14 +87,23 @@ _BROWSER = shutil.which("chromium") or shutil.which("chromium-browser") or shuti
     "google-chrome")
 
 
-@pytest.mark.skipif(_BROWSER is None, reason="no headless browser on this machine (Debian: "
-                    "apt-get install chromium)")
+# .ci/run installs Debian's chromium where it is missing and sets CLUTTERBENCH_BROWSER=1, so
+# that in CI a missing browser fails this test instead of skipping it.
+@pytest.mark.skipif(_BROWSER is None and not os.environ.get("CLUTTERBENCH_BROWSER"),
+                    reason="no headless browser on this machine (Debian: apt-get install "
+                           "chromium)")
 def test_a_browser_opens_the_page_and_decodes_every_figure(tmp_path: Path):
+    assert _BROWSER is not None, "CLUTTERBENCH_BROWSER=1 but no chromium on the PATH"
     store = synthetic_campaign(tmp_path / "store", trials_per_cell=20, mean_samples=30)
     res = build_report(store, ReportOptions(n_resamples=20))
     n_figures = len(re.findall(r"!\[[^\]]*\]\(([^)]+\.png)\)", (res.out / "report.md")
                                .read_text()))
+    # No background traffic (this machine's network is closed: refused connections by the
+    # dozen otherwise), and a profile of its own.
     out = subprocess.run([_BROWSER, "--headless", "--no-sandbox", "--disable-gpu",
+                          "--disable-background-networking", "--disable-component-update",
+                          "--disable-sync", "--no-first-run", "--disable-quic",
+                          f"--user-data-dir={tmp_path / 'profile'}",
                           "--virtual-time-budget=10000", "--dump-dom",
                           (res.out / "report.html").as_uri()],
                          capture_output=True, text=True, timeout=120)
