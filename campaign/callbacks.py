@@ -69,9 +69,17 @@ def check_sweep(config: DictConfig) -> int:
         # callback's exception and then fail on the same cell with a traceback.
         print(f"clutter-campaign: error: {hydra_message(err)}", file=sys.stderr, flush=True)
         sys.exit(STATUS.note(BAD_CONFIG))
+    from campaign.execute import check_backend
+
+    clusters: set[tuple[str, str | None]] = set()
     for overrides, cfg in jobs:
         try:
-            plan_cell(cfg, _store_path(cfg))
+            plan = plan_cell(cfg, _store_path(cfg))
+            # An existing cluster is asked once, here, before Hydra writes its run folder.
+            cluster = (plan.executor.kind, plan.executor.address)
+            if cluster not in clusters:
+                clusters.add(cluster)
+                check_backend(plan.executor)
         except ClutterbenchError as err:
             refuse("clutter-campaign", err, STATUS.note(BAD_CONFIG),
                    context=f" (in the sweep's cell "

@@ -168,6 +168,7 @@ def run_cell(plan: CellPlan) -> CellReport:
     """
     t0 = time.perf_counter()
     store = plan.store
+    check_backend(plan.executor)  # an unusable cluster is refused before the store is touched
     store.record_trajectories(plan.store_conf.trajectories)
     store.remove_orphans()
     clear_dead_inflight(store.inflight_dir)
@@ -205,7 +206,6 @@ def run_cell(plan: CellPlan) -> CellReport:
         last_flush = time.monotonic()
 
     if pending:  # before the bar, which would sit at 0 while the workers compile
-        check_backend(plan.executor)
         compile_first(plan.specs[0].world.validate(), "clutter-campaign")
     bar = tqdm(total=len(plan.specs), initial=len(plan.specs) - len(pending), desc=plan.label,
                unit="trial", disable=not plan.campaign.progress or not pending, leave=True)

@@ -109,7 +109,8 @@ def test_a_worker_of_two_threads_is_refused_before_any_trial(cluster, tmp_path):
     assert line.startswith("clutter-campaign: error: executor.address=") and "2 threads" in line
     assert "--nthreads 1" in line
     assert cluster.tasks_run("run_spec") == 0
-    assert not list(store.glob("**/*.parquet"))
+    # Nothing of the store was touched: no part, no claim, no manifest.
+    assert not store.exists() or not [p for p in store.rglob("*") if p.is_file()]
 
 
 def test_an_unreachable_scheduler_is_refused_in_one_line_within_15_s(tmp_path):
