@@ -92,7 +92,8 @@ class TrialConf:
     picture: str | None = "auto"
     out: str | None = None
     plots: str | None = None
-    rate: float = 1.0
+    # A positive number, or "auto" (OmegaConf has no float-or-string: checked by _rate).
+    rate: Any = 1.0
     fps: int = 25
     gui: bool = False
 
@@ -147,6 +148,7 @@ class _Outputs:
     picture: Path | None
     out: Path | None
     plots: Path | None
+    rate: float | None  # trial.rate; None: auto (the animation's still stretches sped up)
 
 
 #: ``trial.picture``'s default: a file per trial, named by its key (:func:`picture_name`).
@@ -164,9 +166,7 @@ def check_options(opts: TrialConf, world: WorldParams, key: str) -> _Outputs:
     the first bad one (an animation of a kind that has none refused by the registry)."""
     if opts.index < 0:
         raise ConfigError("trial.index", opts.index, "must be ≥ 0")
-    if not (opts.rate > 0 and np.isfinite(opts.rate)):
-        raise ConfigError("trial.rate", opts.rate, "must be a positive number of simulated "
-                          "seconds per second")
+    rate = _rate(opts.rate)
     if not 1 <= opts.fps <= 120:
         raise ConfigError("trial.fps", opts.fps, "must be between 1 and 120")
     picture = None
@@ -179,6 +179,9 @@ def check_options(opts: TrialConf, world: WorldParams, key: str) -> _Outputs:
                 hint="every trial has its picture (trial.picture) and its plots "
                 "(trial.plots)")
         out = _writable_file("trial.out", opts.out, (".mp4", ".gif"))
+        if rate is None:
+            require(world, "clutter-trial trial.rate=auto", key="trial.rate", value=AUTO,
+                    hint="give a number of simulated seconds per second, e.g. trial.rate=4")
     plots = None
     if opts.plots is not None:
         plots = Path(to_absolute_path(opts.plots))
@@ -190,7 +193,19 @@ def check_options(opts: TrialConf, world: WorldParams, key: str) -> _Outputs:
         raise ConfigError("trial.gui", True, "needs a display, and DISPLAY is not set (on a "
                           "headless machine, animate it instead, planar or 3-D: "
                           "trial.out=trial.mp4)")
-    return _Outputs(picture, out, plots)
+    return _Outputs(picture, out, plots, rate)
+
+
+def _rate(value: Any) -> float | None:
+    """``trial.rate`` as a number of simulated seconds per second, or None for ``auto``;
+    ConfigError for anything else."""
+    if value == AUTO:
+        return None
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        if value > 0 and np.isfinite(value):
+            return float(value)
+    raise ConfigError("trial.rate", value, "must be a positive number of simulated seconds "
+                      "per second, or auto (still stretches of the animation sped up)")
 
 
 def _spec_from_config(cfg: DictConfig, index: int) -> TrialSpec:
@@ -235,11 +250,12 @@ def _run_one(spec: TrialSpec, opts: TrialConf, outputs: _Outputs) -> _Ran:
     probes: list[Any] = []
     frames = None
     if outputs.out is not None:
-        every = max(1, round(opts.rate / (opts.fps * world.control_dt)))
+        # auto: kept at ×1; the animation then skips frames of its still stretches.
+        every = max(1, round((outputs.rate or 1.0) / (opts.fps * world.control_dt)))
         frames = kind.animation(world, arm, every)
         probes.append(frames)
     if opts.gui:
-        probes.append(Pacer(opts.rate))
+        probes.append(Pacer(outputs.rate or 1.0))  # auto: the live view at ×1
 
     def probe(k: int, obs: Any, cmd: Any, scene: Any) -> None:
         for pr in probes:
@@ -407,11 +423,13 @@ def run(cfg: DictConfig) -> int:
                      arm=arm, layout=layout, title=title, layout_seed=spec.layout_seed)
         print(f"picture: {outputs.picture}")
     if outputs.out is not None:
-        fps = opts.rate / (ran.frames.every * spec.world.control_dt)
+        rate = outputs.rate
+        fps = (rate or 1.0) / (ran.frames.every * spec.world.control_dt)
         kind.save_animation(outputs.out, ran.frames, layout=layout, rec=rec, task=spec.task,
-                            title=title, rate=opts.rate, fps=fps)
-        print(f"animation: {outputs.out} ({len(ran.frames.frames)} frames at {fps:g} fps, "
-              f"×{opts.rate:g} real time)")
+                            title=title, rate=rate, fps=fps)
+        pace = f"×{rate:g} real time" if rate is not None else "auto: still stretches faster"
+        print(f"animation: {outputs.out} ({len(ran.frames.frames)} frames recorded, at "
+              f"{fps:g} fps, {pace})")
     if outputs.plots is not None:
         from analysis.trial_plots import save_trial_plots
 

@@ -36,6 +36,10 @@ def _trial(*args: str, cwd: Path, timeout: float = 300) -> subprocess.CompletedP
     (["trial.out=t.avi"], "trial.out", "must end in .mp4 or .gif"),
     (["trial.picture=t.jpg"], "trial.picture", "must end in .png"),
     (["trial.rate=0"], "trial.rate", "positive"),
+    (["trial.rate=fast"], "trial.rate", "or auto"),
+    (["trial.rate=true"], "trial.rate", "or auto"),
+    (["arm=darci", "trial.out=t.mp4", "trial.rate=auto"], "trial.rate",
+     "trial.rate=auto runs on planar arms only"),
     (["trial.fps=0"], "trial.fps", "between 1 and 120"),
     (["trial.index=-1"], "trial.index", "≥ 0"),
     (["trial.gui=true"], "trial.gui", "animate it instead, planar or 3-D: trial.out=trial.mp4"),
@@ -55,6 +59,16 @@ def test_bad_values_are_refused_naming_the_key_before_any_trial(tmp_path, monkey
         trial_app.run(cfg)
     assert err.value.key == key
     assert not list(tmp_path.iterdir())  # nothing written
+
+
+@pytest.mark.parametrize(("value", "rate"), [("auto", None), ("4", 4.0), ("0.5", 0.5)])
+def test_trial_rate_is_a_number_or_auto(tmp_path, monkeypatch, value, rate):
+    monkeypatch.chdir(tmp_path)
+    cfg = _cfg("controller=naive", "trial.out=t.gif", f"trial.rate={value}")
+    opts = trial_app.TrialConf(**cfg.trial)
+    world = trial_app._spec_from_config(cfg, 0).world
+    outputs = trial_app.check_options(opts, world, "0" * 16)
+    assert outputs.rate == rate and isinstance(outputs.rate, (float, type(None)))
 
 
 def test_a_key_the_store_does_not_hold_is_refused(tmp_path):

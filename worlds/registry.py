@@ -87,8 +87,10 @@ class WorldKind(Protocol):
         ...
 
     def save_animation(self, path: Path, recorder: Any, *, layout: Any, rec: TrialRecord,
-                       task: TaskParams, title: str, rate: float, fps: float) -> None:
-        """Write the animation ``recorder`` recorded (GIF or MP4)."""
+                       task: TaskParams, title: str, rate: float | None,
+                       fps: float) -> None:
+        """Write the animation ``recorder`` recorded (GIF or MP4); ``rate`` None is
+        ``trial.rate=auto``, given only to kinds that run "clutter-trial trial.rate=auto"."""
         ...
 
 

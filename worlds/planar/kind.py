@@ -37,7 +37,7 @@ class PlanarKind:
     omits: tuple[str, ...] = ("space",)
     #: The commands it runs besides a campaign's and a trial's (worlds.registry.require).
     runs: tuple[str, ...] = ("clutter-feasibility", "clutter-prediction", "clutter-tune",
-                             "clutter-trial trial.out")
+                             "clutter-trial trial.out", "clutter-trial trial.rate=auto")
     noun: str = "objects"
 
     def identity(self, world: WorldParams, doc: dict[str, Any]) -> dict[str, Any]:
@@ -131,7 +131,8 @@ class PlanarKind:
         return FrameRecorder(np.asarray(arm.link_lengths, float), every)
 
     def save_animation(self, path: Path, recorder: Any, *, layout: Layout, rec: TrialRecord,
-                       task: TaskParams, title: str, rate: float, fps: float) -> None:
+                       task: TaskParams, title: str, rate: float | None,
+                       fps: float) -> None:
         from worlds.planar.animation import save_animation
 
         save_animation(path, recorder, goal=np.asarray(layout.goal),

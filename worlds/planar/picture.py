@@ -9,6 +9,8 @@ import matplotlib
 matplotlib.use("Agg")  # files only; never needs a display
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Circle, Polygon  # noqa: E402
 
 from clutterbench.figures import save_figure  # noqa: E402
@@ -18,7 +20,7 @@ from worlds.planar.clutter import Layout  # noqa: E402
 from worlds.planar.taxels import TaxelSkin  # noqa: E402
 from worlds.record import TrialRecord  # noqa: E402
 
-__all__ = ["draw_world", "save_trial_picture"]
+__all__ = ["draw_world", "save_trial_picture", "trial_picture_figure"]
 
 _FORCE_SCALE = 0.01  # arrow length per newton [m/N]
 
@@ -47,10 +49,11 @@ def draw_world(
     label: str | None = None,
     scenery: bool = True,
     success_radius: float = 0.02,
+    skin_label: str | None = None,
 ) -> None:
     """Draw obstacles (red), the goal (cyan: its success radius [m] as a disc), the arm at
-    ``q`` with its taxels (orange), the normal taxel forces as red arrows and the
-    end-effector path (grey)."""
+    ``q`` with its taxels (orange dots, which outline the arm; ``skin_label`` their legend
+    entry), the normal taxel forces as red arrows and the end-effector path (grey)."""
     if scenery:
         centers = layout.centers if obstacles is None else obstacles
         for c in centers:
@@ -68,7 +71,8 @@ def draw_world(
     ax.plot(P[:, 0], P[:, 1], "o-", color=color, lw=1.5, ms=3, alpha=alpha, label=label)
     if skin is not None:
         pos, _ = skin.frames(arm, q)
-        ax.plot(pos[:, 0], pos[:, 1], ".", color="tab:orange", ms=1.5, alpha=alpha)
+        ax.plot(pos[:, 0], pos[:, 1], ".", color="tab:orange", ms=1.5, alpha=alpha,
+                label=skin_label)
     if contacts is not None and len(contacts):
         f = -contacts.force[:, None] * contacts.normal * _FORCE_SCALE
         ax.quiver(contacts.point[:, 0] - f[:, 0], contacts.point[:, 1] - f[:, 1],
@@ -100,6 +104,22 @@ def save_trial_picture(
             line of the title; the second says how it ended.
         success_radius: the task's [m], drawn round the goal.
     """
+    fig = trial_picture_figure(arm, layout, record, q0=q0, skin=skin, title=title,
+                               success_radius=success_radius)
+    return save_figure(fig, path, 120)
+
+
+def trial_picture_figure(
+    arm: PlanarArm,
+    layout: Layout,
+    record: TrialRecord,
+    *,
+    q0: np.ndarray,
+    skin: TaxelSkin | None = None,
+    title: str = "",
+    success_radius: float = 0.02,
+) -> Figure:
+    """:func:`save_trial_picture`'s figure, not yet saved (tests read its artists)."""
     if record.log is None:
         raise ValueError("save_trial_picture needs a TrialRecord made with log=True")
     lg = record.log
@@ -112,14 +132,22 @@ def save_trial_picture(
     if k_end != k_peak:
         draw_world(ax, arm, layout, lg.q[k_end], color="tab:green", label="end",
                    scenery=False)
+    peak = f"largest force (t = {lg.t[k_peak]:.2f} s)" if k_end != k_peak else "end"
     draw_world(ax, arm, layout, lg.q[k_peak], contacts=lg.contacts[k_peak], skin=skin,
-               path=lg.x_ee, scenery=False,
-               label=f"largest force (t = {lg.t[k_peak]:.2f} s)" if k_end != k_peak else "end")
+               path=lg.x_ee, scenery=False, label=peak,
+               skin_label=f"taxels (orange outline), {peak} pose")
+    # Every drawn kind of thing has an entry: the patches and the quiver draw none of their
+    # own, so proxies of the same look stand for the obstacles and the force arrows.
+    handles, labels = ax.get_legend_handles_labels()
+    handles += [Line2D([], [], ls="", marker="o", ms=7, color="tab:red", alpha=0.8),
+                Line2D([], [], color="tab:red", lw=1.5, marker=">", markevery=[-1], ms=5)]
+    labels += [f"obstacle ({layout.radius * 100:g} cm radius)",
+               f"taxel force at the {peak} pose ({_FORCE_SCALE * 100:g} cm per N)"]
     # Below the axes, where it covers no obstacle.
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=3, fontsize=7,
-              frameon=False)
+    ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=2,
+              fontsize=7, frameon=False)
     ended = (f"{record.outcome} after {record.duration:.2f} s, {record.final_distance * 100:.1f}"
              f" cm from the goal; max force {record.max_force:.1f} N (red arrows: taxel "
              f"forces, {_FORCE_SCALE * 100:g} cm per N)")
     ax.set_title(f"{title}\n{ended}" if title else ended, fontsize=8, wrap=True)
-    return save_figure(fig, path, 120)
+    return fig

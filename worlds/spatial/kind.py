@@ -122,7 +122,7 @@ class SpatialKind:
         return SpatialRecorder(every)
 
     def save_animation(self, path: Path, recorder: Any, *, layout: SpaceLayout,
-                       rec: TrialRecord, task: TaskParams, title: str, rate: float,
+                       rec: TrialRecord, task: TaskParams, title: str, rate: float | None,
                        fps: float) -> None:
         """Two cameras of PyBullet's CPU renderer, the goal, the skin's forces and the
         force strip (:func:`worlds.spatial.animation.save_spatial_animation`)."""
@@ -131,7 +131,9 @@ class SpatialKind:
         save_spatial_animation(path, recorder, goal=np.asarray(layout.goal, float),
                                success_radius=task.success_radius,
                                f_threshold=task.f_threshold, outcome=rec.outcome,
-                               duration=rec.duration, title=title, rate=rate, fps=fps)
+                               duration=rec.duration, title=title,
+                               # None (auto) is refused for this kind (its ``runs``).
+                               rate=1.0 if rate is None else rate, fps=fps)
 
 
 #: The spatial world kinds: the arm written in its YAML, and the arm of a URDF file.
