@@ -27,7 +27,9 @@ trial:
   picture: auto      # PNG of the trial (start, largest force, end); auto: trial-<key8>.png; null: none
   out: null          # animation, .gif or .mp4 (planar and 3-D arms, headless); null: none
   plots: null        # folder for q(t), q_eq(t), distance and per-taxel force plots
-  rate: 1.0          # simulated seconds per second of the animation and of the live view
+  rate: 1.0          # simulated seconds per second of the animation and of the live view;
+                     # auto (planar): ×1 while the arm, an obstacle or a contact force moves,
+                     # up to ×20 where nothing does (the label says each frame's speed-up)
   fps: 25            # frames per second of the animation
   gui: false         # watch it in PyBullet's viewer (needs a display)
 

@@ -177,7 +177,7 @@ def test_the_picture_legend_names_every_kind_of_mark(peak_trial):
         labels = [t.get_text() for t in legend.get_texts()]
         peak = next(x for x in labels if x.startswith("largest force (t = 7."))
         for wanted in ("start", "end", peak, "end-effector path", "obstacle (",
-                       "taxels (orange outline), largest force", "taxel force at the",
+                       "taxels (orange outline)", "taxel forces (1 cm per N)",
                        "goal, 2 cm success radius"):
             assert any(x.startswith(wanted) for x in labels), (wanted, labels)
         # The orange outline's entry is drawn in the outline's colour.
@@ -187,9 +187,13 @@ def test_the_picture_legend_names_every_kind_of_mark(peak_trial):
         # (explained by the goal's entry) has none.
         unlabelled = [ln for ln in ax.lines if ln.get_label().startswith("_")]
         assert [ln.get_marker() for ln in unlabelled] == ["+"]
+        fig.tight_layout()  # as save_figure lays it out
         fig.canvas.draw()
         renderer = fig.canvas.get_renderer()
-        assert not legend.get_window_extent(renderer).overlaps(ax.get_window_extent(renderer))
+        box = legend.get_window_extent(renderer)
+        assert not box.overlaps(ax.get_window_extent(renderer))  # beneath the scene
+        assert fig.bbox.x0 <= box.x0 and box.x1 <= fig.bbox.x1  # and not cut
+        assert fig.bbox.y0 <= box.y0 and box.y1 <= fig.bbox.y1
         assert "timeout after 8.00 s" in ax.get_title()
     finally:
         plt.close(fig)

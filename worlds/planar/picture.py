@@ -123,7 +123,7 @@ def trial_picture_figure(
     if record.log is None:
         raise ValueError("save_trial_picture needs a TrialRecord made with log=True")
     lg = record.log
-    fig, ax = plt.subplots(figsize=(6.4, 7.4))
+    fig, ax = plt.subplots(figsize=(6.4, 7.8))  # the legend's three rows beneath
     draw_world(ax, arm, layout, q0, alpha=0.4, color="0.5", label="start",
                success_radius=success_radius)
     k_end = len(lg.t) - 1
@@ -135,17 +135,20 @@ def trial_picture_figure(
     peak = f"largest force (t = {lg.t[k_peak]:.2f} s)" if k_end != k_peak else "end"
     draw_world(ax, arm, layout, lg.q[k_peak], contacts=lg.contacts[k_peak], skin=skin,
                path=lg.x_ee, scenery=False, label=peak,
-               skin_label=f"taxels (orange outline), {peak} pose")
+               skin_label="taxels (orange outline)")
     # Every drawn kind of thing has an entry: the patches and the quiver draw none of their
     # own, so proxies of the same look stand for the obstacles and the force arrows.
     handles, labels = ax.get_legend_handles_labels()
     handles += [Line2D([], [], ls="", marker="o", ms=7, color="tab:red", alpha=0.8),
                 Line2D([], [], color="tab:red", lw=1.5, marker=">", markevery=[-1], ms=5)]
     labels += [f"obstacle ({layout.radius * 100:g} cm radius)",
-               f"taxel force at the {peak} pose ({_FORCE_SCALE * 100:g} cm per N)"]
+               f"taxel forces ({_FORCE_SCALE * 100:g} cm per N)"]
     # Below the axes, where it covers no obstacle.
-    ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=2,
-              fontsize=7, frameon=False)
+    legend = ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.08),
+                       ncol=3, fontsize=7, frameon=False)
+    for h in legend.legend_handles:  # the taxels' 1.5 pt dots, made visible in the legend
+        if isinstance(h, Line2D) and h.get_marker() == ".":
+            h.set_markersize(6)
     ended = (f"{record.outcome} after {record.duration:.2f} s, {record.final_distance * 100:.1f}"
              f" cm from the goal; max force {record.max_force:.1f} N (red arrows: taxel "
              f"forces, {_FORCE_SCALE * 100:g} cm per N)")
