@@ -84,6 +84,7 @@ def test_the_first_frame_already_says_how_the_trial_ended(still_trial, rate):
 def test_the_time_label_lies_outside_the_scene_and_inside_the_canvas(still_trial):
     fig, draw = _animation(still_trial, None)
     try:
+        fig.canvas.draw()  # lays it out, as save_animation does before its first frame
         renderer = fig.canvas.get_renderer()
         scene = fig.axes[0]
         canvas = Bbox.from_bounds(0, 0, *fig.canvas.get_width_height())
@@ -97,6 +98,13 @@ def test_the_time_label_lies_outside_the_scene_and_inside_the_canvas(still_trial
             assert canvas.containsx(box.x0) and canvas.containsx(box.x1)
             assert canvas.containsy(box.y0) and canvas.containsy(box.y1)
             assert discs and not any(box.overlaps(d) for d in discs)
+        # The legend too lies outside both axes, whole.
+        legend = fig.legends[0].get_window_extent(renderer)
+        assert not any(legend.overlaps(a.get_window_extent(renderer)) for a in fig.axes)
+        assert canvas.containsy(legend.y0) and canvas.containsx(legend.x1)
+        labels = [t.get_text() for t in fig.legends[0].get_texts()]
+        assert [x.split(" (")[0] for x in labels] == ["goal", "arm", "obstacle", "taxel force",
+                                                      "f_thr 5 N"]
     finally:
         plt.close(fig)
 

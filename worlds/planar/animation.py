@@ -247,7 +247,9 @@ def _figure(rec: FrameRecorder, *, goal: np.ndarray, success_radius: float,
     """The animation's figure, its static parts drawn, and the per-frame drawer (apart
     from :func:`save_animation` so that tests can look at the artists before any video)."""
     frames = rec.frames
-    fig, (ax, strip) = plt.subplots(2, 1, figsize=(6, 7.8), height_ratios=[4.6, 1.2])
+    # Constrained layout makes room for the legend outside the axes, beneath them.
+    fig, (ax, strip) = plt.subplots(2, 1, figsize=(6, 8.0), height_ratios=[4.6, 1.2],
+                                    layout="constrained")
     ax.set_aspect("equal")
     ax.set_xlim(-0.3, 0.9)
     ax.set_ylim(-0.65, 0.65)
@@ -269,13 +271,6 @@ def _figure(rec: FrameRecorder, *, goal: np.ndarray, success_radius: float,
     (joints,) = ax.plot([], [], "o-", color="tab:blue", lw=1.5, ms=3, label="arm")
     forces = LineCollection([], colors="tab:red", lw=1.5)
     ax.add_collection(forces)
-    # The collections draw no legend entry of their own: proxies of the same look.
-    handles, labels = ax.get_legend_handles_labels()
-    handles += [Line2D([], [], ls="", marker="o", ms=7, color="tab:red", alpha=0.8),
-                Line2D([], [], color="tab:red", lw=1.5)]
-    labels += [f"obstacle ({obstacle_radius * 100:g} cm)",
-               f"taxel force ({_FORCE_SCALE * 100:g} cm per N)"]
-    ax.legend(handles, labels, loc="lower right", fontsize=7)
     t, peak = np.asarray(rec.t), np.asarray(rec.peak)
     strip.plot(t, peak, color="tab:red", lw=1)
     strip.axhline(f_threshold, color="k", ls="--", lw=0.8, label=f"f_thr {f_threshold:g} N")
@@ -284,12 +279,20 @@ def _figure(rec: FrameRecorder, *, goal: np.ndarray, success_radius: float,
                           1.2 * f_threshold))
     strip.set_xlabel("time [s]")
     strip.set_ylabel("largest taxel\nforce [N]", fontsize=8)
-    strip.legend(loc="upper right", fontsize=7)
+    # One legend for both axes, beneath them: inside the scene it would cover obstacles.
+    # The collections draw no legend entry of their own: proxies of the same look.
+    handles, labels = ax.get_legend_handles_labels()
+    handles += [Line2D([], [], ls="", marker="o", ms=7, color="tab:red", alpha=0.8),
+                Line2D([], [], color="tab:red", lw=1.5)]
+    labels += [f"obstacle ({obstacle_radius * 100:g} cm)",
+               f"taxel force ({_FORCE_SCALE * 100:g} cm per N)"]
+    more, extra = strip.get_legend_handles_labels()
+    fig.legend(handles + more, labels + extra, loc="outside lower center", ncol=3,
+               fontsize=7, frameon=False)
     cursor = strip.axvline(0.0, color="0.4", lw=0.8)
     # The time, as the force strip's title: outside the scene, over no obstacle. Its
     # widest text is set for the layout, then replaced frame by frame.
     clock = strip.set_title("t = 000.00 s (auto: ×20, still)", loc="left", fontsize=9)
-    fig.tight_layout()
     kept = still_speedup(frames) if rate is None else [(i, 1) for i in range(len(frames))]
     draw = _Draw(frames, kept, rate, obstacles, links, joints, forces, clock, cursor)
     for a in draw(0):  # drawn per frame over a background drawn once (blitting)
