@@ -103,6 +103,19 @@ def test_one_trial_writes_its_picture_animation_and_plots(tmp_path):
             assert im.size[0] > 500
 
 
+@pytest.mark.slow
+def test_rate_auto_records_at_x1_and_draws_no_more_frames(tmp_path):
+    res = _trial("controller=naive", "world.n_objects=20", "trial.index=1", "task.timeout=6",
+                 "trial.out=t.gif", "trial.rate=auto", "trial.picture=null", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert "at 25 fps, auto: still stretches faster" in res.stdout
+    recorded = int(res.stdout.split("(")[-1].split(" frames")[0])
+    with Image.open(tmp_path / "t.gif") as gif:
+        drawn = gif.n_frames
+    # ×1 at 25 fps: a frame every 4 ticks of 10 ms over at most 6 s.
+    assert 0 < drawn <= recorded <= 151
+
+
 def trial_app_plot_files() -> tuple[str, ...]:
     from analysis.trial_plots import PLOT_FILES
 
