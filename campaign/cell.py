@@ -140,7 +140,8 @@ def plan_cell(cfg: DictConfig | Any, store_path: str | Path) -> CellPlan:
     specs = [
         trial_spec(campaign, world, task, ctrl.name, kind, params, i, ident=ident,
                    fault=faults.get(i, ""), inflight_dir=str(store.inflight_dir),
-                   parent=parent, trajectories=store_conf.trajectories)
+                   parent=parent, trajectories=store_conf.trajectories,
+                   owns_cluster=executor.kind == "dask" and not executor.address)
         for i in range(campaign.first_trial, campaign.first_trial + campaign.n_trials)]
     label = f"{ctrl.name} | {world.kind.cell_label(world)} | {task.f_threshold:g} N"
     return CellPlan(label, store, store_conf, executor, campaign, specs)

@@ -56,6 +56,9 @@ class TrialSpec:
     goal_index: int = 0  # which grid goal of the layout (world.goal_mode=grid), else 0
     parent: str = ""  # owner tag (campaign.markers.owner_tag) of the campaign process
     trajectories: bool = False  # keep the per-tick log (store.trajectories); not identity
+    #: The campaign started the Dask cluster the trial runs on (executor=dask without an
+    #: address), so its workers may exit with it; a cluster it joined is the user's.
+    owns_cluster: bool = False
 
 
 @dataclass
@@ -173,12 +176,13 @@ def _run(spec: TrialSpec, probe: TickProbe | None = None) -> TrialRecord:
 def run_spec(spec: TrialSpec) -> TrialResult:
     """Run one trial; never raises for a trial's own failure.
 
-    Once the campaign that sent it is gone, a worker of the campaign's own pool exits; a
-    Dask worker (perhaps of the user's cluster, which must outlive any campaign) abandons
-    the trial at its next tick instead and lives on (:func:`campaign.markers.watch_parent`).
+    Once the campaign that sent it is gone, a worker of the campaign's own pool (loky's, or
+    a local Dask cluster it started) exits; a worker of a cluster it joined (the user's,
+    which must outlive any campaign) abandons the trial at its next tick instead and lives
+    on (:func:`campaign.markers.watch_parent`).
     """
-    dask = in_dask_worker()
-    gone = watch_parent(spec.parent, exit_process=not dask)
+    abandon = in_dask_worker() and not spec.owns_cluster
+    gone = watch_parent(spec.parent, exit_process=not abandon)
     marker = write_inflight(Path(spec.inflight_dir), spec.key) if spec.inflight_dir else None
     t0 = time.perf_counter()
     try:
@@ -186,7 +190,7 @@ def run_spec(spec: TrialSpec) -> TrialResult:
             os.kill(os.getpid(), signal.SIGKILL)
         if spec.fault == "raise":
             raise RuntimeError(f"injected fault in trial {spec.trial_index}")
-        rec = _run(spec, abandon_when_gone(gone) if dask else None)
+        rec = _run(spec, abandon_when_gone(gone) if abandon else None)
         # The trial's wall time includes its own set-up (layout, controller), not just the loop.
         result = TrialResult(trial_row(spec, rec, None, time.perf_counter() - t0),
                              rec.forces, rec.truth if len(rec.truth) else None,
