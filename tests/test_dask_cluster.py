@@ -138,3 +138,39 @@ def test_one_local_worker_makes_a_killing_trial_an_error_row(tmp_path):
     assert by_index.loc[1, "outcome"] == "error"
     assert "worker process died" in by_index.loc[1, "error"]
     assert (by_index.drop(index=1)["outcome"] != "error").all()
+
+
+def test_a_killed_campaign_s_trial_is_abandoned_and_the_worker_lives_on(cluster, tmp_path):
+    from distributed import Client
+
+    worker = cluster.add_worker(nthreads=1)
+    store = tmp_path / "ds"
+    # One long trial: the naive controller pushes into 80 objects until a 2 000 s timeout
+    # (minutes of wall time), far longer than the checks below wait.
+    cmd = [sys.executable, "-m", "campaign", "controller=naive", "world.n_objects=80",
+           "task.f_threshold=5", "task.timeout=2000", "task.max_force=1e6",
+           "campaign.progress=false",
+           "campaign.n_trials=1", "executor=dask", f"executor.address={cluster.address}",
+           f"store.path={store}"]
+    run = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+    def executing() -> int:
+        with Client(cluster.address, timeout=30) as client:
+            counts = client.run(lambda dask_worker: dask_worker.state.executing_count)
+        return int(sum(counts.values()))
+
+    deadline = time.monotonic() + 120
+    while not list((store / ".inflight").glob("*")) and time.monotonic() < deadline:
+        time.sleep(0.1)  # the trial has started on the worker (its in-flight marker)
+    assert list((store / ".inflight").glob("*")), "the trial never started"
+    time.sleep(2.0)
+    assert executing() == 1  # the trial runs on the worker
+    run.kill()
+    run.wait()
+    # The worker's watch (1 s period) sees the campaign gone; the trial ends at its next tick.
+    t0 = time.monotonic()
+    while executing() and time.monotonic() - t0 < 15:
+        time.sleep(0.2)
+    assert executing() == 0, "the killed campaign's trial still runs on the worker"
+    assert time.monotonic() - t0 < 15
+    assert worker.poll() is None, f"the worker died with the campaign ({worker.returncode})"
