@@ -184,11 +184,16 @@ def make_post_layout(space: SpaceParams, arm: SpatialArm, seed: int) -> SpaceLay
     else:
         assert cut is not None
         i, depth = cut
+        # Lowering post_height helps only a post standing at it: one the height rule raised
+        # above a high point of the arm stays that high whatever post_height says.
+        raised = heights[i] > float(space.post_height)
+        fix = ("move it (the height rule raised it above the arm's point beside it, so "
+               "world.space.post_height does not lower it) or perturb less" if raised else
+               "lower world.space.post_height, move it or perturb less")
         raise ConfigError("world.space.posts", [list(x) for x in space.posts],
                           f"post {i} at {centres[i].round(3).tolist()} cuts into the arm in "
                           f"its start pose by {depth:.3f} m (in all {POST_DRAWS} draws of "
-                          f"layout seed {seed}); lower world.space.post_height, move it or "
-                          "perturb less")
+                          f"layout seed {seed}); {fix}")
     goal = arm.fk(q0) + np.asarray(space.goal_offset, dtype=float)
     none = np.zeros((0, 2))
     return SpaceLayout(trunks=none, anchors=none, stems=np.zeros(0), yaw=np.zeros(0),
