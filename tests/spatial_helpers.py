@@ -9,6 +9,7 @@ import numpy as np
 import yaml
 
 from controllers.base import Contacts, Observation
+from worlds.params import WorldParams
 from worlds.spatial.arm import SpatialArm
 from worlds.spatial.params import SpatialArmParams
 
@@ -98,3 +99,18 @@ def horizontal_heading(arm: SpatialArm, q: np.ndarray, link: int) -> np.ndarray:
         if np.linalg.norm(a) > 1e-9 and np.hypot(*a[:2]) >= 0.5 * np.linalg.norm(a):
             return a[:2] / np.hypot(*a[:2])
     raise AssertionError(f"no link up to {link} has a heading")
+
+
+def composed_world(*overrides: str) -> WorldParams:
+    """The world a campaign command composes from ``overrides`` (Hydra, as the app does)."""
+    from hydra import compose, initialize_config_module
+    from omegaconf import OmegaConf
+
+    from campaign.config import register_configs
+
+    register_configs()
+    with initialize_config_module(config_module="conf", version_base="1.3"):
+        cfg = compose("config", overrides=list(overrides))
+    world = OmegaConf.to_object(cfg.world)
+    assert isinstance(world, WorldParams)
+    return world

@@ -28,11 +28,8 @@ import pybullet as p
 import pytest
 import yaml
 from campaign_helpers import run_app
-from hydra import compose, initialize_config_module
-from omegaconf import OmegaConf
-from spatial_helpers import horizontal_heading, part_point
+from spatial_helpers import composed_world, horizontal_heading, part_point
 
-from campaign.config import register_configs
 from clutterbench import dataset
 from worlds.params import WorldParams
 from worlds.registry import WORLD_KINDS
@@ -54,12 +51,7 @@ POST_SPACES = sorted(
 
 
 def _world(arm: str, *overrides: str) -> WorldParams:
-    register_configs()
-    with initialize_config_module(config_module="conf", version_base="1.3"):
-        cfg = compose("config", overrides=list(overrides or ["+preset=foliage"]) + [f"arm={arm}"])
-    world = OmegaConf.to_object(cfg.world)
-    assert isinstance(world, WorldParams)
-    return world
+    return composed_world(*(overrides or ["+preset=foliage"]), f"arm={arm}")
 
 
 @pytest.fixture(scope="module", params=SPATIAL_ARMS)

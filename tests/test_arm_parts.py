@@ -11,11 +11,8 @@ import json
 import numpy as np
 import pytest
 from campaign_helpers import run_app
-from hydra import compose, initialize_config_module
-from omegaconf import OmegaConf
-from spatial_helpers import darci_params
+from spatial_helpers import composed_world, darci_params
 
-from campaign.config import register_configs
 from campaign.identity import canonical_json
 from clutterbench.errors import ConfigError
 from worlds.params import WorldParams
@@ -28,15 +25,6 @@ def _darci_world(posts, **arm) -> WorldParams:
     return WorldParams(arm=dataclasses.replace(darci_params(), **arm),
                        space=SpaceParams(name="t", kind="posts", posts=posts,
                                          start_jitter_deg=2.0, post_jitter=0.02))
-
-
-def _composed(*overrides: str) -> WorldParams:
-    register_configs()
-    with initialize_config_module(config_module="conf", version_base="1.3"):
-        cfg = compose("config", overrides=list(overrides))
-    world = OmegaConf.to_object(cfg.world)
-    assert isinstance(world, WorldParams)
-    return world
 
 
 def test_a_post_naming_darcis_forearm_is_the_trial_naming_its_link_4():
@@ -53,7 +41,7 @@ def test_a_post_naming_darcis_forearm_is_the_trial_naming_its_link_4():
 
 
 def test_a_stored_world_names_links_only_and_rebuilds_to_its_key():
-    world = _composed("+preset=multicontact", "arm=iiwa", "space=multicontact_1")
+    world = composed_world("+preset=multicontact", "arm=iiwa", "space=multicontact_1")
     world.validate()
     ident = world.identity()
     assert all(isinstance(post[0], int) for post in ident["space"]["posts"])
@@ -65,7 +53,7 @@ def test_a_stored_world_names_links_only_and_rebuilds_to_its_key():
 def test_a_part_of_two_links_puts_along_on_their_joint_length():
     """The iiwa's forearm is links 3 and 4 (the elbow to the wrist): 0.6 of it lies on
     link 4, as far past link 3's end as 0.6 of the sum less link 3's length."""
-    arm = _composed("+preset=post", "arm=iiwa").validate()
+    arm = composed_world("+preset=post", "arm=iiwa").validate()
     lengths = np.linalg.norm(arm.segments, axis=1)
     [[link, along, *rest]] = resolve_posts([["forearm", 0.6, -1, 0.02, 0.0]],
                                            arm.params.parts, lengths, "iiwa")
@@ -104,7 +92,7 @@ def test_a_bad_part_is_refused_naming_it(value, says):
 def test_a_numbered_link_without_a_body_says_which_parts_to_name():
     with pytest.raises(ConfigError, match="link 4 is not one of the arm's links with a body "
                                           r"\[1, 2, 3, 5, 6\] .*forearm, hand, upper_arm"):
-        _composed("+preset=post", "arm=panda", "world.space.posts=[[4,0.6,-1,0.02,0.0]]"
+        composed_world("+preset=post", "arm=panda", "world.space.posts=[[4,0.6,-1,0.02,0.0]]"
                   ).validate()
 
 
@@ -113,20 +101,20 @@ def test_a_post_beside_a_link_as_steep_as_every_link_before_it_is_refused():
     it a left and a right."""
     with pytest.raises(ConfigError, match="post 0 stands beside link 0, which stands within "
                                           "30° of vertical"):
-        _composed("+preset=post", "arm=iiwa", "world.space.posts=[[0,0.5,1,0.02,0.0]]"
+        composed_world("+preset=post", "arm=iiwa", "world.space.posts=[[0,0.5,1,0.02,0.0]]"
                   ).validate()
 
 
 def test_posts_rise_above_a_high_point_of_the_arm_and_darcis_keep_their_height():
     """DARCI's points lie under its 0.35 m posts; the iiwa's forearm (its elbow high) does
     not, so its post rises two of the link's radii above the point it stands beside."""
-    darci = _composed("+preset=multicontact")
+    darci = composed_world("+preset=multicontact")
     arm = darci.validate()
     for space in ("multicontact_1", "multicontact_2", "multicontact_3"):
-        world = _composed("+preset=multicontact", f"space={space}")
+        world = composed_world("+preset=multicontact", f"space={space}")
         lay = make_space_layout(world.space, arm, 0)
         assert np.all(lay.post_heights == world.space.post_height)
-    iiwa = _composed("+preset=post", "arm=iiwa")
+    iiwa = composed_world("+preset=post", "arm=iiwa")
     arm = iiwa.validate()
     lay = make_space_layout(iiwa.space, arm, 0)
     from spatial_helpers import part_point
@@ -149,10 +137,10 @@ def test_a_campaign_naming_an_undeclared_part_exits_2_before_any_work(tmp_path):
 
 def test_a_urdf_arms_parts_are_checked_against_its_file_s_links():
     with pytest.raises(ConfigError) as err:
-        _composed("+preset=post", "arm=iiwa", "world.arm.parts.forearm=[3,5]").validate()
+        composed_world("+preset=post", "arm=iiwa", "world.arm.parts.forearm=[3,5]").validate()
     assert err.value.key == "world.arm.parts.forearm" and "consecutive" in str(err.value)
     with pytest.raises(ConfigError, match="its links are 0 to 6"):
-        _composed("+preset=post", "arm=panda", "world.arm.parts.hand=[6,7]").validate()
+        composed_world("+preset=post", "arm=panda", "world.arm.parts.hand=[6,7]").validate()
 
 
 @pytest.mark.parametrize("post,says", [
@@ -179,7 +167,7 @@ def test_a_post_keeps_its_gap_from_its_own_link_when_the_links_radii_differ():
 
     from worlds.spatial.scene import SpatialScene
 
-    world = _composed("+preset=multicontact", "arm=iiwa", "space=multicontact_1",
+    world = composed_world("+preset=multicontact", "arm=iiwa", "space=multicontact_1",
                       "world.arm.link_radii=[0.075,0.075,0.075,0.055,0.055,0.055,0.055]",
                       "world.space.start_jitter_deg=0", "world.space.post_jitter=0")
     arm = world.validate()

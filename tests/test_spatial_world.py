@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pybullet as p
 import pytest
+from spatial_helpers import composed_world
 from test_spatial_arm import darci_params
 
 from clutterbench.errors import SceneError
@@ -179,21 +180,6 @@ def test_bad_space_values_are_refused_naming_the_key(world):
         far.validate()
 
 
-def _composed_world(*overrides: str) -> WorldParams:
-    """The world a campaign command composes from ``overrides`` (Hydra, as the app does)."""
-    from hydra import compose, initialize_config_module
-    from omegaconf import OmegaConf
-
-    from campaign.config import register_configs
-
-    register_configs()
-    with initialize_config_module(config_module="conf", version_base="1.3"):
-        cfg = compose("config", overrides=list(overrides))
-    world = OmegaConf.to_object(cfg.world)
-    assert isinstance(world, WorldParams)
-    return world
-
-
 #: Every shipped 3-D world: the presets and each space option under the 7-DoF arm.
 _SPACE_OPTIONS = sorted((Path(__file__).resolve().parents[1] / "conf" / "space").glob("*.yaml"))
 _SHIPPED_SPACES = [["+preset=foliage"], ["+preset=post"], ["+preset=multicontact"],
@@ -202,7 +188,7 @@ _SHIPPED_SPACES = [["+preset=foliage"], ["+preset=post"], ["+preset=multicontact
 
 @pytest.mark.parametrize("overrides", _SHIPPED_SPACES, ids=" ".join)
 def test_shipped_3d_worlds_pass_the_packing_bound(overrides):
-    world = _composed_world(*overrides)
+    world = composed_world(*overrides)
     world.validate()
     if world.space.kind == "foliage":
         assert world.space.n_trunks + world.space.n_leaves <= world.space.packing_capacity()
@@ -221,7 +207,7 @@ def test_the_packing_bound_is_the_disc_area_over_the_grown_region():
 def test_more_trunks_than_fit_are_refused_before_any_trial(overrides):
     from clutterbench.errors import ConfigError
 
-    world = _composed_world(*overrides, "world.space.n_trunks=10000")
+    world = composed_world(*overrides, "world.space.n_trunks=10000")
     with pytest.raises(ConfigError) as err:
         world.validate()
     assert err.value.key == "world.space.n_trunks"
