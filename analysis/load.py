@@ -169,10 +169,12 @@ def _revisions(table: pa.Table, in_any_file: bool) -> pd.Series | None:
 
 
 def _select_revision(trials: pd.DataFrame, revisions: pd.Series | None, root: Path,
-                     wanted: int | None) -> tuple[pd.DataFrame, frozenset[str], int]:
+                     wanted: int | None
+                     ) -> tuple[pd.DataFrame, frozenset[str], int, np.ndarray]:
     """Keep one testbed revision's trials; refuse to pool several.
 
-    Returns the kept trials, the keys of the dropped ones and the revision reported.
+    Returns the kept trials, the keys of the dropped ones, the revision reported, and which
+    rows of ``trials`` were kept, (n,) bool.
     """
     rev = (pd.Series(UNVERSIONED_REVISION, index=trials.index) if revisions is None
            else revisions.set_axis(trials.index))
@@ -195,7 +197,7 @@ def _select_revision(trials: pd.DataFrame, revisions: pd.Series | None, root: Pa
             f"(the store holds revision {have}); check report.testbed_revision"
         )
     dropped = frozenset(trials.loc[~keep, "trial_key"].astype(str))
-    return trials.loc[keep].reset_index(drop=True), dropped, wanted
+    return trials.loc[keep].reset_index(drop=True), dropped, wanted, keep
 
 
 def _drop_exact_duplicates(trials: pd.DataFrame, files: pd.Series, root: Path,
@@ -303,13 +305,10 @@ def _read_trials(root: Path, setting_columns: Sequence[str], revision: int | Non
     trials["success"] = trials["success"].fillna(False).astype(bool)
     for c in ("time_to_complete", "max_force"):
         trials[c] = trials[c].astype("float64")
-    before = trials["trial_key"].to_numpy()
-    trials, dropped, used = _select_revision(trials.reset_index(drop=True), revisions, root,
-                                             revision)
-    # Arrow's is_in hashes; numpy's isin on object arrays compared every pair (157 s at
-    # 10⁵ rows), and pandas' on Arrow strings builds Python lists (2 s).
-    kept = pc.is_in(pa.array(before, pa.string()), value_set=pa.array(
-        trials["trial_key"].to_numpy(), pa.string())).to_numpy(zero_copy_only=False)
+    # The revision's own row mask: looking the kept keys up again cost 157 s at 10⁵ rows
+    # (numpy's isin on object arrays compares every pair).
+    trials, dropped, used, kept = _select_revision(trials.reset_index(drop=True), revisions,
+                                                   root, revision)
     part_of = part_of[kept].reset_index(drop=True)
     return _TrialsRead(trials, settings, _metadata(schemas), dropped, used, part_of, repeats)
 
