@@ -269,14 +269,16 @@ def run(cfg: DictConfig, command: str | None = None) -> TuneResult:
     resolve_groups("training.groups", c.training.groups, c.world, kind)
     if c.validation.candidates:
         resolve_groups("validation.groups", c.validation.groups, c.world, kind)
-    for g in [*c.training.groups, *(c.validation.groups if c.validation.candidates else [])]:
-        dataclasses.replace(c.world, n_objects=g.count()).validate()
+    groups = [*c.training.groups, *(c.validation.groups if c.validation.candidates else [])]
+    for n in dict.fromkeys(g.count() for g in groups):  # each count once (a 3-D world: one)
+        dataclasses.replace(c.world, n_objects=n).validate()
     space = SearchSpace(c.space, c.controller.param_values(),
                         [*c.training.thresholds, *c.training.also_used_at,
                          *(c.validation.thresholds if c.validation.candidates else [])])
     # Built once here so that gains other than the simulated arm's (controller.params.Kp
     # against world.arm.Kp) are refused before any evaluation runs.
-    make_controller("dynamic_mpc", space.base, c.world.validate(), c.training.thresholds[0],
+    arm = c.world.validate()
+    make_controller("dynamic_mpc", space.base, arm, c.training.thresholds[0],
                     c.world.control_dt)
     trials = training_trials(c.training, c.world.goals_per_layout)
     out = Path(to_absolute_path(c.output.path))
@@ -290,7 +292,7 @@ def run(cfg: DictConfig, command: str | None = None) -> TuneResult:
                               campaign=f"tune/{c.tune.name}", inflight=inflight,
                               energy_scale=c.anneal.energy_scale, progress=c.tune.progress)
         a = c.anneal
-        compile_first(c.world.validate(), "clutter-tune")
+        compile_first(arm, "clutter-tune")
         with backend(c.executor) as n_workers:
             if c.tune.progress:
                 budget = a.maxfun if a.method == "dual_annealing" else a.schedule().budget
